@@ -1,0 +1,30 @@
+# Two commands on a fresh machine: `make run` (set up + the main job) and `make test`.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test bench calibrate clean
+
+$(STAMP): requirements.txt requirements-dev.txt setup.py
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+# the main job on the built-in default: the paper's overshoot run (MODEL.md s5, experiment 1)
+run: $(STAMP)
+	$(BIN)/clutch-damper simulate --scenario paper_step --out out/paper_step
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q test
+
+bench: $(STAMP)
+	$(BIN)/clutch-damper bench --json out/bench.json
+
+calibrate: $(STAMP)
+	$(BIN)/clutch-damper calibrate --write config/default.yaml
+
+clean:
+	rm -rf $(VENV) out

@@ -1,0 +1,356 @@
+"""The ``clutch-damper`` command: simulate, hysteresis, bench, calibrate."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import __version__
+from .model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
+from .model.scenarios import bench_hysteresis, paper_step, rad_per_s_to_rpm, rpm_to_rad_per_s
+from .model.simulation import DivergenceError, Result, run_scenario
+
+CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"
+CALIBRATION_TARGET_NM = 145.0
+
+
+# --- shared plumbing ------------------------------------------------------------------------------
+def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
+    p.add_argument("--config", type=Path, default=None, help=f"parameter file (default {DEFAULT_CONFIG})")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one parameter, e.g. --set friction.static_coefficient=0.08")
+    p.add_argument("--elements", type=int, default=None, help="J, coil elements per spring")
+    p.add_argument("--dt", type=float, default=None, help="integrator step in s")
+    if out_default is not None:
+        p.add_argument("--out", type=Path, default=Path(out_default), help="output folder")
+
+
+def _parameters(args: argparse.Namespace, model: str | None = None) -> Parameters:
+    params = load_parameters(args.config, args.overrides)
+    extra: dict[str, object] = {}
+    if model is not None:
+        extra["damper.model"] = model
+    if args.elements is not None:
+        extra["arc_spring.elements"] = args.elements
+    if args.dt is not None:
+        extra["integrator.time_step_s"] = args.dt
+    return params.with_overrides(extra) if extra else params
+
+
+def _progress(label: str) -> Callable[[float, float], None]:
+    interactive = sys.stderr.isatty()
+    state = {"next": 0.0}
+
+    def report(done: float, total: float) -> None:
+        fraction = done / total if total > 0 else 1.0
+        if interactive:
+            sys.stderr.write(f"\r[{label}] {done:7.3f} / {total:.3f} s simulated ({fraction:4.0%})")
+            if fraction >= 1.0:
+                sys.stderr.write("\n")
+        elif fraction >= state["next"] or fraction >= 1.0:
+            sys.stderr.write(f"[{label}] {done:.3f} / {total:.3f} s simulated\n")
+            state["next"] = fraction + 0.25
+        sys.stderr.flush()
+
+    return report
+
+
+def _write_json(path: Path, data: object) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+
+
+def _out_dir(path: Path) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(f"--out {path}: cannot create the output folder: {exc.strerror}") from None
+    return path
+
+
+# --- simulate -------------------------------------------------------------------------------------
+def paper_summary(result: Result) -> dict:
+    params = result.params
+    gear = params["scenario.gear"]
+    residual = result.energy_residual_j()
+    input_work = result.ledger["input_work_j"][-1]
+    return {
+        "scenario": result.scenario,
+        "model": params["damper.model"],
+        "elements": params.elements,
+        "time_step_s": result.time_step_s,
+        "duration_s": float(result.time_s[-1]),
+        "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
+        "peak_time_s": result.stats["peak_time_s"],
+        "final_damper_torque_nm": float(result.damper_torque_pump_side_nm[-1]),
+        "final_damper_torque_turbine_side_nm": float(result.damper_torque_turbine_side_nm[-1]),
+        "engine_speed_rpm_initial": rad_per_s_to_rpm(float(result.speeds_rad_per_s[0, 0])),
+        "vehicle_speed_kmh_initial": float(result.speeds_rad_per_s[0, 5]) * params["vehicle.tyre_radius_m"] * 3.6,
+        "gear": gear,
+        "overall_ratio": params.overall_ratio(gear),
+        "real_time_factor": result.real_time_factor,
+        "energy": {name: float(values[-1]) for name, values in result.ledger.items()},
+        "energy_residual_relative": float(np.max(np.abs(residual)) / input_work) if input_work else 0.0,
+        "integrator": result.stats,
+        "config": params.source,
+        "software_version": __version__,
+        "note": "parameters are plausible passenger-car values calibrated to the paper's 145 N*m (README)",
+    }
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .visual.figures import elements_figure, speeds_figure, torque_figure
+
+    if args.scenario != "paper_step":
+        raise ParameterError(f"--scenario {args.scenario!r}: known scenarios are paper_step")
+    params = _parameters(args, args.model)
+    scenario = paper_step(params, args.duration)
+    out = _out_dir(args.out)
+    result = run_scenario(params, scenario, record_interval_s=args.record_interval, progress=_progress("simulate"))
+    summary = paper_summary(result)
+    _write_json(out / "summary.json", summary)
+    figures = [speeds_figure(result, out / "speeds.png"), torque_figure(result, out / "damper_torque.png"),
+               elements_figure(result, out / "element_displacements.png")]
+    print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
+          f"real-time factor {summary['real_time_factor']:.1f}")
+    print(f"wrote {out / 'summary.json'} and {', '.join(f.name for f in figures)} in {out}")
+    return 0
+
+
+# --- hysteresis -----------------------------------------------------------------------------------
+def run_loops(params: Parameters, models: list[str], speeds_rpm: list[float], amplitude: float | None,
+              frequency: float | None, mean: float | None, cycles: int | None) -> list[dict]:
+    from .model.analysis import last_cycle, loop_figures
+
+    loops = []
+    for model in models:
+        p = params.with_overrides({"damper.model": model})
+        for rpm in speeds_rpm:
+            scenario = bench_hysteresis(p, rpm_to_rad_per_s(rpm), amplitude, frequency, mean, cycles)
+            result = run_scenario(p, scenario, progress=_progress(f"hysteresis {model} {rpm:.0f} rpm"))
+            rows = last_cycle(result, scenario.bench.frequency_hz)
+            figures = loop_figures(result.windup_rad[rows], result.damper_torque_pump_side_nm[rows],
+                                   result.time_s[rows], scenario.bench.frequency_hz)
+            loops.append({"model": model, "engine_speed_rpm": rpm, **figures.as_dict(),
+                          "windup_rad": result.windup_rad[rows], "torque_nm": result.damper_torque_pump_side_nm[rows]})
+    return loops
+
+
+def cmd_hysteresis(args: argparse.Namespace) -> int:
+    from .visual.figures import hysteresis_figure
+
+    params = _parameters(args)
+    models = [args.model] if args.model else ["discrete", "conventional"]
+    out = _out_dir(args.out)
+    loops = run_loops(params, models, args.engine_speed_rpm, args.amplitude_rad, args.frequency_hz,
+                      args.mean_windup_rad, args.cycles)
+    table = [{k: v for k, v in loop.items() if k not in ("windup_rad", "torque_nm")} for loop in loops]
+    _write_json(out / "hysteresis.json", {"loops": table, "elements": params["arc_spring.elements"],
+                                          "time_step_s": params["integrator.time_step_s"], "config": params.source})
+    hysteresis_figure(loops, out / "hysteresis.png")
+    for row in table:
+        print(f"{row['model']:>12} {row['engine_speed_rpm']:6.0f} rpm: loop area {row['loop_area_j']:7.3f} J, "
+              f"shape {row['shape_ratio']:.3f}, k_eq {row['equivalent_stiffness_nm_per_rad']:7.1f} N*m/rad, "
+              f"c_eq {row['equivalent_damping_nms_per_rad']:6.2f} N*m*s/rad")
+    print(f"wrote {out / 'hysteresis.json'} and hysteresis.png in {out}")
+    return 0
+
+
+# --- bench ----------------------------------------------------------------------------------------
+def _timed_run(params: Parameters, scenario, repeats: int) -> Result:
+    best = None
+    for _ in range(repeats):
+        result = run_scenario(params, scenario, record_interval_s=1e-3)
+        if best is None or result.wall_time_s < best.wall_time_s:
+            best = result
+    return best
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .model.reference import solve_reference
+
+    base = _parameters(args)
+    rows = []
+    ratio = base.overall_ratio(base["scenario.gear"])
+    started = time.perf_counter()
+    # compile time, reported apart: first call of the kernel and of the reference RHS
+    t0 = time.perf_counter()
+    warm = base.with_overrides({"arc_spring.elements": 2})
+    run_scenario(warm, paper_step(warm, 0.001))
+    compile_kernel_s = time.perf_counter() - t0
+    print(f"compile (or cache load) of the kernel: {compile_kernel_s:.2f} s, not in the figures below")
+    header = f"{'integrator':<28}{'J':>4}{'rpm':>7}{'RTF':>10}{'peak N*m':>11}{'peak err':>10}"
+    print(header)
+    for elements in args.elements_list:
+        for rpm in args.speeds_rpm:
+            speed = rpm_to_rad_per_s(rpm) / ratio * base["vehicle.tyre_radius_m"]
+            params = base.with_overrides({"arc_spring.elements": elements, "scenario.initial_vehicle_speed_m_per_s": speed})
+            scenario = paper_step(params, args.duration)
+            reference = solve_reference(params, scenario, rtol=args.reference_rtol, atol_scale=args.reference_rtol)
+            ref_peak = float(reference.damper_torque_pump_side_nm.max())
+            result = _timed_run(params, scenario, args.repeats)
+            rows.append({"integrator": "kernel", "elements": elements, "engine_speed_rpm": rpm,
+                         "time_step_s": result.time_step_s,
+                         "real_time_factor": result.real_time_factor,
+                         "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
+                         "peak_error_rel": result.stats["peak_damper_torque_nm"] / ref_peak - 1.0})
+            if not args.no_baseline:
+                baseline = solve_reference(params, scenario, rtol=args.baseline_rtol, atol_scale=args.baseline_rtol)
+                rows.append({"integrator": f"solve_ivp Radau rtol={args.baseline_rtol:g}", "elements": elements,
+                             "engine_speed_rpm": rpm, "real_time_factor": baseline.real_time_factor,
+                             "peak_damper_torque_nm": float(baseline.damper_torque_pump_side_nm.max()),
+                             "peak_error_rel": float(baseline.damper_torque_pump_side_nm.max()) / ref_peak - 1.0})
+            rows.append({"integrator": f"reference Radau rtol={args.reference_rtol:g}", "elements": elements,
+                         "engine_speed_rpm": rpm, "real_time_factor": reference.real_time_factor,
+                         "peak_damper_torque_nm": ref_peak, "peak_error_rel": 0.0})
+            for row in rows[-(3 if not args.no_baseline else 2):]:
+                print(f"{row['integrator']:<28}{row['elements']:>4}{row['engine_speed_rpm']:>7.0f}"
+                      f"{row['real_time_factor']:>10.2f}{row['peak_damper_torque_nm']:>11.3f}{row['peak_error_rel']:>10.2%}")
+            if not args.no_baseline:
+                print(f"{'speed-up kernel / baseline':<28}{elements:>4}{rpm:>7.0f}"
+                      f"{rows[-3]['real_time_factor'] / rows[-2]['real_time_factor']:>10.0f}x")
+            sys.stdout.flush()
+    print(f"bench wall time {time.perf_counter() - started:.1f} s; simulated {args.duration} s per case, "
+          f"kernel best of {args.repeats}")
+    if args.json:
+        _write_json(args.json, {"rows": rows, "compile_time_s": compile_kernel_s, "duration_s": args.duration,
+                                "software_version": __version__})
+        print(f"wrote {args.json}")
+    return 0
+
+
+# --- calibrate ------------------------------------------------------------------------------------
+def peak_for(params: Parameters, key: str, value: float, duration: float) -> float:
+    p = params.with_overrides({key: value})
+    return run_scenario(p, paper_step(p, duration), record_interval_s=1e-3).stats["peak_damper_torque_nm"]
+
+
+def calibrate(params: Parameters, key: str, target: float, low: float, high: float, duration: float,
+              tolerance_nm: float = 0.01) -> tuple[float, float, list[tuple[float, float]]]:
+    """Bisection/secant (Brent) on ``key`` so that the paper run peaks at ``target``."""
+    from scipy.optimize import brentq
+
+    trail: list[tuple[float, float]] = []
+
+    def miss(x: float) -> float:
+        peak = peak_for(params, key, x, duration)
+        trail.append((x, peak))
+        print(f"  {key} = {x:.6g}: peak {peak:.3f} N*m", flush=True)
+        return peak - target
+
+    f_low, f_high = miss(low), miss(high)
+    if f_low * f_high > 0:
+        raise ParameterError(f"calibrate: the peak does not cross {target} N*m between {key} = {low} and {high}")
+    value = brentq(miss, low, high, xtol=1e-3 * tolerance_nm)
+    return value, peak_for(params, key, value, duration), trail
+
+
+def write_yaml_value(path: Path, key: str, value: float) -> None:
+    """Set ``key`` (dotted, below ros__parameters) in a ROS parameter YAML file, keeping comments."""
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    parts = key.split(".")
+    stack: list[tuple[int, str]] = []
+    for n, line in enumerate(lines):
+        match = re.match(r"^(\s*)([A-Za-z_][\w]*):(.*)$", line.rstrip("\n"))
+        if not match:
+            continue
+        indent, name, rest = len(match.group(1)), match.group(2), match.group(3)
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        path_names = [s for _, s in stack if s not in ("clutch_damper", "ros__parameters")] + [name]
+        if path_names == parts:
+            comment = ""
+            if "#" in rest:
+                body, comment = rest.split("#", 1)
+                pad = len(body) - len(body.rstrip())
+                comment = " " * max(pad, 1) + "#" + comment
+            lines[n] = f"{match.group(1)}{name}: {value:.6g}{comment}\n"
+            path.write_text("".join(lines), encoding="utf-8")
+            return
+        stack.append((indent, name))
+    raise ParameterError(f"{path}: key '{key}' not found to write")
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    params = _parameters(args)
+    print(f"calibrating {args.key} in [{args.low}, {args.high}] for a {args.target_nm} N*m peak "
+          f"({params['damper.model']} model, J = {params['arc_spring.elements']}, dt = {params['integrator.time_step_s']} s)")
+    value, peak, trail = calibrate(params, args.key, args.target_nm, args.low, args.high, args.duration)
+    print(f"{args.key} = {value:.6g} gives a peak of {peak:.3f} N*m ({len(trail)} runs)")
+    if args.write:
+        write_yaml_value(args.write, args.key, float(f"{value:.6g}"))
+        print(f"wrote {args.key} = {value:.6g} into {args.write}")
+    return 0
+
+
+# --- entry point ----------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="clutch-damper", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"clutch_damper_ros {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="run a scenario offline; summary.json and figures")
+    _add_common(sim, "out/simulate")
+    sim.add_argument("--scenario", default="paper_step", help="paper_step (MODEL.md s5, experiment 1)")
+    sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
+    sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default scenario.duration_s)")
+    sim.add_argument("--record-interval", type=float, default=None, help="output interval in s (default: every step)")
+    sim.set_defaults(func=cmd_simulate)
+
+    hyst = sub.add_parser("hysteresis", help="test-bench loops for both models (Figs. 9-10)")
+    _add_common(hyst, "out/hysteresis")
+    hyst.add_argument("--model", choices=("discrete", "conventional"), default=None, help="default: both")
+    hyst.add_argument("--engine-speed-rpm", type=float, nargs="+", default=[1000.0, 2000.0, 4000.0])
+    hyst.add_argument("--amplitude-rad", type=float, default=None)
+    hyst.add_argument("--frequency-hz", type=float, default=None)
+    hyst.add_argument("--mean-windup-rad", type=float, default=None)
+    hyst.add_argument("--cycles", type=int, default=None)
+    hyst.set_defaults(func=cmd_hysteresis)
+
+    bench = sub.add_parser("bench", help="real-time factor and accuracy against solve_ivp")
+    _add_common(bench, None)
+    bench.add_argument("--elements-list", type=int, nargs="+", default=[10, 20, 40])
+    bench.add_argument("--speeds-rpm", type=float, nargs="+", default=[2354.0, 6000.0],
+                       help="initial engine speeds; 2354 rpm is the paper's 40 km/h in 3rd")
+    bench.add_argument("--duration", type=float, default=0.2)
+    bench.add_argument("--repeats", type=int, default=3)
+    bench.add_argument("--reference-rtol", type=float, default=1e-8)
+    bench.add_argument("--baseline-rtol", type=float, default=1e-6)
+    bench.add_argument("--no-baseline", action="store_true")
+    bench.add_argument("--json", type=Path, default=None)
+    bench.set_defaults(func=cmd_bench)
+
+    cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
+    _add_common(cal, None)
+    cal.add_argument("--key", default=CALIBRATION_KEY)
+    cal.add_argument("--target-nm", type=float, default=CALIBRATION_TARGET_NM)
+    cal.add_argument("--low", type=float, default=20.0)
+    cal.add_argument("--high", type=float, default=400.0)
+    cal.add_argument("--duration", type=float, default=0.4)
+    cal.add_argument("--write", type=Path, default=None, help="write the value into this parameter file")
+    cal.set_defaults(func=cmd_calibrate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ParameterError as exc:
+        print(f"clutch-damper: error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, DivergenceError) as exc:
+        print(f"clutch-damper: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

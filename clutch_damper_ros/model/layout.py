@@ -1,0 +1,98 @@
+"""Index layout of the compiled kernel's arrays: parameter vector, state, inputs, ledger.
+
+State vectors q (angles, displacements) and v (their rates) have J + 6 entries:
+0 pump theta_p, 1..J element x_i (relative, turbine frame, MODEL.md s1), J+1 turbine theta_t,
+J+2 gearbox theta_g, J+3 left wheel theta_l, J+4 right wheel theta_r, J+5 vehicle theta_c.
+The friction states z_i are a separate vector of length J.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import Parameters
+
+# parameter vector ------------------------------------------------------------------------------
+(
+    P_SPRINGS, P_RADIUS, P_ELEMENT_MASS, P_SEGMENT_STIFFNESS, P_BETA,
+    P_MU_S, P_MU_K, P_STRIBECK_VELOCITY, P_BRISTLE_STIFFNESS, P_BRISTLE_DAMPING,
+    P_DISCRETE, P_CONV_STIFFNESS, P_CONV_DAMPING,
+    P_INNER_ON, P_INNER_ANGLE, P_INNER_STIFFNESS, P_INNER_DAMPING,
+    P_STOP_ON, P_STOP_ANGLE, P_STOP_STIFFNESS,
+    P_I_PUMP, P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE,
+    P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT, P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE,
+    P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
+    P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
+    N_PARAMS,
+) = range(39)
+
+# inputs held over a call -----------------------------------------------------------------------
+IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, N_INPUTS = range(5)
+
+# prescribed test-bench motion (MODEL.md s1: turbine driven, alpha_t prescribed) ---------------
+# theta_t = w0 t, theta_p = theta_t + mean - amp cos(wf t)
+B_ON, B_SPEED, B_MEAN, B_AMPLITUDE, B_ANGULAR_FREQ, N_BENCH = range(6)
+
+# energy ledger, J and J/s --------------------------------------------------------------------
+(
+    L_INPUT_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, L_FRICTION_WORK, L_REDIRECTION_WORK,
+    L_KINETIC, L_POTENTIAL, L_BRISTLE,
+    L_FRICTION_HEAT,
+    N_LEDGER,
+) = range(10)
+LEDGER_NAMES = (
+    "input_work_j", "road_work_j", "viscous_dissipation_j", "friction_work_j", "redirection_work_j",
+    "kinetic_energy_j", "spring_energy_j", "bristle_energy_j", "friction_heat_j",
+)
+
+# step statistics -------------------------------------------------------------------------------
+S_STEPS, S_SOLVES, S_UNCONVERGED, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME, N_STATS = range(7)
+
+
+def pack_parameters(params: Parameters) -> np.ndarray:
+    """The kernel's parameter vector from a validated set (SI units)."""
+    v = params.values
+    p = np.zeros(N_PARAMS)
+    p[P_SPRINGS] = v["arc_spring.count"]
+    p[P_RADIUS] = v["arc_spring.radius_m"]
+    p[P_ELEMENT_MASS] = params.element_mass_kg
+    p[P_SEGMENT_STIFFNESS] = params.segment_stiffness_n_per_m
+    p[P_SEGMENT_DAMPING] = params.segment_damping_ns_per_m
+    p[P_BETA] = params.element_arc_angle_rad
+    p[P_MU_S] = v["friction.static_coefficient"]
+    p[P_MU_K] = v["friction.kinetic_coefficient"]
+    p[P_STRIBECK_VELOCITY] = v["friction.stribeck_velocity_m_per_s"]
+    p[P_BRISTLE_STIFFNESS] = v["friction.stiffness_per_m"]
+    p[P_BRISTLE_DAMPING] = v["friction.damping_s_per_m"]
+    p[P_DISCRETE] = 1.0 if v["damper.model"] == "discrete" else 0.0
+    p[P_CONV_STIFFNESS] = v["conventional.stiffness_nm_per_rad"]
+    p[P_CONV_DAMPING] = v["conventional.damping_nms_per_rad"]
+    p[P_INNER_ON] = 1.0 if v["inner_damper.enabled"] else 0.0
+    p[P_INNER_ANGLE] = v["inner_damper.engage_angle_rad"]
+    p[P_INNER_STIFFNESS] = v["inner_damper.stiffness_nm_per_rad"]
+    p[P_INNER_DAMPING] = v["inner_damper.damping_nms_per_rad"]
+    p[P_STOP_ON] = 1.0 if v["end_stop.enabled"] else 0.0
+    p[P_STOP_ANGLE] = v["end_stop.angle_rad"]
+    p[P_STOP_STIFFNESS] = v["end_stop.stiffness_nm_per_rad"]
+    p[P_I_PUMP] = v["inertia.pump_kg_m2"]
+    p[P_I_TURBINE] = v["inertia.turbine_kg_m2"]
+    p[P_I_GEARBOX] = v["inertia.gearbox_kg_m2"]
+    p[P_I_WHEEL] = v["inertia.wheel_kg_m2"]
+    p[P_I_VEHICLE] = params.vehicle_inertia_kg_m2
+    p[P_K_TURBINE_SHAFT] = v["shaft.turbine_stiffness_nm_per_rad"]
+    p[P_C_TURBINE_SHAFT] = v["shaft.turbine_damping_nms_per_rad"]
+    p[P_K_DRIVE_SHAFT] = v["shaft.drive_stiffness_nm_per_rad"]
+    p[P_C_DRIVE_SHAFT] = v["shaft.drive_damping_nms_per_rad"]
+    p[P_K_TYRE] = v["tyre.stiffness_nm_per_rad"]
+    p[P_C_TYRE] = v["tyre.damping_nms_per_rad"]
+    mass, r = v["vehicle.mass_kg"], v["vehicle.tyre_radius_m"]
+    weight = mass * v["road.gravity_m_per_s2"]
+    p[P_ROLLING_TORQUE] = v["road.rolling_resistance_coefficient"] * weight * math.cos(v["road.grade_rad"]) * r
+    p[P_DRAG_TORQUE_COEF] = 0.5 * v["road.air_density_kg_per_m3"] * v["road.drag_area_m2"] * r**3
+    p[P_GRADE_TORQUE] = weight * math.sin(v["road.grade_rad"]) * r
+    p[P_TYRE_RADIUS] = r
+    p[P_FRICTION_PASSES] = v["integrator.friction_passes"]
+    p[P_FRICTION_TOL] = v["integrator.friction_tolerance"]
+    return p

@@ -1,0 +1,323 @@
+"""The parameter set: loaded once from ROS parameter YAML, validated, then read-only.
+
+Every key carries its SI unit in its name (``radius_m``, ``rate_n_per_m``). The file's form is
+the one ``--ros-args --params-file`` reads::
+
+    clutch_damper:
+      ros__parameters:
+        arc_spring:
+          radius_m: 0.09
+
+Keys are addressed by their dotted path (``arc_spring.radius_m``). Sections that belong to the
+ROS adapters (``node``, ``record``, ``rerun``) are passed through untouched for them to check.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import yaml
+
+NODE_NAME = "clutch_damper"
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+ADAPTER_SECTIONS = ("node", "record", "rerun")
+DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "default.yaml"
+
+
+class ParameterError(ValueError):
+    """A parameter file or override that cannot be used; the message names key and file."""
+
+
+def _positive(v: float) -> bool:
+    return v > 0.0
+
+
+def _non_negative(v: float) -> bool:
+    return v >= 0.0
+
+
+def _any(v: float) -> bool:
+    return True
+
+
+@dataclass(frozen=True)
+class _Spec:
+    kind: str  # "float", "int", "bool", "str", "floats"
+    check: Callable[[Any], bool] = _any
+    requirement: str = ""
+    choices: tuple[str, ...] = ()
+
+
+_POS = ("float", _positive, "must be > 0")
+_NONNEG = ("float", _non_negative, "must be >= 0")
+
+SCHEMA: dict[str, _Spec] = {
+    "damper.model": _Spec("str", choices=("discrete", "conventional")),
+    "arc_spring.count": _Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "arc_spring.elements": _Spec("int", lambda v: v >= 1, "J must be >= 1"),
+    "arc_spring.radius_m": _Spec(*_POS),
+    "arc_spring.arc_angle_rad": _Spec("float", lambda v: 0.0 < v < 2.0 * math.pi, "must be in (0, 2 pi)"),
+    "arc_spring.mass_kg": _Spec(*_POS),
+    "arc_spring.rate_n_per_m": _Spec(*_POS),
+    "arc_spring.damping_ns_per_m": _Spec(*_NONNEG),
+    "friction.static_coefficient": _Spec(*_NONNEG),
+    "friction.kinetic_coefficient": _Spec(*_NONNEG),
+    "friction.stribeck_velocity_m_per_s": _Spec(*_POS),
+    "friction.stiffness_per_m": _Spec(*_POS),
+    "friction.damping_s_per_m": _Spec(*_NONNEG),
+    "conventional.stiffness_nm_per_rad": _Spec(*_POS),
+    "conventional.damping_nms_per_rad": _Spec(*_NONNEG),
+    "inner_damper.enabled": _Spec("bool"),
+    "inner_damper.engage_angle_rad": _Spec(*_POS),
+    "inner_damper.stiffness_nm_per_rad": _Spec(*_NONNEG),
+    "inner_damper.damping_nms_per_rad": _Spec(*_NONNEG),
+    "end_stop.enabled": _Spec("bool"),
+    "end_stop.angle_rad": _Spec(*_POS),
+    "end_stop.stiffness_nm_per_rad": _Spec(*_NONNEG),
+    "inertia.pump_kg_m2": _Spec(*_POS),
+    "inertia.turbine_kg_m2": _Spec(*_POS),
+    "inertia.gearbox_kg_m2": _Spec(*_POS),
+    "inertia.wheel_kg_m2": _Spec(*_POS),
+    "vehicle.mass_kg": _Spec(*_POS),
+    "vehicle.tyre_radius_m": _Spec(*_POS),
+    "shaft.turbine_stiffness_nm_per_rad": _Spec(*_POS),
+    "shaft.turbine_damping_nms_per_rad": _Spec(*_NONNEG),
+    "shaft.drive_stiffness_nm_per_rad": _Spec(*_POS),
+    "shaft.drive_damping_nms_per_rad": _Spec(*_NONNEG),
+    "tyre.stiffness_nm_per_rad": _Spec(*_POS),
+    "tyre.damping_nms_per_rad": _Spec(*_NONNEG),
+    "gears.ratios": _Spec("floats", lambda v: len(v) >= 1 and all(r > 0 for r in v), "must be a non-empty list of ratios > 0"),
+    "gears.reverse_ratio": _Spec("float", lambda v: v <= 0.0, "must be < 0 (or 0: no reverse gear)"),
+    "gears.final_drive_ratio": _Spec(*_POS),
+    "road.rolling_resistance_coefficient": _Spec(*_NONNEG),
+    "road.drag_area_m2": _Spec(*_NONNEG),
+    "road.air_density_kg_per_m3": _Spec(*_NONNEG),
+    "road.grade_rad": _Spec("float", lambda v: abs(v) < math.pi / 2, "must be in (-pi/2, pi/2)"),
+    "road.gravity_m_per_s2": _Spec(*_NONNEG),
+    "integrator.time_step_s": _Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
+    "integrator.friction_passes": _Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "integrator.friction_tolerance": _Spec(*_POS),
+    "scenario.initial_vehicle_speed_m_per_s": _Spec("float"),
+    "scenario.gear": _Spec("int"),
+    "scenario.step_time_s": _Spec(*_NONNEG),
+    "scenario.engine_torque_before_nm": _Spec("float"),
+    "scenario.engine_torque_after_nm": _Spec("float"),
+    "scenario.duration_s": _Spec(*_POS),
+    "bench.engine_speed_rad_per_s": _Spec(*_NONNEG),
+    "bench.amplitude_rad": _Spec(*_POS),
+    "bench.mean_windup_rad": _Spec("float"),
+    "bench.frequency_hz": _Spec(*_POS),
+    "bench.cycles": _Spec("int", lambda v: v >= 1, "must be >= 1"),
+}
+
+
+def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(_flatten(value, path + "."))
+        else:
+            flat[path] = value
+    return flat
+
+
+def _coerce(key: str, spec: _Spec, value: Any, source: str) -> Any:
+    where = f"{source}: '{key}'"
+    if spec.kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} must be true or false, got {value!r}")
+        return value
+    if spec.kind == "str":
+        if not isinstance(value, str) or (spec.choices and value not in spec.choices):
+            raise ParameterError(f"{where} must be one of {', '.join(spec.choices)}, got {value!r}")
+        return value
+    if spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} must be an integer, got {value!r}")
+        out: Any = value
+    elif spec.kind == "float":
+        if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
+            value = float(value)  # YAML 1.1 reads 1e-4 (no dot) as a string; ROS reads a number
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            unit = key.rsplit(".", 1)[-1]
+            raise ParameterError(
+                f"{where} must be a plain number in the unit its name gives ({unit}), got {value!r}"
+            )
+        out = float(value)
+        if not math.isfinite(out):
+            raise ParameterError(f"{where} must be finite, got {value!r}")
+    else:  # floats
+        if not isinstance(value, (list, tuple)) or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value
+        ):
+            raise ParameterError(f"{where} must be a list of numbers, got {value!r}")
+        out = tuple(float(v) for v in value)
+    if not spec.check(out):
+        raise ParameterError(f"{where} {spec.requirement}, got {value!r}")
+    return out
+
+
+def _parse_override(text: str) -> tuple[str, Any]:
+    if "=" not in text:
+        raise ParameterError(f"--set {text!r}: expected key=value")
+    key, raw = text.split("=", 1)
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"--set {text!r}: value is not valid YAML: {exc}") from None
+    return key.strip(), value
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """A validated parameter set. ``values`` maps dotted keys to SI values."""
+
+    values: Mapping[str, Any]
+    source: str = "<defaults>"
+    adapter_values: Mapping[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    # --- derived quantities, with the paper's symbols -----------------------------------------
+    @property
+    def elements(self) -> int:
+        """J, coil elements per spring (0 for the conventional model)."""
+        return 0 if self.values["damper.model"] == "conventional" else int(self.values["arc_spring.elements"])
+
+    @property
+    def element_mass_kg(self) -> float:
+        """m = m_spring / J (MODEL.md s1)."""
+        return self.values["arc_spring.mass_kg"] / self.values["arc_spring.elements"]
+
+    @property
+    def segment_stiffness_n_per_m(self) -> float:
+        """k = (J + 1) k_spring: J + 1 segments in series make the spring's rate (MODEL.md s1)."""
+        return (self.values["arc_spring.elements"] + 1) * self.values["arc_spring.rate_n_per_m"]
+
+    @property
+    def segment_damping_ns_per_m(self) -> float:
+        """c = (J + 1) c_spring: the coil's material damping, scaled like k (README, Model)."""
+        return (self.values["arc_spring.elements"] + 1) * self.values["arc_spring.damping_ns_per_m"]
+
+    @property
+    def element_arc_angle_rad(self) -> float:
+        """beta = spring arc angle / J (MODEL.md s1)."""
+        return self.values["arc_spring.arc_angle_rad"] / self.values["arc_spring.elements"]
+
+    @property
+    def torsional_rate_nm_per_rad(self) -> float:
+        """k_td = n_s R^2 k_spring, the small-angle torsional rate without friction."""
+        r = self.values["arc_spring.radius_m"]
+        return self.values["arc_spring.count"] * r * r * self.values["arc_spring.rate_n_per_m"]
+
+    @property
+    def vehicle_inertia_kg_m2(self) -> float:
+        """I_c = M r_tyre^2, vehicle mass as an inertia at the wheels (MODEL.md s4)."""
+        return self.values["vehicle.mass_kg"] * self.values["vehicle.tyre_radius_m"] ** 2
+
+    def overall_ratio(self, gear: int) -> float:
+        """G of ``gear``: gearbox ratio times final drive; 0 for neutral. ValueError if unknown."""
+        ratios = self.values["gears.ratios"]
+        if gear == 0:
+            return 0.0
+        if gear == -1 and self.values["gears.reverse_ratio"] < 0.0:
+            return self.values["gears.reverse_ratio"] * self.values["gears.final_drive_ratio"]
+        if 1 <= gear <= len(ratios):
+            return ratios[gear - 1] * self.values["gears.final_drive_ratio"]
+        raise ValueError(
+            f"unknown gear {gear}: the gear table has 0 (neutral), 1..{len(ratios)}"
+            + (", -1 (reverse)" if self.values["gears.reverse_ratio"] < 0.0 else "")
+        )
+
+    # --- construction --------------------------------------------------------------------------
+    def with_overrides(self, overrides: Mapping[str, Any] | list[str]) -> "Parameters":
+        """A new set with ``key=value`` strings or a mapping applied, validated the same way."""
+        if isinstance(overrides, Mapping):
+            items = list(overrides.items())
+            origin = "override"
+        else:
+            items = [_parse_override(text) for text in overrides]
+            origin = "--set"
+        merged = dict(self.values)
+        for key, value in items:
+            if key not in SCHEMA:
+                raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key)}")
+            merged[key] = _coerce(key, SCHEMA[key], value, origin)
+        _check_consistency(merged, origin)
+        return Parameters(merged, self.source, self.adapter_values)
+
+    def as_ros_yaml(self) -> str:
+        """The set back in ROS parameter YAML form (for recording a run's parameters)."""
+        tree: dict[str, Any] = {}
+        for key, value in {**self.values, **self.adapter_values}.items():
+            node = tree
+            *parents, leaf = key.split(".")
+            for part in parents:
+                node = node.setdefault(part, {})
+            node[leaf] = list(value) if isinstance(value, tuple) else value
+        return yaml.safe_dump({NODE_NAME: {"ros__parameters": tree}}, sort_keys=False)
+
+
+def _suggest(key: str) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(key, SCHEMA.keys(), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _check_consistency(values: Mapping[str, Any], source: str) -> None:
+    if values["friction.kinetic_coefficient"] > values["friction.static_coefficient"]:
+        raise ParameterError(
+            f"{source}: 'friction.kinetic_coefficient' ({values['friction.kinetic_coefficient']}) "
+            f"must not exceed 'friction.static_coefficient' ({values['friction.static_coefficient']})"
+        )
+    if values["end_stop.enabled"] and values["inner_damper.enabled"]:
+        if values["end_stop.angle_rad"] <= values["inner_damper.engage_angle_rad"]:
+            raise ParameterError(f"{source}: 'end_stop.angle_rad' must exceed 'inner_damper.engage_angle_rad'")
+
+
+def parse_parameters(document: Any, source: str) -> Parameters:
+    """Validate a parsed YAML document; raise ParameterError naming the key and ``source``."""
+    if not isinstance(document, Mapping):
+        raise ParameterError(f"{source}: expected a mapping '{NODE_NAME}: ros__parameters: ...'")
+    node_section = document.get(NODE_NAME, document.get("/" + NODE_NAME))
+    if node_section is None and len(document) == 1:
+        node_section = next(iter(document.values()))  # a namespaced or renamed node
+    if not isinstance(node_section, Mapping) or not isinstance(node_section.get("ros__parameters"), Mapping):
+        raise ParameterError(f"{source}: expected '{NODE_NAME}: ros__parameters:' at the top")
+    flat = _flatten(node_section["ros__parameters"])
+    values: dict[str, Any] = {}
+    adapter: dict[str, Any] = {}
+    for key, value in flat.items():
+        if key.split(".", 1)[0] in ADAPTER_SECTIONS:
+            adapter[key] = value
+        elif key not in SCHEMA:
+            raise ParameterError(f"{source}: unknown key '{key}'{_suggest(key)}")
+        else:
+            values[key] = _coerce(key, SCHEMA[key], value, source)
+    missing = [key for key in SCHEMA if key not in values]
+    if missing:
+        raise ParameterError(f"{source}: missing key '{missing[0]}'" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    _check_consistency(values, source)
+    return Parameters(values, source, adapter)
+
+
+def load_parameters(path: str | Path | None = None, overrides: list[str] | None = None) -> Parameters:
+    """Load and validate a parameter file (default: the package's ``config/default.yaml``)."""
+    path = Path(path) if path is not None else DEFAULT_CONFIG
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read parameter file: {exc.strerror}") from None
+    try:
+        document = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    params = parse_parameters(document, str(path))
+    return params.with_overrides(overrides) if overrides else params

@@ -1,0 +1,109 @@
+"""The 6-DOF powertrain around the damper (paper s4.1, Eqs. 6-7; MODEL.md s4, signs fixed).
+
+    I_p th_p'' = T_e - T_pump             I_l th_l'' = T_lds - T_tl
+    I_t th_t'' = T_turbine - T_ts         I_r th_r'' = T_rds - T_tr
+    I_g th_g'' = T_ts - (T_lds+T_rds)/G   I_c th_c'' = T_tl + T_tr - T_r
+
+    T_ts  = k_ts (th_t - th_g) + c_ts (w_t - w_g)
+    T_lds = k_ds (th_g / G + phi - th_l) + c_ds (w_g / G - w_l)
+    T_tl  = k_tyre (th_l - th_c) + c_tyre (w_l - w_c)
+
+phi is the differential's angle offset fixed at the last engagement, so that a change of G
+never steps the drive-shaft wind-up.  In neutral (G = 0) the differential is free and the drive
+shafts carry no torque.  Also here: the damper's pump-turbine stages that act on the wind-up
+angle directly (conventional damper, inner damper, end stop) and the road load.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
+
+from .layout import (
+    P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,
+    P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_INNER_ANGLE, P_INNER_DAMPING, P_INNER_ON,
+    P_INNER_STIFFNESS, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_ROLLING_TORQUE,
+    P_STOP_ANGLE, P_STOP_ON, P_STOP_STIFFNESS, P_TYRE_RADIUS,
+)
+
+# rolling resistance fades in below this speed so that it never drives the car backwards
+ROLLING_SMOOTHING_SPEED_M_PER_S = 0.1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def wind_up_coupling(windup, windup_rate, p):
+    """Torque of the stages acting on the wind-up angle th_p - th_t directly, in N*m.
+
+    Returns (torque, tangent stiffness, tangent damping, potential energy): the conventional
+    damper k_td, c_td (MODEL.md s4) when the discrete model is off, plus the inner damper
+    beyond its engage angle and the end stop beyond its angle (paper s2.2).  The torque acts
+    against the pump and drives the turbine.
+    """
+    torque = 0.0
+    stiffness = 0.0
+    damping = 0.0
+    energy = 0.0
+    if p[P_DISCRETE] == 0.0:
+        k = p[P_CONV_STIFFNESS]
+        torque += k * windup + p[P_CONV_DAMPING] * windup_rate
+        stiffness += k
+        damping += p[P_CONV_DAMPING]
+        energy += 0.5 * k * windup * windup
+    magnitude = abs(windup)
+    sign = 1.0 if windup >= 0.0 else -1.0
+    if p[P_INNER_ON] != 0.0 and magnitude > p[P_INNER_ANGLE]:
+        over = magnitude - p[P_INNER_ANGLE]
+        k = p[P_INNER_STIFFNESS]
+        torque += sign * k * over + p[P_INNER_DAMPING] * windup_rate
+        stiffness += k
+        damping += p[P_INNER_DAMPING]
+        energy += 0.5 * k * over * over
+    if p[P_STOP_ON] != 0.0 and magnitude > p[P_STOP_ANGLE]:
+        over = magnitude - p[P_STOP_ANGLE]
+        k = p[P_STOP_STIFFNESS]
+        torque += sign * k * over
+        stiffness += k
+        energy += 0.5 * k * over * over
+    return torque, stiffness, damping, energy
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def road_resistance_torque(vehicle_speed_rad_s, extra_torque, p):
+    """T_r at the wheels, in N*m: rolling, aerodynamic and grade, plus a commanded extra."""
+    rolling = 0.0
+    if p[P_ROLLING_TORQUE] != 0.0:
+        rolling = p[P_ROLLING_TORQUE] * math.tanh(vehicle_speed_rad_s * p[P_TYRE_RADIUS] / ROLLING_SMOOTHING_SPEED_M_PER_S)
+    drag = p[P_DRAG_TORQUE_COEF] * vehicle_speed_rad_s * abs(vehicle_speed_rad_s)
+    return rolling + drag + p[P_GRADE_TORQUE] + extra_torque
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def shaft_torques(theta_t, theta_g, theta_l, theta_r, theta_c, w_t, w_g, w_l, w_r, w_c, ratio, diff_offset, p):
+    """(T_ts, T_lds, T_rds, T_tl, T_tr) of Eq. 7 as restated, in N*m, then the shafts' and
+    tyres' spring energy in J and viscous dissipation rate in W."""
+    d_ts = theta_t - theta_g
+    r_ts = w_t - w_g
+    t_ts = p[P_K_TURBINE_SHAFT] * d_ts + p[P_C_TURBINE_SHAFT] * r_ts
+    energy = 0.5 * p[P_K_TURBINE_SHAFT] * d_ts * d_ts
+    heat = p[P_C_TURBINE_SHAFT] * r_ts * r_ts
+    t_lds = 0.0
+    t_rds = 0.0
+    if ratio != 0.0:
+        diff_angle = theta_g / ratio + diff_offset
+        diff_speed = w_g / ratio
+        dl, dr = diff_angle - theta_l, diff_angle - theta_r
+        rl, rr = diff_speed - w_l, diff_speed - w_r
+        t_lds = p[P_K_DRIVE_SHAFT] * dl + p[P_C_DRIVE_SHAFT] * rl
+        t_rds = p[P_K_DRIVE_SHAFT] * dr + p[P_C_DRIVE_SHAFT] * rr
+        energy += 0.5 * p[P_K_DRIVE_SHAFT] * (dl * dl + dr * dr)
+        heat += p[P_C_DRIVE_SHAFT] * (rl * rl + rr * rr)
+    tl, tr = theta_l - theta_c, theta_r - theta_c
+    sl, sr = w_l - w_c, w_r - w_c
+    t_tl = p[P_K_TYRE] * tl + p[P_C_TYRE] * sl
+    t_tr = p[P_K_TYRE] * tr + p[P_C_TYRE] * sr
+    energy += 0.5 * p[P_K_TYRE] * (tl * tl + tr * tr)
+    heat += p[P_C_TYRE] * (sl * sl + sr * sr)
+    return t_ts, t_lds, t_rds, t_tl, t_tr, energy, heat

@@ -1,0 +1,220 @@
+"""An independent continuous right-hand side of the model, for scipy's stiff solvers.
+
+Written from MODEL.md directly, in the paper's own relative coordinates (x_i in the turbine
+frame, with the frame term -R alpha_t), sharing no code with the fixed-step kernel.  It serves
+two purposes: the tight-tolerance reference solution that the kernel's accuracy is measured
+against, and the ``solve_ivp`` (Radau) baseline of the benchmark.
+
+State Y = [theta (6), omega (6), x (J), x' (J), z (J)], inertias in the order
+pump, turbine, gearbox, left wheel, right wheel, vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.integrate import solve_ivp
+from scipy.sparse import lil_matrix
+
+from .layout import pack_parameters
+from .layout import (
+    P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
+    P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE, P_DRAG_TORQUE_COEF, P_ELEMENT_MASS,
+    P_GRADE_TORQUE, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL, P_INNER_ANGLE,
+    P_INNER_DAMPING, P_INNER_ON, P_INNER_STIFFNESS, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE,
+    P_MU_K, P_MU_S, P_RADIUS, P_ROLLING_TORQUE, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STOP_ANGLE,
+    P_STOP_ON, P_STOP_STIFFNESS, P_STRIBECK_VELOCITY, P_TYRE_RADIUS,
+)
+from .parameters import Parameters
+from .scenarios import Scenario
+
+
+@njit(cache=True, error_model="numpy")
+def _damper_forces(y, p, J):
+    """Segment forces F (J+1), friction f (J), zdot (J) and the pump/turbine torques."""
+    R = p[P_RADIUS]
+    k = p[P_SEGMENT_STIFFNESS]
+    m = p[P_ELEMENT_MASS]
+    ns = p[P_SPRINGS]
+    w_t = y[7]
+    x = y[12:12 + J]
+    xd = y[12 + J:12 + 2 * J]
+    z = y[12 + 2 * J:12 + 3 * J]
+    ext = np.empty(J + 2)
+    ext[0] = R * (y[0] - y[1])
+    ext[1:J + 1] = x
+    ext[J + 1] = 0.0
+    extv = np.empty(J + 2)
+    extv[0] = R * (y[6] - y[7])
+    extv[1:J + 1] = xd
+    extv[J + 1] = 0.0
+    F = k * (ext[:-1] - ext[1:]) + p[P_SEGMENT_DAMPING] * (extv[:-1] - extv[1:])
+    gamma = p[P_BETA] + (ext[2:] - ext[:-2]) / (2.0 * R)
+    N = m * (R * w_t + xd) ** 2 / R + np.sin(gamma / 2.0) * (F[:-1] + F[1:])
+    if p[P_MU_S] > 0.0:
+        g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
+        zdot = xd - np.abs(xd) * z / g
+        f = -np.abs(N) * (p[P_BRISTLE_STIFFNESS] * z + p[P_BRISTLE_DAMPING] * zdot)
+    else:
+        zdot = np.zeros(J)
+        f = np.zeros(J)
+    tangential = np.cos(gamma / 2.0) * (F[:-1] - F[1:]) + f
+    return F, f, zdot, tangential, ns * R * F[0], ns * R * (F[J] - np.sum(f))
+
+
+@njit(cache=True, error_model="numpy")
+def _stage_torque(windup, rate, p):
+    t = 0.0
+    if p[P_DISCRETE] == 0.0:
+        t += p[P_CONV_STIFFNESS] * windup + p[P_CONV_DAMPING] * rate
+    a = abs(windup)
+    sgn = 1.0 if windup >= 0.0 else -1.0
+    if p[P_INNER_ON] != 0.0 and a > p[P_INNER_ANGLE]:
+        t += sgn * p[P_INNER_STIFFNESS] * (a - p[P_INNER_ANGLE]) + p[P_INNER_DAMPING] * rate
+    if p[P_STOP_ON] != 0.0 and a > p[P_STOP_ANGLE]:
+        t += sgn * p[P_STOP_STIFFNESS] * (a - p[P_STOP_ANGLE])
+    return t
+
+
+@njit(cache=True, error_model="numpy")
+def rhs(t, y, p, J, engine_torque, ratio, extra_resistance):
+    """dY/dt of MODEL.md s1-4 (conventional model when J == 0)."""
+    th = y[0:6]
+    w = y[6:12]
+    out = np.zeros_like(y)
+    out[0:6] = w
+    t_stage = _stage_torque(th[0] - th[1], w[0] - w[1], p)
+    t_pump = t_stage
+    t_turb = t_stage
+    if J > 0:
+        F, f, zdot, tangential, tp, tt = _damper_forces(y, p, J)
+        t_pump += tp
+        t_turb += tt
+    t_ts = p[P_K_TURBINE_SHAFT] * (th[1] - th[2]) + p[P_C_TURBINE_SHAFT] * (w[1] - w[2])
+    t_lds = 0.0
+    t_rds = 0.0
+    if ratio != 0.0:
+        t_lds = p[P_K_DRIVE_SHAFT] * (th[2] / ratio - th[3]) + p[P_C_DRIVE_SHAFT] * (w[2] / ratio - w[3])
+        t_rds = p[P_K_DRIVE_SHAFT] * (th[2] / ratio - th[4]) + p[P_C_DRIVE_SHAFT] * (w[2] / ratio - w[4])
+    t_tl = p[P_K_TYRE] * (th[3] - th[5]) + p[P_C_TYRE] * (w[3] - w[5])
+    t_tr = p[P_K_TYRE] * (th[4] - th[5]) + p[P_C_TYRE] * (w[4] - w[5])
+    t_road = (p[P_ROLLING_TORQUE] * math.tanh(w[5] * p[P_TYRE_RADIUS] / 0.1)
+              + p[P_DRAG_TORQUE_COEF] * w[5] * abs(w[5]) + p[P_GRADE_TORQUE] + extra_resistance)
+    out[6] = (engine_torque - t_pump) / p[P_I_PUMP]
+    out[7] = (t_turb - t_ts) / p[P_I_TURBINE]
+    out[8] = (t_ts - ((t_lds + t_rds) / ratio if ratio != 0.0 else 0.0)) / p[P_I_GEARBOX]
+    out[9] = (t_lds - t_tl) / p[P_I_WHEEL]
+    out[10] = (t_rds - t_tr) / p[P_I_WHEEL]
+    out[11] = (t_tl + t_tr - t_road) / p[P_I_VEHICLE]
+    if J > 0:
+        out[12:12 + J] = y[12 + J:12 + 2 * J]
+        out[12 + J:12 + 2 * J] = tangential / p[P_ELEMENT_MASS] - p[P_RADIUS] * out[7]
+        out[12 + 2 * J:12 + 3 * J] = zdot
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def damper_torque_pump_side(y, p, J):
+    t = _stage_torque(y[0] - y[1], y[6] - y[7], p)
+    if J > 0:
+        t += p[P_SPRINGS] * p[P_RADIUS] * (p[P_SEGMENT_STIFFNESS] * (p[P_RADIUS] * (y[0] - y[1]) - y[12])
+                                           + p[P_SEGMENT_DAMPING] * (p[P_RADIUS] * (y[6] - y[7]) - y[12 + J]))
+    return t
+
+
+def jacobian_sparsity(J: int):
+    """Which states each derivative depends on (for finite-difference Jacobians)."""
+    n = 12 + 3 * J
+    s = lil_matrix((n, n), dtype=np.int8)
+    for i in range(6):
+        s[i, 6 + i] = 1
+    body = list(range(12))
+    for row in range(6, 12):
+        for col in body:
+            s[row, col] = 1
+    elems = list(range(12, n))
+    for row in (6, 7):  # pump and turbine see every element (friction, F_1, F_{J+1})
+        for col in elems:
+            s[row, col] = 1
+    for i in range(J):
+        xi, vi, zi = 12 + i, 12 + J + i, 12 + 2 * J + i
+        s[xi, vi] = 1
+        for row in (vi, zi):
+            for col in body:
+                s[row, col] = 1
+            for nb in (i - 2, i - 1, i, i + 1, i + 2):
+                if 0 <= nb < J:
+                    for col in (12 + nb, 12 + J + nb, 12 + 2 * J + nb):
+                        s[row, col] = 1
+        # the frame term -R alpha_t couples every element to every other
+        for col in elems:
+            s[vi, col] = 1
+    return s.tocsr()
+
+
+@dataclass
+class ReferenceResult:
+    time_s: np.ndarray
+    damper_torque_pump_side_nm: np.ndarray
+    states: np.ndarray
+    wall_time_s: float
+    rhs_evaluations: int
+
+    @property
+    def real_time_factor(self) -> float:
+        return (self.time_s[-1] - self.time_s[0]) / self.wall_time_s
+
+
+def solve_reference(
+    params: Parameters, scenario: Scenario, rtol: float = 1e-9, atol_scale: float = 1e-9,
+    output_interval_s: float = 1e-4, method: str = "Radau",
+) -> ReferenceResult:
+    """Integrate a torque-step scenario with ``solve_ivp``; segments split at input changes."""
+    if scenario.bench is not None:
+        raise ValueError("the reference solver covers powertrain scenarios, not the test bench")
+    p = pack_parameters(params)
+    J = params.elements
+    n = 12 + 3 * J
+    y = np.zeros(n)
+    ratio = params.overall_ratio(scenario.initial_gear)
+    w_c = scenario.initial_vehicle_speed_m_per_s / params["vehicle.tyre_radius_m"]
+    y[6:12] = [ratio * w_c] * 3 + [w_c] * 3
+    # absolute tolerances per state kind: angles, speeds, displacements, velocities, bristles
+    atol = np.empty(n)
+    atol[0:6] = atol_scale
+    atol[6:12] = atol_scale * 10
+    atol[12:12 + J] = atol_scale * 1e-2
+    atol[12 + J:12 + 2 * J] = atol_scale
+    atol[12 + 2 * J:] = atol_scale * 1e-5
+    sparsity = jacobian_sparsity(J) if J > 0 else None
+    times = [0.0] + [s.time_s for s in scenario.steps if 0.0 < s.time_s < scenario.duration_s] + [scenario.duration_s]
+    torques = [scenario.steps[0].engine_torque_nm if scenario.steps else 0.0]
+    for s in scenario.steps:
+        if 0.0 < s.time_s < scenario.duration_s:
+            torques.append(s.engine_torque_nm)
+    out_t, out_y = [], []
+    evaluations = 0
+    rhs(0.0, y, p, J, 0.0, ratio, 0.0)  # compile outside the timing
+    start = time.perf_counter()
+    for (t0, t1), te in zip(zip(times[:-1], times[1:]), torques):
+        t_eval = np.arange(np.ceil(t0 / output_interval_s - 1e-9), np.floor(t1 / output_interval_s + 1e-9) + 1) * output_interval_s
+        t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
+        kwargs = {"jac_sparsity": sparsity} if sparsity is not None and method in ("Radau", "BDF") else {}
+        sol = solve_ivp(rhs, (t0, t1), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        args=(p, J, te, ratio, 0.0), **kwargs)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp failed: {sol.message}")
+        evaluations += sol.nfev
+        y = sol.y[:, -1].copy()
+        keep = slice(1, None) if out_t else slice(None)
+        out_t.append(sol.t[keep])
+        out_y.append(sol.y[:, keep])
+    wall = time.perf_counter() - start
+    t_all = np.concatenate(out_t)
+    y_all = np.concatenate(out_y, axis=1)
+    torque = np.array([damper_torque_pump_side(y_all[:, i], p, J) for i in range(y_all.shape[1])])
+    return ReferenceResult(t_all, torque, y_all, wall, evaluations)

@@ -1,0 +1,87 @@
+"""The input scenarios: what drives the model over time (MODEL.md s5)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .parameters import Parameters
+
+
+@dataclass(frozen=True)
+class TorqueStep:
+    """From ``time_s`` on, the engine torque is ``engine_torque_nm`` and the gear ``gear``."""
+
+    time_s: float
+    engine_torque_nm: float
+    gear: int
+
+
+@dataclass(frozen=True)
+class Bench:
+    """Test bench: both damper sides driven (MODEL.md s1, s5 exp. 2).
+
+    theta_t = w t and theta_p = theta_t + mean - amplitude cos(2 pi f t): a sinusoidal wind-up
+    starting at rest, at a held mean speed w.
+    """
+
+    speed_rad_per_s: float
+    amplitude_rad: float
+    mean_windup_rad: float
+    frequency_hz: float
+    cycles: int
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration_s: float
+    initial_vehicle_speed_m_per_s: float = 0.0
+    initial_gear: int = 0
+    steps: tuple[TorqueStep, ...] = field(default_factory=tuple)
+    bench: Bench | None = None
+
+
+def paper_step(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """Experiment 1 (Figs. 6-8): rolling steadily in the scenario gear, then a torque step."""
+    v = params.values
+    gear = v["scenario.gear"]
+    params.overall_ratio(gear)  # unknown gear -> ValueError now, not mid-run
+    return Scenario(
+        name="paper_step",
+        duration_s=duration_s if duration_s is not None else v["scenario.duration_s"],
+        initial_vehicle_speed_m_per_s=v["scenario.initial_vehicle_speed_m_per_s"],
+        initial_gear=gear,
+        steps=(
+            TorqueStep(0.0, v["scenario.engine_torque_before_nm"], gear),
+            TorqueStep(v["scenario.step_time_s"], v["scenario.engine_torque_after_nm"], gear),
+        ),
+    )
+
+
+def bench_hysteresis(
+    params: Parameters,
+    engine_speed_rad_per_s: float | None = None,
+    amplitude_rad: float | None = None,
+    frequency_hz: float | None = None,
+    mean_windup_rad: float | None = None,
+    cycles: int | None = None,
+) -> Scenario:
+    """Experiment 2 (Figs. 9-10) on a test bench; unset arguments come from ``bench.*``."""
+    v = params.values
+    bench = Bench(
+        speed_rad_per_s=v["bench.engine_speed_rad_per_s"] if engine_speed_rad_per_s is None else engine_speed_rad_per_s,
+        amplitude_rad=v["bench.amplitude_rad"] if amplitude_rad is None else amplitude_rad,
+        mean_windup_rad=v["bench.mean_windup_rad"] if mean_windup_rad is None else mean_windup_rad,
+        frequency_hz=v["bench.frequency_hz"] if frequency_hz is None else frequency_hz,
+        cycles=v["bench.cycles"] if cycles is None else cycles,
+    )
+    return Scenario(name="bench_hysteresis", duration_s=bench.cycles / bench.frequency_hz, bench=bench)
+
+
+def rpm_to_rad_per_s(rpm: float) -> float:
+    return rpm * math.pi / 30.0
+
+
+def rad_per_s_to_rpm(w: float) -> float:
+    return w * 30.0 / math.pi

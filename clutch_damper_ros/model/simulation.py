@@ -1,0 +1,276 @@
+"""The simulation object: state, inputs and the compiled kernel behind a small Python API."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from . import kernel
+from .layout import (
+    B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED, IN_DIFF_OFFSET, IN_ENGINE_TORQUE,
+    IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_BRISTLE, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC,
+    L_POTENTIAL, L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LEDGER_NAMES, N_BENCH,
+    N_INPUTS, N_LEDGER, N_STATS, S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE,
+    S_STEPS, S_UNCONVERGED,
+    pack_parameters,
+)
+from .parameters import Parameters
+from .scenarios import Scenario
+
+INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
+
+
+class DivergenceError(RuntimeError):
+    """The integrator produced a non-finite state; the state was left at the last finite step."""
+
+
+@dataclass
+class Result:
+    """Outputs at every recorded instant (SI units; see README for each quantity's meaning)."""
+
+    params: Parameters
+    scenario: str
+    time_step_s: float
+    time_s: np.ndarray
+    angles_rad: np.ndarray  # (n, 6) in INERTIA_NAMES order
+    speeds_rad_per_s: np.ndarray  # (n, 6)
+    element_displacement_m: np.ndarray  # (n, J) x_i
+    element_velocity_m_per_s: np.ndarray  # (n, J) x_i'
+    element_bristle_m: np.ndarray  # (n, J) z_i
+    element_normal_force_n: np.ndarray  # (n, J) N_i, > 0 outer guide
+    element_friction_force_n: np.ndarray  # (n, J) f_i
+    damper_torque_pump_side_nm: np.ndarray
+    damper_torque_turbine_side_nm: np.ndarray
+    engine_torque_nm: np.ndarray
+    ledger: dict[str, np.ndarray]
+    stats: dict[str, float] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    @property
+    def elements(self) -> int:
+        return self.element_displacement_m.shape[1]
+
+    @property
+    def windup_rad(self) -> np.ndarray:
+        """theta_p - theta_t."""
+        return self.angles_rad[:, 0] - self.angles_rad[:, 1]
+
+    @property
+    def element_contact_side(self) -> np.ndarray:
+        """+1 on the outer (upper) guide, -1 on the inner (lower) one (MODEL.md s1)."""
+        return np.where(self.element_normal_force_n >= 0.0, 1, -1)
+
+    @property
+    def friction_dissipation_j(self) -> np.ndarray:
+        """Friction work less the bristle energy stored: heat, as the ledger books it."""
+        return self.ledger["friction_work_j"] - (self.ledger["bristle_energy_j"] - self.ledger["bristle_energy_j"][0])
+
+    def energy_residual_j(self) -> np.ndarray:
+        """Input work - road work - (change of kinetic + spring + bristle) - dissipation."""
+        lg = self.ledger
+        stored = (lg["kinetic_energy_j"] - lg["kinetic_energy_j"][0]) + (lg["spring_energy_j"] - lg["spring_energy_j"][0])
+        stored = stored + (lg["bristle_energy_j"] - lg["bristle_energy_j"][0])
+        dissipated = self.friction_dissipation_j + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
+        return lg["input_work_j"] - lg["road_work_j"] - stored - dissipated
+
+    @property
+    def real_time_factor(self) -> float:
+        simulated = self.time_s[-1] - self.time_s[0] if self.time_s.size else 0.0
+        return simulated / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+
+class Simulation:
+    """State + inputs + kernel.  Inputs are held between calls to :meth:`advance`."""
+
+    def __init__(self, params: Parameters):
+        self.params = params
+        self.time_step_s = float(params["integrator.time_step_s"])
+        self._p = pack_parameters(params)
+        self.elements = params.elements
+        n = self.elements + 6
+        self.q = np.zeros(n)
+        self.v = np.zeros(n)
+        self.z = np.zeros(self.elements)
+        self.time_s = 0.0
+        self.step_count = 0
+        self.ledger = kernel.new_ledger()
+        self.stats = np.zeros(N_STATS)
+        self.stats[S_PEAK_TORQUE] = -np.inf
+        self.inputs = np.zeros(N_INPUTS)
+        self.bench = np.zeros(N_BENCH)
+        self.gear = 0
+
+    # --- inputs --------------------------------------------------------------------------------
+    @property
+    def engine_torque_nm(self) -> float:
+        return float(self.inputs[IN_ENGINE_TORQUE])
+
+    @engine_torque_nm.setter
+    def engine_torque_nm(self, value: float) -> None:
+        self.inputs[IN_ENGINE_TORQUE] = value
+
+    @property
+    def extra_resistance_nm(self) -> float:
+        return float(self.inputs[IN_EXTRA_RESISTANCE])
+
+    @extra_resistance_nm.setter
+    def extra_resistance_nm(self, value: float) -> None:
+        self.inputs[IN_EXTRA_RESISTANCE] = value
+
+    def set_gear(self, gear: int) -> None:
+        """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous."""
+        ratio = self.params.overall_ratio(gear)
+        J = self.elements
+        theta_g, theta_l, theta_r = self.q[J + 2], self.q[J + 3], self.q[J + 4]
+        old_ratio = self.inputs[IN_OVERALL_RATIO]
+        if old_ratio != 0.0:
+            diff_angle = theta_g / old_ratio + self.inputs[IN_DIFF_OFFSET]
+        else:
+            diff_angle = 0.5 * (theta_l + theta_r)  # free differential: engage unwound
+        self.inputs[IN_OVERALL_RATIO] = ratio
+        self.inputs[IN_DIFF_OFFSET] = diff_angle - theta_g / ratio if ratio != 0.0 else 0.0
+        self.gear = gear
+
+    def set_rolling(self, vehicle_speed_m_per_s: float, gear: int) -> None:
+        """Steady rolling: every inertia at its matching speed, springs unwound, z = 0."""
+        ratio = self.params.overall_ratio(gear)
+        J = self.elements
+        w_c = vehicle_speed_m_per_s / self.params["vehicle.tyre_radius_m"]
+        self.q[:] = 0.0
+        self.v[:] = 0.0
+        self.z[:] = 0.0
+        self.v[J + 3] = self.v[J + 4] = self.v[J + 5] = w_c
+        w_engine = ratio * w_c
+        self.v[0] = self.v[J + 1] = self.v[J + 2] = w_engine
+        self.inputs[IN_OVERALL_RATIO] = 0.0
+        self.set_gear(gear)
+        self.ledger[:] = 0.0
+
+    def set_bench(self, speed_rad_per_s: float, amplitude_rad: float, mean_windup_rad: float, frequency_hz: float) -> None:
+        """Both damper sides prescribed (see scenarios.Bench); the driveline is not used."""
+        self.bench[:] = (1.0, speed_rad_per_s, mean_windup_rad, amplitude_rad, 2.0 * math.pi * frequency_hz)
+        J = self.elements
+        self.q[:] = 0.0
+        self.v[:] = 0.0
+        self.z[:] = 0.0
+        self.q[0] = mean_windup_rad - amplitude_rad
+        # coils at their frictionless static equilibrium for that wind-up: equal segment forces
+        x0 = self.params["arc_spring.radius_m"] * self.q[0]
+        self.q[1:J + 1] = x0 * (J - np.arange(J)) / (J + 1)
+        self.v[0] = self.v[J + 1] = speed_rad_per_s
+        self.ledger[:] = 0.0
+
+    # --- stepping ------------------------------------------------------------------------------
+    def advance(self, n_steps: int, buffers: "_Buffers | None" = None, record_every: int = 1, record_last: bool = False) -> int:
+        """Integrate ``n_steps`` steps with the inputs held; returns the rows recorded."""
+        buf = buffers if buffers is not None else _Buffers.empty(self.elements)
+        rows, status = kernel.advance(
+            self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self._p,
+            self.inputs, self.bench, record_every, record_last,
+            buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
+            self.ledger, self.stats,
+        )
+        buf.rows += rows
+        if status != kernel.STATUS_OK:
+            raise DivergenceError(f"integrator diverged near t = {self.time_s:.6f} s")
+        self.step_count += n_steps
+        self.time_s = self.step_count * self.time_step_s
+        return rows
+
+    def statistics(self) -> dict[str, float]:
+        steps = max(self.stats[S_STEPS], 1.0)
+        return {
+            "steps": float(self.stats[S_STEPS]),
+            "mean_solves_per_step": float(self.stats[S_SOLVES] / steps),
+            "max_solves_per_step": float(self.stats[S_MAX_ITERATIONS]),
+            "unconverged_steps": float(self.stats[S_UNCONVERGED]),
+            "peak_damper_torque_nm": float(self.stats[S_PEAK_TORQUE]),
+            "peak_time_s": float(self.stats[S_PEAK_TIME]),
+        }
+
+
+@dataclass
+class _Buffers:
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    z: np.ndarray
+    normal: np.ndarray
+    friction: np.ndarray
+    torque: np.ndarray
+    ledger: np.ndarray
+    rows: int = 0
+
+    @classmethod
+    def allocate(cls, rows: int, elements: int) -> "_Buffers":
+        n = elements + 6
+        return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, elements)),
+                   np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
+                   np.zeros((rows, N_LEDGER)))
+
+    @classmethod
+    def empty(cls, elements: int) -> "_Buffers":
+        return cls.allocate(0, elements)
+
+    def to_result(self, sim: Simulation, scenario: str, wall: float) -> Result:
+        r = self.rows
+        J = sim.elements
+        body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
+        return Result(
+            params=sim.params, scenario=scenario, time_step_s=sim.time_step_s,
+            time_s=self.t[:r].copy(),
+            angles_rad=self.q[:r][:, body].copy(), speeds_rad_per_s=self.v[:r][:, body].copy(),
+            element_displacement_m=self.q[:r, 1:J + 1].copy(), element_velocity_m_per_s=self.v[:r, 1:J + 1].copy(),
+            element_bristle_m=self.z[:r].copy(), element_normal_force_n=self.normal[:r].copy(),
+            element_friction_force_n=self.friction[:r].copy(),
+            damper_torque_pump_side_nm=self.torque[:r, 0].copy(),
+            damper_torque_turbine_side_nm=self.torque[:r, 1].copy(),
+            engine_torque_nm=self.torque[:r, 2].copy(),
+            ledger={name: self.ledger[:r, i].copy() for i, name in enumerate(LEDGER_NAMES)},
+            stats=sim.statistics(), wall_time_s=wall,
+        )
+
+
+def run_scenario(
+    params: Parameters,
+    scenario: Scenario,
+    record_interval_s: float | None = None,
+    progress: Callable[[float, float], None] | None = None,
+) -> Result:
+    """Run ``scenario`` from its initial state; record every ``record_interval_s`` (default: every step)."""
+    sim = Simulation(params)
+    h = sim.time_step_s
+    total_steps = int(round(scenario.duration_s / h))
+    every = max(1, int(round((record_interval_s or h) / h)))
+    buf = _Buffers.allocate(total_steps // every + 2, sim.elements)
+    if scenario.bench is not None:
+        b = scenario.bench
+        sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
+        changes = [(0, None)]
+    else:
+        sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
+        changes = [(int(round(s.time_s / h)), s) for s in scenario.steps] or [(0, None)]
+    changes.append((total_steps, None))
+    # split into chunks at input changes and at least every 0.05 s for progress reports
+    chunk = max(1, int(round(0.05 / h)))
+    start = time.perf_counter()
+    for (begin, step), (end, _) in zip(changes[:-1], changes[1:]):
+        if step is not None:
+            sim.engine_torque_nm = step.engine_torque_nm
+            if step.gear != sim.gear:
+                sim.set_gear(step.gear)
+        at = max(begin, sim.step_count)
+        while at < end:
+            n = min(chunk, end - at)
+            sim.advance(n, buf, every, record_last=(at + n == total_steps))
+            at += n
+            if progress is not None:
+                progress(sim.time_s, scenario.duration_s)
+    if total_steps == 0:
+        sim.advance(0, buf, every, record_last=True)
+    wall = time.perf_counter() - start
+    return buf.to_result(sim, scenario.name, wall)

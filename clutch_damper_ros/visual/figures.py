@@ -1,0 +1,98 @@
+"""Matplotlib figures like the paper's Figs. 6-10 (headless: Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..model.simulation import INERTIA_NAMES, Result  # noqa: E402
+
+RAD_S_TO_RPM = 30.0 / np.pi
+_NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (README)"
+
+
+def _finish(fig, path: Path) -> Path:
+    fig.text(0.01, 0.005, _NOTE, fontsize=6, color="0.4")
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def speeds_figure(result: Result, path: Path) -> Path:
+    """Fig. 6: the six angular speeds, referred to the engine side by the gear ratio."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ratio = result.params.overall_ratio(result.params["scenario.gear"]) or 1.0
+    for k, name in enumerate(INERTIA_NAMES):
+        scale = RAD_S_TO_RPM * (ratio if k >= 3 else 1.0)
+        ax.plot(result.time_s, result.speeds_rad_per_s[:, k] * scale, label=name + (" (x G)" if k >= 3 else ""))
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("speed [rpm], wheels and vehicle times G")
+    ax.set_title("Angular speeds of the six inertias (cf. paper Fig. 6)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def torque_figure(result: Result, path: Path) -> Path:
+    """Fig. 7: damper torque on both sides, with the engine torque."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(result.time_s, result.damper_torque_pump_side_nm, label="damper torque, pump side [N·m]")
+    ax.plot(result.time_s, result.damper_torque_turbine_side_nm, label="damper torque, turbine side [N·m]", lw=0.8)
+    ax.plot(result.time_s, result.engine_torque_nm, "k--", label="engine torque [N·m]", lw=0.8)
+    i = int(np.argmax(result.damper_torque_pump_side_nm))
+    ax.annotate(f"peak {result.damper_torque_pump_side_nm[i]:.1f} N·m", (result.time_s[i], result.damper_torque_pump_side_nm[i]),
+                xytext=(10, -20), textcoords="offset points", arrowprops={"arrowstyle": "->"})
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("torque [N·m]")
+    ax.set_title("Torque through the clutch damper (cf. paper Fig. 7)")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def elements_figure(result: Result, path: Path) -> Path:
+    """Fig. 8: element displacements over time, and along the spring at chosen instants."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    x_mm = result.element_displacement_m * 1e3
+    for i in range(result.elements):
+        left.plot(result.time_s, x_mm[:, i], lw=0.8, label=f"element {i + 1}" if result.elements <= 10 else None)
+    left.set_xlabel("time [s]")
+    left.set_ylabel("displacement x_i [mm]")
+    left.set_title("Element displacements (cf. paper Fig. 8)")
+    if result.elements <= 10:
+        left.legend(fontsize=6, ncol=2)
+    left.grid(alpha=0.3)
+    i_peak = int(np.argmax(result.damper_torque_pump_side_nm))
+    pump_end = result.params["arc_spring.radius_m"] * result.windup_rad * 1e3
+    positions = np.arange(0, result.elements + 2)
+    for row, label in ((i_peak // 2, "half-way to the peak"), (i_peak, "at the peak torque"), (-1, "end of run")):
+        profile = np.concatenate(([pump_end[row]], x_mm[row], [0.0]))
+        right.plot(positions, profile, marker="o", ms=3, label=f"t = {result.time_s[row]:.3f} s, {label}")
+    right.set_xlabel("position along the spring (0 = pump end plate, J+1 = turbine end plate)")
+    right.set_ylabel("displacement [mm]")
+    right.set_title("Along the spring: not linear, end coil partly inactive")
+    right.legend(fontsize=7)
+    right.grid(alpha=0.3)
+    return _finish(fig, path)
+
+
+def hysteresis_figure(loops: list[dict], path: Path) -> Path:
+    """Figs. 9-10: torque against wind-up, one curve per model and engine speed."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for loop in loops:
+        ax = axes[0] if loop["model"] == "discrete" else axes[1]
+        ax.plot(np.degrees(loop["windup_rad"]), loop["torque_nm"], lw=1.0,
+                label=f"{loop['engine_speed_rpm']:.0f} rpm, {loop['loop_area_j']:.1f} J, shape {loop['shape_ratio']:.2f}")
+    for ax, title in zip(axes, ("discrete model (cf. Fig. 9)", "conventional model (cf. Fig. 10)")):
+        ax.set_xlabel("wind-up angle theta_p - theta_t [deg]")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("damper torque, pump side [N·m]")
+    return _finish(fig, path)

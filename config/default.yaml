@@ -1,0 +1,81 @@
+# clutch_damper_ros: the one parameter set, read by the node (--ros-args --params-file) and by
+# the `clutch-damper` command alike. SI units throughout; every key carries its unit.
+#
+# The paper (../shared/seed) gives almost no values: only J = 10, the 3rd-gear overall ratio
+# 6.654, 40 km/h and the 0 -> 100 N*m step at 0.05 s. Everything else is a plausible
+# passenger-car value (source in the comment beside it); the friction coefficients are then
+# calibrated with `clutch-damper calibrate` so that the paper's overshoot run peaks at 145 N*m.
+clutch_damper:
+  ros__parameters:
+    damper:
+      model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)
+    arc_spring:
+      count: 2                          # n_s, springs in parallel; paper Eq. 8 factor 2
+      elements: 10                      # J, coil elements per spring; paper s4.2
+      radius_m: 0.09                    # R, mean arc radius; typical 240 mm clutch disc / DMF
+      arc_angle_rad: 2.4435             # 140 deg per spring, two springs around the disc
+      mass_kg: 0.12                     # per spring; steel coil, 4 mm wire, ~26 turns of 30 mm
+      rate_n_per_m: 28000.0             # k_spring, straight rate; gives k_td = n_s R^2 k = 453.6 N*m/rad (7.9 N*m/deg)
+      damping_ns_per_m: 2.0             # c_spring, coil material + grease damping, not in the paper: 5 % of
+                                        # critical at the first coil mode (229 Hz); makes the model well-posed (README)
+    friction:                           # extended Dahl model, MODEL.md s2 / paper Eq. 5
+      static_coefficient: 0.07          # mu_s, greased steel on steel 0.05-0.10 (Bhushan, Tribology)
+      kinetic_coefficient: 0.07         # mu_k = mu_s: flat Stribeck curve by default (README, Friction)
+      stribeck_velocity_m_per_s: 0.01   # V_c; typical lubricated Stribeck velocity (Armstrong-Helouvry 1994)
+      stiffness_per_m: 100000.0         # K_s; bristle deflection mu_s/K_s ~ 1 um
+      damping_s_per_m: 0.01             # K_d; small, so that K_d*|v| << mu at sliding speeds
+    conventional:                       # MODEL.md s4, the paper's Fig. 10 comparison
+      stiffness_nm_per_rad: 453.6       # k_td = n_s R^2 k_spring, same small-angle rate as the arc springs
+      damping_nms_per_rad: 2.0          # c_td; chosen to give an overshoot comparable to the discrete model
+    inner_damper:                       # paper s2.2, second stage; off in the paper scenario
+      enabled: false
+      engage_angle_rad: 0.2             # wind-up at which the inner springs engage (11.5 deg)
+      stiffness_nm_per_rad: 1500.0      # typical second-stage rate
+      damping_nms_per_rad: 0.5
+    end_stop:                           # arc spring goes solid; off in the paper scenario
+      enabled: false
+      angle_rad: 0.45                   # 25.8 deg
+      stiffness_nm_per_rad: 50000.0
+    inertia:                            # Fig. 5 inertias; typical 1.6 l petrol car
+      pump_kg_m2: 0.20                  # engine + flywheel + damper input side
+      turbine_kg_m2: 0.05               # damper output side + input shaft
+      gearbox_kg_m2: 0.03               # gearbox, referred to its input
+      wheel_kg_m2: 1.2                  # each driven wheel: rim, tyre, brake disc
+    vehicle:
+      mass_kg: 1400.0                   # I_c = M r^2 at the wheels
+      tyre_radius_m: 0.30               # rolling radius, 195/65 R15
+    shaft:
+      turbine_stiffness_nm_per_rad: 8000.0   # k_ts, input shaft
+      turbine_damping_nms_per_rad: 1.0       # c_ts
+      drive_stiffness_nm_per_rad: 10000.0    # k_ds, each half shaft
+      drive_damping_nms_per_rad: 89.3054       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
+    tyre:
+      stiffness_nm_per_rad: 10000.0     # k_tyre, torsional/longitudinal compliance, each
+      damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
+    gears:
+      ratios: [3.583, 1.947, 1.290, 0.971, 0.795]   # forward, gearbox only
+      reverse_ratio: -3.416
+      final_drive_ratio: 5.158          # 3rd overall = 1.290 * 5.158 = 6.654 (paper s4.2)
+    road:                               # all zero in the paper scenario
+      rolling_resistance_coefficient: 0.0   # typ. 0.010-0.015
+      drag_area_m2: 0.0                 # C_d * A, typ. 0.65
+      air_density_kg_per_m3: 1.2
+      grade_rad: 0.0
+      gravity_m_per_s2: 9.81
+    integrator:
+      time_step_s: 0.0001               # fixed step; divides 1 ms so outputs land on publish ticks
+      friction_passes: 1                # solves per step; 2 re-takes the friction relaxation rate at the end velocity
+      friction_tolerance: 1.0e-6        # skip the second pass when it would change f by less than this x mu_s |N|
+    scenario:                           # paper s4.2 / MODEL.md s5 experiment 1
+      initial_vehicle_speed_m_per_s: 11.1111  # 40 km/h
+      gear: 3
+      step_time_s: 0.05
+      engine_torque_before_nm: 0.0
+      engine_torque_after_nm: 100.0
+      duration_s: 0.6
+    bench:                              # MODEL.md s5 experiment 2, test bench
+      engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
+      amplitude_rad: 0.15               # half stroke of the prescribed wind-up
+      mean_windup_rad: 0.15             # stroke from 0 to 0.3 rad, as in the paper's Fig. 9
+      frequency_hz: 2.0
+      cycles: 3                         # the last one is evaluated

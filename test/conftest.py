@@ -1,0 +1,33 @@
+"""Shared, cached runs: the paper scenario and its tight-tolerance reference are costly."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model.reference import solve_reference
+
+
+@pytest.fixture(scope="session")
+def params():
+    return load_parameters()
+
+
+@functools.lru_cache(maxsize=None)
+def paper_run(time_step_s: float | None = None, duration_s: float = 0.6, record_interval_s: float | None = None, **overrides):
+    p = load_parameters()
+    changes = dict(overrides)
+    if time_step_s is not None:
+        changes["integrator.time_step_s"] = time_step_s
+    p = p.with_overrides({k.replace("__", "."): v for k, v in changes.items()}) if changes else p
+    return run_scenario(p, paper_step(p, duration_s), record_interval_s=record_interval_s)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_reference(duration_s: float = 0.3, rtol: float = 1e-8, **overrides):
+    p = load_parameters()
+    if overrides:
+        p = p.with_overrides({k.replace("__", "."): v for k, v in overrides.items()})
+    return solve_reference(p, paper_step(p, duration_s), rtol=rtol, atol_scale=rtol, output_interval_s=1e-3)

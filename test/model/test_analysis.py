@@ -1,0 +1,35 @@
+"""Loop figures on loops whose answers are known in closed form."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.model.analysis import loop_figures
+
+F, A, CENTRE = 2.0, 0.15, 0.15
+T = np.linspace(0.0, 1.0 / F, 4001)
+W = 2 * math.pi * F
+THETA = CENTRE - A * np.cos(W * T)
+
+
+def test_viscoelastic_loop_is_an_ellipse_with_exact_coefficients():
+    k, c = 450.0, 3.0
+    torque = k * THETA + c * A * W * np.sin(W * T)
+    fig = loop_figures(THETA, torque, T, F)
+    assert fig.loop_area_j == pytest.approx(math.pi * c * W * A**2, rel=1e-5)
+    assert fig.equivalent_stiffness_nm_per_rad == pytest.approx(k, rel=1e-5)
+    assert fig.equivalent_damping_nms_per_rad == pytest.approx(c, rel=1e-5)
+    assert fig.shape_ratio == pytest.approx(0.6, abs=1e-3)
+
+
+def test_coulomb_loop_is_a_parallelogram():
+    k, friction = 450.0, 20.0
+    torque = k * THETA + friction * np.sign(np.sin(W * T))
+    fig = loop_figures(THETA, torque, T, F)
+    assert fig.loop_area_j == pytest.approx(4 * friction * A, rel=1e-3)
+    assert fig.shape_ratio == pytest.approx(1.0, abs=0.02)
+    # describing function of Coulomb friction: c_eq = 4 F_c / (pi w A)
+    assert fig.equivalent_damping_nms_per_rad == pytest.approx(4 * friction / (math.pi * W * A), rel=2e-3)

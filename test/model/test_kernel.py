@@ -1,0 +1,56 @@
+"""The integrator against physics: energy, convergence in step and in J, the reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from test.conftest import paper_reference, paper_run
+
+
+def test_energy_ledger_closes_and_improves_as_the_step_shrinks():
+    closures = []
+    for h in (1e-4, 5e-5):
+        r = paper_run(h, 0.6)
+        input_work = r.ledger["input_work_j"][-1]
+        assert input_work > 1000.0
+        closures.append(np.abs(r.energy_residual_j()).max() / input_work)
+        heat = r.ledger["friction_heat_j"]
+        assert np.all(np.diff(heat) >= -1e-9 * input_work)  # friction heat never decreases
+        assert np.all(np.diff(r.friction_dissipation_j) >= -1e-6 * input_work)
+        assert np.all(np.diff(r.ledger["viscous_dissipation_j"]) >= 0.0)
+        assert heat[-1] > 1.0  # the friction does work in this run
+    assert closures[0] < 1e-4
+    assert closures[1] < closures[0]
+
+
+def test_peak_converges_to_the_reference_as_the_step_halves():
+    reference_peak = float(paper_reference().damper_torque_pump_side_nm.max())
+    errors = [abs(paper_run(h, 0.3).stats["peak_damper_torque_nm"] / reference_peak - 1.0) for h in (2e-4, 1e-4, 5e-5)]
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[1] < 0.005  # default step: within 0.5 % of the tight-tolerance solution
+
+
+def test_trajectory_follows_the_independent_reference():
+    reference = paper_reference()
+    r = paper_run(None, 0.3, 1e-3)
+    n = min(r.time_s.size, reference.time_s.size)
+    assert np.allclose(r.time_s[:n], reference.time_s[:n])
+    error = np.abs(r.damper_torque_pump_side_nm[:n] - reference.damper_torque_pump_side_nm[:n])
+    assert error.max() < 1.5  # N*m over a 145 N*m transient
+    speeds = reference.states[6:12, :n].T
+    assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 0.05
+
+
+def test_peak_converges_as_j_grows():
+    peaks = {j: paper_run(None, 0.3, None, arc_spring__elements=j).stats["peak_damper_torque_nm"] for j in (5, 10, 20, 40)}
+    assert abs(peaks[40] - peaks[20]) < abs(peaks[10] - peaks[5])
+    assert abs(peaks[40] - peaks[20]) / peaks[40] < 0.01
+
+
+def test_outputs_are_finite_and_contact_side_is_reported():
+    r = paper_run()
+    for values in (r.damper_torque_pump_side_nm, r.element_normal_force_n, r.element_friction_force_n, r.speeds_rad_per_s):
+        assert np.all(np.isfinite(values))
+    assert set(np.unique(r.element_contact_side)) <= {-1, 1}
+    assert np.all(r.element_normal_force_n[-1] > 0.0)  # compressed and spinning: outer guide

@@ -1,0 +1,90 @@
+"""Parameter files: the default loads; every kind of bad file is refused with the key named."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, ParameterError, load_parameters
+
+
+def _write(tmp_path: Path, mutate) -> Path:
+    document = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    mutate(document["clutch_damper"]["ros__parameters"])
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def test_default_file_loads_with_units_and_derived_values(params):
+    assert params["arc_spring.elements"] == 10
+    assert params.overall_ratio(3) == pytest.approx(6.654, abs=5e-4)  # paper s4.2
+    assert params.torsional_rate_nm_per_rad == pytest.approx(2 * 0.09**2 * 28000.0)
+    assert params.segment_stiffness_n_per_m == pytest.approx(11 * 28000.0)
+    assert params.element_mass_kg == pytest.approx(0.012)
+
+
+@pytest.mark.parametrize(
+    "mutate, key, words",
+    [
+        (lambda p: p["arc_spring"].pop("radius_m"), "arc_spring.radius_m", "missing"),
+        (lambda p: p["inertia"].__setitem__("pump_kg_m2", -0.2), "inertia.pump_kg_m2", "> 0"),
+        (lambda p: p["arc_spring"].__setitem__("rate_n_per_m", 0.0), "arc_spring.rate_n_per_m", "> 0"),
+        (lambda p: p["arc_spring"].__setitem__("elements", 0), "arc_spring.elements", ">= 1"),
+        (lambda p: p["arc_spring"].__setitem__("elements", 2.5), "arc_spring.elements", "integer"),
+        (lambda p: p["arc_spring"].__setitem__("radius_m", "90 mm"), "arc_spring.radius_m", "unit"),
+        (lambda p: p["arc_spring"].__setitem__("radius_mm", 90.0), "arc_spring.radius_mm", "did you mean"),
+        (lambda p: p["damper"].__setitem__("model", "lumped"), "damper.model", "discrete"),
+        (lambda p: p["inner_damper"].__setitem__("enabled", "yes"), "inner_damper.enabled", "true or false"),
+        (lambda p: p["gears"].__setitem__("ratios", []), "gears.ratios", "non-empty"),
+        (lambda p: p["friction"].__setitem__("kinetic_coefficient", 0.5), "friction.kinetic_coefficient", "exceed"),
+        (lambda p: p["vehicle"].__setitem__("mass_kg", float("nan")), "vehicle.mass_kg", "finite"),
+    ],
+)
+def test_bad_files_are_refused_naming_key_and_file(tmp_path, mutate, key, words):
+    path = _write(tmp_path, mutate)
+    with pytest.raises(ParameterError) as caught:
+        load_parameters(path)
+    message = str(caught.value)
+    assert key in message and str(path) in message and words in message
+
+
+def test_malformed_yaml_and_missing_file(tmp_path):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("clutch_damper: {ros__parameters: [unclosed\n")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_parameters(broken)
+    with pytest.raises(ParameterError, match="cannot read"):
+        load_parameters(tmp_path / "absent.yaml")
+    wrong_top = tmp_path / "top.yaml"
+    wrong_top.write_text("a: 1\nb: 2\n")
+    with pytest.raises(ParameterError, match="ros__parameters"):
+        load_parameters(wrong_top)
+
+
+def test_overrides_are_validated_the_same_way(params):
+    assert params.with_overrides(["integrator.time_step_s=5e-5"])["integrator.time_step_s"] == 5e-5
+    with pytest.raises(ParameterError, match="arc_spring.mass_kg"):
+        params.with_overrides(["arc_spring.mass_kg=-1"])
+    with pytest.raises(ParameterError, match="unknown key 'arc_spring.radius'"):
+        params.with_overrides(["arc_spring.radius=0.1"])
+    with pytest.raises(ParameterError, match="key=value"):
+        params.with_overrides(["arc_spring.radius_m"])
+
+
+def test_unknown_gear_is_refused_and_neutral_is_zero(params):
+    assert params.overall_ratio(0) == 0.0
+    assert params.overall_ratio(-1) < 0.0
+    with pytest.raises(ValueError, match="unknown gear 9"):
+        params.overall_ratio(9)
+
+
+def test_parameters_round_trip_through_ros_yaml(tmp_path, params):
+    path = tmp_path / "again.yaml"
+    path.write_text(params.as_ros_yaml())
+    again = load_parameters(path)
+    assert dict(again.values) == dict(params.values)
+    assert all(not isinstance(v, float) or math.isfinite(v) for v in again.values.values())

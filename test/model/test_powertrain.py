@@ -1,0 +1,126 @@
+"""The 6-DOF powertrain against closed-form answers (MODEL.md s4)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from clutch_damper_ros.model import paper_step, run_scenario
+from clutch_damper_ros.model.simulation import Simulation
+
+
+def linear_driveline(p, ratio):
+    """M, K, C of the conventional-damper powertrain, written from MODEL.md s4 by hand."""
+    v = p.values
+    inertia = np.diag([v["inertia.pump_kg_m2"], v["inertia.turbine_kg_m2"], v["inertia.gearbox_kg_m2"],
+                       v["inertia.wheel_kg_m2"], v["inertia.wheel_kg_m2"], p.vehicle_inertia_kg_m2])
+    K = np.zeros((6, 6))
+    C = np.zeros((6, 6))
+
+    def link(a, b, k, c, ga=1.0):  # element acting on (theta_a / ga - theta_b)
+        da = np.zeros(6)
+        da[a], da[b] = 1.0 / ga, -1.0
+        K[:] += k * np.outer(da, da)
+        C[:] += c * np.outer(da, da)
+
+    link(0, 1, v["conventional.stiffness_nm_per_rad"], v["conventional.damping_nms_per_rad"])
+    link(1, 2, v["shaft.turbine_stiffness_nm_per_rad"], v["shaft.turbine_damping_nms_per_rad"])
+    for wheel in (3, 4):
+        link(2, wheel, v["shaft.drive_stiffness_nm_per_rad"], v["shaft.drive_damping_nms_per_rad"], ratio)
+        link(wheel, 5, v["tyre.stiffness_nm_per_rad"], v["tyre.damping_nms_per_rad"])
+    return inertia, K, C
+
+
+def exact_step_response(p, times, step_time, torque, w0):
+    """x(t) of M x'' + C x' + K x = e_pump T_e(t) by the matrix exponential (exact)."""
+    ratio = p.overall_ratio(p["scenario.gear"])
+    M, K, C = linear_driveline(p, ratio)
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((6, 6)), np.eye(6)], [-Minv @ K, -Minv @ C]])
+    B = np.concatenate([np.zeros(6), Minv[:, 0]])
+    aug = np.zeros((13, 13))
+    aug[:12, :12] = A
+    aug[:12, 12] = B
+    x0 = np.concatenate([np.zeros(6), w0])
+    x_step = (expm(aug * step_time) @ np.concatenate([x0, [0.0]]))[:12]
+    out = []
+    for t in times:
+        if t <= step_time:
+            out.append((expm(aug * t) @ np.concatenate([x0, [0.0]]))[:12])
+        else:
+            out.append((expm(aug * (t - step_time)) @ np.concatenate([x_step, [torque]]))[:12])
+    return np.array(out)
+
+
+def test_conventional_model_matches_the_exact_linear_solution_to_second_order(params):
+    p = params.with_overrides({"damper.model": "conventional"})
+    scenario = paper_step(p, 0.3)
+    ratio = p.overall_ratio(p["scenario.gear"])
+    w_c = p["scenario.initial_vehicle_speed_m_per_s"] / p["vehicle.tyre_radius_m"]
+    w0 = np.array([ratio * w_c] * 3 + [w_c] * 3)
+    errors = []
+    for h in (2e-4, 1e-4):
+        q = p.with_overrides({"integrator.time_step_s": h})
+        r = run_scenario(q, scenario, record_interval_s=2e-3)
+        exact = exact_step_response(q, r.time_s, p["scenario.step_time_s"], p["scenario.engine_torque_after_nm"], w0)
+        k, c = p["conventional.stiffness_nm_per_rad"], p["conventional.damping_nms_per_rad"]
+        torque = k * (exact[:, 0] - exact[:, 1]) + c * (exact[:, 6] - exact[:, 7])
+        errors.append(np.abs(r.damper_torque_pump_side_nm - torque).max())
+        assert np.abs(r.speeds_rad_per_s - exact[:, 6:]).max() < 1e-2
+    assert errors[1] < 0.05  # N*m, on a 140 N*m peak
+    assert 3.0 < errors[0] / errors[1] < 5.0  # second order: halving h quarters the error
+
+
+def test_steady_rolling_with_zero_torque_stays_steady(params):
+    p = params.with_overrides({"scenario.engine_torque_after_nm": 0.0})
+    r = run_scenario(p, paper_step(p, 0.5), record_interval_s=1e-3)
+    assert np.ptp(r.speeds_rad_per_s, axis=0).max() < 1e-9
+    assert np.abs(r.windup_rad).max() < 1e-12
+    assert np.abs(r.element_displacement_m).max() < 1e-12
+    assert np.abs(r.damper_torque_pump_side_nm).max() < 1e-7  # round-off only
+
+
+def test_initial_state_is_40_kmh_in_third(params):
+    sim = Simulation(params)
+    sim.set_rolling(40 / 3.6, 3)
+    J = params.elements
+    wheel = 40 / 3.6 / params["vehicle.tyre_radius_m"]
+    assert sim.v[J + 3] == pytest.approx(wheel) and sim.v[J + 4] == pytest.approx(wheel)
+    assert sim.v[0] * 30 / np.pi == pytest.approx(wheel * 6.654 * 30 / np.pi, rel=1e-4)  # 2354 rpm
+    assert np.all(sim.v[1:J + 1] == 0.0) and np.all(sim.z == 0.0)
+
+
+def test_rolling_resistance_decelerates_the_car_as_a_rigid_body_would(params):
+    c_rr = 0.012
+    p = params.with_overrides({"road.rolling_resistance_coefficient": c_rr, "scenario.engine_torque_after_nm": 0.0})
+    r = run_scenario(p, paper_step(p, 3.0), record_interval_s=1e-2)
+    v = p.values
+    ratio = p.overall_ratio(v["scenario.gear"])
+    rt = v["vehicle.tyre_radius_m"]
+    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
+    engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
+    inertia_at_wheels = p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * ratio**2
+    decel = c_rr * v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"] * rt / inertia_at_wheels  # rad/s^2
+    drop = r.speeds_rad_per_s[0, 5] - r.speeds_rad_per_s[-1, 5]
+    assert drop == pytest.approx(decel * 3.0, rel=0.01)
+    assert r.ledger["road_work_j"][-1] > 0.0
+
+
+def test_gear_change_keeps_the_drive_shaft_wind_up(params):
+    sim = Simulation(params)
+    sim.set_rolling(40 / 3.6, 3)
+    sim.engine_torque_nm = 60.0
+    sim.advance(2000)
+    J = params.elements
+    from clutch_damper_ros.model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO
+
+    def windup():
+        diff = sim.q[J + 2] / sim.inputs[IN_OVERALL_RATIO] + sim.inputs[IN_DIFF_OFFSET]
+        return diff - sim.q[J + 3]
+
+    before = windup()
+    sim.set_gear(4)
+    assert windup() == pytest.approx(before, rel=1e-12)
+    with pytest.raises(ValueError, match="unknown gear"):
+        sim.set_gear(7)

@@ -1,0 +1,87 @@
+"""The clutch-damper command end to end: files written, bad input refused with exit code 2."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from clutch_damper_ros.cli import main, write_yaml_value
+from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, load_parameters
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_writes_summary_and_figures(tmp_path):
+    assert main(["simulate", "--scenario", "paper_step", "--out", str(tmp_path), "--duration", "0.25"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("peak_damper_torque_nm", "peak_time_s", "final_damper_torque_nm", "engine_speed_rpm_initial",
+                "vehicle_speed_kmh_initial", "model", "elements", "time_step_s"):
+        assert key in summary
+    assert summary["vehicle_speed_kmh_initial"] == pytest.approx(40.0, abs=0.01)
+    assert summary["peak_damper_torque_nm"] == pytest.approx(145.0, abs=3.0)
+    for name in ("speeds.png", "damper_torque.png", "element_displacements.png"):
+        assert (tmp_path / name).read_bytes()[:8] == PNG
+
+
+def test_hysteresis_writes_one_entry_per_loop(tmp_path):
+    assert main(["hysteresis", "--out", str(tmp_path), "--engine-speed-rpm", "1500", "--cycles", "1"]) == 0
+    loops = json.loads((tmp_path / "hysteresis.json").read_text())["loops"]
+    assert [loop["model"] for loop in loops] == ["discrete", "conventional"]
+    for loop in loops:
+        assert set(loop) >= {"model", "engine_speed_rpm", "loop_area_j", "shape_ratio",
+                             "equivalent_stiffness_nm_per_rad", "equivalent_damping_nms_per_rad"}
+    assert (tmp_path / "hysteresis.png").read_bytes()[:8] == PNG
+
+
+def test_bad_config_exits_non_zero_naming_the_key(tmp_path):
+    document = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    document["clutch_damper"]["ros__parameters"]["arc_spring"]["mass_kg"] = -0.1
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(document))
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--config", str(bad),
+                           "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "arc_spring.mass_kg" in done.stderr and str(bad) in done.stderr
+    assert not (tmp_path / "o" / "summary.json").exists()
+    assert main(["simulate", "--set", "arc_spring.elements=0", "--out", str(tmp_path / "o")]) == 2
+    assert main(["simulate", "--set", "scenario.gear=8", "--out", str(tmp_path / "o")]) == 2
+
+
+def test_calibration_writes_back_the_value_it_found(tmp_path):
+    config = tmp_path / "cfg.yaml"
+    shutil.copy(DEFAULT_CONFIG, config)
+    assert main(["calibrate", "--config", str(config), "--write", str(config), "--target-nm", "150",
+                 "--low", "30", "--high", "120", "--duration", "0.3"]) == 0
+    found = load_parameters(config)
+    assert found["shaft.drive_damping_nms_per_rad"] != load_parameters()["shaft.drive_damping_nms_per_rad"]
+    assert "CALIBRATED" in config.read_text()  # the comment survived
+    again = found.with_overrides({"integrator.time_step_s": found["integrator.time_step_s"]})
+    from clutch_damper_ros.cli import peak_for
+    assert peak_for(again, "shaft.drive_damping_nms_per_rad", again["shaft.drive_damping_nms_per_rad"], 0.3) == pytest.approx(150.0, abs=0.05)
+
+
+def test_write_yaml_value_targets_the_right_section(tmp_path):
+    config = tmp_path / "cfg.yaml"
+    shutil.copy(DEFAULT_CONFIG, config)
+    write_yaml_value(config, "tyre.damping_nms_per_rad", 123.0)
+    p = load_parameters(config)
+    assert p["tyre.damping_nms_per_rad"] == 123.0
+    assert p["shaft.drive_damping_nms_per_rad"] == load_parameters()["shaft.drive_damping_nms_per_rad"]
+
+
+def test_bench_prints_and_writes_its_table(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--elements-list", "3", "--speeds-rpm", "2354", "--duration", "0.08", "--repeats", "1",
+                 "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert {row["integrator"].split()[0] for row in rows} == {"kernel", "solve_ivp", "reference"}
+    kernel = rows[0]
+    assert set(kernel) >= {"integrator", "elements", "engine_speed_rpm", "real_time_factor", "peak_error_rel"}
+    assert kernel["real_time_factor"] > 10 * rows[1]["real_time_factor"]
+    assert "speed-up" in capsys.readouterr().out
