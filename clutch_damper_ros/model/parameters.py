@@ -25,7 +25,19 @@ import yaml
 NODE_NAME = "clutch_damper"
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 ADAPTER_SECTIONS = ("node", "record", "rerun")
-DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "config" / "default.yaml"
+
+
+def _default_config() -> Path:
+    """config/default.yaml in the source tree, else where colcon / pip put data_files."""
+    import sys
+
+    candidates = [Path(__file__).resolve().parents[2] / "config" / "default.yaml"]
+    candidates += [Path(prefix) / "share" / "clutch_damper_ros" / "config" / "default.yaml"
+                   for prefix in (sys.prefix, *Path(__file__).resolve().parents[3:6])]
+    return next((c for c in candidates if c.is_file()), candidates[0])
+
+
+DEFAULT_CONFIG = _default_config()
 
 
 class ParameterError(ValueError):
