@@ -16,7 +16,7 @@ import numpy as np
 from . import __version__
 from .model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
 from .model.scenarios import bench_hysteresis, paper_step, rad_per_s_to_rpm, rpm_to_rad_per_s
-from .model.simulation import DivergenceError, Result, run_scenario
+from .model.simulation import DivergenceError, Result, compile_kernel, run_scenario
 
 CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"
 CALIBRATION_TARGET_NM = 145.0
@@ -182,10 +182,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     ratio = base.overall_ratio(base["scenario.gear"])
     started = time.perf_counter()
     # compile time, reported apart: first call of the kernel and of the reference RHS
-    t0 = time.perf_counter()
-    warm = base.with_overrides({"arc_spring.elements": 2})
-    run_scenario(warm, paper_step(warm, 0.001))
-    compile_kernel_s = time.perf_counter() - t0
+    compile_kernel_s = compile_kernel()
     print(f"compile (or cache load) of the kernel: {compile_kernel_s:.2f} s, not in the figures below")
     header = f"{'integrator':<28}{'J':>4}{'rpm':>7}{'RTF':>10}{'peak N*m':>11}{'peak err':>10}"
     print(header)

@@ -14,7 +14,7 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED, IN_DIFF_OFFSET, IN_ENGINE_TORQUE,
     IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_BRISTLE, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC,
     L_POTENTIAL, L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LEDGER_NAMES, N_BENCH,
-    N_INPUTS, N_LEDGER, N_STATS, S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE,
+    N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE,
     S_STEPS, S_UNCONVERGED,
     pack_parameters,
 )
@@ -83,10 +83,32 @@ class Result:
         return simulated / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
 
+_COMPILED = False
+
+
+def compile_kernel() -> float:
+    """Compile (or load from numba's cache) the kernel; returns the seconds it took.
+
+    Called before any timed run, so that real-time factors never include compilation.
+    """
+    global _COMPILED
+    start = time.perf_counter()
+    if not _COMPILED:
+        J = 1
+        buf = _Buffers.allocate(1, J)
+        p = np.zeros(N_PARAMS)
+        kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0.0, 0, 0, 1e-4, p, np.zeros(N_INPUTS),
+                       np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
+                       buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS))
+        _COMPILED = True
+    return time.perf_counter() - start
+
+
 class Simulation:
     """State + inputs + kernel.  Inputs are held between calls to :meth:`advance`."""
 
     def __init__(self, params: Parameters):
+        compile_kernel()
         self.params = params
         self.time_step_s = float(params["integrator.time_step_s"])
         self._p = pack_parameters(params)
