@@ -48,7 +48,7 @@ clutch_damper:
       turbine_stiffness_nm_per_rad: 8000.0   # k_ts, input shaft
       turbine_damping_nms_per_rad: 1.0       # c_ts
       drive_stiffness_nm_per_rad: 10000.0    # k_ds, each half shaft
-      drive_damping_nms_per_rad: 88.1292       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
+      drive_damping_nms_per_rad: 91.4119       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
     tyre:
       stiffness_nm_per_rad: 10000.0     # k_tyre, torsional/longitudinal compliance, each
       damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
@@ -63,9 +63,9 @@ clutch_damper:
       grade_rad: 0.0
       gravity_m_per_s2: 9.81
     integrator:
-      time_step_s: 0.0001               # fixed step; divides 1 ms so outputs land on publish ticks
-      friction_passes: 1                # solves per step; 2 re-takes the friction relaxation rate at the end velocity
-      friction_tolerance: 1.0e-6        # skip the second pass when it would change f by less than this x mu_s |N|
+      time_step_s: 0.00025              # fixed step; 4 steps per 1 ms publish tick (README, Integrator)
+      friction_passes: 2                # solves per step at most: a second, secant pass where a coil reverses
+      friction_tolerance: 1.0e-6        # ... unless the first pass already has f within this x mu_s |N|
     scenario:                           # paper s4.2 / MODEL.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
       gear: 3

@@ -1,15 +1,14 @@
 """Extended Dahl friction between a coil element and its guide (paper Eq. 5, MODEL.md s2).
 
-    z'   = v (1 - sign(v) z / g(v))  =  v - r(v) z,   r(v) = |v| / g(v)
+    z'   = v (1 - sign(v) z / g(v))
     g(v) = ((mu_s - mu_k) exp(-|v| / V_c) + mu_k) / K_s
     f    = -|N| (K_s z + K_d z')
 
 v is the element's sliding velocity on the guide (x_i' in the turbine frame), z the bristle
-state in metres, K_s in 1/m and K_d in s/m.  The relaxation rate r reaches 1e5 1/s, so z is
-never stepped explicitly: the integrator, z1 = (z0 + h v1) / (1 + h r),
-which is L-stable and exact in steady sliding (z = sign(v) g).  With r held, z1 and the
-friction force are linear in the end velocity v1 with a negative slope; the integrator
-iterates r (Picard) until it agrees with v1.
+state in metres, K_s in 1/m and K_d in s/m.  The relaxation rate |v| / g reaches 1e5 1/s, so z
+is never stepped explicitly: `stepped_friction` solves the z equation exactly for a velocity
+held over the step and gives the force at the step's end with its derivative in the end
+velocity, which the integrator linearises (kernel.py).
 """
 
 from __future__ import annotations
@@ -28,12 +27,6 @@ def steady_deflection(v, mu_s, mu_k, stribeck_velocity, bristle_stiffness):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def inverse_steady_deflection(v, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
-    """1 / g(v) in 1/m, with the constant reciprocal 1 / V_c precomputed (hot loop)."""
-    return bristle_stiffness / ((mu_s - mu_k) * math.exp(-abs(v) * inv_stribeck_velocity) + mu_k)
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def bristle_rate(z, v, inv_g):
     """z' of Eq. 5 at the state (z, v), given 1 / g(v)."""
     return v - abs(v) * z * inv_g
@@ -46,29 +39,44 @@ def friction_force(normal_force_abs, z, v, inv_g, bristle_stiffness, bristle_dam
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def bristle_step(rate, h):
-    """(E, phi) of the exact step of z' = v1 - r z with r and v1 held over h:
+def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
+    """(g, dg/d|v|, E) at sliding velocity v for a step h, E = exp(-|v| h / g).
 
-    z1 = E z0 + phi v1,  E = exp(-r h),  phi = (1 - E) / r  (-> h as r -> 0).
-    Exact in steady sliding and in stick, L-stable for any r h.
+    A flat Stribeck curve (mu_s == mu_k) needs no exponential for g.
     """
-    a = rate * h
-    if a < 1e-3:  # series: 1 - E loses digits here
-        return 1.0 - a * (1.0 - 0.5 * a), h * (1.0 - a * (0.5 - a / 6.0))
-    e = math.exp(-a)
-    return e, (1.0 - e) / rate
+    speed = abs(v)
+    if mu_s == mu_k:
+        g = mu_k / bristle_stiffness
+        dg = 0.0
+    else:
+        decay = math.exp(-speed * inv_stribeck_velocity)
+        g = ((mu_s - mu_k) * decay + mu_k) / bristle_stiffness
+        dg = -(mu_s - mu_k) * decay * inv_stribeck_velocity / bristle_stiffness
+    a = speed * h / g
+    return g, dg, (math.exp(-a) if a < 40.0 else 0.0)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def stepped_friction(normal_force_abs, z0, decay, phi, h, bristle_stiffness, bristle_damping):
-    """Friction over a step, linear in the end velocity: f(v1) = c + s v1, with s <= 0.
+def stepped_friction(normal_force_abs, z0, v, h, g, dg, decay, bristle_stiffness, bristle_damping):
+    """Friction over a step h that ends at sliding velocity v: (f, df/dv, z_end).
 
-    z1 = E z0 + phi v1 (`bristle_step`) and f = -|N| (K_s z1 + K_d (z1 - z0) / h): the force at
-    the end of the step, implicit in v1 and so L-stable for the stiff bristle (|N| K_s >> k).
+    With v held, z' = v (1 - sign(v) z / g) is linear in z and solved exactly:
+    z_end = z_ss + (z0 - z_ss) E, z_ss = sign(v) g, E = exp(-|v| h / g) (`sliding_terms`).
+    Exact in steady sliding (the force stays mu |N| however v varies) and in stick.  The force
+    is the one at the end of the step, f = -|N| (K_s z_end + K_d (z_end - z0) / h): implicit in
+    v, hence L-stable for the stiff bristle (|N| K_s >> k).  df/dv feeds the linearisation; at
+    v = 0 the one-sided slopes h (1 -+ z0 / g) are averaged to h.
     """
     gain = normal_force_abs * (bristle_stiffness + bristle_damping / h)
-    const = -gain * decay * z0 + normal_force_abs * bristle_damping * z0 / h
-    return const, -gain * phi
+    if v == 0.0:
+        return -normal_force_abs * bristle_stiffness * z0, -gain * h, z0
+    s = 1.0 if v > 0.0 else -1.0
+    z_ss = s * g
+    z1 = z_ss + (z0 - z_ss) * decay
+    da_dv = s * h * (g - abs(v) * dg) / (g * g)
+    dz1_dv = dg * (1.0 - decay) - (z0 - z_ss) * decay * da_dv
+    f = -normal_force_abs * (bristle_stiffness * z1 + bristle_damping * (z1 - z0) / h)
+    return f, -gain * dz1_dv, z1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")

@@ -11,12 +11,15 @@ Scheme (README, "Integrator"):
   with K, C the tangent stiffness and damping, Q the exact smooth forces at the start of the
   step and f the friction of the step (below).  Linear springs and dampers are integrated as
   by the trapezoidal rule: second order, free of numerical damping.
-* Friction (MODEL.md s2): with the relaxation rate r = |v| / g(v) held, z' = v1 - r z is solved
-  exactly over the step and the force taken at its end, so f is linear in the end velocity v1
-  with a negative slope: L-stable for the stiff bristle (|N| K_s >> k) and for r ~ 1e5 1/s.
-  ``friction_passes`` = 2 re-takes r at the first pass's end velocity and solves again (skipped
-  where that changes f by less than ``friction_tolerance`` mu_s |N|).  The friction is first
-  order in h; so are N_i and cos(gamma_i/2), taken at the start of the step.
+* Friction (MODEL.md s2): for a velocity held over the step, z' = v (1 - sign(v) z / g) is
+  solved exactly (friction.stepped_friction) and the force taken at the step's end, implicit
+  in the end velocity: L-stable for the stiff bristle (|N| K_s >> k) and for relaxation rates
+  |v| / g ~ 1e5 1/s, exact in steady sliding.  It enters the solve linearised about the
+  velocity at the start of the step.  Where the solved end velocity has the other sign (the
+  coil reverses across the stick/slip kink at v = 0, where no tangent is a good model) a second
+  pass uses the secant through both ends (``friction_passes`` = 2), unless the first pass was
+  already within ``friction_tolerance`` mu_s |N|.  N_i and cos(gamma_i/2) are taken at the
+  start of the step.
 * The linear system is tridiagonal over pump + elements, bordered by the turbine (spring to
   element J, friction reactions of all elements), coupled to the constant 5x5 driveline
   block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
@@ -36,7 +39,7 @@ from numba import njit
 FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
 
 from .arc_spring import half_angle_cos_sin, normal_force, segment_force
-from .friction import bristle_step, dissipation_rate, friction_force, inverse_steady_deflection, stepped_friction
+from .friction import dissipation_rate, friction_force, sliding_terms, stepped_friction
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED,
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO,
@@ -161,8 +164,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
     discrete = p[P_DISCRETE] != 0.0 and J > 0
     frictional = discrete and mu_s > 0.0
-    picard_max = int(p[P_FRICTION_PASSES])
-    picard_tol = p[P_FRICTION_TOL]
+    passes_max = int(p[P_FRICTION_PASSES])
+    passes_tol = p[P_FRICTION_TOL]
     te = inputs[IN_ENGINE_TORQUE]
     extra = inputs[IN_EXTRA_RESISTANCE]
     ratio = inputs[IN_OVERALL_RATIO]
@@ -182,9 +185,14 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     ch = np.ones(J)
     nabs = np.zeros(J)
     fr = np.zeros(J)
-    rate = np.zeros(J)
-    decay = np.zeros(J)
-    phi = np.zeros(J)
+    gg = np.zeros(J)
+    dgg = np.zeros(J)
+    ee = np.zeros(J)
+    u_lin = np.zeros(J)
+    f_lin = np.zeros(J)
+    df_lin = np.zeros(J)
+    # cap on df/dv: Stribeck's negative slope must never empty a diagonal
+    df_cap = 0.5 * m / h
     z_new = np.zeros(J)
     rhs = np.zeros(n)
     dv = np.zeros(n)
@@ -269,8 +277,9 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 nabs[i] = nf
                 na = abs(nf)
                 if frictional:
-                    inv_g = inverse_steady_deflection(u, mu_s, mu_k, inv_vc, ks)
-                    rate[i] = abs(u) * inv_g  # held over the step ahead (first Picard pass)
+                    if s == 0:  # afterwards the solve leaves them for the current velocity
+                        gg[i], dgg[i], ee[i] = sliding_terms(u, h, mu_s, mu_k, inv_vc, ks)
+                    inv_g = 1.0 / gg[i]
                     f = friction_force(na, z[i], u, inv_g, ks, kd)
                     p_heat += dissipation_rate(na, z[i], u, inv_g, ks, kd)
                 else:
@@ -380,12 +389,17 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             else:
                 rhs_d[a] = h * (t_tl + t_tr - t_road - a2 * acc)
 
-        # ---------------- assemble, solve; Picard on the friction relaxation rates ---------
+        # ---------------- assemble, solve; a secant pass where a coil reverses --------------
+        if frictional:
+            for i in range(J):
+                u_lin[i] = v[1 + i]
+                f_lin[i], df_lin[i], z_new[i] = stepped_friction(
+                    abs(nabs[i]), z[i], u_lin[i], h, gg[i], dgg[i], ee[i], ks, kd)
         iterations = 0
         converged = False
         while not converged:
             iterations += 1
-            # A = M + h^2/4 K + h/2 C - h J_f; friction f(v1) = c + s v1 (friction.py)
+            # A = M + h^2/4 K + h/2 C - h J_f; friction f(v1) = f_lin + df (v1 - v_lin)
             di[0] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + chain_pump
             up[0] = -ns * k_eff * R if discrete else 0.0
             bcol[0] = -a4 * k_couple - a2 * c_couple
@@ -399,9 +413,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 jf = 0.0
                 f0 = 0.0
                 if frictional:
-                    decay[i], phi[i] = bristle_step(rate[i], h)
-                    const, slope = stepped_friction(abs(nabs[i]), z[i], decay[i], phi[i], h, ks, kd)
-                    f0 = const + slope * v[row]
+                    slope = min(df_lin[i], df_cap)
+                    f0 = f_lin[i] + slope * (v[row] - u_lin[i])  # at v1 = v0
                     jf = ns * slope
                 di[row] = ns * m + 2.0 * coef - h * jf
                 lo[row] = -coef * (R if i == 0 else 1.0)
@@ -431,20 +444,26 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             converged = True
             if frictional:
                 dvt = R * dv[it]  # turbine speed change as a guide velocity
+                crossed = False
                 worst = 0.0
                 for i in range(J):
                     u1 = v[1 + i] + dv[1 + i] - dvt
-                    z_new[i] = decay[i] * z[i] + phi[i] * u1
-                    if picard_max > 1:
-                        new_rate = abs(u1) * inverse_steady_deflection(u1, mu_s, mu_k, inv_vc, ks)
-                        e_new, phi_new = bristle_step(new_rate, h)
-                        # force change the rate update would make, relative to mu_s |N|
-                        err = ks * abs(e_new * z[i] + phi_new * u1 - z_new[i]) / mu_s
+                    gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
+                    f1, df1, z1 = stepped_friction(abs(nabs[i]), z[i], u1, h, gg[i], dgg[i], ee[i], ks, kd)
+                    z_new[i] = z1
+                    if u1 * u_lin[i] < 0.0:
+                        # the coil reversed within the step: across the stick/slip kink at v = 0
+                        # no tangent is a good model, the secant through both ends is
+                        crossed = True
+                        err = abs(f1 - (f_lin[i] + df_lin[i] * (u1 - u_lin[i]))) / (mu_s * abs(nabs[i]) + 1e-12)
                         worst = max(worst, err)
-                        rate[i] = new_rate
-                if worst > picard_tol and iterations < picard_max:
+                        df1 = (f1 - f_lin[i]) / (u1 - u_lin[i])
+                    u_lin[i] = u1
+                    f_lin[i] = f1
+                    df_lin[i] = df1
+                if crossed and worst > passes_tol and iterations < passes_max:
                     converged = False
-                elif worst > picard_tol:
+                elif crossed and worst > passes_tol:
                     stats[S_UNCONVERGED] += 1
         stats[S_STEPS] += 1
         stats[S_SOLVES] += iterations

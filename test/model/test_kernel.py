@@ -10,7 +10,7 @@ from test.conftest import paper_reference, paper_run
 
 def test_energy_ledger_closes_and_improves_as_the_step_shrinks():
     closures = []
-    for h in (1e-4, 5e-5):
+    for h in (2.5e-4, 1.25e-4):
         r = paper_run(h, 0.6)
         input_work = r.ledger["input_work_j"][-1]
         assert input_work > 1000.0
@@ -26,9 +26,9 @@ def test_energy_ledger_closes_and_improves_as_the_step_shrinks():
 
 def test_peak_converges_to_the_reference_as_the_step_halves():
     reference_peak = float(paper_reference().damper_torque_pump_side_nm.max())
-    errors = [abs(paper_run(h, 0.3).stats["peak_damper_torque_nm"] / reference_peak - 1.0) for h in (2e-4, 1e-4, 5e-5)]
+    errors = [abs(paper_run(h, 0.3).stats["peak_damper_torque_nm"] / reference_peak - 1.0) for h in (1e-3, 5e-4, 2.5e-4)]
     assert errors[0] > errors[1] > errors[2]
-    assert errors[1] < 0.005  # default step: within 0.5 % of the tight-tolerance solution
+    assert errors[2] < 0.005  # default step: within 0.5 % of the tight-tolerance solution (measured 0.02 %)
 
 
 def test_trajectory_follows_the_independent_reference():
@@ -37,7 +37,7 @@ def test_trajectory_follows_the_independent_reference():
     n = min(r.time_s.size, reference.time_s.size)
     assert np.allclose(r.time_s[:n], reference.time_s[:n])
     error = np.abs(r.damper_torque_pump_side_nm[:n] - reference.damper_torque_pump_side_nm[:n])
-    assert error.max() < 1.5  # N*m over a 145 N*m transient
+    assert error.max() < 1.0  # N*m over a 145 N*m transient (measured 0.16)
     speeds = reference.states[6:12, :n].T
     assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 0.05
 
