@@ -57,6 +57,20 @@ def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def held_rate_step(rate, h):
+    """(E, phi) with z_end = E z0 + phi v: z' = v - r z solved exactly with the rate r held.
+
+    Linear in v for any r (no kink): the model for a coil that reverses within the step, with
+    r = |v| / g taken at the reversed velocity.  E = exp(-r h), phi = (1 - E) / r (-> h at r = 0).
+    """
+    a = rate * h
+    if a < 1e-3:  # series: 1 - E loses digits here
+        return 1.0 - a * (1.0 - 0.5 * a), h * (1.0 - a * (0.5 - a / 6.0))
+    e = math.exp(-a) if a < 40.0 else 0.0
+    return e, (1.0 - e) / rate
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def stepped_friction(normal_force_abs, z0, v, h, g, dg, decay, bristle_stiffness, bristle_damping):
     """Friction over a step h that ends at sliding velocity v: (f, df/dv, z_end).
 

@@ -39,7 +39,7 @@ from numba import njit
 FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
 
 from .arc_spring import half_angle_cos_sin, normal_force, segment_force
-from .friction import dissipation_rate, friction_force, sliding_terms, stepped_friction
+from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED,
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO,
@@ -49,7 +49,7 @@ from .layout import (
     P_DISCRETE, P_ELEMENT_MASS, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
     P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_MU_K, P_MU_S, P_FRICTION_PASSES, P_FRICTION_TOL,
     P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STRIBECK_VELOCITY,
-    S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE, S_STEPS, S_UNCONVERGED,
+    S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE, S_STEPS, S_SECOND_PASSES,
 )
 from .powertrain import road_resistance_torque, shaft_torques, wind_up_coupling
 
@@ -189,6 +189,9 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     dgg = np.zeros(J)
     ee = np.zeros(J)
     u_lin = np.zeros(J)
+    held = np.zeros(J, dtype=np.bool_)
+    held_decay = np.zeros(J)
+    held_phi = np.zeros(J)
     f_lin = np.zeros(J)
     df_lin = np.zeros(J)
     # cap on df/dv: Stribeck's negative slope must never empty a diagonal
@@ -389,17 +392,17 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             else:
                 rhs_d[a] = h * (t_tl + t_tr - t_road - a2 * acc)
 
-        # ---------------- assemble, solve; a secant pass where a coil reverses --------------
+        # ---------------- assemble and solve; a second pass where a coil reverses ------------
         if frictional:
             for i in range(J):
                 u_lin[i] = v[1 + i]
+                held[i] = False
                 f_lin[i], df_lin[i], z_new[i] = stepped_friction(
                     abs(nabs[i]), z[i], u_lin[i], h, gg[i], dgg[i], ee[i], ks, kd)
         iterations = 0
-        converged = False
-        while not converged:
+        while True:
             iterations += 1
-            # A = M + h^2/4 K + h/2 C - h J_f; friction f(v1) = f_lin + df (v1 - v_lin)
+            # A = M + h^2/4 K + h/2 C - h J_f with the friction as f(v1) = f0 + slope (v1 - v0)
             di[0] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + chain_pump
             up[0] = -ns * k_eff * R if discrete else 0.0
             bcol[0] = -a4 * k_couple - a2 * c_couple
@@ -413,8 +416,14 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 jf = 0.0
                 f0 = 0.0
                 if frictional:
-                    slope = min(df_lin[i], df_cap)
-                    f0 = f_lin[i] + slope * (v[row] - u_lin[i])  # at v1 = v0
+                    if held[i]:
+                        na = abs(nabs[i])
+                        gain = na * (ks + kd / h)
+                        slope = -gain * held_phi[i]
+                        f0 = -gain * (held_decay[i] * z[i] + held_phi[i] * v[row]) + na * kd * z[i] / h
+                    else:
+                        slope = min(df_lin[i], df_cap)
+                        f0 = f_lin[i] + slope * (v[row] - u_lin[i])
                     jf = ns * slope
                 di[row] = ns * m + 2.0 * coef - h * jf
                 lo[row] = -coef * (R if i == 0 else 1.0)
@@ -441,30 +450,35 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 for i in range(nc):
                     brow[i] = 0.0
             solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, dv, cp, ys, ws)
-            converged = True
-            if frictional:
-                dvt = R * dv[it]  # turbine speed change as a guide velocity
-                crossed = False
-                worst = 0.0
-                for i in range(J):
-                    u1 = v[1 + i] + dv[1 + i] - dvt
+            if not frictional:
+                break
+            dvt = R * dv[it]  # turbine speed change as a guide velocity
+            reversed_coil = False
+            for i in range(J):
+                u1 = v[1 + i] + dv[1 + i] - dvt
+                if held[i]:  # force and bristle state from the same linear model
+                    z_new[i] = held_decay[i] * z[i] + held_phi[i] * u1
                     gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
-                    f1, df1, z1 = stepped_friction(abs(nabs[i]), z[i], u1, h, gg[i], dgg[i], ee[i], ks, kd)
-                    z_new[i] = z1
-                    if u1 * u_lin[i] < 0.0:
-                        # the coil reversed within the step: across the stick/slip kink at v = 0
-                        # no tangent is a good model, the secant through both ends is
-                        crossed = True
-                        err = abs(f1 - (f_lin[i] + df_lin[i] * (u1 - u_lin[i]))) / (mu_s * abs(nabs[i]) + 1e-12)
-                        worst = max(worst, err)
-                        df1 = (f1 - f_lin[i]) / (u1 - u_lin[i])
-                    u_lin[i] = u1
-                    f_lin[i] = f1
-                    df_lin[i] = df1
-                if crossed and worst > passes_tol and iterations < passes_max:
-                    converged = False
-                elif crossed and worst > passes_tol:
-                    stats[S_UNCONVERGED] += 1
+                    continue
+                gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
+                f1, df1, z1 = stepped_friction(abs(nabs[i]), z[i], u1, h, gg[i], dgg[i], ee[i], ks, kd)
+                z_new[i] = z1
+                if u1 * u_lin[i] < 0.0 and iterations < passes_max:
+                    # the coil reversed across the stick/slip kink at v = 0, where the exact step
+                    # is S-shaped in v and tangents overshoot: next pass, the linear rate-held
+                    # model with the rate of the reversed motion
+                    na = abs(nabs[i])
+                    err = abs(f1 - (f_lin[i] + min(df_lin[i], df_cap) * (u1 - u_lin[i]))) / (mu_s * na + 1e-12)
+                    if err > passes_tol:
+                        held[i] = True
+                        held_decay[i], held_phi[i] = held_rate_step(abs(u1) / gg[i], h)
+                        reversed_coil = True
+                u_lin[i] = u1
+                f_lin[i] = f1
+                df_lin[i] = df1
+            if not reversed_coil:
+                break
+            stats[S_SECOND_PASSES] += 1
         stats[S_STEPS] += 1
         stats[S_SOLVES] += iterations
         if iterations > stats[S_MAX_ITERATIONS]:

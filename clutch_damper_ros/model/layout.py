@@ -48,7 +48,7 @@ LEDGER_NAMES = (
 )
 
 # step statistics -------------------------------------------------------------------------------
-S_STEPS, S_SOLVES, S_UNCONVERGED, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME, N_STATS = range(7)
+S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME, N_STATS = range(7)
 
 
 def pack_parameters(params: Parameters) -> np.ndarray:

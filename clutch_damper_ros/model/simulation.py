@@ -15,7 +15,7 @@ from .layout import (
     IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_BRISTLE, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC,
     L_POTENTIAL, L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LEDGER_NAMES, N_BENCH,
     N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE,
-    S_STEPS, S_UNCONVERGED,
+    S_STEPS, S_SECOND_PASSES,
     pack_parameters,
 )
 from .parameters import Parameters
@@ -209,7 +209,7 @@ class Simulation:
             "steps": float(self.stats[S_STEPS]),
             "mean_solves_per_step": float(self.stats[S_SOLVES] / steps),
             "max_solves_per_step": float(self.stats[S_MAX_ITERATIONS]),
-            "unconverged_steps": float(self.stats[S_UNCONVERGED]),
+            "steps_with_second_pass": float(self.stats[S_SECOND_PASSES]),
             "peak_damper_torque_nm": float(self.stats[S_PEAK_TORQUE]),
             "peak_time_s": float(self.stats[S_PEAK_TIME]),
         }

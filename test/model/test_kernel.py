@@ -39,7 +39,7 @@ def test_trajectory_follows_the_independent_reference():
     error = np.abs(r.damper_torque_pump_side_nm[:n] - reference.damper_torque_pump_side_nm[:n])
     assert error.max() < 1.0  # N*m over a 145 N*m transient (measured 0.16)
     speeds = reference.states[6:12, :n].T
-    assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 0.05
+    assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 5e-4 * speeds[0, 0]  # measured 3.7e-4
 
 
 def test_peak_converges_as_j_grows():
