@@ -198,7 +198,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
                          "time_step_s": result.time_step_s,
                          "real_time_factor": result.real_time_factor,
                          "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
-                         "peak_error_rel": result.stats["peak_damper_torque_nm"] / ref_peak - 1.0})
+                         "peak_error_rel": result.stats["peak_damper_torque_nm"] / ref_peak - 1.0,
+                         "wall_ms_per_simulated_s": 1e3 / result.real_time_factor,
+                         "solves_per_step": result.stats["mean_solves_per_step"]})
             if not args.no_baseline:
                 baseline = solve_reference(params, scenario, rtol=args.baseline_rtol, atol_scale=args.baseline_rtol)
                 rows.append({"integrator": f"solve_ivp Radau rtol={args.baseline_rtol:g}", "elements": elements,
@@ -215,6 +217,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"{'speed-up kernel / baseline':<28}{elements:>4}{rpm:>7.0f}"
                       f"{rows[-3]['real_time_factor'] / rows[-2]['real_time_factor']:>10.0f}x")
             sys.stdout.flush()
+    kernel_rows = [r for r in rows if r["integrator"] == "kernel"]
+    for r in kernel_rows:
+        print(f"kernel J = {r['elements']:>3} at {r['engine_speed_rpm']:.0f} rpm: {r['wall_ms_per_simulated_s']:.2f} ms "
+              f"per simulated second, {r['solves_per_step']:.2f} solves per step")
+    for rpm in args.speeds_rpm:
+        by_j = {r["elements"]: r["wall_ms_per_simulated_s"] for r in kernel_rows if r["engine_speed_rpm"] == rpm}
+        if len(by_j) > 1:
+            lo_j, hi_j = min(by_j), max(by_j)
+            print(f"cost growth {lo_j} -> {hi_j} elements at {rpm:.0f} rpm: x{by_j[hi_j] / by_j[lo_j]:.2f} "
+                  f"for x{hi_j / lo_j:.1f} elements")
     print(f"bench wall time {time.perf_counter() - started:.1f} s; simulated {args.duration} s per case, "
           f"kernel best of {args.repeats}")
     if args.json:

@@ -124,3 +124,58 @@ def test_gear_change_keeps_the_drive_shaft_wind_up(params):
     assert windup() == pytest.approx(before, rel=1e-12)
     with pytest.raises(ValueError, match="unknown gear"):
         sim.set_gear(7)
+
+
+def _quasi_static_rates(p, mean, amplitude):
+    """Local torque/wind-up slopes of a slow bench cycle, frictionless: (angles, slopes)."""
+    from clutch_damper_ros.model import bench_hysteresis
+
+    scenario = bench_hysteresis(p, engine_speed_rad_per_s=100.0, amplitude_rad=amplitude, frequency_hz=0.2,
+                                mean_windup_rad=mean, cycles=1)
+    r = run_scenario(p, scenario, record_interval_s=1e-3)
+    half = r.time_s <= 2.5  # loading half-cycle
+    return r.windup_rad[half], np.gradient(r.damper_torque_pump_side_nm[half], r.windup_rad[half])
+
+
+@pytest.mark.parametrize("model", ["discrete", "conventional"])
+def test_inner_damper_and_end_stop_add_their_rates_beyond_their_angles(params, model):
+    p = params.with_overrides({
+        "damper.model": model, "friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+        "conventional.damping_nms_per_rad": 0.0, "inner_damper.enabled": True, "inner_damper.damping_nms_per_rad": 0.0,
+        "inner_damper.engage_angle_rad": 0.1, "inner_damper.stiffness_nm_per_rad": 1500.0,
+        "end_stop.enabled": True, "end_stop.angle_rad": 0.2, "end_stop.stiffness_nm_per_rad": 5000.0,
+    })
+    theta, slope = _quasi_static_rates(p, 0.125, 0.125)
+    base = p.torsional_rate_nm_per_rad if model == "discrete" else p["conventional.stiffness_nm_per_rad"]
+    for lo, hi, expected in ((0.02, 0.09, base), (0.11, 0.19, base + 1500.0), (0.21, 0.245, base + 6500.0)):
+        band = (theta > lo) & (theta < hi)
+        assert np.median(slope[band]) == pytest.approx(expected, rel=2e-3)
+
+
+def test_neutral_spins_the_engine_side_up_as_one_body_and_the_car_coasts(params):
+    sim = Simulation(params.with_overrides({"damper.model": "conventional"}))
+    sim.set_rolling(40 / 3.6, 3)
+    sim.set_gear(0)
+    J = sim.elements
+    w0 = sim.v.copy()
+    sim.engine_torque_nm = 50.0
+    sim.advance(int(round(1.0 / sim.time_step_s)))
+    v = params.values
+    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
+    mean_gain = (v["inertia.pump_kg_m2"] * (sim.v[0] - w0[0]) + v["inertia.turbine_kg_m2"] * (sim.v[J + 1] - w0[J + 1])
+                 + v["inertia.gearbox_kg_m2"] * (sim.v[J + 2] - w0[J + 2])) / engine_side
+    assert mean_gain == pytest.approx(50.0 / engine_side * 1.0, rel=1e-6)  # angular momentum T t / I
+    assert sim.v[J + 5] == pytest.approx(w0[J + 5], rel=1e-9)  # no torque reaches the wheels
+
+
+def test_grade_decelerates_the_car_as_a_rigid_body_would(params):
+    grade = 0.05
+    p = params.with_overrides({"road.grade_rad": grade, "scenario.engine_torque_after_nm": 0.0})
+    r = run_scenario(p, paper_step(p, 2.0), record_interval_s=1e-2)
+    v = p.values
+    ratio = p.overall_ratio(v["scenario.gear"])
+    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
+    engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
+    inertia = p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * ratio**2
+    decel = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"] * np.sin(grade) * v["vehicle.tyre_radius_m"] / inertia
+    assert r.speeds_rad_per_s[0, 5] - r.speeds_rad_per_s[-1, 5] == pytest.approx(decel * 2.0, rel=0.01)
