@@ -91,19 +91,25 @@ def test_initial_state_is_40_kmh_in_third(params):
     assert np.all(sim.v[1:J + 1] == 0.0) and np.all(sim.z == 0.0)
 
 
-def test_rolling_resistance_decelerates_the_car_as_a_rigid_body_would(params):
-    c_rr = 0.012
-    p = params.with_overrides({"road.rolling_resistance_coefficient": c_rr, "scenario.engine_torque_after_nm": 0.0})
-    r = run_scenario(p, paper_step(p, 3.0), record_interval_s=1e-2)
+def _inertia_at_wheels(p):
+    """Every inertia referred to the wheels, as if the driveline were rigid."""
     v = p.values
-    ratio = p.overall_ratio(v["scenario.gear"])
-    rt = v["vehicle.tyre_radius_m"]
     engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
     engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    inertia_at_wheels = p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * ratio**2
-    decel = c_rr * v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"] * rt / inertia_at_wheels  # rad/s^2
-    drop = r.speeds_rad_per_s[0, 5] - r.speeds_rad_per_s[-1, 5]
-    assert drop == pytest.approx(decel * 3.0, rel=0.01)
+    return p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * p.overall_ratio(v["scenario.gear"]) ** 2
+
+
+@pytest.mark.parametrize("key, value, force_per_weight", [
+    ("road.rolling_resistance_coefficient", 0.012, 0.012),
+    ("road.grade_rad", 0.05, np.sin(0.05)),
+])
+def test_road_load_decelerates_the_car_as_a_rigid_body_would(params, key, value, force_per_weight):
+    p = params.with_overrides({key: value, "scenario.engine_torque_after_nm": 0.0})
+    r = run_scenario(p, paper_step(p, 2.0), record_interval_s=1e-2)
+    v = p.values
+    weight = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"]
+    decel = force_per_weight * weight * v["vehicle.tyre_radius_m"] / _inertia_at_wheels(p)  # rad/s^2
+    assert r.speeds_rad_per_s[0, 5] - r.speeds_rad_per_s[-1, 5] == pytest.approx(decel * 2.0, rel=0.01)
     assert r.ledger["road_work_j"][-1] > 0.0
 
 
@@ -166,16 +172,3 @@ def test_neutral_spins_the_engine_side_up_as_one_body_and_the_car_coasts(params)
                  + v["inertia.gearbox_kg_m2"] * (sim.v[J + 2] - w0[J + 2])) / engine_side
     assert mean_gain == pytest.approx(50.0 / engine_side * 1.0, rel=1e-6)  # angular momentum T t / I
     assert sim.v[J + 5] == pytest.approx(w0[J + 5], rel=1e-9)  # no torque reaches the wheels
-
-
-def test_grade_decelerates_the_car_as_a_rigid_body_would(params):
-    grade = 0.05
-    p = params.with_overrides({"road.grade_rad": grade, "scenario.engine_torque_after_nm": 0.0})
-    r = run_scenario(p, paper_step(p, 2.0), record_interval_s=1e-2)
-    v = p.values
-    ratio = p.overall_ratio(v["scenario.gear"])
-    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
-    engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    inertia = p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * ratio**2
-    decel = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"] * np.sin(grade) * v["vehicle.tyre_radius_m"] / inertia
-    assert r.speeds_rad_per_s[0, 5] - r.speeds_rad_per_s[-1, 5] == pytest.approx(decel * 2.0, rel=0.01)
