@@ -79,7 +79,7 @@ def _out_dir(path: Path) -> Path:
 # --- simulate -------------------------------------------------------------------------------------
 def paper_summary(result: Result) -> dict:
     params = result.params
-    gear = params["scenario.gear"]
+    gear = params["paper_step.gear"]
     residual = result.energy_residual_j()
     input_work = result.ledger["input_work_j"][-1]
     return {
@@ -179,7 +179,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     base = _parameters(args)
     rows = []
-    ratio = base.overall_ratio(base["scenario.gear"])
+    ratio = base.overall_ratio(base["paper_step.gear"])
     started = time.perf_counter()
     # compile time, reported apart: first call of the kernel and of the reference RHS
     compile_kernel_s = compile_kernel()
@@ -189,7 +189,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for elements in args.elements_list:
         for rpm in args.speeds_rpm:
             speed = rpm_to_rad_per_s(rpm) / ratio * base["vehicle.tyre_radius_m"]
-            params = base.with_overrides({"arc_spring.elements": elements, "scenario.initial_vehicle_speed_m_per_s": speed})
+            params = base.with_overrides({"arc_spring.elements": elements, "paper_step.initial_vehicle_speed_m_per_s": speed})
             scenario = paper_step(params, args.duration)
             reference = solve_reference(params, scenario, rtol=args.reference_rtol, atol_scale=args.reference_rtol)
             ref_peak = float(reference.damper_torque_pump_side_nm.max())
@@ -310,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(sim, "out/simulate")
     sim.add_argument("--scenario", default="paper_step", help="paper_step (MODEL.md s5, experiment 1)")
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
-    sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default scenario.duration_s)")
+    sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default paper_step.duration_s)")
     sim.add_argument("--record-interval", type=float, default=None, help="output interval in s (default: every step)")
     sim.set_defaults(func=cmd_simulate)
 

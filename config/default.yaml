@@ -7,6 +7,15 @@
 # calibrated with `clutch-damper calibrate` so that the paper's overshoot run peaks at 145 N*m.
 clutch_damper:
   ros__parameters:
+    # --- the ROS node (damper_node); the command line ignores these ---------------------------
+    publish_rate_hz: 1000.0             # outputs per second of simulated time
+    real_time_factor: 1.0               # simulated s per wall s; 0 = as fast as possible (publishes /clock)
+    command_timeout_s: 0.5              # a command older than this is stale
+    stale_command_policy: zero          # zero: ramp a stale command to 0 over command_timeout_s | hold
+    scenario: none                      # none | paper_step | hysteresis: drive the inputs from inside
+    max_engine_torque_nm: 400.0         # |engine_torque_cmd| beyond this is clamped and counted
+    max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
+    # --- the model -------------------------------------------------------------------------------
     damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)
     arc_spring:
@@ -66,7 +75,7 @@ clutch_damper:
       time_step_s: 0.00025              # fixed step; 4 steps per 1 ms publish tick (README, Integrator)
       friction_passes: 2                # solves per step at most: a second, secant pass where a coil reverses
       friction_tolerance: 1.0e-6        # ... unless the first pass already has f within this x mu_s |N|
-    scenario:                           # paper s4.2 / MODEL.md s5 experiment 1
+    paper_step:                         # paper s4.2 / MODEL.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
       gear: 3
       step_time_s: 0.05

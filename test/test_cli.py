@@ -50,7 +50,7 @@ def test_bad_config_exits_non_zero_naming_the_key(tmp_path):
     assert "arc_spring.mass_kg" in done.stderr and str(bad) in done.stderr
     assert not (tmp_path / "o" / "summary.json").exists()
     assert main(["simulate", "--set", "arc_spring.elements=0", "--out", str(tmp_path / "o")]) == 2
-    assert main(["simulate", "--set", "scenario.gear=8", "--out", str(tmp_path / "o")]) == 2
+    assert main(["simulate", "--set", "paper_step.gear=8", "--out", str(tmp_path / "o")]) == 2
 
 
 def test_calibration_writes_back_the_value_it_found(tmp_path):

@@ -8,8 +8,9 @@ the one ``--ros-args --params-file`` reads::
         arc_spring:
           radius_m: 0.09
 
-Keys are addressed by their dotted path (``arc_spring.radius_m``). Sections that belong to the
-ROS adapters (``node``, ``record``, ``rerun``) are passed through untouched for them to check.
+Keys are addressed by their dotted path (``arc_spring.radius_m``). The node's own keys
+(``publish_rate_hz``, ``scenario``, ...) are in the same schema; the sections of the recorder and
+the Rerun view (``record``, ``rerun``) are passed through for them to check.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import yaml
 
 NODE_NAME = "clutch_damper"
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-ADAPTER_SECTIONS = ("node", "record", "rerun")
+ADAPTER_SECTIONS = ("record", "rerun")
 
 
 def _default_config() -> Path:
@@ -113,17 +114,25 @@ SCHEMA: dict[str, _Spec] = {
     "integrator.time_step_s": _Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
     "integrator.friction_passes": _Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": _Spec(*_POS),
-    "scenario.initial_vehicle_speed_m_per_s": _Spec("float"),
-    "scenario.gear": _Spec("int"),
-    "scenario.step_time_s": _Spec(*_NONNEG),
-    "scenario.engine_torque_before_nm": _Spec("float"),
-    "scenario.engine_torque_after_nm": _Spec("float"),
-    "scenario.duration_s": _Spec(*_POS),
+    "paper_step.initial_vehicle_speed_m_per_s": _Spec("float"),
+    "paper_step.gear": _Spec("int"),
+    "paper_step.step_time_s": _Spec(*_NONNEG),
+    "paper_step.engine_torque_before_nm": _Spec("float"),
+    "paper_step.engine_torque_after_nm": _Spec("float"),
+    "paper_step.duration_s": _Spec(*_POS),
     "bench.engine_speed_rad_per_s": _Spec(*_NONNEG),
     "bench.amplitude_rad": _Spec(*_POS),
     "bench.mean_windup_rad": _Spec("float"),
     "bench.frequency_hz": _Spec(*_POS),
     "bench.cycles": _Spec("int", lambda v: v >= 1, "must be >= 1"),
+    # the ROS node's own keys (clutch_damper_ros.ros), validated here with the rest
+    "publish_rate_hz": _Spec("float", lambda v: 0.0 < v <= 10000.0, "must be in (0, 10000]"),
+    "real_time_factor": _Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
+    "command_timeout_s": _Spec(*_POS),
+    "stale_command_policy": _Spec("str", choices=("zero", "hold")),
+    "scenario": _Spec("str", choices=("none", "paper_step", "hysteresis")),
+    "max_engine_torque_nm": _Spec(*_POS),
+    "max_resistance_torque_nm": _Spec(*_NONNEG),
 }
 
 

@@ -45,16 +45,16 @@ class Scenario:
 def paper_step(params: Parameters, duration_s: float | None = None) -> Scenario:
     """Experiment 1 (Figs. 6-8): rolling steadily in the scenario gear, then a torque step."""
     v = params.values
-    gear = v["scenario.gear"]
+    gear = v["paper_step.gear"]
     params.overall_ratio(gear)  # unknown gear -> ValueError now, not mid-run
     return Scenario(
         name="paper_step",
-        duration_s=duration_s if duration_s is not None else v["scenario.duration_s"],
-        initial_vehicle_speed_m_per_s=v["scenario.initial_vehicle_speed_m_per_s"],
+        duration_s=duration_s if duration_s is not None else v["paper_step.duration_s"],
+        initial_vehicle_speed_m_per_s=v["paper_step.initial_vehicle_speed_m_per_s"],
         initial_gear=gear,
         steps=(
-            TorqueStep(0.0, v["scenario.engine_torque_before_nm"], gear),
-            TorqueStep(v["scenario.step_time_s"], v["scenario.engine_torque_after_nm"], gear),
+            TorqueStep(0.0, v["paper_step.engine_torque_before_nm"], gear),
+            TorqueStep(v["paper_step.step_time_s"], v["paper_step.engine_torque_after_nm"], gear),
         ),
     )
 

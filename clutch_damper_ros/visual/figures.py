@@ -27,7 +27,7 @@ def _finish(fig, path: Path) -> Path:
 def speeds_figure(result: Result, path: Path) -> Path:
     """Fig. 6: the six angular speeds, referred to the engine side by the gear ratio."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    ratio = result.params.overall_ratio(result.params["scenario.gear"]) or 1.0
+    ratio = result.params.overall_ratio(result.params["paper_step.gear"]) or 1.0
     for k, name in enumerate(INERTIA_NAMES):
         scale = RAD_S_TO_RPM * (ratio if k >= 3 else 1.0)
         ax.plot(result.time_s, result.speeds_rad_per_s[:, k] * scale, label=name + (" (x G)" if k >= 3 else ""))

@@ -18,7 +18,7 @@ def test_overshoot_run_peaks_at_145_nm():
 
 def test_speeds_lag_along_the_driveline():
     r = paper_run()
-    ratio = r.params.overall_ratio(r.params["scenario.gear"])
+    ratio = r.params.overall_ratio(r.params["paper_step.gear"])
     rise = r.speeds_rad_per_s - r.speeds_rad_per_s[0]
     rise[:, 3:] *= ratio  # wheels and vehicle referred to the engine side
     i = np.searchsorted(r.time_s, 0.07)

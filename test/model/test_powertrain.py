@@ -34,7 +34,7 @@ def linear_driveline(p, ratio):
 
 def exact_step_response(p, times, step_time, torque, w0):
     """x(t) of M x'' + C x' + K x = e_pump T_e(t) by the matrix exponential (exact)."""
-    ratio = p.overall_ratio(p["scenario.gear"])
+    ratio = p.overall_ratio(p["paper_step.gear"])
     M, K, C = linear_driveline(p, ratio)
     Minv = np.linalg.inv(M)
     A = np.block([[np.zeros((6, 6)), np.eye(6)], [-Minv @ K, -Minv @ C]])
@@ -56,14 +56,14 @@ def exact_step_response(p, times, step_time, torque, w0):
 def test_conventional_model_matches_the_exact_linear_solution_to_second_order(params):
     p = params.with_overrides({"damper.model": "conventional"})
     scenario = paper_step(p, 0.3)
-    ratio = p.overall_ratio(p["scenario.gear"])
-    w_c = p["scenario.initial_vehicle_speed_m_per_s"] / p["vehicle.tyre_radius_m"]
+    ratio = p.overall_ratio(p["paper_step.gear"])
+    w_c = p["paper_step.initial_vehicle_speed_m_per_s"] / p["vehicle.tyre_radius_m"]
     w0 = np.array([ratio * w_c] * 3 + [w_c] * 3)
     errors = []
     for h in (2e-4, 1e-4):
         q = p.with_overrides({"integrator.time_step_s": h})
         r = run_scenario(q, scenario, record_interval_s=2e-3)
-        exact = exact_step_response(q, r.time_s, p["scenario.step_time_s"], p["scenario.engine_torque_after_nm"], w0)
+        exact = exact_step_response(q, r.time_s, p["paper_step.step_time_s"], p["paper_step.engine_torque_after_nm"], w0)
         k, c = p["conventional.stiffness_nm_per_rad"], p["conventional.damping_nms_per_rad"]
         torque = k * (exact[:, 0] - exact[:, 1]) + c * (exact[:, 6] - exact[:, 7])
         errors.append(np.abs(r.damper_torque_pump_side_nm - torque).max())
@@ -73,7 +73,7 @@ def test_conventional_model_matches_the_exact_linear_solution_to_second_order(pa
 
 
 def test_steady_rolling_with_zero_torque_stays_steady(params):
-    p = params.with_overrides({"scenario.engine_torque_after_nm": 0.0})
+    p = params.with_overrides({"paper_step.engine_torque_after_nm": 0.0})
     r = run_scenario(p, paper_step(p, 0.5), record_interval_s=1e-3)
     assert np.ptp(r.speeds_rad_per_s, axis=0).max() < 1e-9
     assert np.abs(r.windup_rad).max() < 1e-12
@@ -96,7 +96,7 @@ def _inertia_at_wheels(p):
     v = p.values
     engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
     engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    return p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * p.overall_ratio(v["scenario.gear"]) ** 2
+    return p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * p.overall_ratio(v["paper_step.gear"]) ** 2
 
 
 @pytest.mark.parametrize("key, value, force_per_weight", [
@@ -104,7 +104,7 @@ def _inertia_at_wheels(p):
     ("road.grade_rad", 0.05, np.sin(0.05)),
 ])
 def test_road_load_decelerates_the_car_as_a_rigid_body_would(params, key, value, force_per_weight):
-    p = params.with_overrides({key: value, "scenario.engine_torque_after_nm": 0.0})
+    p = params.with_overrides({key: value, "paper_step.engine_torque_after_nm": 0.0})
     r = run_scenario(p, paper_step(p, 2.0), record_interval_s=1e-2)
     v = p.values
     weight = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"]
