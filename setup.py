@@ -30,6 +30,7 @@ setup(
     entry_points={
         "console_scripts": [
             "clutch-damper = clutch_damper_ros.cli:main",
+            "damper_node = clutch_damper_ros.ros.node:main",
         ],
     },
 )

@@ -17,7 +17,7 @@ import math
 
 from numba import njit
 
-FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)

@@ -36,7 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
-FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
 from .arc_spring import half_angle_cos_sin, normal_force, segment_force
 from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
@@ -189,6 +189,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     dgg = np.zeros(J)
     ee = np.zeros(J)
     u_lin = np.zeros(J)
+    u_end = np.zeros(J)
     held = np.zeros(J, dtype=np.bool_)
     held_decay = np.zeros(J)
     held_phi = np.zeros(J)
@@ -456,6 +457,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             reversed_coil = False
             for i in range(J):
                 u1 = v[1 + i] + dv[1 + i] - dvt
+                u_end[i] = u1  # the update uses these very bits: calls of any length agree
                 if held[i]:  # force and bristle state from the same linear model
                     z_new[i] = held_decay[i] * z[i] + held_phi[i] * u1
                     gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
@@ -498,7 +500,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         q[0] += a2 * (v[0] + v_pump)
         v[0] = v_pump
         for i in range(J):
-            u_new = v[1 + i] + dv[1 + i] - R * dv[it]
+            u_new = u_end[i] if frictional else v[1 + i] + dv[1 + i] - R * dv[it]
             q[1 + i] += a2 * (v[1 + i] + u_new)
             v[1 + i] = u_new
             z[i] = z_new[i]

@@ -133,6 +133,7 @@ SCHEMA: dict[str, _Spec] = {
     "scenario": _Spec("str", choices=("none", "paper_step", "hysteresis")),
     "max_engine_torque_nm": _Spec(*_POS),
     "max_resistance_torque_nm": _Spec(*_NONNEG),
+    "max_command_rate_hz": _Spec(*_POS),
 }
 
 
@@ -257,14 +258,14 @@ class Parameters:
         )
 
     # --- construction --------------------------------------------------------------------------
-    def with_overrides(self, overrides: Mapping[str, Any] | list[str]) -> "Parameters":
+    def with_overrides(self, overrides: Mapping[str, Any] | list[str], origin: str | None = None) -> "Parameters":
         """A new set with ``key=value`` strings or a mapping applied, validated the same way."""
         if isinstance(overrides, Mapping):
             items = list(overrides.items())
-            origin = "override"
+            origin = origin or "override"
         else:
             items = [_parse_override(text) for text in overrides]
-            origin = "--set"
+            origin = origin or "--set"
         merged = dict(self.values)
         for key, value in items:
             if key not in SCHEMA:

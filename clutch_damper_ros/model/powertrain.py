@@ -20,7 +20,7 @@ import math
 
 from numba import njit
 
-FAST = {"contract", "arcp", "reassoc", "nsz"}  # no nnan/ninf: finite checks must stay exact
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
 from .layout import (
     P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,

@@ -54,3 +54,22 @@ def test_outputs_are_finite_and_contact_side_is_reported():
         assert np.all(np.isfinite(values))
     assert set(np.unique(r.element_contact_side)) <= {-1, 1}
     assert np.all(r.element_normal_force_n[-1] > 0.0)  # compressed and spinning: outer guide
+
+
+def test_calls_of_any_length_give_the_same_trajectory(params):
+    """The node steps 1 ms at a time, offline runs step 50 ms: both must agree (re-simulation)."""
+    from clutch_damper_ros.model import paper_step, run_scenario
+    from clutch_damper_ros.model.simulation import Simulation, _Buffers
+
+    offline = run_scenario(params, paper_step(params, 0.3), record_interval_s=1e-3)
+    sim = Simulation(params)
+    sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
+    buf = _Buffers.allocate(1, sim.elements)
+    steps = int(round(1e-3 / sim.time_step_s))
+    torque = []
+    for _ in range(300):
+        sim.engine_torque_nm = 100.0 if sim.time_s >= params["paper_step.step_time_s"] - 1e-12 else 0.0
+        buf.rows = 0
+        sim.advance(steps, buf, 1 << 30, True)
+        torque.append(buf.torque[0, 0])
+    assert np.abs(np.array(torque) - offline.damper_torque_pump_side_nm[1:301]).max() < 1e-12

@@ -1,0 +1,77 @@
+"""Messages from the simulation's state: thin builders, one per published topic."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ..model.powertrain import shaft_torques
+from ..model.simulation import INERTIA_NAMES
+
+DAMPER_FRAME = "damper"
+
+
+def stamp(sim_time_s: float) -> Time:
+    sec = int(math.floor(sim_time_s))
+    return Time(sec=sec, nanosec=min(int(round((sim_time_s - sec) * 1e9)), 999_999_999))
+
+
+def element_names(elements: int) -> list[str]:
+    return [f"element_{i + 1:02d}" for i in range(elements)]
+
+
+def wrench(sim_time_s: float, torque_nm: float) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.stamp = stamp(sim_time_s)
+    msg.header.frame_id = DAMPER_FRAME
+    msg.wrench.torque.z = float(torque_nm)
+    return msg
+
+
+def elements_state(sim_time_s: float, names: list[str], x: np.ndarray, xdot: np.ndarray, normal: np.ndarray) -> JointState:
+    """element_01..J: position x_i [m], velocity x_i' [m/s], effort N_i [N]."""
+    msg = JointState()
+    msg.header.stamp = stamp(sim_time_s)
+    msg.header.frame_id = DAMPER_FRAME
+    msg.name = names
+    msg.position = x.tolist()
+    msg.velocity = xdot.tolist()
+    msg.effort = normal.tolist()
+    return msg
+
+
+def powertrain_state(sim_time_s: float, q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float,
+                     turbine_torque_nm: float, ratio: float, diff_offset: float, p: np.ndarray) -> JointState:
+    """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
+    effort = the torque driving that inertia from the engine side [N*m]."""
+    J = elements
+    idx = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
+    t_ts, t_lds, t_rds, t_tl, t_tr, _, _ = shaft_torques(
+        q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4], v[J + 5],
+        ratio, diff_offset, p)
+    msg = JointState()
+    msg.header.stamp = stamp(sim_time_s)
+    msg.name = list(INERTIA_NAMES)
+    msg.position = [float(q[i]) for i in idx]
+    msg.velocity = [float(v[i]) for i in idx]
+    msg.effort = [float(engine_torque_nm), float(turbine_torque_nm), float(t_ts), float(t_lds), float(t_rds),
+                  float(t_tl + t_tr)]
+    return msg
+
+
+def clock(sim_time_s: float) -> Clock:
+    return Clock(clock=stamp(sim_time_s))
+
+
+def diagnostics(wall_stamp: Time, level: bytes, message: str, values: dict[str, object]) -> DiagnosticArray:
+    status = DiagnosticStatus(level=level, name="clutch_damper: simulation", hardware_id="clutch_damper_ros",
+                              message=message, values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = wall_stamp
+    return array

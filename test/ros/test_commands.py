@@ -1,0 +1,55 @@
+"""The input gate without ROS: what is refused, clamped, dropped and ramped, and counted."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.ros.commands import CommandGate
+
+
+@pytest.fixture
+def gate():
+    p = load_parameters()
+    return CommandGate(max_engine_torque_nm=400.0, max_resistance_torque_nm=5000.0, timeout_s=0.5,
+                       stale_policy="zero", gear_ratio=p.overall_ratio, max_rate_hz=100.0)
+
+
+def test_non_finite_is_refused_and_the_last_value_kept(gate):
+    assert gate.engine_torque(80.0, 0.0) is None
+    for bad in (math.nan, math.inf, -math.inf):
+        assert "non-finite" in gate.engine_torque(bad, 0.1)
+    assert gate.snapshot(0.2)[0] == 80.0
+    assert gate.rejected["engine_torque_cmd: non-finite"] == 3
+
+
+def test_absurd_magnitudes_are_clamped(gate):
+    assert "clamped" in gate.engine_torque(1e9, 0.0)
+    assert gate.snapshot(0.0)[0] == 400.0
+    gate.resistance_torque(-1e7, 0.0)
+    assert gate.snapshot(0.0)[1] == -5000.0
+
+
+def test_unknown_gear_is_refused(gate):
+    assert gate.gear_command(4, 0.0) is None
+    assert "unknown gear 17" in gate.gear_command(17, 0.1)
+    assert gate.snapshot(0.2)[2] == 4
+
+
+def test_a_flood_is_dropped_beyond_the_rate_limit(gate):
+    for i in range(1000):  # 10 kHz for 0.1 s
+        gate.engine_torque(float(i), i * 1e-4)
+    assert gate.rejected["engine_torque_cmd: flood (> 100 Hz)"] == 900
+    assert gate.snapshot(0.1)[0] == 99.0
+
+
+def test_stale_commands_ramp_to_zero_or_hold(gate):
+    gate.engine_torque(100.0, 0.0)
+    assert gate.snapshot(0.4)[0] == 100.0
+    assert gate.snapshot(0.75)[0] == pytest.approx(50.0)
+    assert gate.snapshot(2.0)[0] == 0.0
+    assert gate.stale(0.75) == ["engine_torque_cmd"]
+    gate.stale_policy = "hold"
+    assert gate.snapshot(2.0)[0] == 100.0

@@ -1,0 +1,162 @@
+"""The damper node over real DDS, against the model core run offline."""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Int32
+from std_srvs.srv import SetBool, Trigger
+
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from test.ros.conftest import spin_until
+
+QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Probe:
+    """Subscribes to every output, publishes commands, calls the services."""
+
+    def __init__(self, ros, name="probe"):
+        self.node = ros.create_node(name)
+        self.torque, self.turbine, self.elements, self.powertrain, self.diagnostics = [], [], [], [], []
+        self.node.create_subscription(WrenchStamped, "damper/torque", self.torque.append, QOS)
+        self.node.create_subscription(WrenchStamped, "damper/torque_turbine_side", self.turbine.append, QOS)
+        self.node.create_subscription(JointState, "damper/elements", self.elements.append, QOS)
+        self.node.create_subscription(JointState, "powertrain/joint_states", self.powertrain.append, QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+        self.engine = self.node.create_publisher(Float64, "engine_torque_cmd", 10)
+        self.resistance = self.node.create_publisher(Float64, "resistance_torque_cmd", 10)
+        self.gear = self.node.create_publisher(Int32, "gear_cmd", 10)
+        self.pause = self.node.create_client(SetBool, "clutch_damper/pause")
+        self.reset = self.node.create_client(Trigger, "clutch_damper/reset")
+
+    def connect(self):
+        assert self.pause.wait_for_service(timeout_sec=60.0), "the node's services never appeared"
+        assert spin_until(self.node, lambda: self.node.count_publishers("damper/torque") > 0
+                          and self.engine.get_subscription_count() > 0, 10.0)
+        spin_until(self.node, lambda: False, 0.5)  # let the matching settle both ways
+
+    def call(self, client, request):
+        future = client.call_async(request)
+        assert spin_until(self.node, future.done, 10.0)
+        return future.result()
+
+    def diagnostic_values(self) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.diagnostics[-1].status[0].values}
+
+    def destroy(self):
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def probe(ros):
+    p = Probe(ros)
+    yield p
+    p.destroy()
+
+
+def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
+    node = start_node("scenario:=paper_step", "real_time_factor:=1.0", "start_paused:=true")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: node.proc.poll() is not None and len(probe.torque) >= 600, 20.0)
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.proc.wait(timeout=10) == 0
+    assert "scenario 'paper_step' done" in node.output()
+    assert len(probe.torque) == len(probe.elements) == len(probe.powertrain) == 600
+
+    params = load_parameters()
+    offline = run_scenario(params, paper_step(params), record_interval_s=1e-3)
+    times = np.array([_t(m) for m in probe.torque])
+    assert np.allclose(times, np.arange(1, 601) * 1e-3, atol=1e-9)  # stamped with simulation time
+    rows = np.rint(times / 1e-3).astype(int)
+    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    assert np.abs(torque - offline.damper_torque_pump_side_nm[rows]).max() < 1e-9
+    turbine = np.array([m.wrench.torque.z for m in probe.turbine])
+    assert np.abs(turbine - offline.damper_torque_turbine_side_nm[rows]).max() < 1e-9
+    assert max(torque) == pytest.approx(145.0, abs=3.0)
+
+    elements = probe.elements[299]
+    assert list(elements.name) == [f"element_{i:02d}" for i in range(1, 11)]
+    assert np.allclose(elements.position, offline.element_displacement_m[300], atol=1e-12)
+    assert np.allclose(elements.effort, offline.element_normal_force_n[300], rtol=1e-9)
+    first = probe.powertrain[0]
+    assert list(first.name) == ["engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle"]
+    wheel = 40 / 3.6 / params["vehicle.tyre_radius_m"]
+    assert first.velocity[3] == pytest.approx(wheel, rel=1e-6)  # 40 km/h in 3rd
+    assert first.velocity[0] == pytest.approx(wheel * params.overall_ratio(3), rel=1e-6)
+    assert np.allclose([m.velocity[5] for m in probe.powertrain], offline.speeds_rad_per_s[rows, 5], rtol=1e-12)
+
+
+def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_node):
+    node = start_node("real_time_factor:=1.0", "max_command_rate_hz:=500.0")
+    probe.connect()
+    for value in (60.0, math.nan, math.inf, -math.inf, 1e12):
+        probe.engine.publish(Float64(data=value))
+    probe.resistance.publish(Float64(data=math.nan))
+    probe.gear.publish(Int32(data=9))
+    probe.gear.publish(Int32(data=4))
+    spin_until(probe.node, lambda: False, 0.5)  # delivered before the flood overwrites the history
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end:  # a flood, as fast as Python publishes (several kHz)
+        probe.engine.publish(Float64(data=50.0))
+    assert spin_until(probe.node, lambda: len(probe.diagnostics) >= 2 and any(
+        k.startswith("rejected engine_torque_cmd: flood") for k in probe.diagnostic_values()), 10.0)
+    values = probe.diagnostic_values()
+    assert int(values["rejected engine_torque_cmd: non-finite"]) == 3
+    assert int(values["rejected engine_torque_cmd: beyond limit, clamped"]) == 1
+    assert int(values["rejected resistance_torque_cmd: non-finite"]) == 1
+    assert int(values["rejected gear_cmd: unknown gear"]) == 1
+    assert node.proc.poll() is None  # still running
+    outputs = [m.wrench.torque.z for m in probe.torque] + [x for m in probe.elements for x in (*m.position, *m.velocity, *m.effort)]
+    outputs += [x for m in probe.powertrain for x in (*m.position, *m.velocity, *m.effort)]
+    assert outputs and all(math.isfinite(x) for x in outputs)
+    assert probe.powertrain[-1].effort[0] == pytest.approx(50.0)  # the last valid torque is applied
+    assert node.stop(signal.SIGINT) == 0
+
+
+def test_pause_stops_time_and_reset_returns_to_the_initial_state(probe, start_node):
+    node = start_node("real_time_factor:=1.0")
+    probe.connect()
+    probe.engine.publish(Float64(data=80.0))
+    spin_until(probe.node, lambda: False, 0.5)
+    probe.call(probe.pause, SetBool.Request(data=True))
+    spin_until(probe.node, lambda: False, 0.2)
+    held = _t(probe.torque[-1])
+    count = len(probe.torque)
+    spin_until(probe.node, lambda: False, 0.4)
+    assert len(probe.torque) == count and _t(probe.torque[-1]) == held  # nothing while paused
+    probe.call(probe.pause, SetBool.Request(data=False))
+    assert spin_until(probe.node, lambda: len(probe.torque) > count + 50, 5.0)
+    before = _t(probe.torque[-1])
+    assert probe.call(probe.reset, Trigger.Request()).success
+    assert spin_until(probe.node, lambda: _t(probe.torque[-1]) < before and _t(probe.powertrain[-1]) < before, 5.0)
+    after = probe.powertrain[-1]
+    # back near t = 0 in the configured initial state: engine angle = initial speed x time
+    assert _t(after) < 0.5
+    assert after.position[0] == pytest.approx(probe.powertrain[0].velocity[0] * _t(after), abs=0.5)
+    assert node.stop(signal.SIGTERM) == 0
+
+
+def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("clutch_damper:\n  ros__parameters:\n    arc_spring.mass_kg: -1.0\n")
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args", "--params-file", str(bad)],
+                          capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2
+    assert "arc_spring.mass_kg" in done.stdout + done.stderr
