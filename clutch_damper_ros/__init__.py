@@ -1,11 +1,24 @@
 """clutch_damper_ros: a discrete arc-spring clutch damper in a 6-DOF powertrain, for ROS 2."""
 
+import hashlib as _hashlib
 import os as _os
+import pathlib as _pathlib
 
 __version__ = "0.1.0"
 
-# numba caches compiled code next to the source, which is read-only in an installed package.
-_os.environ.setdefault(
-    "NUMBA_CACHE_DIR",
-    _os.path.join(_os.environ.get("XDG_CACHE_HOME", _os.path.expanduser("~/.cache")), "clutch_damper_ros", "numba"),
-)
+
+def _numba_cache_dir() -> str:
+    """A cache folder per version of the model's sources.
+
+    numba caches compiled code next to the source, which is read-only in an installed package,
+    and it keys its cache on the compiled function's own file only: constants it imports from
+    another module (layout.py) would go stale.  Hashing every model source avoids both.
+    """
+    digest = _hashlib.sha1()
+    for path in sorted((_pathlib.Path(__file__).parent / "model").glob("*.py")):
+        digest.update(path.read_bytes())
+    base = _os.environ.get("XDG_CACHE_HOME", _os.path.expanduser("~/.cache"))
+    return _os.path.join(base, "clutch_damper_ros", "numba", digest.hexdigest()[:16])
+
+
+_os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())

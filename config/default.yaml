@@ -16,6 +16,7 @@ clutch_damper:
     max_engine_torque_nm: 400.0         # |engine_torque_cmd| beyond this is clamped and counted
     max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
     max_command_rate_hz: 2000.0         # messages per second and topic beyond this are a flood: dropped, counted
+    shift_time_s: 0.3                   # gear_cmd: torque cut + synchroniser for at least this long (README)
     # --- the model -------------------------------------------------------------------------------
     damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)

@@ -42,7 +42,7 @@ from .arc_spring import half_angle_cos_sin, normal_force, segment_force
 from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED,
-    IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO,
+    IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL,
     L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, N_LEDGER,
     P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
@@ -170,6 +170,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     extra = inputs[IN_EXTRA_RESISTANCE]
     ratio = inputs[IN_OVERALL_RATIO]
     offset = inputs[IN_DIFF_OFFSET]
+    t_gear_extra = inputs[IN_GEARBOX_TORQUE]
+    t_wheel_extra = inputs[IN_WHEEL_TORQUE]
     on_bench = bench[B_ON] != 0.0
     a4 = 0.25 * h * h
     a2 = 0.5 * h
@@ -385,11 +387,11 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             if a == 0:
                 rhs_d[a] = h * (gen_d0 - a2 * acc)
             elif a == 1:
-                rhs_d[a] = h * (gen_g - a2 * acc)
+                rhs_d[a] = h * (gen_g + t_gear_extra - a2 * acc)
             elif a == 2:
-                rhs_d[a] = h * (t_lds - t_tl - a2 * acc)
+                rhs_d[a] = h * (t_lds - t_tl + t_wheel_extra - a2 * acc)
             elif a == 3:
-                rhs_d[a] = h * (t_rds - t_tr - a2 * acc)
+                rhs_d[a] = h * (t_rds - t_tr + t_wheel_extra - a2 * acc)
             else:
                 rhs_d[a] = h * (t_tl + t_tr - t_road - a2 * acc)
 
@@ -495,6 +497,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             break
         q0_pump = q[0]
         q0_vehicle = q[ic]
+        q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]
         vt_new = vt + dv[it]
         v_pump = v[0] + dv[0]
         q[0] += a2 * (v[0] + v_pump)
@@ -516,6 +519,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             q[0] = q[it] + bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(wf * t1)
             v[0] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * t1)
         else:
-            ledger[L_INPUT_WORK] += te * (q[0] - q0_pump)
+            ledger[L_INPUT_WORK] += te * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
+            ledger[L_INPUT_WORK] += t_wheel_extra * (q[il] - q0_left + q[ir] - q0_right)
             ledger[L_ROAD_WORK] += t_road * (q[ic] - q0_vehicle)
     return rows, status

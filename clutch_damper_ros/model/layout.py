@@ -29,7 +29,9 @@ from .parameters import Parameters
 ) = range(39)
 
 # inputs held over a call -----------------------------------------------------------------------
-IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, N_INPUTS = range(5)
+IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE, N_INPUTS = range(7)
+# IN_GEARBOX_TORQUE acts on the gearbox, IN_WHEEL_TORQUE on each wheel: the synchroniser of a
+# gear shift (gearshift.py); their work counts as input work.
 
 # prescribed test-bench motion (MODEL.md s1: turbine driven, alpha_t prescribed) ---------------
 # theta_t = w0 t, theta_p = theta_t + mean - amp cos(wf t)
@@ -39,13 +41,14 @@ B_ON, B_SPEED, B_MEAN, B_AMPLITUDE, B_ANGULAR_FREQ, N_BENCH = range(6)
 (
     L_INPUT_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, L_FRICTION_WORK, L_REDIRECTION_WORK,
     L_KINETIC, L_POTENTIAL, L_BRISTLE,
-    L_FRICTION_HEAT,
+    L_FRICTION_HEAT, L_SHIFT_RELEASE,
     N_LEDGER,
-) = range(10)
+) = range(11)
 LEDGER_NAMES = (
     "input_work_j", "road_work_j", "viscous_dissipation_j", "friction_work_j", "redirection_work_j",
-    "kinetic_energy_j", "spring_energy_j", "bristle_energy_j", "friction_heat_j",
+    "kinetic_energy_j", "spring_energy_j", "bristle_energy_j", "friction_heat_j", "shift_release_j",
 )
+# shift_release_j: drive-shaft spring energy let go when a shift unloads the shafts (neutral)
 
 # step statistics -------------------------------------------------------------------------------
 S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME, N_STATS = range(7)

@@ -134,6 +134,7 @@ SCHEMA: dict[str, _Spec] = {
     "max_engine_torque_nm": _Spec(*_POS),
     "max_resistance_torque_nm": _Spec(*_NONNEG),
     "max_command_rate_hz": _Spec(*_POS),
+    "shift_time_s": _Spec(*_POS),
 }
 
 

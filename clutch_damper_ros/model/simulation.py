@@ -13,12 +13,13 @@ from . import kernel
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED, IN_DIFF_OFFSET, IN_ENGINE_TORQUE,
     IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_BRISTLE, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC,
-    L_POTENTIAL, L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LEDGER_NAMES, N_BENCH,
+    L_POTENTIAL, L_REDIRECTION_WORK, L_ROAD_WORK, L_SHIFT_RELEASE, L_VISCOUS_DISSIPATION, LEDGER_NAMES, N_BENCH,
     N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE,
     S_STEPS, S_SECOND_PASSES,
     pack_parameters,
 )
 from .parameters import Parameters
+from .powertrain import shaft_torques
 from .scenarios import Scenario
 
 INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
@@ -75,6 +76,7 @@ class Result:
         stored = (lg["kinetic_energy_j"] - lg["kinetic_energy_j"][0]) + (lg["spring_energy_j"] - lg["spring_energy_j"][0])
         stored = stored + (lg["bristle_energy_j"] - lg["bristle_energy_j"][0])
         dissipated = self.friction_dissipation_j + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
+        dissipated = dissipated + lg["shift_release_j"]
         return lg["input_work_j"] - lg["road_work_j"] - stored - dissipated
 
     @property
@@ -143,10 +145,20 @@ class Simulation:
     def extra_resistance_nm(self, value: float) -> None:
         self.inputs[IN_EXTRA_RESISTANCE] = value
 
+    def _shaft_energy(self) -> float:
+        J = self.elements
+        q, v = self.q, self.v
+        return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
+                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self._p)[5]
+
     def set_gear(self, gear: int) -> None:
-        """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous."""
+        """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous.
+
+        Neutral unloads the drive shafts: their spring energy is booked as ``shift_release_j``.
+        """
         ratio = self.params.overall_ratio(gear)
         J = self.elements
+        energy_before = self._shaft_energy()
         theta_g, theta_l, theta_r = self.q[J + 2], self.q[J + 3], self.q[J + 4]
         old_ratio = self.inputs[IN_OVERALL_RATIO]
         if old_ratio != 0.0:
@@ -156,6 +168,7 @@ class Simulation:
         self.inputs[IN_OVERALL_RATIO] = ratio
         self.inputs[IN_DIFF_OFFSET] = diff_angle - theta_g / ratio if ratio != 0.0 else 0.0
         self.gear = gear
+        self.ledger[L_SHIFT_RELEASE] += energy_before - self._shaft_energy()
 
     def set_rolling(self, vehicle_speed_m_per_s: float, gear: int) -> None:
         """Steady rolling: every inertia at its matching speed, springs unwound, z = 0."""

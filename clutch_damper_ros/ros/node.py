@@ -35,6 +35,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
+from ..model.gearshift import GearShift
 from ..model.scenarios import bench_hysteresis, paper_step
 from ..model.simulation import DivergenceError, Simulation, _Buffers
 from . import messages
@@ -43,7 +44,8 @@ from .commands import CommandGate
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout or the step: refused at run time
-RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario"}
+RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario",
+                "shift_time_s"}
 
 
 class DamperNode(Node):
@@ -138,6 +140,7 @@ class DamperNode(Node):
                 self.scenario = paper_step(p)
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = _Buffers.allocate(1, self.sim.elements)
+        self.shift = GearShift(self.sim, 1.0 / p["publish_rate_hz"], shift_time_s=p["shift_time_s"])
 
     def _scenario_inputs(self, t: float) -> tuple[float, float, int | None]:
         torque = 0.0
@@ -155,10 +158,10 @@ class DamperNode(Node):
                 torque, resistance, gear = self._scenario_inputs(sim.time_s)
             else:
                 torque, resistance, gear = self.gate.snapshot(now)
-            sim.engine_torque_nm = torque
+            if gear is not None and self.scenario is None and gear != (self.shift.target if self.shift.shifting else sim.gear):
+                self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
+            sim.engine_torque_nm = self.shift.engine_torque(torque)
             sim.extra_resistance_nm = resistance
-            if gear is not None and gear != sim.gear and self.scenario is None:
-                sim.set_gear(gear)
             self.buffer.rows = 0
             try:
                 sim.advance(self.steps_per_tick, self.buffer, record_every=1 << 30, record_last=True)
@@ -178,7 +181,7 @@ class DamperNode(Node):
                 self._build_simulation()
                 return
             ratio, offset = sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET]
-            powertrain = messages.powertrain_state(t, q, v, J, torque, torques[1], ratio, offset, sim._p)
+            powertrain = messages.powertrain_state(t, q, v, J, sim.engine_torque_nm, torques[1], ratio, offset, sim._p)
         self.pub_torque.publish(messages.wrench(t, torques[0]))
         self.pub_torque_turbine.publish(messages.wrench(t, torques[1]))
         self.pub_elements.publish(messages.elements_state(t, self._element_names, q[1:J + 1], v[1:J + 1], buf.normal[0]))
@@ -260,6 +263,7 @@ class DamperNode(Node):
             "real-time factor requested": self.params["real_time_factor"],
             "paused": self.paused.is_set(),
             "solves per step": f"{solves:.3f}",
+            "gear": self.sim.gear if not self.shift.shifting else f"shifting to {self.shift.target}",
             **{k: v for k, v in self.stats.items()},
             **{f"rejected {reason}": count for reason, count in self.gate.rejected.items()},
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")

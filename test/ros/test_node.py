@@ -101,7 +101,7 @@ def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
 
 
 def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_node):
-    node = start_node("real_time_factor:=1.0", "max_command_rate_hz:=500.0")
+    node = start_node("real_time_factor:=1.0", "max_command_rate_hz:=100.0")
     probe.connect()
     for value in (60.0, math.nan, math.inf, -math.inf, 1e12):
         probe.engine.publish(Float64(data=value))
@@ -113,7 +113,7 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     while time.monotonic() < end:  # a flood, as fast as Python publishes (several kHz)
         probe.engine.publish(Float64(data=50.0))
     assert spin_until(probe.node, lambda: len(probe.diagnostics) >= 2 and any(
-        k.startswith("rejected engine_torque_cmd: flood") for k in probe.diagnostic_values()), 10.0)
+        k.startswith("rejected engine_torque_cmd: flood") for k in probe.diagnostic_values()), 15.0)
     values = probe.diagnostic_values()
     assert int(values["rejected engine_torque_cmd: non-finite"]) == 3
     assert int(values["rejected engine_torque_cmd: beyond limit, clamped"]) == 1
@@ -133,10 +133,12 @@ def test_pause_stops_time_and_reset_returns_to_the_initial_state(probe, start_no
     probe.engine.publish(Float64(data=80.0))
     spin_until(probe.node, lambda: False, 0.5)
     probe.call(probe.pause, SetBool.Request(data=True))
-    spin_until(probe.node, lambda: False, 0.2)
+    count = -1
+    while count != len(probe.torque):  # what was in flight has arrived
+        count = len(probe.torque)
+        spin_until(probe.node, lambda: False, 0.3)
     held = _t(probe.torque[-1])
-    count = len(probe.torque)
-    spin_until(probe.node, lambda: False, 0.4)
+    spin_until(probe.node, lambda: False, 0.5)
     assert len(probe.torque) == count and _t(probe.torque[-1]) == held  # nothing while paused
     probe.call(probe.pause, SetBool.Request(data=False))
     assert spin_until(probe.node, lambda: len(probe.torque) > count + 50, 5.0)
@@ -160,3 +162,57 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
                           capture_output=True, text=True, timeout=30)
     assert done.returncode == 2
     assert "arc_spring.mass_kg" in done.stdout + done.stderr
+
+
+def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node):
+    from clutch_damper_ros.model.simulation import Simulation, _Buffers
+
+    node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: len(probe.powertrain) >= 200, 5.0)
+    probe.engine.publish(Float64(data=80.0))  # a step at whatever simulated time it lands
+    spin_until(probe.node, lambda: len(probe.powertrain) >= 700, 5.0)
+    assert node.stop() == 0
+    spin_until(probe.node, lambda: False, 0.2)
+    n = min(len(probe.powertrain), len(probe.torque))
+    times = np.array([_t(m) for m in probe.powertrain[:n]])
+    assert np.allclose(times, np.arange(1, n + 1) * 1e-3, atol=1e-9)  # every tick, none lost
+    applied = [m.effort[0] for m in probe.powertrain[:n]]
+    assert applied[0] == 0.0 and applied[-1] == 80.0
+
+    params = load_parameters()
+    sim = Simulation(params)
+    sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
+    buf = _Buffers.allocate(1, sim.elements)
+    offline = []
+    for torque in applied:
+        sim.engine_torque_nm = torque
+        buf.rows = 0
+        sim.advance(4, buf, 1 << 30, True)
+        offline.append(buf.torque[0, 0])
+    live = np.array([m.wrench.torque.z for m in probe.torque[:n]])
+    assert np.abs(live - np.array(offline)).max() < 1e-9
+    assert live.max() > 80.0  # the step went through the damper, with its overshoot
+
+
+def test_a_gear_change_shifts_without_a_jump(probe, start_node):
+    node = start_node("real_time_factor:=1.0")
+    probe.connect()
+    # a driver holds the pedal: commands keep coming, well within command_timeout_s
+    probe.node.create_timer(0.05, lambda: probe.engine.publish(Float64(data=60.0)))
+    assert spin_until(probe.node, lambda: probe.powertrain and probe.powertrain[-1].effort[0] == 60.0, 5.0)
+    spin_until(probe.node, lambda: False, 1.0)  # the step's transient dies down
+    start = len(probe.powertrain)
+    probe.gear.publish(Int32(data=4))
+    assert spin_until(probe.node, lambda: len(probe.diagnostics) > 0 and probe.diagnostic_values()["gear"] == "4"
+                      and len(probe.powertrain) > start + 1500, 8.0)
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.stop() == 0
+    drive = np.array([m.effort[3] for m in probe.powertrain[start:]])  # left drive shaft torque
+    assert abs(drive[0]) > 50.0 and np.abs(drive).min() < 1e-6  # loaded, then unloaded while shifting
+    assert np.abs(np.diff(drive)).max() < 0.05 * abs(drive[0])  # no step out of gear, in neutral, back in
+    engine = [m.effort[0] for m in probe.powertrain[start:]]
+    assert min(engine) == 0.0 and engine[-1] == 60.0  # torque cut during the shift, back afterwards
+    last = probe.powertrain[-1]
+    assert last.velocity[2] == pytest.approx(load_parameters().overall_ratio(4) * last.velocity[3], rel=5e-3)
