@@ -337,6 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", type=Path, default=None)
     bench.set_defaults(func=cmd_bench)
 
+    nb = sub.add_parser("node-bench", help="the live ROS node measured from a separate subscriber process")
+    nb.add_argument("--duration", type=float, default=60.0, help="measured wall seconds")
+    nb.add_argument("--publish-rate-hz", type=float, default=1000.0)
+    nb.add_argument("--json", type=Path, default=None)
+    nb.set_defaults(func=lambda a: (__import__("clutch_damper_ros.ros.bench", fromlist=["run"]).run(
+        a.duration, a.publish_rate_hz, json_path=a.json), 0)[1])
+
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
     _add_common(cal, None)
     cal.add_argument("--key", default=CALIBRATION_KEY)

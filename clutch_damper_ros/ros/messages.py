@@ -46,23 +46,53 @@ def elements_state(sim_time_s: float, names: list[str], x: np.ndarray, xdot: np.
     return msg
 
 
-def powertrain_state(sim_time_s: float, q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float,
-                     turbine_torque_nm: float, ratio: float, diff_offset: float, p: np.ndarray) -> JointState:
-    """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
-    effort = the torque driving that inertia from the engine side [N*m]."""
+def powertrain_values(q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float, turbine_torque_nm: float,
+                      ratio: float, diff_offset: float, p: np.ndarray) -> tuple[list, list, list]:
+    """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angles [rad], speeds [rad/s],
+    efforts = the torque driving that inertia from the engine side [N*m]."""
     J = elements
-    idx = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
     t_ts, t_lds, t_rds, t_tl, t_tr, _, _ = shaft_torques(
         q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4], v[J + 5],
         ratio, diff_offset, p)
-    msg = JointState()
-    msg.header.stamp = stamp(sim_time_s)
-    msg.name = list(INERTIA_NAMES)
-    msg.position = [float(q[i]) for i in idx]
-    msg.velocity = [float(v[i]) for i in idx]
-    msg.effort = [float(engine_torque_nm), float(turbine_torque_nm), float(t_ts), float(t_lds), float(t_rds),
-                  float(t_tl + t_tr)]
-    return msg
+    body = (0, J + 1, J + 2, J + 3, J + 4, J + 5)
+    return ([float(q[i]) for i in body], [float(v[i]) for i in body],
+            [float(engine_torque_nm), float(turbine_torque_nm), t_ts, t_lds, t_rds, t_tl + t_tr])
+
+
+class OutputMessages:
+    """The per-tick messages, built once and updated in place (1 kHz: construction dominates)."""
+
+    def __init__(self, elements: int):
+        self.torque = wrench(0.0, 0.0)
+        self.torque_turbine = wrench(0.0, 0.0)
+        self.elements = elements_state(0.0, element_names(elements), np.zeros(elements), np.zeros(elements),
+                                       np.zeros(elements))
+        self.powertrain = JointState()
+        self.powertrain.name = list(INERTIA_NAMES)
+        self.clock = Clock()
+
+    @staticmethod
+    def _stamp(target: Time, sim_time_s: float) -> None:
+        sec = int(math.floor(sim_time_s))
+        target.sec = sec
+        target.nanosec = min(int(round((sim_time_s - sec) * 1e9)), 999_999_999)
+
+    def update(self, sim_time_s: float, torque_pump: float, torque_turbine: float, x: np.ndarray, xdot: np.ndarray,
+               normal: np.ndarray, q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float,
+               ratio: float, diff_offset: float, p: np.ndarray) -> None:
+        for msg in (self.torque, self.torque_turbine, self.elements, self.powertrain):
+            self._stamp(msg.header.stamp, sim_time_s)
+        self._stamp(self.clock.clock, sim_time_s)
+        self.torque.wrench.torque.z = float(torque_pump)
+        self.torque_turbine.wrench.torque.z = float(torque_turbine)
+        self.elements.position = x.tolist()
+        self.elements.velocity = xdot.tolist()
+        self.elements.effort = normal.tolist()
+        position, velocity, effort = powertrain_values(q, v, elements, engine_torque_nm, torque_turbine, ratio,
+                                                       diff_offset, p)
+        self.powertrain.position = position
+        self.powertrain.velocity = velocity
+        self.powertrain.effort = effort
 
 
 def clock(sim_time_s: float) -> Clock:

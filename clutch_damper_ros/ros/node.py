@@ -15,12 +15,12 @@ Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
 from collections import Counter
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
@@ -64,8 +64,6 @@ class DamperNode(Node):
         self.stats = Counter()
         self._achieved = (time.monotonic(), 0.0)
         self._build_simulation()
-        names = messages.element_names(self.sim.elements)
-        self._element_names = names
 
         self.pub_torque = self.create_publisher(WrenchStamped, "damper/torque", OUTPUT_QOS)
         self.pub_torque_turbine = self.create_publisher(WrenchStamped, "damper/torque_turbine_side", OUTPUT_QOS)
@@ -140,6 +138,7 @@ class DamperNode(Node):
                 self.scenario = paper_step(p)
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = _Buffers.allocate(1, self.sim.elements)
+        self.out = messages.OutputMessages(self.sim.elements)
         self.shift = GearShift(self.sim, 1.0 / p["publish_rate_hz"], shift_time_s=p["shift_time_s"])
 
     def _scenario_inputs(self, t: float) -> tuple[float, float, int | None]:
@@ -173,21 +172,21 @@ class DamperNode(Node):
             buf = self.buffer
             t = sim.time_s
             J = sim.elements
-            q, v = buf.q[0], buf.v[0]
+            q, v, normal = buf.q[0], buf.v[0], buf.normal[0]
             torques = buf.torque[0]
-            outputs = (torques[0], torques[1], q, v, buf.normal[0])
-            if not all(np.all(np.isfinite(x)) for x in outputs):  # never publish a non-finite number
+            # never publish a non-finite number: one sum is non-finite if any term is
+            if not math.isfinite(float(q.sum() + v.sum() + normal.sum() + torques.sum())):
                 self.stats["non-finite outputs withheld (reset)"] += 1
                 self._build_simulation()
                 return
-            ratio, offset = sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET]
-            powertrain = messages.powertrain_state(t, q, v, J, sim.engine_torque_nm, torques[1], ratio, offset, sim._p)
-        self.pub_torque.publish(messages.wrench(t, torques[0]))
-        self.pub_torque_turbine.publish(messages.wrench(t, torques[1]))
-        self.pub_elements.publish(messages.elements_state(t, self._element_names, q[1:J + 1], v[1:J + 1], buf.normal[0]))
-        self.pub_powertrain.publish(powertrain)
-        if self.params["real_time_factor"] == 0.0:
-            self.pub_clock.publish(messages.clock(t))
+            self.out.update(t, torques[0], torques[1], q[1:J + 1], v[1:J + 1], normal, q, v, J, sim.engine_torque_nm,
+                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim._p)
+            self.pub_torque.publish(self.out.torque)
+            self.pub_torque_turbine.publish(self.out.torque_turbine)
+            self.pub_elements.publish(self.out.elements)
+            self.pub_powertrain.publish(self.out.powertrain)
+            if self.params["real_time_factor"] == 0.0:
+                self.pub_clock.publish(self.out.clock)
         self.stats["ticks"] += 1
 
     def _run(self) -> None:
