@@ -216,3 +216,28 @@ def test_a_gear_change_shifts_without_a_jump(probe, start_node):
     assert min(engine) == 0.0 and engine[-1] == 60.0  # torque cut during the shift, back afterwards
     last = probe.powertrain[-1]
     assert last.velocity[2] == pytest.approx(load_parameters().overall_ratio(4) * last.velocity[3], rel=5e-3)
+
+
+def test_parameter_changes_are_validated_then_applied_or_refused(probe, start_node):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    node = start_node("real_time_factor:=1.0")
+    probe.connect()
+    client = probe.node.create_client(SetParameters, "clutch_damper/set_parameters")
+    assert client.wait_for_service(timeout_sec=10.0)
+
+    def set_double(name, value):
+        p = Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+        return probe.call(client, SetParameters.Request(parameters=[p])).results[0]
+
+    applied = set_double("max_engine_torque_nm", 30.0)
+    assert applied.successful
+    probe.node.create_timer(0.05, lambda: probe.engine.publish(Float64(data=60.0)))
+    assert spin_until(probe.node, lambda: probe.powertrain and probe.powertrain[-1].effort[0] == 30.0, 5.0)
+    refused = probe.call(client, SetParameters.Request(parameters=[Parameter(
+        name="arc_spring.elements", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=20))])).results[0]
+    assert not refused.successful and "restart" in refused.reason
+    bad = set_double("inertia.pump_kg_m2", -1.0)
+    assert not bad.successful and "inertia.pump_kg_m2" in bad.reason
+    assert node.stop() == 0
