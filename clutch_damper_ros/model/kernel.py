@@ -498,7 +498,6 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         q0_pump = q[0]
         q0_vehicle = q[ic]
         q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]
-        vt_new = vt + dv[it]
         v_pump = v[0] + dv[0]
         q[0] += a2 * (v[0] + v_pump)
         v[0] = v_pump
