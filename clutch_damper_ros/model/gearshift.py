@@ -77,7 +77,7 @@ class GearShift:
         J = self.sim.elements
         q, v, inputs = self.sim.q, self.sim.v, self.sim.inputs
         t = shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
-                          v[J + 5], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], self.sim._p)
+                          v[J + 5], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], self.sim.packed)
         return t[1] + t[2]
 
     def engine_torque(self, commanded_nm: float) -> float:

@@ -94,7 +94,7 @@ def compile_kernel() -> float:
     start = time.perf_counter()
     if not _COMPILED:
         J = 1
-        buf = _Buffers.allocate(1, J)
+        buf = RecordBuffers.allocate(1, J)
         p = np.zeros(N_PARAMS)
         kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0.0, 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
@@ -110,7 +110,7 @@ class Simulation:
         compile_kernel()
         self.params = params
         self.time_step_s = float(params["integrator.time_step_s"])
-        self._p = pack_parameters(params)
+        self.packed = pack_parameters(params)
         self.elements = params.elements
         n = self.elements + 6
         self.q = np.zeros(n)
@@ -146,7 +146,7 @@ class Simulation:
         J = self.elements
         q, v = self.q, self.v
         return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
-                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self._p)[5]
+                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed)[5]
 
     def set_gear(self, gear: int) -> None:
         """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous.
@@ -197,11 +197,11 @@ class Simulation:
         self.ledger[:] = 0.0
 
     # --- stepping ------------------------------------------------------------------------------
-    def advance(self, n_steps: int, buffers: "_Buffers | None" = None, record_every: int = 1, record_last: bool = False) -> int:
+    def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False) -> int:
         """Integrate ``n_steps`` steps with the inputs held; returns the rows recorded."""
-        buf = buffers if buffers is not None else _Buffers.empty(self.elements)
+        buf = buffers if buffers is not None else RecordBuffers.empty(self.elements)
         rows, status = kernel.advance(
-            self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self._p,
+            self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self.packed,
             self.inputs, self.bench, record_every, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
             self.ledger, self.stats,
@@ -226,7 +226,7 @@ class Simulation:
 
 
 @dataclass
-class _Buffers:
+class RecordBuffers:
     t: np.ndarray
     q: np.ndarray
     v: np.ndarray
@@ -238,14 +238,14 @@ class _Buffers:
     rows: int = 0
 
     @classmethod
-    def allocate(cls, rows: int, elements: int) -> "_Buffers":
+    def allocate(cls, rows: int, elements: int) -> "RecordBuffers":
         n = elements + 6
         return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, elements)),
                    np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
                    np.zeros((rows, N_LEDGER)))
 
     @classmethod
-    def empty(cls, elements: int) -> "_Buffers":
+    def empty(cls, elements: int) -> "RecordBuffers":
         return cls.allocate(0, elements)
 
     def to_result(self, sim: Simulation, scenario: str, wall: float) -> Result:
@@ -278,7 +278,7 @@ def run_scenario(
     h = sim.time_step_s
     total_steps = int(round(scenario.duration_s / h))
     every = max(1, int(round((record_interval_s or h) / h)))
-    buf = _Buffers.allocate(total_steps // every + 2, sim.elements)
+    buf = RecordBuffers.allocate(total_steps // every + 2, sim.elements)
     if scenario.bench is not None:
         b = scenario.bench
         sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)

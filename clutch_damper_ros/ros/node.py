@@ -37,7 +37,7 @@ from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
 from ..model.gearshift import GearShift
 from ..model.scenarios import bench_hysteresis, paper_step
-from ..model.simulation import DivergenceError, Simulation, _Buffers
+from ..model.simulation import DivergenceError, Simulation, RecordBuffers
 from . import messages
 from .commands import CommandGate
 
@@ -116,7 +116,7 @@ class DamperNode(Node):
         with self.sim_lock:  # applied at the next step boundary
             self.params = new
             self.sim.params = new
-            self.sim._p[:] = pack_parameters(new)
+            self.sim.packed[:] = pack_parameters(new)
             self.gate.max_engine_torque_nm = new["max_engine_torque_nm"]
             self.gate.max_resistance_torque_nm = new["max_resistance_torque_nm"]
             self.gate.timeout_s = new["command_timeout_s"]
@@ -137,7 +137,7 @@ class DamperNode(Node):
             if p["scenario"] == "paper_step":
                 self.scenario = paper_step(p)
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
-        self.buffer = _Buffers.allocate(1, self.sim.elements)
+        self.buffer = RecordBuffers.allocate(1, self.sim.elements)
         self.out = messages.OutputMessages(self.sim.elements)
         self.shift = GearShift(self.sim, 1.0 / p["publish_rate_hz"], shift_time_s=p["shift_time_s"])
 
@@ -180,7 +180,7 @@ class DamperNode(Node):
                 self._build_simulation()
                 return
             self.out.update(t, torques[0], torques[1], q[1:J + 1], v[1:J + 1], normal, q, v, J, sim.engine_torque_nm,
-                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim._p)
+                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)
             self.pub_torque.publish(self.out.torque)
             self.pub_torque_turbine.publish(self.out.torque_turbine)
             self.pub_elements.publish(self.out.elements)

@@ -15,7 +15,7 @@ def _drive_shaft_torque(sim):
     J = sim.elements
     q, v = sim.q, sim.v
     return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3],
-                         v[J + 4], v[J + 5], sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim._p)[1]
+                         v[J + 4], v[J + 5], sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)[1]
 
 
 def test_upshift_under_load_has_no_jump_and_books_its_energy(params):

@@ -58,12 +58,12 @@ def test_outputs_are_finite_and_contact_side_is_reported():
 def test_calls_of_any_length_give_the_same_trajectory(params):
     """The node steps 1 ms at a time, offline runs step 50 ms: both must agree (re-simulation)."""
     from clutch_damper_ros.model import paper_step, run_scenario
-    from clutch_damper_ros.model.simulation import Simulation, _Buffers
+    from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
     offline = run_scenario(params, paper_step(params, 0.3), record_interval_s=1e-3)
     sim = Simulation(params)
     sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
-    buf = _Buffers.allocate(1, sim.elements)
+    buf = RecordBuffers.allocate(1, sim.elements)
     steps = int(round(1e-3 / sim.time_step_s))
     torque = []
     for _ in range(300):

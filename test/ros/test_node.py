@@ -165,7 +165,7 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
 
 
 def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node):
-    from clutch_damper_ros.model.simulation import Simulation, _Buffers
+    from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
     node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0")
     probe.connect()
@@ -184,7 +184,7 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     params = load_parameters()
     sim = Simulation(params)
     sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
-    buf = _Buffers.allocate(1, sim.elements)
+    buf = RecordBuffers.allocate(1, sim.elements)
     offline = []
     for torque in applied:
         sim.engine_torque_nm = torque
