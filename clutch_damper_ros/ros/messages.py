@@ -77,13 +77,18 @@ class OutputMessages:
         target.sec = sec
         target.nanosec = min(int(round((sim_time_s - sec) * 1e9)), 999_999_999)
 
-    def update(self, sim_time_s: float, torque_pump: float, torque_turbine: float, x: np.ndarray, xdot: np.ndarray,
+    def update_torque(self, sim_time_s: float, torque_pump: float) -> None:
+        """The damper torque first: it is what a test bench waits for."""
+        self._stamp(self.torque.header.stamp, sim_time_s)
+        self.torque.wrench.torque.z = float(torque_pump)
+
+    def update(self, sim_time_s: float, torque_turbine: float, x: np.ndarray, xdot: np.ndarray,
                normal: np.ndarray, q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float,
                ratio: float, diff_offset: float, p: np.ndarray) -> None:
-        for msg in (self.torque, self.torque_turbine, self.elements, self.powertrain):
+        """Everything else of the tick."""
+        for msg in (self.torque_turbine, self.elements, self.powertrain):
             self._stamp(msg.header.stamp, sim_time_s)
         self._stamp(self.clock.clock, sim_time_s)
-        self.torque.wrench.torque.z = float(torque_pump)
         self.torque_turbine.wrench.torque.z = float(torque_turbine)
         self.elements.position = x.tolist()
         self.elements.velocity = xdot.tolist()

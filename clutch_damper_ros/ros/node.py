@@ -179,9 +179,10 @@ class DamperNode(Node):
                 self.stats["non-finite outputs withheld (reset)"] += 1
                 self._build_simulation()
                 return
-            self.out.update(t, torques[0], torques[1], q[1:J + 1], v[1:J + 1], normal, q, v, J, sim.engine_torque_nm,
-                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)
+            self.out.update_torque(t, torques[0])
             self.pub_torque.publish(self.out.torque)
+            self.out.update(t, torques[1], q[1:J + 1], v[1:J + 1], normal, q, v, J, sim.engine_torque_nm,
+                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)
             self.pub_torque_turbine.publish(self.out.torque_turbine)
             self.pub_elements.publish(self.out.elements)
             self.pub_powertrain.publish(self.out.powertrain)
