@@ -241,3 +241,19 @@ def test_parameter_changes_are_validated_then_applied_or_refused(probe, start_no
     bad = set_double("inertia.pump_kg_m2", -1.0)
     assert not bad.successful and "inertia.pump_kg_m2" in bad.reason
     assert node.stop() == 0
+
+
+def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node):
+    node = start_node("scenario:=hysteresis", "real_time_factor:=0.0", "start_paused:=true", "bench.cycles:=1")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    assert node.proc.wait(timeout=30) == 0
+    spin_until(probe.node, lambda: False, 0.3)
+    params = load_parameters()
+    windup = np.array([m.position[0] - m.position[1] for m in probe.powertrain])
+    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    amplitude, mean = params["bench.amplitude_rad"], params["bench.mean_windup_rad"]
+    assert windup.min() == pytest.approx(mean - amplitude, abs=1e-3) and windup.max() == pytest.approx(mean + amplitude, abs=1e-3)
+    assert torque.max() > 100.0 and np.all(np.isfinite(torque))
+    speeds = np.array([m.velocity[1] for m in probe.powertrain])
+    assert np.ptp(speeds) == 0.0  # the turbine side is held at the bench speed
