@@ -460,11 +460,10 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             for i in range(J):
                 u1 = v[1 + i] + dv[1 + i] - dvt
                 u_end[i] = u1  # the update uses these very bits: calls of any length agree
+                gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
                 if held[i]:  # force and bristle state from the same linear model
                     z_new[i] = held_decay[i] * z[i] + held_phi[i] * u1
-                    gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
                     continue
-                gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
                 f1, df1, z1 = stepped_friction(abs(nabs[i]), z[i], u1, h, gg[i], dgg[i], ee[i], ks, kd)
                 z_new[i] = z1
                 if u1 * u_lin[i] < 0.0 and iterations < passes_max:
