@@ -23,8 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .layout import IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE
-from .powertrain import shaft_torques
+from .layout import IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE
 from .simulation import Simulation
 
 
@@ -74,10 +73,7 @@ class GearShift:
         return self.sim.v[J + 2] - ratio * wheels if ratio != 0.0 else 0.0
 
     def _drive_shaft_torque(self) -> float:
-        J = self.sim.elements
-        q, v, inputs = self.sim.q, self.sim.v, self.sim.inputs
-        t = shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
-                          v[J + 5], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], self.sim.packed)
+        t = self.sim.driveline_torques()
         return t[1] + t[2]
 
     def engine_torque(self, commanded_nm: float) -> float:

@@ -142,11 +142,12 @@ class Simulation:
     def extra_resistance_nm(self, value: float) -> None:
         self.inputs[IN_EXTRA_RESISTANCE] = value
 
-    def _shaft_energy(self) -> float:
+    def driveline_torques(self) -> tuple[float, ...]:
+        """(T_ts, T_lds, T_rds, T_tl, T_tr, shaft spring energy, shaft heat rate) now (powertrain.py)."""
         J = self.elements
         q, v = self.q, self.v
         return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
-                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed)[5]
+                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed)
 
     def set_gear(self, gear: int) -> None:
         """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous.
@@ -155,7 +156,7 @@ class Simulation:
         """
         ratio = self.params.overall_ratio(gear)
         J = self.elements
-        energy_before = self._shaft_energy()
+        energy_before = self.driveline_torques()[5]
         theta_g, theta_l, theta_r = self.q[J + 2], self.q[J + 3], self.q[J + 4]
         old_ratio = self.inputs[IN_OVERALL_RATIO]
         if old_ratio != 0.0:
@@ -165,7 +166,7 @@ class Simulation:
         self.inputs[IN_OVERALL_RATIO] = ratio
         self.inputs[IN_DIFF_OFFSET] = diff_angle - theta_g / ratio if ratio != 0.0 else 0.0
         self.gear = gear
-        self.ledger[L_SHIFT_RELEASE] += energy_before - self._shaft_energy()
+        self.ledger[L_SHIFT_RELEASE] += energy_before - self.driveline_torques()[5]
 
     def set_rolling(self, vehicle_speed_m_per_s: float, gear: int) -> None:
         """Steady rolling: every inertia at its matching speed, springs unwound, z = 0."""

@@ -11,7 +11,6 @@ from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..model.powertrain import shaft_torques
 from ..model.simulation import INERTIA_NAMES
 
 DAMPER_FRAME = "damper"
@@ -47,13 +46,14 @@ def elements_state(sim_time_s: float, names: list[str], x: np.ndarray, xdot: np.
 
 
 def powertrain_values(q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float, turbine_torque_nm: float,
-                      ratio: float, diff_offset: float, p: np.ndarray) -> tuple[list, list, list]:
+                      driveline: tuple[float, ...]) -> tuple[list, list, list]:
     """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angles [rad], speeds [rad/s],
-    efforts = the torque driving that inertia from the engine side [N*m]."""
+    efforts = the torque driving that inertia from the engine side [N*m].
+
+    ``driveline`` is `Simulation.driveline_torques()` at the same state.
+    """
     J = elements
-    t_ts, t_lds, t_rds, t_tl, t_tr, _, _ = shaft_torques(
-        q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4], v[J + 5],
-        ratio, diff_offset, p)
+    t_ts, t_lds, t_rds, t_tl, t_tr = driveline[:5]
     body = (0, J + 1, J + 2, J + 3, J + 4, J + 5)
     return ([float(q[i]) for i in body], [float(v[i]) for i in body],
             [float(engine_torque_nm), float(turbine_torque_nm), t_ts, t_lds, t_rds, t_tl + t_tr])
@@ -84,7 +84,7 @@ class OutputMessages:
 
     def update(self, sim_time_s: float, torque_turbine: float, x: np.ndarray, xdot: np.ndarray,
                normal: np.ndarray, q: np.ndarray, v: np.ndarray, elements: int, engine_torque_nm: float,
-               ratio: float, diff_offset: float, p: np.ndarray) -> None:
+               driveline: tuple[float, ...]) -> None:
         """Everything else of the tick."""
         for msg in (self.torque_turbine, self.elements, self.powertrain):
             self._stamp(msg.header.stamp, sim_time_s)
@@ -93,8 +93,7 @@ class OutputMessages:
         self.elements.position = x.tolist()
         self.elements.velocity = xdot.tolist()
         self.elements.effort = normal.tolist()
-        position, velocity, effort = powertrain_values(q, v, elements, engine_torque_nm, torque_turbine, ratio,
-                                                       diff_offset, p)
+        position, velocity, effort = powertrain_values(q, v, elements, engine_torque_nm, torque_turbine, driveline)
         self.powertrain.position = position
         self.powertrain.velocity = velocity
         self.powertrain.effort = effort

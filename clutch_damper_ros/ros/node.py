@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
-from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
+from ..model.layout import pack_parameters
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
 from ..model.gearshift import GearShift
 from ..model.scenarios import bench_hysteresis, paper_step
@@ -182,7 +182,7 @@ class DamperNode(Node):
             self.out.update_torque(t, torques[0])
             self.pub_torque.publish(self.out.torque)
             self.out.update(t, torques[1], q[1:J + 1], v[1:J + 1], normal, q, v, J, sim.engine_torque_nm,
-                            sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)
+                            sim.driveline_torques())
             self.pub_torque_turbine.publish(self.out.torque_turbine)
             self.pub_elements.publish(self.out.elements)
             self.pub_powertrain.publish(self.out.powertrain)

@@ -6,16 +6,11 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.model.gearshift import GearShift
-from clutch_damper_ros.model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO
-from clutch_damper_ros.model.powertrain import shaft_torques
 from clutch_damper_ros.model.simulation import Simulation
 
 
 def _drive_shaft_torque(sim):
-    J = sim.elements
-    q, v = sim.q, sim.v
-    return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3],
-                         v[J + 4], v[J + 5], sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET], sim.packed)[1]
+    return sim.driveline_torques()[1]
 
 
 def test_upshift_under_load_has_no_jump_and_books_its_energy(params):
