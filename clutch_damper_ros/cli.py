@@ -1,4 +1,4 @@
-"""The ``clutch-damper`` command: simulate, hysteresis, bench, calibrate."""
+"""The ``clutch-damper`` command: simulate, hysteresis, bench, node-bench, calibrate, replay, bag."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from . import __version__
 from .model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
 from .model.scenarios import bench_hysteresis, paper_step, rad_per_s_to_rpm, rpm_to_rad_per_s
 from .model.simulation import DivergenceError, Result, compile_kernel, run_scenario
+from .recording.bag import BagError
 
 CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"
 CALIBRATION_TARGET_NM = 145.0
@@ -121,6 +122,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
           f"real-time factor {summary['real_time_factor']:.1f}")
     print(f"wrote {out / 'summary.json'} and {', '.join(f.name for f in figures)} in {out}")
+    if args.record:
+        from .recording.offline import record_scenario
+
+        bag = out / "bag"
+        if bag.exists():
+            raise ParameterError(f"--record: {bag} already exists; a bag is never overwritten (choose another --out)")
+        recorder = record_scenario(params.with_overrides({"scenario": "paper_step", "paper_step.duration_s":
+                                                          scenario.duration_s}), bag)
+        print(f"recorded {recorder.writer.message_count} messages to the bag {bag}")
     return 0
 
 
@@ -299,6 +309,39 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- bags -----------------------------------------------------------------------------------------
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .recording import replay
+    from .recording.bag import bag_info
+
+    if args.info:
+        print(bag_info(args.bag))
+        return 0
+    if args.resimulate:
+        result = replay.resimulate(args.bag)
+        print(result.report())
+        return 0 if result.identical else 1
+    try:
+        report = replay.publish(args.bag, rate=args.rate, loop=args.loop, topics=set(args.topics) if args.topics else None,
+                                clock_hz=args.clock)
+    except KeyboardInterrupt:
+        return 0
+    print(report.report())
+    return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from .recording.bag import bag_info, repair_bag
+
+    if args.action == "info":
+        print(bag_info(args.bag))
+    else:
+        for line in repair_bag(args.bag):
+            print(line)
+        print(f"wrote {args.bag / 'metadata.yaml'}")
+    return 0
+
+
 # --- entry point ----------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="clutch-damper", description=__doc__)
@@ -311,7 +354,27 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
     sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default paper_step.duration_s)")
     sim.add_argument("--record-interval", type=float, default=None, help="output interval in s (default: every step)")
+    sim.add_argument("--record", action="store_true",
+                     help="also write the run, tick by tick as the node publishes it, to the bag OUT/bag/")
     sim.set_defaults(func=cmd_simulate)
+
+    rp = sub.add_parser("replay", help="a recorded bag: into ROS (--publish), through the model (--resimulate), --info")
+    rp.add_argument("bag", type=Path)
+    mode = rp.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--publish", action="store_true", help="play the topics into ROS with their original timing")
+    mode.add_argument("--resimulate", action="store_true", help="re-run the model on the recorded inputs and compare")
+    mode.add_argument("--info", action="store_true", help="what `ros2 bag info` prints")
+    rp.add_argument("--rate", type=float, default=1.0, help="--publish: time scale (2 = twice as fast)")
+    rp.add_argument("--loop", action="store_true", help="--publish: play again and again until interrupted")
+    rp.add_argument("--topics", nargs="+", default=None, help="--publish: only these topics")
+    rp.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
+                    help="--publish: publish /clock from the bag time at HZ (default 100)")
+    rp.set_defaults(func=cmd_replay)
+
+    bag = sub.add_parser("bag", help="bag tools: info, repair (a bag cut short by a crash or a full disk)")
+    bag.add_argument("action", choices=("info", "repair"))
+    bag.add_argument("bag", type=Path)
+    bag.set_defaults(func=cmd_bag)
 
     hyst = sub.add_parser("hysteresis", help="test-bench loops for both models (Figs. 9-10)")
     _add_common(hyst, "out/hysteresis")
@@ -362,7 +425,7 @@ def main(argv: list[str] | None = None) -> int:
     except ParameterError as exc:
         print(f"clutch-damper: error: {exc}", file=sys.stderr)
         return 2
-    except (ValueError, DivergenceError) as exc:
+    except (ValueError, DivergenceError, BagError) as exc:
         print(f"clutch-damper: error: {exc}", file=sys.stderr)
         return 2
 

@@ -17,6 +17,13 @@ clutch_damper:
     max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
     max_command_rate_hz: 2000.0         # messages per second and topic beyond this are a flood: dropped, counted
     shift_time_s: 0.3                   # gear_cmd: torque cut + synchroniser for at least this long (README)
+    # --- the recorder (node and `clutch-damper simulate --record`; README, Recording) ----------
+    record:
+      enabled: false                    # the node records every run when true (`make run` turns it on)
+      path: bags                        # each run: a new bag folder <path>/clutch_damper_<UTC date-time>
+      max_bag_size_bytes: 0             # start a new .mcap file beyond this size; 0 = never (rosbag2 max_bag_size)
+      max_bag_duration_s: 0.0           # ... or beyond this much bag time; 0 = never (rosbag2 max_bag_duration)
+      flush_interval_s: 1.0             # a chunk reaches the disk at least this often: a crash loses at most this
     # --- the model -------------------------------------------------------------------------------
     damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)

@@ -9,8 +9,8 @@ the one ``--ros-args --params-file`` reads::
           radius_m: 0.09
 
 Keys are addressed by their dotted path (``arc_spring.radius_m``). The node's own keys
-(``publish_rate_hz``, ``scenario``, ...) are in the same schema; the sections of the recorder and
-the Rerun view (``record``, ``rerun``) are passed through for them to check.
+(``publish_rate_hz``, ``scenario``, ...) and the recorder's (``record.*``) are in the same schema:
+one file, checked once, at load.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import yaml
 
 NODE_NAME = "clutch_damper"
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-ADAPTER_SECTIONS = ("record", "rerun")
+ADAPTER_SECTIONS: tuple[str, ...] = ()  # sections passed through unchecked (none at present)
 
 
 def _default_config() -> Path:
@@ -135,6 +135,12 @@ SCHEMA: dict[str, _Spec] = {
     "max_resistance_torque_nm": _Spec(*_NONNEG),
     "max_command_rate_hz": _Spec(*_POS),
     "shift_time_s": _Spec(*_POS),
+    # the recorder (clutch_damper_ros.recording), node and `simulate --record` alike
+    "record.enabled": _Spec("bool"),
+    "record.path": _Spec("str", lambda v: bool(v.strip()), "must be a non-empty path"),
+    "record.max_bag_size_bytes": _Spec("int", lambda v: v == 0 or v >= 65536, "must be 0 (no rotation) or >= 65536"),
+    "record.max_bag_duration_s": _Spec(*_NONNEG),
+    "record.flush_interval_s": _Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
 }
 
 
@@ -157,7 +163,10 @@ def _coerce(key: str, spec: _Spec, value: Any, source: str) -> Any:
         return value
     if spec.kind == "str":
         if not isinstance(value, str) or (spec.choices and value not in spec.choices):
-            raise ParameterError(f"{where} must be one of {', '.join(spec.choices)}, got {value!r}")
+            wanted = f"one of {', '.join(spec.choices)}" if spec.choices else "a string"
+            raise ParameterError(f"{where} must be {wanted}, got {value!r}")
+        if not spec.check(value):
+            raise ParameterError(f"{where} {spec.requirement}, got {value!r}")
         return value
     if spec.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):

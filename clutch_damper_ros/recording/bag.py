@@ -342,7 +342,7 @@ def bag_info(folder: str | os.PathLike) -> str:
 
     def when(ns: int) -> str:
         t = datetime.datetime.fromtimestamp(ns / 1e9, tz=datetime.timezone.utc)
-        return f"{t:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns / 1e9:.9f})"
+        return f"{t:%b %d %Y %H:%M:%S}.{ns % 1_000_000_000:09d} ({ns // 1_000_000_000}.{ns % 1_000_000_000:09d})"
 
     topics = info["topics_with_message_count"]
     width = max((len(t["topic_metadata"]["name"]) for t in topics), default=0)

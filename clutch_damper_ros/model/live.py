@@ -1,0 +1,154 @@
+"""The live run: the simulation advanced one publish tick at a time (no ROS import).
+
+The node, the offline recording (`clutch-damper simulate --record`) and the re-simulation of a
+recorded bag all drive the model through this one class, so that the same inputs at the same
+ticks give bit-identical outputs.  One tick = ``steps_per_tick`` integrator steps with the
+inputs held (1 / publish_rate_hz of simulated time).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .gearshift import GearShift
+from .layout import pack_parameters
+from .parameters import ParameterError, Parameters
+from .scenarios import Scenario, bench_hysteresis, paper_step
+from .simulation import DivergenceError, RecordBuffers, Simulation
+
+
+def steps_per_tick(params: Parameters) -> int:
+    """Integrator steps per publish tick; ParameterError unless 1/publish_rate_hz is a whole number of steps."""
+    tick = 1.0 / params["publish_rate_hz"]
+    steps = tick / params["integrator.time_step_s"]
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+        raise ParameterError(
+            f"{params.source}: 1 / 'publish_rate_hz' ({tick:g} s) must be a whole number of "
+            f"'integrator.time_step_s' ({params['integrator.time_step_s']:g} s)")
+    return int(round(steps))
+
+
+def built_in_scenario(params: Parameters) -> Scenario | None:
+    """The ``scenario`` parameter: none, paper_step or hysteresis."""
+    name = params["scenario"]
+    if name == "hysteresis":
+        return bench_hysteresis(params)
+    if name == "paper_step":
+        return paper_step(params)
+    return None
+
+
+@dataclass(frozen=True)
+class TickInputs:
+    """What the simulation is given for one tick (after the input gate, before the gear shift)."""
+
+    engine_torque_nm: float
+    resistance_torque_nm: float
+    gear_request: int | None  # None: no gear requested yet
+
+
+class LiveRun:
+    """Simulation + gear shift + scenario, advanced a tick at a time; outputs after each tick."""
+
+    def __init__(self, params: Parameters):
+        self.params = params
+        self.steps_per_tick = steps_per_tick(params)
+        self.tick_s = 1.0 / params["publish_rate_hz"]
+        self.time_step_ns = int(round(params["integrator.time_step_s"] * 1e9))
+        self.divergences = 0
+        self.build()
+
+    def build(self) -> None:
+        """Back to the configured initial state."""
+        p = self.params
+        self.sim = Simulation(p)
+        self.scenario = built_in_scenario(p)
+        if self.scenario is not None and self.scenario.bench is not None:
+            b = self.scenario.bench
+            self.sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
+        else:
+            self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
+        self.buffer = RecordBuffers.allocate(1, self.sim.elements)
+        self.buffer.rows = 0
+        self.sim.advance(0, self.buffer, record_last=True)  # the initial outputs
+        self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
+
+    def apply_parameters(self, params: Parameters) -> None:
+        """New values that keep the state layout (the node refuses the others), from the next tick."""
+        self.params = params
+        self.sim.params = params
+        self.sim.packed[:] = pack_parameters(params)
+
+    # --- inputs --------------------------------------------------------------------------------
+    def scenario_inputs(self) -> TickInputs:
+        torque, gear = 0.0, None
+        for step in self.scenario.steps if self.scenario is not None else ():
+            if self.sim.time_s + 1e-12 >= step.time_s:
+                torque, gear = step.engine_torque_nm, step.gear
+        return TickInputs(torque, 0.0, gear)
+
+    @property
+    def scenario_done(self) -> bool:
+        return self.scenario is not None and self.sim.time_s >= self.scenario.duration_s - 1e-9
+
+    # --- stepping ------------------------------------------------------------------------------
+    def tick(self, inputs: TickInputs) -> str | None:
+        """Advance one tick.  Returns None, or why the run was reset (divergence, non-finite output)."""
+        sim = self.sim
+        gear = inputs.gear_request
+        if gear is not None and self.scenario is None and gear != (self.shift.target if self.shift.shifting else sim.gear):
+            self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
+        sim.engine_torque_nm = self.shift.engine_torque(inputs.engine_torque_nm)
+        sim.extra_resistance_nm = inputs.resistance_torque_nm
+        buf = self.buffer
+        buf.rows = 0
+        try:
+            sim.advance(self.steps_per_tick, buf, record_every=1 << 30, record_last=True)
+        except DivergenceError as exc:
+            return self._reset(f"{exc}")
+        # never publish a non-finite number: one sum is non-finite if any term is
+        if not math.isfinite(float(buf.q[0].sum() + buf.v[0].sum() + buf.normal[0].sum() + buf.torque[0].sum())):
+            return self._reset(f"non-finite output near t = {sim.time_s:.6f} s")
+        return None
+
+    def _reset(self, why: str) -> str:
+        self.divergences += 1
+        self.build()
+        return why
+
+    # --- outputs (after the last tick) ---------------------------------------------------------
+    @property
+    def time_ns(self) -> int:
+        return self.sim.step_count * self.time_step_ns
+
+    @property
+    def damper_torque_pump_side_nm(self) -> float:
+        return float(self.buffer.torque[0, 0])
+
+    @property
+    def damper_torque_turbine_side_nm(self) -> float:
+        return float(self.buffer.torque[0, 1])
+
+    @property
+    def applied_engine_torque_nm(self) -> float:
+        return float(self.sim.engine_torque_nm)
+
+    def element_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x_i [m], x_i' [m/s], N_i [N] for i = 1..J (views into the tick's buffer)."""
+        J = self.sim.elements
+        b = self.buffer
+        return b.q[0, 1:J + 1], b.v[0, 1:J + 1], b.normal[0]
+
+    def body_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
+        effort = the torque driving that inertia from the engine side [N*m]:
+        T_e, T_turbine side of the damper, T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
+        J = self.sim.elements
+        body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
+        t_ts, t_lds, t_rds, t_tl, t_tr = self.sim.driveline_torques()[:5]
+        effort = np.array([self.applied_engine_torque_nm, self.damper_torque_turbine_side_nm, t_ts, t_lds, t_rds,
+                           t_tl + t_tr])
+        return self.buffer.q[0, body], self.buffer.v[0, body], effort

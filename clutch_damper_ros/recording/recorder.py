@@ -1,0 +1,252 @@
+"""A run's topics, their bytes, and the recorder that writes them from a background thread.
+
+No ROS import: the node and `clutch-damper simulate --record` use the same topics, encoders
+and recorder, so both bags are read the same way.
+
+Bag time (MCAP log_time) is simulated time, anchored at the wall clock when the recording
+started and running on across resets (what rosbag2 records on a simulated clock); header stamps
+are the simulation's own time.  publish_time is the wall clock at publication (or, for
+commands, at their arrival); offline it equals log_time.
+
+Recorded besides the published topics:
+- the commands as received (``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``);
+- ``/clutch_damper/rejected_commands`` (diagnostic_msgs/DiagnosticStatus): one per command the
+  input gate refused or changed, name = topic, message = why, values = value and arrival time;
+- ``/clutch_damper/applied_inputs`` (sensor_msgs/JointState): the inputs handed to the model,
+  whenever they change, stamped with the tick's start; names ``engine_torque_cmd``,
+  ``resistance_torque_cmd`` and, once a gear was requested, ``gear_cmd`` (positions = values);
+- ``/clutch_damper/events`` (std_msgs/String): ``reset`` (~/reset, before the first tick after
+  it), ``reset (integrator divergence)`` (after the tick that diverged and published nothing)
+  and ``parameters`` + the new YAML (before the first tick that uses them).
+Re-simulation (`replay --resimulate`) needs only these and the parameters in the metadata.
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .. import __version__
+from ..model.parameters import Parameters
+from . import cdr
+from .bag import BagError, BagWriter, qos_profile
+
+DAMPER_FRAME = "damper"
+INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
+NODE_NAMESPACE = "/clutch_damper"
+
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+JOINTS = "sensor_msgs/msg/JointState"
+
+# (key, default resolved name, type): the node passes the names it resolved (namespaces, remaps)
+OUTPUT_TOPICS = (
+    ("torque", "/damper/torque", WRENCH),
+    ("torque_turbine", "/damper/torque_turbine_side", WRENCH),
+    ("elements", "/damper/elements", JOINTS),
+    ("powertrain", "/powertrain/joint_states", JOINTS),
+    ("clock", "/clock", "rosgraph_msgs/msg/Clock"),
+    ("diagnostics", "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+)
+COMMAND_TOPICS = (
+    ("engine_torque_cmd", "/engine_torque_cmd", "std_msgs/msg/Float64"),
+    ("resistance_torque_cmd", "/resistance_torque_cmd", "std_msgs/msg/Float64"),
+    ("gear_cmd", "/gear_cmd", "std_msgs/msg/Int32"),
+)
+RECORD_TOPICS = (
+    ("rejected", f"{NODE_NAMESPACE}/rejected_commands", "diagnostic_msgs/msg/DiagnosticStatus"),
+    ("applied", f"{NODE_NAMESPACE}/applied_inputs", JOINTS),
+    ("events", f"{NODE_NAMESPACE}/events", "std_msgs/msg/String"),
+)
+ALL_TOPICS = OUTPUT_TOPICS + COMMAND_TOPICS + RECORD_TOPICS
+COMPARED_TOPICS = ("torque", "torque_turbine", "elements", "powertrain")  # re-simulation checks these
+DIVERGENCE_EVENT = "reset (integrator divergence)"  # after the tick that diverged; "reset" = ~/reset
+
+
+def element_names(elements: int) -> list[str]:
+    return [f"element_{i + 1:02d}" for i in range(elements)]
+
+
+class TickEncoder:
+    """The bytes of one tick's outputs, from a `model.live.LiveRun` (published and recorded as they are)."""
+
+    def __init__(self, elements: int):
+        self.torque = cdr.WrenchStampedEncoder(DAMPER_FRAME)
+        self.torque_turbine = cdr.WrenchStampedEncoder(DAMPER_FRAME)
+        self.elements = cdr.JointStateEncoder(element_names(elements), DAMPER_FRAME)
+        self.powertrain = cdr.JointStateEncoder(list(INERTIA_NAMES))
+        self.clock = cdr.ClockEncoder()
+
+    def damper_torque(self, live) -> bytes:
+        """First: it is what a test bench waits for."""
+        return self.torque.encode(live.time_ns, live.damper_torque_pump_side_nm)
+
+    def rest(self, live) -> tuple[bytes, bytes, bytes, bytes]:
+        """(turbine-side torque, elements, powertrain, clock)."""
+        t = live.time_ns
+        x, xdot, normal = live.element_states()
+        q, w, effort = live.body_states()
+        return (self.torque_turbine.encode(t, live.damper_torque_turbine_side_nm),
+                self.elements.encode(t, x, xdot, normal),
+                self.powertrain.encode(t, q, w, effort),
+                self.clock.encode(t))
+
+
+def applied_inputs_message(stamp_ns: int, inputs) -> bytes:
+    names = ["engine_torque_cmd", "resistance_torque_cmd"]
+    values = [inputs.engine_torque_nm, inputs.resistance_torque_nm]
+    if inputs.gear_request is not None:
+        names.append("gear_cmd")
+        values.append(float(inputs.gear_request))
+    return cdr.encode_joint_state(stamp_ns, names, values)
+
+
+def rejected_message(topic: str, reason: str, value, received_wall_ns: int) -> bytes:
+    return cdr.encode_diagnostic_status(cdr.Status(
+        1, topic, reason, "clutch_damper_ros",
+        (("value", repr(value)), ("received_wall_time_ns", str(received_wall_ns)))))
+
+
+def default_bag_name(prefix: str = "clutch_damper") -> str:
+    return time.strftime(f"{prefix}_%Y_%m_%d-%H_%M_%S", time.gmtime())
+
+
+@dataclass(frozen=True)
+class RecordSettings:
+    folder: Path
+    max_bag_size_bytes: int = 0
+    max_bag_duration_s: float = 0.0
+    flush_interval_s: float = 1.0
+
+    @classmethod
+    def from_parameters(cls, params: Parameters, folder: Path | None = None) -> "RecordSettings":
+        return cls(folder or Path(params["record.path"]) / default_bag_name(), params["record.max_bag_size_bytes"],
+                   params["record.max_bag_duration_s"], params["record.flush_interval_s"])
+
+
+class Recorder:
+    """Writes a run to a bag from a background thread; never blocks or fails the caller.
+
+    The caller hands over bytes (``put``); a writer thread drains them every 20 ms and ends a
+    chunk every ``flush_interval_s``.  A write error (full disk, unwritable path) stops the
+    recording, keeps everything flushed before, and is reported once through ``log_error``
+    and in :attr:`error`; the caller goes on.
+    """
+
+    def __init__(self, settings: RecordSettings, params: Parameters, source: str,
+                 topic_names: dict[str, str] | None = None, log_error: Callable[[str], None] | None = None,
+                 threaded: bool = True, extra_metadata: dict[str, str] | None = None):
+        names = {key: name for key, name, _ in ALL_TOPICS}
+        names.update(topic_names or {})
+        run = {"version": __version__, "source": source, "parameters": params.as_ros_yaml(),
+               "bag_time": "simulated time, anchored at the wall clock when recording started",
+               **(extra_metadata or {})}
+        self.settings = settings
+        self.log_error = log_error or (lambda message: None)
+        self.error: str | None = None
+        self.origin_ns = time.time_ns()
+        self.writer = BagWriter(settings.folder, max_bag_size=settings.max_bag_size_bytes,
+                                max_bag_duration_s=settings.max_bag_duration_s,
+                                custom_data={"clutch_damper_ros.version": __version__,
+                                             "clutch_damper_ros.source": source},
+                                metadata={"clutch_damper_ros": run})
+        latched = [qos_profile(depth=1, transient_local=True)]
+        self.handles = {key: self.writer.add_topic(names[key], msgtype,
+                                                   latched if key == "events" else None)
+                        for key, _, msgtype in ALL_TOPICS}
+        self._queue: collections.deque = collections.deque()
+        self._stop = threading.Event()
+        self._last_applied = None
+        self.written = 0
+        self._thread = threading.Thread(target=self._drain_loop, name="clutch_damper_recorder", daemon=True) \
+            if threaded else None
+        if self._thread is not None:
+            self._thread.start()
+
+    @property
+    def folder(self) -> Path:
+        return self.settings.folder
+
+    @property
+    def recording(self) -> bool:
+        return self.error is None and not self._stop.is_set()
+
+    # --- the caller's side ---------------------------------------------------------------------
+    def put(self, key: str, bag_time_ns: int, data: bytes, wall_ns: int | None = None) -> None:
+        if self.error is None:
+            self._queue.append((self.handles[key], self.origin_ns + bag_time_ns, data,
+                                self.origin_ns + bag_time_ns if wall_ns is None else wall_ns))
+        if self._thread is None and len(self._queue) > 4096:
+            self._drain()
+
+    def applied(self, bag_time_ns: int, stamp_ns: int, inputs) -> None:
+        """The inputs of the tick starting now, if they differ from the last ones recorded."""
+        key = (inputs.engine_torque_nm, inputs.resistance_torque_nm, inputs.gear_request)
+        if key != self._last_applied:
+            self._last_applied = key
+            self.put("applied", bag_time_ns, applied_inputs_message(stamp_ns, inputs))
+
+    def event(self, bag_time_ns: int, text: str) -> None:
+        self._last_applied = None  # a reset or new parameters: record the next inputs anew
+        self.put("events", bag_time_ns, cdr.encode_string(text))
+
+    def command(self, key: str, bag_time_ns: int, wall_ns: int, data: bytes, rejection: str | None, value) -> None:
+        self.put(key, bag_time_ns, data, wall_ns)
+        if rejection is not None:
+            self.put("rejected", bag_time_ns, rejected_message(key, rejection, value, wall_ns), wall_ns)
+
+    # --- the writer's side ---------------------------------------------------------------------
+    def _drain(self) -> None:
+        queue, writer = self._queue, self.writer
+        try:
+            while queue:
+                handle, log_ns, data, pub_ns = queue.popleft()
+                writer.write(handle, log_ns, data, pub_ns)
+                self.written += 1
+        except BagError as exc:
+            self._failed(str(exc))
+
+    def _failed(self, message: str) -> None:
+        if self.error is None:
+            self.error = message
+            self._queue.clear()
+            self.log_error(message)
+
+    def _drain_loop(self) -> None:
+        last_flush = time.monotonic()
+        interval = self.settings.flush_interval_s
+        while not self._stop.is_set() and self.error is None:
+            self._stop.wait(0.02)
+            self._drain()
+            if self.error is None and time.monotonic() - last_flush >= interval:
+                last_flush = time.monotonic()
+                try:
+                    self.writer.flush()
+                except BagError as exc:
+                    self._failed(str(exc))
+
+    def flush(self) -> None:
+        """Synchronous drain + flush (offline use; threaded recorders flush on their own)."""
+        self._drain()
+        if self.error is None:
+            try:
+                self.writer.flush()
+            except BagError as exc:
+                self._failed(str(exc))
+
+    def close(self) -> None:
+        """Write what is queued, close the bag (summary, metadata.yaml).  Safe to call twice."""
+        self._stop.set()
+        if self._thread is not None and self._thread.is_alive():
+            self._thread.join(timeout=10.0)
+        if self.error is None:
+            self._drain()
+        if self.error is None:
+            try:
+                self.writer.close()
+            except BagError as exc:
+                self._failed(str(exc))
+
