@@ -323,7 +323,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         return 0 if result.identical else 1
     try:
         report = replay.publish(args.bag, rate=args.rate, loop=args.loop, topics=set(args.topics) if args.topics else None,
-                                clock_hz=args.clock)
+                                clock_hz=args.clock, start_delay_s=args.delay,
+                                wait_for_subscribers_s=args.wait_for_subscribers)
     except KeyboardInterrupt:
         return 0
     print(report.report())
@@ -369,6 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--topics", nargs="+", default=None, help="--publish: only these topics")
     rp.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
                     help="--publish: publish /clock from the bag time at HZ (default 100)")
+    rp.add_argument("--delay", type=float, default=1.0, help="--publish: seconds to wait for discovery first")
+    rp.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                    help="--publish: then wait up to S seconds until every played topic has a subscriber")
     rp.set_defaults(func=cmd_replay)
 
     bag = sub.add_parser("bag", help="bag tools: info, repair (a bag cut short by a crash or a full disk)")

@@ -328,7 +328,10 @@ def repair_bag(folder: str | os.PathLike) -> list[str]:
             t = topics.setdefault(channel.topic, Topic(channel.topic, schema.name if schema else "",
                                                        yaml.safe_load(channel.metadata.get("offered_qos_profiles", "[]"))))
             t.count += s.counts.get(cid, 0)
-    write_metadata_yaml(folder, list(topics.values()), files, custom)
+    try:
+        write_metadata_yaml(folder, list(topics.values()), files, custom)
+    except OSError as exc:
+        raise BagError(f"{folder / 'metadata.yaml'}: cannot write: {exc.strerror}") from None
     return report
 
 

@@ -175,12 +175,20 @@ class Recorder:
         return self.error is None and not self._stop.is_set()
 
     # --- the caller's side ---------------------------------------------------------------------
+    MAX_QUEUED = 50_000  # ~10 s of a 1 kHz run: reached only when the simulation outruns the disk
+
     def put(self, key: str, bag_time_ns: int, data: bytes, wall_ns: int | None = None) -> None:
-        if self.error is None:
-            self._queue.append((self.handles[key], self.origin_ns + bag_time_ns, data,
-                                self.origin_ns + bag_time_ns if wall_ns is None else wall_ns))
-        if self._thread is None and len(self._queue) > 4096:
-            self._drain()
+        if self.error is not None:
+            return
+        queue = self._queue
+        queue.append((self.handles[key], self.origin_ns + bag_time_ns, data,
+                      self.origin_ns + bag_time_ns if wall_ns is None else wall_ns))
+        if len(queue) > self.MAX_QUEUED:
+            if self._thread is None:
+                self._drain()
+            else:  # as fast as possible (real_time_factor 0): wait for the writer rather than grow
+                while len(queue) > self.MAX_QUEUED // 5 and self.error is None and self._thread.is_alive():
+                    time.sleep(0.001)
 
     def applied(self, bag_time_ns: int, stamp_ns: int, inputs) -> None:
         """The inputs of the tick starting now, if they differ from the last ones recorded."""

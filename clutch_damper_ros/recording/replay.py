@@ -152,10 +152,12 @@ class PlaybackReport:
 
 
 def publish(folder: str | Path, rate: float = 1.0, loop: bool = False, topics: set[str] | None = None,
-            clock_hz: float = 0.0, start_delay_s: float = 0.5, max_loops: int | None = None,
+            clock_hz: float = 0.0, start_delay_s: float = 1.0, max_loops: int | None = None,
+            wait_for_subscribers_s: float = 0.0,
             node_name: str = "clutch_damper_replay") -> PlaybackReport:
     """Play the bag into ROS with its original timing (``rate`` scales it); as ``ros2 bag play``."""
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
@@ -181,6 +183,9 @@ def publish(folder: str | Path, rate: float = 1.0, loop: bool = False, topics: s
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock_hz > 0.0 else None
     clock_encoder = cdr.ClockEncoder()
     time.sleep(start_delay_s)  # discovery
+    deadline = time.monotonic() + wait_for_subscribers_s
+    while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in publishers.values()):
+        time.sleep(0.02)
     first = messages[0].log_time_ns
     lateness: list[float] = []
     published, loops = 0, 0
@@ -206,6 +211,8 @@ def publish(folder: str | Path, rate: float = 1.0, loop: bool = False, topics: s
             loops += 1
             if not loop or (max_loops is not None and loops >= max_loops) or not rclpy.ok():
                 break
+        for pub in publishers.values():  # reliable subscribers get the last messages before we go
+            pub.wait_for_all_acked(Duration(seconds=2.0))
     finally:
         node.destroy_node()
         if own_context:

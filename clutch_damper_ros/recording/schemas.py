@@ -3,7 +3,8 @@
 Each definition is the type's own ``.msg`` text followed by every type it depends on, each after a
 line of 80 '=' and ``MSG: pkg/Type`` (encoding ``ros2msg``); the hash is the type's RIHS01
 type-description hash, as rosbag2 puts it in ``metadata.yaml``.  test/recording/test_schemas.py
-checks both against the installed ROS message packages and an independent generator (rosbags).
+checks both against an independent generator (rosbags); the definitions are the .msg texts
+without comments, as rosbags writes them.
 """
 
 from __future__ import annotations

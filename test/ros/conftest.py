@@ -63,3 +63,63 @@ def spin_until(node, condition, timeout: float) -> bool:
         if condition():
             return True
     return condition()
+
+
+# --- the probe: a node in the test process that subscribes to every output --------------------
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64, Int32  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+
+QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _t(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Probe:
+    """Subscribes to every output, publishes commands, calls the services."""
+
+    def __init__(self, ros, name="probe"):
+        self.node = ros.create_node(name)
+        self.torque, self.turbine, self.elements, self.powertrain, self.diagnostics = [], [], [], [], []
+        self.node.create_subscription(WrenchStamped, "damper/torque", self.torque.append, QOS)
+        self.node.create_subscription(WrenchStamped, "damper/torque_turbine_side", self.turbine.append, QOS)
+        self.node.create_subscription(JointState, "damper/elements", self.elements.append, QOS)
+        self.node.create_subscription(JointState, "powertrain/joint_states", self.powertrain.append, QOS)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
+        self.engine = self.node.create_publisher(Float64, "engine_torque_cmd", 10)
+        self.resistance = self.node.create_publisher(Float64, "resistance_torque_cmd", 10)
+        self.gear = self.node.create_publisher(Int32, "gear_cmd", 10)
+        self.pause = self.node.create_client(SetBool, "clutch_damper/pause")
+        self.reset = self.node.create_client(Trigger, "clutch_damper/reset")
+
+    def connect(self):
+        assert self.pause.wait_for_service(timeout_sec=60.0), "the node's services never appeared"
+        assert spin_until(self.node, lambda: self.node.count_publishers("damper/torque") > 0
+                          and self.engine.get_subscription_count() > 0, 10.0)
+        spin_until(self.node, lambda: False, 0.5)  # let the matching settle both ways
+
+    def call(self, client, request):
+        future = client.call_async(request)
+        assert spin_until(self.node, future.done, 10.0)
+        return future.result()
+
+    def diagnostic_values(self) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.diagnostics[-1].status[0].values}
+
+    def destroy(self):
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def probe(ros):
+    p = Probe(ros)
+    yield p
+    p.destroy()
+
+

@@ -8,64 +8,11 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
 from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from test.ros.conftest import spin_until
-
-QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-
-
-def _t(msg) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-class Probe:
-    """Subscribes to every output, publishes commands, calls the services."""
-
-    def __init__(self, ros, name="probe"):
-        self.node = ros.create_node(name)
-        self.torque, self.turbine, self.elements, self.powertrain, self.diagnostics = [], [], [], [], []
-        self.node.create_subscription(WrenchStamped, "damper/torque", self.torque.append, QOS)
-        self.node.create_subscription(WrenchStamped, "damper/torque_turbine_side", self.turbine.append, QOS)
-        self.node.create_subscription(JointState, "damper/elements", self.elements.append, QOS)
-        self.node.create_subscription(JointState, "powertrain/joint_states", self.powertrain.append, QOS)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
-        self.engine = self.node.create_publisher(Float64, "engine_torque_cmd", 10)
-        self.resistance = self.node.create_publisher(Float64, "resistance_torque_cmd", 10)
-        self.gear = self.node.create_publisher(Int32, "gear_cmd", 10)
-        self.pause = self.node.create_client(SetBool, "clutch_damper/pause")
-        self.reset = self.node.create_client(Trigger, "clutch_damper/reset")
-
-    def connect(self):
-        assert self.pause.wait_for_service(timeout_sec=60.0), "the node's services never appeared"
-        assert spin_until(self.node, lambda: self.node.count_publishers("damper/torque") > 0
-                          and self.engine.get_subscription_count() > 0, 10.0)
-        spin_until(self.node, lambda: False, 0.5)  # let the matching settle both ways
-
-    def call(self, client, request):
-        future = client.call_async(request)
-        assert spin_until(self.node, future.done, 10.0)
-        return future.result()
-
-    def diagnostic_values(self) -> dict[str, str]:
-        return {kv.key: kv.value for kv in self.diagnostics[-1].status[0].values}
-
-    def destroy(self):
-        self.node.destroy_node()
-
-
-@pytest.fixture
-def probe(ros):
-    p = Probe(ros)
-    yield p
-    p.destroy()
-
+from test.ros.conftest import _t, spin_until
 
 def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
     node = start_node("scenario:=paper_step", "real_time_factor:=1.0", "start_paused:=true")

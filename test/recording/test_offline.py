@@ -1,0 +1,93 @@
+"""`simulate --record`: the paper run, tick by tick, in a bag; read back, compared, re-simulated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.recording.bag import read_run_metadata
+from clutch_damper_ros.recording.offline import record_scenario
+from clutch_damper_ros.recording.recorder import ALL_TOPICS
+from clutch_damper_ros.recording.replay import resimulate
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+@pytest.fixture(scope="module")
+def paper_bag(tmp_path_factory):
+    params = load_parameters().with_overrides({"scenario": "paper_step"})
+    folder = tmp_path_factory.mktemp("offline") / "bag"
+    record_scenario(params, folder)
+    return params, folder
+
+
+def test_the_bag_has_every_topic_of_the_node_with_its_type(paper_bag):
+    _, folder = paper_bag
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:
+        topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+    assert {name: msgtype for _, name, msgtype in ALL_TOPICS} == {t: m for t, (m, _) in topics.items()}
+    for name in ("/damper/torque", "/damper/torque_turbine_side", "/damper/elements", "/powertrain/joint_states",
+                 "/clock"):
+        assert topics[name][1] == 600  # 0.6 s at 1 kHz
+    assert topics["/clutch_damper/applied_inputs"][1] == 2  # 0 N*m, then the step to 100 N*m
+
+
+def test_recorded_outputs_are_the_model_run_offline_at_every_tick(paper_bag):
+    params, folder = paper_bag
+    result = run_scenario(params, paper_step(params))  # every step; the ticks are every 4th
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:
+        torque = [(reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages(
+            connections=[c for c in reader.connections if c.topic == "/damper/torque"])]
+        states = [(reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages(
+            connections=[c for c in reader.connections if c.topic == "/powertrain/joint_states"])]
+        elements = [(reader.deserialize(raw, c.msgtype)) for c, _, raw in reader.messages(
+            connections=[c for c in reader.connections if c.topic == "/damper/elements"])]
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in torque])
+    rows = np.rint(stamps / result.time_step_s).astype(int)
+    assert np.allclose(result.time_s[rows], stamps, atol=1e-12, rtol=0)
+    bag_torque = np.array([m.wrench.torque.z for m in torque])
+    np.testing.assert_allclose(bag_torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.array([m.velocity for m in states]), result.speeds_rad_per_s[rows], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.array([m.position for m in elements]), result.element_displacement_m[rows],
+                               rtol=0, atol=1e-12)
+    assert abs(bag_torque.max() - 145.0) < 0.5  # the paper's overshoot, sampled at 1 kHz
+    assert [m.effort[0] for m in states][40] == 0.0 and [m.effort[0] for m in states][60] == 100.0
+
+
+def test_parameters_and_version_are_in_the_bag_and_resimulation_is_identical(paper_bag):
+    params, folder = paper_bag
+    run = read_run_metadata(folder)
+    assert run["version"] and "drive_damping_nms_per_rad" in run["parameters"]
+    again = resimulate(folder)
+    assert again.ticks == 600 and again.identical, again.report()
+    assert all(c.compared == 600 and c.max_deviation == 0.0 for c in again.topics.values())
+
+
+def test_resimulation_reports_a_recorded_value_that_the_model_does_not_reproduce(paper_bag, tmp_path):
+    from clutch_damper_ros.recording import cdr
+    from clutch_damper_ros.recording.bag import BagWriter, read_bag, read_metadata
+
+    _, folder = paper_bag
+    run = read_run_metadata(folder)
+    topics = read_metadata(folder)["topics_with_message_count"]
+    altered = tmp_path / "altered"
+    with BagWriter(altered, metadata={"clutch_damper_ros": run}) as w:
+        handles = {t["topic_metadata"]["name"]: w.add_topic(t["topic_metadata"]["name"], t["topic_metadata"]["type"])
+                   for t in topics}
+        seen = 0
+        for m in read_bag(folder):
+            data = m.data
+            if m.topic == "/damper/torque":
+                seen += 1
+                if seen == 300:
+                    t, _, _, torque = cdr.decode_wrench_stamped(data)
+                    data = cdr.WrenchStampedEncoder("damper").encode(t, torque[2] + 0.25)
+            w.write(handles[m.topic], m.log_time_ns, data, m.publish_time_ns)
+    again = resimulate(altered)
+    assert not again.identical
+    assert again.topics["torque"].identical_bytes == 599
+    assert again.topics["torque"].max_deviation == pytest.approx(0.25, abs=1e-9)
+    assert again.topics["elements"].identical_bytes == 600

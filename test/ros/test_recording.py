@@ -1,0 +1,177 @@
+"""The node's bags: what was published is what was recorded; crashes, full disks, replay."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+from std_msgs.msg import Float64, Int32
+from std_srvs.srv import SetBool
+
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.recording.bag import bag_files, read_bag, read_run_metadata, repair_bag
+from clutch_damper_ros.recording.offline import record_scenario
+from clutch_damper_ros.recording.replay import resimulate
+from test.ros.conftest import QOS, _t, spin_until
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def _bag(root: Path) -> Path:
+    bags = [p for p in root.iterdir() if p.is_dir()]
+    assert len(bags) == 1, bags
+    return bags[0]
+
+
+def _read(folder: Path, topic: str):
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
+
+
+def _agree_where_both_have_it(recorded, received) -> int:
+    """Recorded and received torques at the same stamps are equal; returns how many stamps both have."""
+    seen = {_t(m): m.wrench.torque.z for m in received}
+    common = [(seen[_t(m)], m.wrench.torque.z) for _, m in recorded if _t(m) in seen]
+    assert all(a == b for a, b in common)
+    return len(common)
+
+
+def test_a_live_run_is_recorded_as_published_and_resimulates_identically(probe, start_node, tmp_path):
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={tmp_path}",
+                      "start_paused:=true")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: False, 0.3)
+    probe.engine.publish(Float64(data=80.0))
+    spin_until(probe.node, lambda: False, 0.4)
+    probe.engine.publish(Float64(data=math.nan))  # refused, recorded as received and as rejected
+    probe.gear.publish(Int32(data=9))  # unknown
+    probe.gear.publish(Int32(data=4))  # a real shift
+    spin_until(probe.node, lambda: False, 0.8)
+    probe.call(probe.reset, __import__("std_srvs.srv", fromlist=["Trigger"]).Trigger.Request())
+    probe.engine.publish(Float64(data=40.0))
+    spin_until(probe.node, lambda: False, 0.5)
+    probe.call(probe.pause, SetBool.Request(data=True))
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.stop(signal.SIGTERM) == 0
+    assert "bag written" in node.output()
+
+    folder = _bag(tmp_path)
+    recorded = _read(folder, "/damper/torque")
+    assert len(recorded) == len(probe.torque) > 1500
+    assert [m.wrench.torque.z for _, m in recorded] == [m.wrench.torque.z for m in probe.torque]
+    assert [_t(m) for _, m in recorded] == [_t(m) for m in probe.torque]
+    bag_times = [t for t, _ in recorded]
+    assert bag_times == sorted(bag_times) and len(set(bag_times)) == len(bag_times)
+    elements = _read(folder, "/damper/elements")
+    assert [list(m.position) for _, m in elements] == [list(m.position) for m in probe.elements]
+    powertrain = _read(folder, "/powertrain/joint_states")
+    assert [list(m.velocity) for _, m in powertrain] == [list(m.velocity) for m in probe.powertrain]
+
+    commands = [m.data for _, m in _read(folder, "/engine_torque_cmd")]
+    assert commands[:2] == [80.0, 40.0] or (commands[0] == 80.0 and math.isnan(commands[1]))
+    assert len(commands) == 3 and sum(math.isnan(c) for c in commands) == 1
+    assert [m.data for _, m in _read(folder, "/gear_cmd")] == [9, 4]
+    rejected = [(m.name, m.message) for _, m in _read(folder, "/clutch_damper/rejected_commands")]
+    assert [name for name, _ in rejected] == ["engine_torque_cmd", "gear_cmd"]
+    assert "non-finite" in rejected[0][1] and "unknown gear" in rejected[1][1]
+    assert [m.data for _, m in _read(folder, "/clutch_damper/events")] == ["reset"]
+    assert len(_read(folder, "/diagnostics")) >= 2
+    run = read_run_metadata(folder)
+    assert run["source"] == "damper_node" and "record:" in run["parameters"]
+
+    again = resimulate(folder)
+    assert again.identical, again.report()
+    assert again.ticks == len(probe.torque)
+
+
+def test_a_recording_killed_with_sigkill_keeps_all_but_its_last_second(probe, start_node, tmp_path):
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={tmp_path}")
+    probe.connect()
+    spin_until(probe.node, lambda: len(probe.torque) >= 3500, 20.0)
+    node.proc.kill()
+    node.proc.wait(timeout=10)
+    last_published = _t(probe.torque[-1])
+    folder = _bag(tmp_path)
+    report = repair_bag(folder)
+    assert "repaired" in report[0]
+    recorded = _read(folder, "/damper/torque")
+    stamps = [_t(m) for _, m in recorded]
+    assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]  # from the start, no gap
+    assert stamps[-1] >= last_published - 1.3  # 1 s flush interval, plus the drain period
+    assert _agree_where_both_have_it(recorded, probe.torque) > 1000
+    assert sum(1 for _ in read_bag(folder)) > 4 * len(recorded)
+
+
+def test_a_full_disk_stops_the_recording_with_an_error_and_the_simulation_goes_on(probe, start_node, tmp_path):
+    mount = tmp_path / "small"
+    mount.mkdir()
+    if os.system(f"mount -t tmpfs -o size=1m tmpfs {mount} 2>/dev/null") != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        filler = mount / "filler"
+        filler.write_bytes(bytes(64 * 1024))
+        node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={mount}",
+                          "record.flush_interval_s:=0.25")
+        probe.connect()
+        assert spin_until(probe.node, lambda: probe.diagnostics and "recording stopped" in
+                          probe.diagnostics[-1].status[0].message, 60.0)
+        status = probe.diagnostics[-1].status[0]
+        assert status.level == b"\x02" and "disk full" in probe.diagnostic_values()["recording"]
+        before = len(probe.torque)
+        assert spin_until(probe.node, lambda: len(probe.torque) > before + 500, 5.0)  # still simulating
+        assert node.proc.poll() is None
+        assert node.stop(signal.SIGINT) == 0
+        assert "recording stopped: disk full" in node.output()
+        filler.unlink()
+        folder = _bag(mount)
+        repair_bag(folder)
+        recorded = _read(folder, "/damper/torque")
+        assert len(recorded) > 500
+        stamps = [_t(m) for _, m in recorded]
+        assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]
+        assert _agree_where_both_have_it(recorded, probe.torque) > 100
+    finally:
+        shutil.rmtree(mount / "filler", ignore_errors=True)
+        os.system(f"umount {mount}")
+
+
+def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path):
+    params = load_parameters().with_overrides({"scenario": "paper_step"})
+    folder = tmp_path / "bag"
+    record_scenario(params, folder)
+    node = ros.create_node("replay_probe")
+    arrivals: list[tuple[float, float]] = []
+    node.create_subscription(WrenchStamped, "damper/torque",
+                             lambda m: arrivals.append((time.monotonic(), m.wrench.torque.z)), QOS)
+    node.create_subscription(JointState, "powertrain/joint_states", lambda m: None, QOS)
+    replay = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(folder), "--publish",
+                               "--topics", "/damper/torque", "/powertrain/joint_states", "--wait-for-subscribers", "30"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    spin_until(node, lambda: replay.poll() is not None and len(arrivals) >= 600, 30.0)
+    spin_until(node, lambda: False, 0.2)
+    out = replay.stdout.read()
+    assert replay.wait(timeout=10) == 0, out
+    node.destroy_node()
+    assert "published 1200 messages" in out
+    recorded = [m.wrench.torque.z for _, m in _read(folder, "/damper/torque")]
+    assert [v for _, v in arrivals] == recorded
+    t = np.array([a for a, _ in arrivals])
+    span = t[-1] - t[0]
+    assert abs(span - 0.599) < 0.03  # 600 messages 1 ms apart, played in real time
+    gaps = np.diff(t)
+    assert np.median(gaps) == pytest.approx(1e-3, abs=3e-4)
+    assert bag_files(folder)
