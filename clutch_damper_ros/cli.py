@@ -309,6 +309,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_node_bench(args: argparse.Namespace) -> int:
+    from .ros import bench
+
+    if args.record:
+        bench.recording_bench(args.duration, json_path=args.json)
+    else:
+        bench.run(args.duration, args.publish_rate_hz, json_path=args.json)
+    return 0
+
+
 # --- bags -----------------------------------------------------------------------------------------
 def cmd_replay(args: argparse.Namespace) -> int:
     from .recording import replay
@@ -407,8 +417,9 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--duration", type=float, default=60.0, help="measured wall seconds")
     nb.add_argument("--publish-rate-hz", type=float, default=1000.0)
     nb.add_argument("--json", type=Path, default=None)
-    nb.set_defaults(func=lambda a: (__import__("clutch_damper_ros.ros.bench", fromlist=["run"]).run(
-        a.duration, a.publish_rate_hz, json_path=a.json), 0)[1])
+    nb.add_argument("--record", action="store_true",
+                    help="measure the recording instead: the node without and with it, bag size, replay timing")
+    nb.set_defaults(func=cmd_node_bench)
 
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
     _add_common(cal, None)

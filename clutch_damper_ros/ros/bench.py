@@ -28,7 +28,7 @@ def _cpu_seconds(pid: int) -> float:
 
 
 def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: float = 0.1,
-        json_path: Path | None = None) -> dict:
+        json_path: Path | None = None, node_params: tuple[str, ...] = (), quiet: bool = False) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import WrenchStamped
@@ -40,7 +40,7 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     node_proc = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args",
                                   "-p", "real_time_factor:=1.0", "-p", f"publish_rate_hz:={publish_rate_hz}",
-                                  "-p", "start_paused:=true"])
+                                  "-p", "start_paused:=true", *(a for p in node_params for a in ("-p", p))])
     rclpy.init()
     node = rclpy.create_node("clutch_damper_bench")
     received: list[tuple[float, float, float]] = []  # (wall receive, sim stamp, applied torque)
@@ -121,8 +121,87 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
         "latency_p99_ms": float(np.percentile(latencies, 99) * 1e3) if latencies.size else float("nan"),
         "latency_max_ms": float(latencies.max() * 1e3) if latencies.size else float("nan"),
     }
+    if not quiet:
+        _print(report)
+    if json_path:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def _print(report: dict) -> None:
     for key, value in report.items():
-        print(f"{key:>32}: {value:.4g}" if isinstance(value, float) else f"{key:>32}: {value}")
+        print(f"{key:>36}: {value:.4g}" if isinstance(value, float) else f"{key:>36}: {value}")
+
+
+def replay_timing(bag: Path, topic: str = "/damper/torque", rate: float = 1.0) -> dict:
+    """Play ``bag`` with `clutch-damper replay --publish` in its own process; arrival times here
+    against the recorded log times (offset removed): how well replay keeps the original timing."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import WrenchStamped
+
+    from ..recording.bag import read_bag
+
+    log_times = np.array([m.log_time_ns for m in read_bag(bag, {topic})], dtype=np.int64)
+    rclpy.init()
+    node = rclpy.create_node("clutch_damper_replay_bench")
+    arrivals: list[float] = []
+    node.create_subscription(WrenchStamped, topic, lambda m: arrivals.append(time.monotonic()),
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    player = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(bag), "--publish",
+                               "--topics", topic, "--rate", str(rate), "--wait-for-subscribers", "30"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        while player.poll() is None or len(arrivals) < len(log_times):
+            rclpy.spin_once(node, timeout_sec=0.01)
+            if player.poll() is not None and len(arrivals) < len(log_times):
+                end = time.monotonic() + 1.0
+                while time.monotonic() < end and len(arrivals) < len(log_times):
+                    rclpy.spin_once(node, timeout_sec=0.01)
+                break
+        player_report = player.stdout.read().strip()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    n = min(len(arrivals), len(log_times))
+    scheduled = (log_times[:n] - log_times[0]) * 1e-9 / rate
+    arrived = np.array(arrivals[:n]) - arrivals[0]
+    deviation = arrived - scheduled
+    deviation -= np.median(deviation)
+    return {"replay_messages_received": n, "replay_messages_recorded": int(len(log_times)),
+            "replay_timing_p99_deviation_ms": float(np.percentile(np.abs(deviation), 99) * 1e3),
+            "replay_timing_max_deviation_ms": float(np.abs(deviation).max() * 1e3),
+            "replay_player": player_report}
+
+
+def recording_bench(duration_s: float, json_path: Path | None = None) -> dict:
+    """The node twice in the same session, without and with recording; then the bag replayed."""
+    import tempfile
+
+    from ..recording.bag import bag_files, read_metadata
+
+    plain = run(duration_s, quiet=True)
+    with tempfile.TemporaryDirectory(prefix="clutch_damper_bench_") as tmp:
+        recorded = run(duration_s, quiet=True, node_params=("record.enabled:=true", f"record.path:={tmp}"))
+        bag = next(p for p in Path(tmp).iterdir() if p.is_dir())
+        size = sum(p.stat().st_size for p in bag_files(bag))
+        info = read_metadata(bag)
+        simulated_s = info["duration"]["nanoseconds"] * 1e-9
+        timing = replay_timing(bag)
+    report = {
+        "duration_s": duration_s,
+        "node_cpu_without_recording": plain["node_cpu_fraction_of_one_core"],
+        "node_cpu_with_recording": recorded["node_cpu_fraction_of_one_core"],
+        "recording_cpu_overhead_of_one_core": recorded["node_cpu_fraction_of_one_core"]
+        - plain["node_cpu_fraction_of_one_core"],
+        "messages_fraction_with_recording": recorded["messages_fraction"],
+        "latency_p99_ms_with_recording": recorded["latency_p99_ms"],
+        "bag_messages": info["message_count"],
+        "bag_mib_per_simulated_minute": size / 2**20 / simulated_s * 60.0 if simulated_s > 0 else float("nan"),
+        **{k: v for k, v in timing.items() if k != "replay_player"},
+    }
+    _print(report)
     if json_path:
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(report, indent=2) + "\n")

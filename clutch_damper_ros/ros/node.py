@@ -296,7 +296,12 @@ class DamperNode(Node):
             self.thread.join(timeout=2.0)
         if self.recorder is not None:
             self.recorder.close()
-            self.get_logger().info(f"bag written: {self.recorder.folder}")
+            note = (f"bag written: {self.recorder.folder}" if self.recorder.error is None
+                    else f"bag kept as far as it got: {self.recorder.folder} ({self.recorder.error})")
+            if self.context.ok():
+                self.get_logger().info(note)
+            else:  # after SIGINT/SIGTERM the context is gone: rosout cannot take it
+                print(f"[INFO] [{NODE_NAME}]: {note}", file=sys.stderr, flush=True)
 
 
 def main(args: list[str] | None = None) -> int:
