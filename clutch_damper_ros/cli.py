@@ -76,6 +76,39 @@ def _out_dir(path: Path) -> Path:
     return path
 
 
+def _add_rerun(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rerun", default="off", metavar="MODE",
+                   help="off | save (OUT/run.rrd) | serve (gRPC on loopback) | spawn | save+serve | save+spawn")
+    p.add_argument("--rerun-port", type=int, default=9876, help="gRPC port for serve / spawn")
+
+
+def _open_view(args: argparse.Namespace, rrd: Path, elements, roots=None, name: str = "clutch damper"):
+    from .visual.rerun_view import RerunError, RerunView, parse_mode
+
+    try:
+        mode = parse_mode(args.rerun)
+        if mode == "off":
+            return None
+        return RerunView(mode, elements, rrd, args.rerun_port, recording_name=name, roots=roots)
+    except RerunError as exc:
+        raise ParameterError(f"--rerun {args.rerun}: {exc}") from None
+
+
+def _close_view(view) -> None:
+    if view is None:
+        return
+    if view.url:
+        print(f"rerun: serving at {view.url} (Ctrl-C to stop)", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    view.close()
+    if view.rrd_path is not None and "save" in view.mode:
+        print(f"rerun: wrote {view.rrd_path}")
+
+
 # --- simulate -------------------------------------------------------------------------------------
 def paper_summary(result: Result) -> dict:
     params = result.params
@@ -119,6 +152,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _write_json(out / "summary.json", summary)
     figures = [speeds_figure(result, out / "speeds.png"), torque_figure(result, out / "damper_torque.png"),
                elements_figure(result, out / "element_displacements.png")]
+    view = _open_view(args, out / "run.rrd", params.elements, name=f"simulate {scenario.name}")
+    if view is not None:
+        from .visual.rerun_view import Frames
+
+        view.log(Frames.from_result(result))
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
           f"real-time factor {summary['real_time_factor']:.1f}")
     print(f"wrote {out / 'summary.json'} and {', '.join(f.name for f in figures)} in {out}")
@@ -131,12 +169,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         recorder = record_scenario(params.with_overrides({"scenario": "paper_step", "paper_step.duration_s":
                                                           scenario.duration_s}), bag)
         print(f"recorded {recorder.writer.message_count} messages to the bag {bag}")
+    _close_view(view)
     return 0
 
 
 # --- hysteresis -----------------------------------------------------------------------------------
 def run_loops(params: Parameters, models: list[str], speeds_rpm: list[float], amplitude: float | None,
-              frequency: float | None, mean: float | None, cycles: int | None) -> list[dict]:
+              frequency: float | None, mean: float | None, cycles: int | None,
+              each: Callable[[str, float, Result], None] | None = None) -> list[dict]:
     from .model.analysis import last_cycle, loop_figures
 
     loops = []
@@ -145,6 +185,8 @@ def run_loops(params: Parameters, models: list[str], speeds_rpm: list[float], am
         for rpm in speeds_rpm:
             scenario = bench_hysteresis(p, rpm_to_rad_per_s(rpm), amplitude, frequency, mean, cycles)
             result = run_scenario(p, scenario, progress=_progress(f"hysteresis {model} {rpm:.0f} rpm"))
+            if each is not None:
+                each(model, rpm, result)
             rows = last_cycle(result, scenario.bench.frequency_hz)
             figures = loop_figures(result.windup_rad[rows], result.damper_torque_pump_side_nm[rows],
                                    result.time_s[rows], scenario.bench.frequency_hz)
@@ -159,8 +201,19 @@ def cmd_hysteresis(args: argparse.Namespace) -> int:
     params = _parameters(args)
     models = [args.model] if args.model else ["discrete", "conventional"]
     out = _out_dir(args.out)
+    roots = [f"{model}_{rpm:.0f}rpm" for model in models for rpm in args.engine_speed_rpm]
+    elements = {f"{model}_{rpm:.0f}rpm": (params.elements if model == "discrete" else 0)
+                for model in models for rpm in args.engine_speed_rpm}
+    view = _open_view(args, out / "run.rrd", elements, roots=roots, name="hysteresis")
+
+    def to_view(model: str, rpm: float, result: Result) -> None:
+        if view is not None:
+            from .visual.rerun_view import Frames
+
+            view.log(Frames.from_result(result), root=f"{model}_{rpm:.0f}rpm")
+
     loops = run_loops(params, models, args.engine_speed_rpm, args.amplitude_rad, args.frequency_hz,
-                      args.mean_windup_rad, args.cycles)
+                      args.mean_windup_rad, args.cycles, each=to_view)
     table = [{k: v for k, v in loop.items() if k not in ("windup_rad", "torque_nm")} for loop in loops]
     _write_json(out / "hysteresis.json", {"loops": table, "elements": params["arc_spring.elements"],
                                           "time_step_s": params["integrator.time_step_s"], "config": params.source})
@@ -170,6 +223,7 @@ def cmd_hysteresis(args: argparse.Namespace) -> int:
               f"shape {row['shape_ratio']:.3f}, k_eq {row['equivalent_stiffness_nm_per_rad']:7.1f} N*m/rad, "
               f"c_eq {row['equivalent_damping_nms_per_rad']:6.2f} N*m*s/rad")
     print(f"wrote {out / 'hysteresis.json'} and hysteresis.png in {out}")
+    _close_view(view)
     return 0
 
 
@@ -324,13 +378,28 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .recording import replay
     from .recording.bag import bag_info
 
+    if not (args.info or args.resimulate or args.publish or args.rerun != "off"):
+        raise ParameterError("replay: say what to do: --publish, --resimulate, --info and/or --rerun MODE")
+    status = 0
     if args.info:
         print(bag_info(args.bag))
-        return 0
+    if args.rerun != "off":
+        from .visual.rerun_view import frames_from_bag
+
+        frames, st, events, elements = frames_from_bag(args.bag)
+        rrd = (args.out / "run.rrd") if args.out else args.bag.with_name(args.bag.name + ".rrd")
+        view = _open_view(args, rrd, elements, name=f"replay {args.bag.name}")
+        view.log(frames)
+        view.log_status(st)
+        for t, text in events:
+            view.event(t, text)
+        _close_view(view)
     if args.resimulate:
         result = replay.resimulate(args.bag)
         print(result.report())
-        return 0 if result.identical else 1
+        status = 0 if result.identical else 1
+    if not args.publish:
+        return status
     try:
         report = replay.publish(args.bag, rate=args.rate, loop=args.loop, topics=set(args.topics) if args.topics else None,
                                 clock_hz=args.clock, start_delay_s=args.delay,
@@ -338,7 +407,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         return 0
     print(report.report())
-    return 0
+    return status
 
 
 def cmd_bag(args: argparse.Namespace) -> int:
@@ -365,16 +434,19 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
     sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default paper_step.duration_s)")
     sim.add_argument("--record-interval", type=float, default=None, help="output interval in s (default: every step)")
+    _add_rerun(sim)
     sim.add_argument("--record", action="store_true",
                      help="also write the run, tick by tick as the node publishes it, to the bag OUT/bag/")
     sim.set_defaults(func=cmd_simulate)
 
     rp = sub.add_parser("replay", help="a recorded bag: into ROS (--publish), through the model (--resimulate), --info")
     rp.add_argument("bag", type=Path)
-    mode = rp.add_mutually_exclusive_group(required=True)
-    mode.add_argument("--publish", action="store_true", help="play the topics into ROS with their original timing")
-    mode.add_argument("--resimulate", action="store_true", help="re-run the model on the recorded inputs and compare")
-    mode.add_argument("--info", action="store_true", help="what `ros2 bag info` prints")
+    rp.add_argument("--publish", action="store_true", help="play the topics into ROS with their original timing")
+    rp.add_argument("--resimulate", action="store_true", help="re-run the model on the recorded inputs and compare")
+    rp.add_argument("--info", action="store_true", help="what `ros2 bag info` prints")
+    _add_rerun(rp)
+    rp.add_argument("--out", type=Path, default=None,
+                    help="--rerun save: write OUT/run.rrd (default: BAG.rrd beside the bag)")
     rp.add_argument("--rate", type=float, default=1.0, help="--publish: time scale (2 = twice as fast)")
     rp.add_argument("--loop", action="store_true", help="--publish: play again and again until interrupted")
     rp.add_argument("--topics", nargs="+", default=None, help="--publish: only these topics")
@@ -398,6 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
     hyst.add_argument("--frequency-hz", type=float, default=None)
     hyst.add_argument("--mean-windup-rad", type=float, default=None)
     hyst.add_argument("--cycles", type=int, default=None)
+    _add_rerun(hyst)
     hyst.set_defaults(func=cmd_hysteresis)
 
     bench = sub.add_parser("bench", help="real-time factor and accuracy against solve_ivp")

@@ -24,6 +24,10 @@ clutch_damper:
       max_bag_size_bytes: 0             # start a new .mcap file beyond this size; 0 = never (rosbag2 max_bag_size)
       max_bag_duration_s: 0.0           # ... or beyond this much bag time; 0 = never (rosbag2 max_bag_duration)
       flush_interval_s: 1.0             # a chunk reaches the disk at least this often: a crash loses at most this
+    # --- the Rerun view (README, Rerun) ---------------------------------------------------------
+    rerun: "off"                        # off | spawn (a viewer window) | save (.rrd beside the bag) | serve (gRPC on
+                                        # loopback) | save+spawn | save+serve;  `make run` uses save
+    rerun_grpc_port: 9876               # serve / spawn: the viewer connects to rerun+http://127.0.0.1:<port>/proxy
     # --- the model -------------------------------------------------------------------------------
     damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)

@@ -141,6 +141,9 @@ SCHEMA: dict[str, _Spec] = {
     "record.max_bag_size_bytes": _Spec("int", lambda v: v == 0 or v >= 65536, "must be 0 (no rotation) or >= 65536"),
     "record.max_bag_duration_s": _Spec(*_NONNEG),
     "record.flush_interval_s": _Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
+    # the Rerun view (clutch_damper_ros.visual.rerun_view), node only; the CLI takes --rerun MODE
+    "rerun": _Spec("str", choices=("off", "spawn", "save", "serve", "save+spawn", "save+serve")),
+    "rerun_grpc_port": _Spec("int", lambda v: 1024 <= v <= 65535, "must be a port in [1024, 65535]"),
 }
 
 
@@ -162,6 +165,8 @@ def _coerce(key: str, spec: _Spec, value: Any, source: str) -> Any:
             raise ParameterError(f"{where} must be true or false, got {value!r}")
         return value
     if spec.kind == "str":
+        if value is False and "off" in spec.choices:
+            value = "off"  # YAML 1.1 and ROS read a bare `off` as false
         if not isinstance(value, str) or (spec.choices and value not in spec.choices):
             wanted = f"one of {', '.join(spec.choices)}" if spec.choices else "a string"
             raise ParameterError(f"{where} must be {wanted}, got {value!r}")

@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import sys
 import threading
+from pathlib import Path
 import time
 from collections import Counter
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -36,14 +38,15 @@ from ..model.live import LiveRun, TickInputs, steps_per_tick
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
 from ..recording import cdr
 from ..recording.bag import BagError
-from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder
+from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name
+from ..visual.rerun_view import FrameBuffer, RerunError, RerunView, StatusFrames, status_from_diagnostics
 from .commands import CommandGate
 
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
 RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario",
-                "shift_time_s", *(k for k in SCHEMA if k.startswith("record."))}
+                "shift_time_s", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
 
 
 class DamperNode(Node):
@@ -84,6 +87,8 @@ class DamperNode(Node):
         if self.get_parameter("start_paused").value:
             self.paused.set()
         self.recorder = self._start_recorder(subs)
+        self.view, self.frames = self._start_view()
+        self._events_shown = (0.0, 0)  # (second, count): at most 10 text events a second in the view
         self.thread = threading.Thread(target=self._run, name="clutch_damper_simulation", daemon=True)
 
     # --- parameters --------------------------------------------------------------------------
@@ -141,6 +146,40 @@ class DamperNode(Node):
         self.get_logger().info(f"recording to {recorder.folder}")
         return recorder
 
+    # --- the Rerun view ----------------------------------------------------------------------
+    def _start_view(self) -> tuple[RerunView | None, FrameBuffer | None]:
+        mode = self.params["rerun"]
+        if mode == "off":
+            return None, None
+        if self.recorder is not None:  # beside the bag
+            rrd = self.recorder.folder.with_name(self.recorder.folder.name + ".rrd")
+        else:
+            rrd = Path(self.params["record.path"]) / (default_bag_name() + ".rrd")
+        try:
+            view = RerunView(mode, self.live.sim.elements, rrd, self.params["rerun_grpc_port"],
+                             recording_name=f"{self.get_fully_qualified_name()} live", live=True)
+        except (RerunError, OSError) as exc:
+            self.get_logger().error(f"rerun view not started: {exc}; the simulation goes on")
+            return None, None
+        where = [str(rrd)] if "save" in mode else []
+        where += [view.url] if view.url else []
+        self.get_logger().info(f"rerun view ({mode}): {', '.join(where) or 'viewer spawned'}")
+        return view, FrameBuffer(self.live.sim.elements, self.params["vehicle.tyre_radius_m"])
+
+    def _flush_view(self) -> None:
+        frames = self.frames.take()
+        if frames is not None:
+            self.view.log(frames)
+
+    def _view_event(self, text: str) -> None:
+        second, count = self._events_shown
+        now = time.monotonic()
+        if now - second >= 1.0:
+            second, count = now, 0
+        if count < 10:
+            self.view.event(self.live.sim.time_s, text)
+        self._events_shown = (second, count + 1)
+
     # --- the simulation ----------------------------------------------------------------------
     def _tick(self) -> None:
         now = time.monotonic()
@@ -162,6 +201,9 @@ class DamperNode(Node):
             if trouble is not None:
                 self.stats["integrator divergences (reset)"] += 1
                 self.get_logger().error(f"{trouble}; reset to the configured initial state")
+                if self.view is not None:
+                    self._flush_view()
+                    self._view_event(f"{trouble}; reset")
                 if rec is not None:
                     rec.event(self.bag_time_ns, DIVERGENCE_EVENT)
                 return
@@ -173,6 +215,13 @@ class DamperNode(Node):
             self.pub_powertrain.publish(powertrain)
             if self.params["real_time_factor"] == 0.0:
                 self.pub_clock.publish(clock)
+            if self.frames is not None:
+                x, _, normal = live.element_states()
+                q, w, _ = live.body_states()
+                if self.frames.add(live.sim.time_s, time.time_ns(), live.damper_torque_pump_side_nm,
+                                   live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
+                                   x, normal):
+                    self.view.log(self.frames.take())
         if rec is not None:
             wall = time.time_ns()
             t = self.bag_time_ns
@@ -194,6 +243,9 @@ class DamperNode(Node):
                 continue
             if self.reset_requested.is_set():
                 with self.sim_lock:
+                    if self.view is not None:
+                        self._flush_view()
+                        self._view_event("reset (~/reset)")
                     self.live.build()
                     self.gate.reset()
                     self._pending_event = "reset"
@@ -218,6 +270,8 @@ class DamperNode(Node):
     def _command(self, key: str, data: bytes, value, note: str | None) -> None:
         if note and note != "flood":
             self.get_logger().warn(note, throttle_duration_sec=1.0)
+            if self.view is not None:
+                self._view_event(note)
         rec = self.recorder
         if rec is not None:
             rec.command(key, self.bag_time_ns, time.time_ns(), data, note, value)
@@ -285,6 +339,11 @@ class DamperNode(Node):
         status = cdr.Status(level, "clutch_damper: simulation", message, "clutch_damper_ros",
                             tuple((k, str(v)) for k, v in values.items()))
         data = cdr.encode_diagnostic_array(time.time_ns(), [status])
+        if self.view is not None:
+            t, gear_value, age, rejected, _ = status_from_diagnostics(dict(status.values))
+            self.view.log_status(StatusFrames(np.array([t]), np.array([gear_value]), np.array([age]),
+                                              np.array([rejected]), np.array([achieved]),
+                                              np.array([time.time_ns()], dtype=np.int64)))
         self.pub_diagnostics.publish(data)
         if rec is not None:
             rec.put("diagnostics", self.bag_time_ns, data, time.time_ns())
@@ -294,6 +353,10 @@ class DamperNode(Node):
         self.finished.set()
         if self.thread.is_alive():
             self.thread.join(timeout=2.0)
+        if self.view is not None:
+            with self.sim_lock:
+                self._flush_view()
+                self.view.close()
         if self.recorder is not None:
             self.recorder.close()
             note = (f"bag written: {self.recorder.folder}" if self.recorder.error is None

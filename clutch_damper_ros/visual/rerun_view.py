@@ -1,0 +1,362 @@
+"""The Rerun view of a run: the paper's figures, live or from a recording (issue 5; no ROS import).
+
+One layout for every source (the node live, `simulate`, `hysteresis`, `replay BAG`): the
+source hands over columns (:class:`Frames`, :class:`StatusFrames`) and :class:`RerunView`
+sends them in batches with ``send_columns``.  Series names, units and colours are logged once,
+static; the blueprint is sent by the project.
+
+Entities (under ``root``, "" for a single run):
+  torque/pump_side, torque/turbine_side, torque/engine_applied    Scalars [N*m]       (Fig. 7)
+  speeds/<engine|turbine|gearbox|wheel_left|wheel_right|vehicle>  Scalars [rpm]       (Fig. 6)
+  vehicle/speed                                                   Scalars [km/h]
+  elements/displacement                                           J Scalars [mm]      (Fig. 8)
+  elements/normal_force                                           J Scalars [N]
+  spring/displacement     Points2D (element i, x_i [mm]) now                         (Fig. 8)
+  spring/normal_force     Points2D (element i, N_i [N]) now, red = outer guide, blue = inner
+  hysteresis/loop         Points2D (wind-up [deg], damper torque [N*m]), a trail     (Figs. 9-10)
+  status/gear, status/command_age, status/rejected_inputs, status/real_time_factor    Scalars
+Timelines: ``sim_time`` always; ``wall_time`` where the node runs live.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+MODES = ("off", "spawn", "save", "serve", "save+spawn", "save+serve")
+BODY_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
+RPM_PER_RAD_S = 30.0 / math.pi
+_SPEED_COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75))
+OUTER, INNER = (214, 39, 40), (31, 119, 180)
+
+
+class RerunError(RuntimeError):
+    """A Rerun mode that cannot work here (no display for spawn, an unknown mode)."""
+
+
+@dataclass
+class Frames:
+    """The per-tick columns of a run, n rows (SI units; converted for display here)."""
+
+    sim_time_s: np.ndarray
+    torque_pump_nm: np.ndarray
+    torque_turbine_nm: np.ndarray
+    engine_torque_nm: np.ndarray
+    speeds_rad_per_s: np.ndarray  # (n, 6) BODY_NAMES order
+    element_x_m: np.ndarray  # (n, J)
+    element_normal_n: np.ndarray  # (n, J)
+    windup_rad: np.ndarray
+    tyre_radius_m: float
+    wall_time_ns: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return int(self.sim_time_s.size)
+
+    @classmethod
+    def from_result(cls, result, every: int = 1) -> "Frames":
+        """From a `model.simulation.Result` (every ``every``-th row)."""
+        s = slice(None, None, every)
+        return cls(result.time_s[s], result.damper_torque_pump_side_nm[s], result.damper_torque_turbine_side_nm[s],
+                   result.engine_torque_nm[s], result.speeds_rad_per_s[s], result.element_displacement_m[s],
+                   result.element_normal_force_n[s], result.windup_rad[s], result.params["vehicle.tyre_radius_m"])
+
+
+@dataclass
+class StatusFrames:
+    sim_time_s: np.ndarray
+    gear: np.ndarray
+    command_age_s: np.ndarray  # the older of the two torque commands; NaN: none received
+    rejected_inputs: np.ndarray  # cumulative count
+    real_time_factor: np.ndarray
+    wall_time_ns: np.ndarray | None = None
+
+
+class FrameBuffer:
+    """Preallocated rows filled one tick at a time by a live source, handed over in batches."""
+
+    def __init__(self, elements: int, tyre_radius_m: float, rows: int = 100):
+        self.rows = rows
+        self.n = 0
+        self.tyre_radius_m = tyre_radius_m
+        self.t = np.zeros(rows)
+        self.wall = np.zeros(rows, dtype=np.int64)
+        self.scalars = np.zeros((rows, 4))  # pump, turbine, engine, windup
+        self.speeds = np.zeros((rows, 6))
+        self.x = np.zeros((rows, elements))
+        self.normal = np.zeros((rows, elements))
+
+    def add(self, sim_time_s, wall_ns, torque_pump, torque_turbine, engine_torque, windup, speeds, x, normal) -> bool:
+        """Returns True when full."""
+        i = self.n
+        self.t[i] = sim_time_s
+        self.wall[i] = wall_ns
+        row = self.scalars[i]
+        row[0], row[1], row[2], row[3] = torque_pump, torque_turbine, engine_torque, windup
+        self.speeds[i] = speeds
+        self.x[i] = x
+        self.normal[i] = normal
+        self.n = i + 1
+        return self.n == self.rows
+
+    def take(self) -> Frames | None:
+        n = self.n
+        if n == 0:
+            return None
+        self.n = 0
+        return Frames(self.t[:n].copy(), self.scalars[:n, 0].copy(), self.scalars[:n, 1].copy(),
+                      self.scalars[:n, 2].copy(), self.speeds[:n].copy(), self.x[:n].copy(), self.normal[:n].copy(),
+                      self.scalars[:n, 3].copy(), self.tyre_radius_m, self.wall[:n].copy())
+
+
+def parse_mode(mode: str | bool) -> str:
+    if mode is False:  # YAML 1.1 and ROS read a bare `off` as false
+        return "off"
+    if mode not in MODES:
+        raise RerunError(f"rerun mode {mode!r}: expected one of {', '.join(MODES)}")
+    return mode
+
+
+def _path(root: str, name: str) -> str:
+    return f"/{root}/{name}" if root else f"/{name}"
+
+
+def blueprint(roots: list[str], live: bool = False):
+    """The project's layout: one grid per run (tabs when there are several)."""
+    import rerun.blueprint as rrb
+
+    timeline = "sim_time"
+    trail = rrb.VisibleTimeRange(timeline, start=rrb.TimeRangeBoundary.infinite(),
+                                 end=rrb.TimeRangeBoundary.cursor_relative())
+    recent = rrb.VisibleTimeRange(timeline, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-2.0),
+                                  end=rrb.TimeRangeBoundary.cursor_relative()) if live else None
+
+    def grid(root: str):
+        p = lambda name: _path(root, name)  # noqa: E731
+        return rrb.Grid(
+            rrb.TimeSeriesView(origin=p("torque"), name="Damper torque [N·m] (Fig. 7)", time_ranges=recent),
+            rrb.TimeSeriesView(origin=p("speeds"), name="Angular speeds [rpm] (Fig. 6)", time_ranges=recent),
+            rrb.TimeSeriesView(origin=p("vehicle"), name="Vehicle speed [km/h]", time_ranges=recent),
+            rrb.TimeSeriesView(origin=p("elements/displacement"), name="Element displacements [mm] (Fig. 8)",
+                               time_ranges=recent),
+            rrb.Spatial2DView(origin=p("spring/displacement"), name="Along the spring now: x_i [mm] vs element"),
+            rrb.TimeSeriesView(origin=p("elements/normal_force"), name="Normal forces N_i [N]", time_ranges=recent),
+            rrb.Spatial2DView(origin=p("spring/normal_force"),
+                              name="Contact now: N_i [N] vs element (red outer, blue inner guide)"),
+            rrb.Spatial2DView(origin=p("hysteresis"), name="Hysteresis: torque [N·m] vs wind-up [deg] (Figs. 9-10)",
+                              time_ranges=trail),
+            rrb.TimeSeriesView(origin=p("status"), name="Gear, command age [s], rejected inputs, real-time factor",
+                               time_ranges=recent),
+            rrb.TextLogView(origin=p("events"), name="Events: resets, rejected inputs, recording"),
+            name=root or "clutch damper",
+        )
+
+    layout = grid(roots[0]) if len(roots) == 1 else rrb.Tabs(*(grid(r) for r in roots))
+    return rrb.Blueprint(layout, rrb.TimePanel(timeline=timeline), collapse_panels=False)
+
+
+class RerunView:
+    """One Rerun recording stream with the project's blueprint; ``log`` sends a batch of frames."""
+
+    def __init__(self, mode: str, elements: int | dict[str, int], rrd_path: Path | None = None, grpc_port: int = 9876,
+                 recording_name: str = "clutch damper", roots: list[str] | None = None, live: bool = False):
+        """``elements``: J, or J per root (the conventional model has none)."""
+        import rerun as rr
+
+        self.rr = rr
+        self.mode = parse_mode(mode)
+        self.roots = roots or [""]
+        self.elements = elements if isinstance(elements, dict) else {root: elements for root in self.roots}
+        self.rrd_path = rrd_path
+        self.url: str | None = None
+        self.rec = None
+        if self.mode == "off":
+            return
+        if "spawn" in self.mode and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise RerunError("rerun 'spawn' needs a display (none here): use 'save' or 'serve' and open the "
+                             "viewer elsewhere")
+        self.rec = rr.RecordingStream("clutch_damper_ros", recording_id=str(uuid.uuid4()))
+        sinks = []
+        if "save" in self.mode:
+            if rrd_path is None:
+                raise RerunError("rerun 'save' needs a file path")
+            rrd_path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(rrd_path)))
+        if "serve" in self.mode:
+            sinks.append(rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port))
+            self.url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        if "spawn" in self.mode:
+            rr.spawn(port=grpc_port, connect=False)
+            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+        self.rec.set_sinks(*sinks)
+        self.rec.send_recording_name(recording_name)
+        self.rec.send_blueprint(blueprint(self.roots, live))
+        for root in self.roots:
+            self._static(root)
+
+    @property
+    def enabled(self) -> bool:
+        return self.rec is not None
+
+    def _static(self, root: str) -> None:
+        rr, rec, J = self.rr, self.rec, self.elements[root]
+        p = lambda name: _path(root, name)  # noqa: E731
+        series = {
+            "torque/pump_side": ("damper torque, pump side [N·m]", (214, 39, 40)),
+            "torque/turbine_side": ("damper torque, turbine side [N·m]", (31, 119, 180)),
+            "torque/engine_applied": ("engine torque applied [N·m]", (127, 127, 127)),
+            "vehicle/speed": ("vehicle speed [km/h]", (44, 160, 44)),
+            "status/gear": ("gear [-]", (148, 103, 189)),
+            "status/command_age": ("command age [s]", (255, 127, 14)),
+            "status/rejected_inputs": ("rejected inputs [count]", (214, 39, 40)),
+            "status/real_time_factor": ("real-time factor achieved [-]", (44, 160, 44)),
+        }
+        for name, colour in zip(BODY_NAMES, _SPEED_COLOURS):
+            series[f"speeds/{name}"] = (f"{name} [rpm]", colour)
+        for entity, (label, colour) in series.items():
+            rec.log(p(entity), rr.SeriesLines(names=[label], colors=[colour]), static=True)
+        if J == 0:
+            return
+        shades = [tuple(int(c) for c in (40 + 200 * i / max(J - 1, 1), 80, 240 - 200 * i / max(J - 1, 1)))
+                  for i in range(J)]
+        rec.log(p("elements/displacement"), rr.SeriesLines(names=[f"element_{i + 1:02d} x [mm]" for i in range(J)],
+                                                         colors=shades), static=True)
+        rec.log(p("elements/normal_force"), rr.SeriesLines(names=[f"element_{i + 1:02d} N [N]" for i in range(J)],
+                                                         colors=shades), static=True)
+
+    def _indexes(self, sim_time_s: np.ndarray, wall_time_ns: np.ndarray | None):
+        rr = self.rr
+        idx = [rr.TimeColumn("sim_time", duration=sim_time_s)]
+        if wall_time_ns is not None:
+            idx.append(rr.TimeColumn("wall_time", timestamp=wall_time_ns.astype("datetime64[ns]")))
+        return idx
+
+    def log(self, frames: Frames, root: str = "") -> None:
+        if self.rec is None or len(frames) == 0:
+            return
+        rr, rec, J = self.rr, self.rec, frames.element_x_m.shape[1]
+        p = lambda name: _path(root, name)  # noqa: E731
+        n = len(frames)
+        idx = self._indexes(frames.sim_time_s, frames.wall_time_ns)
+        for entity, values in (("torque/pump_side", frames.torque_pump_nm),
+                               ("torque/turbine_side", frames.torque_turbine_nm),
+                               ("torque/engine_applied", frames.engine_torque_nm),
+                               ("vehicle/speed", frames.speeds_rad_per_s[:, 5] * frames.tyre_radius_m * 3.6)):
+            rec.send_columns(p(entity), indexes=idx, columns=rr.Scalars.columns(scalars=values))
+        rpm = frames.speeds_rad_per_s * RPM_PER_RAD_S
+        for k, name in enumerate(BODY_NAMES):
+            rec.send_columns(p(f"speeds/{name}"), indexes=idx, columns=rr.Scalars.columns(scalars=rpm[:, k]))
+        rec.send_columns(p("hysteresis/loop"), indexes=idx, columns=rr.Points2D.columns(
+            positions=np.column_stack([np.degrees(frames.windup_rad), frames.torque_pump_nm]),
+            radii=np.full(n, 0.3)))
+        if J == 0:  # the conventional model has no coil elements
+            return
+        x_mm = frames.element_x_m * 1e3
+        rec.send_columns(p("elements/displacement"), indexes=idx, columns=rr.Scalars.columns(scalars=x_mm))
+        rec.send_columns(p("elements/normal_force"), indexes=idx,
+                         columns=rr.Scalars.columns(scalars=frames.element_normal_n))
+        along = np.tile(np.arange(1, J + 1, dtype=float), n)
+        lengths = [J] * n
+        rec.send_columns(p("spring/displacement"), indexes=idx, columns=rr.Points2D.columns(
+            positions=np.column_stack([along, x_mm.ravel()])).partition(lengths))
+        normal = frames.element_normal_n.ravel()
+        colours = np.where((normal >= 0.0)[:, None], np.array(OUTER), np.array(INNER)).astype(np.uint8)
+        rec.send_columns(p("spring/normal_force"), indexes=idx, columns=rr.Points2D.columns(
+            positions=np.column_stack([along, normal]), colors=colours).partition(lengths))
+
+    def log_status(self, status: StatusFrames, root: str = "") -> None:
+        if self.rec is None or status.sim_time_s.size == 0:
+            return
+        rr, rec = self.rr, self.rec
+        idx = self._indexes(status.sim_time_s, status.wall_time_ns)
+        for entity, values in (("status/gear", status.gear), ("status/command_age", status.command_age_s),
+                               ("status/rejected_inputs", status.rejected_inputs),
+                               ("status/real_time_factor", status.real_time_factor)):
+            rec.send_columns(_path(root, entity), indexes=idx,
+                             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+
+    def event(self, sim_time_s: float, text: str, level: str = "WARN", root: str = "") -> None:
+        """A reset, a rejected input, a recording error: a line in the text log."""
+        if self.rec is None:
+            return
+        self.rec.set_time("sim_time", duration=sim_time_s)
+        self.rec.log(_path(root, "events"), self.rr.TextLog(text, level=level))
+
+    def close(self) -> None:
+        if self.rec is not None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None
+
+
+# --- the same view from a diagnostics message or a recorded bag ------------------------------
+def status_from_diagnostics(values: dict[str, str]) -> tuple[float, float, float, float, float]:
+    """(simulated time [s], gear, command age [s], rejected inputs, achieved real-time factor)
+    from the node's /diagnostics key-values (NaN where a value is absent)."""
+    def number(text: str | None) -> float:
+        try:
+            return float(text) if text is not None else math.nan
+        except ValueError:
+            return math.nan
+
+    gear = values.get("gear", "")
+    gear_value = number(gear.rsplit(" ", 1)[-1]) if gear.startswith("shifting to") else number(gear)
+    ages = [number(v) for k, v in values.items() if k.startswith("command age")]
+    ages = [a for a in ages if not math.isnan(a)]
+    rejected = sum(number(v) for k, v in values.items() if k.startswith("rejected "))
+    return (number(values.get("simulated time [s]")), gear_value, max(ages) if ages else math.nan, rejected,
+            number(values.get("real-time factor achieved")))
+
+
+def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str]], int]:
+    """The view's columns from a recorded bag (a node's or an offline one): frames, status,
+    events (sim time, text) and J."""
+    import yaml
+
+    from ..model.parameters import parse_parameters
+    from ..recording import cdr
+    from ..recording.bag import read_bag, read_run_metadata
+
+    run = read_run_metadata(folder)
+    params = parse_parameters(yaml.safe_load(run["parameters"]), f"{folder} (recorded parameters)")
+    torque, turbine, elements, powertrain, status, events = [], [], [], [], [], []
+    last_time = 0.0
+    for m in read_bag(folder):
+        topic = m.topic
+        if topic.endswith("/damper/torque"):
+            t, _, _, z = cdr.decode_wrench_stamped(m.data)
+            torque.append((t * 1e-9, z[2]))
+            last_time = t * 1e-9
+        elif topic.endswith("/damper/torque_turbine_side"):
+            turbine.append(cdr.decode_wrench_stamped(m.data)[3][2])
+        elif topic.endswith("/damper/elements"):
+            _, _, _, x, _, normal = cdr.decode_joint_state(m.data)
+            elements.append((x, normal))
+        elif topic.endswith("/powertrain/joint_states"):
+            _, _, _, q, w, effort = cdr.decode_joint_state(m.data)
+            powertrain.append((q[0] - q[1], w, effort[0]))
+        elif topic.endswith("/diagnostics"):
+            _, statuses = cdr.decode_diagnostic_array(m.data)
+            for st in statuses:
+                values = dict(st.values)
+                row = status_from_diagnostics(values)
+                status.append((row, m.log_time_ns))
+        elif topic.endswith("/rejected_commands"):
+            st = cdr.decode_diagnostic_status(m.data)
+            events.append((last_time, f"rejected {st.name}: {st.message}"))
+        elif topic.endswith("/clutch_damper/events"):
+            events.append((last_time, cdr.decode_string(m.data).split("\n", 1)[0]))
+    n = min(len(torque), len(turbine), len(elements), len(powertrain))
+    J = params.elements
+    frames = Frames(
+        np.array([t for t, _ in torque[:n]]), np.array([z for _, z in torque[:n]]), np.array(turbine[:n]),
+        np.array([e for _, _, e in powertrain[:n]]), np.array([w for _, w, _ in powertrain[:n]]).reshape(n, 6),
+        np.array([x for x, _ in elements[:n]]).reshape(n, J), np.array([nf for _, nf in elements[:n]]).reshape(n, J),
+        np.array([d for d, _, _ in powertrain[:n]]), params["vehicle.tyre_radius_m"])
+    rows = [r for r, _ in status if not math.isnan(r[0])]
+    st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
+    return frames, st, events, J
