@@ -154,9 +154,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                elements_figure(result, out / "element_displacements.png")]
     view = _open_view(args, out / "run.rrd", params.elements, name=f"simulate {scenario.name}")
     if view is not None:
-        from .visual.rerun_view import Frames
+        from .visual.rerun_view import Frames, StatusFrames
 
         view.log(Frames.from_result(result))
+        ends = np.array([result.time_s[0], result.time_s[-1]])
+        view.log_status(StatusFrames(ends, np.full(2, float(scenario.initial_gear)), np.full(2, np.nan), np.zeros(2),
+                                     np.full(2, result.real_time_factor)))
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
           f"real-time factor {summary['real_time_factor']:.1f}")
     print(f"wrote {out / 'summary.json'} and {', '.join(f.name for f in figures)} in {out}")

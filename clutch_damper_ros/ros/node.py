@@ -218,7 +218,7 @@ class DamperNode(Node):
             if self.frames is not None:
                 x, _, normal = live.element_states()
                 q, w, _ = live.body_states()
-                if self.frames.add(live.sim.time_s, time.time_ns(), live.damper_torque_pump_side_nm,
+                if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
                                    live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
                                    x, normal):
                     self.view.log(self.frames.take())

@@ -1,0 +1,96 @@
+"""The Rerun view written to .rrd files, verified by `rerun rrd verify` and read back."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.visual.rerun_view import RerunError, RerunView, parse_mode
+from test.visual.rrd import entities, series, table, verify
+
+VIEW_ENTITIES = {
+    "/torque/pump_side", "/torque/turbine_side", "/torque/engine_applied", "/vehicle/speed",
+    *(f"/speeds/{n}" for n in ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")),
+    "/elements/displacement", "/elements/normal_force", "/spring/displacement", "/spring/normal_force",
+    "/hysteresis/loop", "/status/gear", "/status/command_age", "/status/rejected_inputs", "/status/real_time_factor",
+}
+
+
+def _cli(*args: str) -> str:
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", *args], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("simulate")
+    _cli("simulate", "--out", str(out), "--record", "--rerun", "save")
+    return out
+
+
+def test_simulate_writes_a_verified_rrd_with_every_entity_of_the_view(simulated):
+    verify(simulated / "run.rrd")
+    t = table(simulated / "run.rrd")
+    assert VIEW_ENTITIES <= entities(t)
+    names = t.column("/torque/pump_side:SeriesLines:names").to_pylist()
+    assert ["damper torque, pump side [N·m]"] in names  # named once, with its unit
+
+
+def test_the_values_read_back_are_the_model_outputs(simulated):
+    params = load_parameters()
+    result = run_scenario(params, paper_step(params))
+    t = table(simulated / "run.rrd")
+    times, torque = series(t, "/torque/pump_side:Scalars:scalars")
+    rows = np.rint(times / result.time_step_s).astype(int)
+    assert len(rows) == len(result.time_s)
+    np.testing.assert_allclose(torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
+    _, rpm = series(t, "/speeds/engine:Scalars:scalars")
+    np.testing.assert_allclose(rpm, result.speeds_rad_per_s[rows, 0] * 30 / np.pi, rtol=1e-12)
+    _, kmh = series(t, "/vehicle/speed:Scalars:scalars")
+    assert kmh[0] == pytest.approx(40.0, rel=1e-6)
+    x = t.column("/elements/displacement:Scalars:scalars").to_pylist()
+    np.testing.assert_allclose([v for v in x if v][300], result.element_displacement_m[300] * 1e3, rtol=1e-12)
+
+
+def test_a_recorded_bag_gives_the_same_view(simulated):
+    _cli("replay", str(simulated / "bag"), "--rerun", "save")
+    rrd = simulated / "bag.rrd"
+    verify(rrd)
+    from_bag, direct = table(rrd), table(simulated / "run.rrd")
+    assert entities(from_bag) >= VIEW_ENTITIES - {f"/status/{k}" for k in ("gear", "command_age", "rejected_inputs",
+                                                                            "real_time_factor")}
+    assert entities(from_bag) - {"/events"} <= entities(direct)
+    t_bag, torque_bag = series(from_bag, "/torque/pump_side:Scalars:scalars")
+    t_run, torque_run = series(direct, "/torque/pump_side:Scalars:scalars")
+    by_time = {round(t * 1e6): v for t, v in zip(t_run, torque_run)}
+    assert len(t_bag) == 600
+    np.testing.assert_allclose(torque_bag, [by_time[round(t * 1e6)] for t in t_bag], rtol=0, atol=1e-9)
+
+
+def test_hysteresis_writes_one_view_per_loop(tmp_path):
+    _cli("hysteresis", "--out", str(tmp_path), "--engine-speed-rpm", "2000", "--cycles", "1", "--rerun", "save")
+    verify(tmp_path / "run.rrd")
+    found = entities(table(tmp_path / "run.rrd"))
+    assert {"/discrete_2000rpm/hysteresis/loop", "/conventional_2000rpm/hysteresis/loop",
+            "/discrete_2000rpm/spring/normal_force"} <= found
+    assert "/conventional_2000rpm/spring/normal_force" not in found  # no coil elements
+
+
+def test_modes_are_checked_and_spawn_without_a_display_is_a_clear_error(tmp_path, monkeypatch):
+    assert parse_mode(False) == "off"  # YAML's bare `off`
+    with pytest.raises(RerunError, match="expected one of"):
+        parse_mode("sometimes")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RerunError, match="needs a display"):
+        RerunView("spawn", 10)
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--out", str(tmp_path),
+                           "--duration", "0.01", "--rerun", "spawn"], capture_output=True, text=True, timeout=120,
+                          env={k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")})
+    assert done.returncode == 2 and "needs a display" in done.stderr
