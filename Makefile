@@ -11,10 +11,15 @@ $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps -e .
+	$(BIN)/rerun analytics disable >/dev/null  # no internet here: Rerun must not try to report usage
 	touch $(STAMP)
 
-# the main job on the built-in default: the paper's overshoot run (MODEL.md s5, experiment 1)
+# the main job on the built-in default: the node driven by the paper's overshoot run (MODEL.md s5,
+# experiment 1) in real time, recording a bag and saving the Rerun view beside it; then the
+# offline figures of the same run
 run: $(STAMP)
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/damper_node --ros-args --params-file config/default.yaml \
+	  -p scenario:=paper_step -p record.enabled:=true -p record.path:=out/run -p rerun:=save
 	$(BIN)/clutch-damper simulate --scenario paper_step --out out/paper_step
 
 test: $(STAMP)

@@ -20,7 +20,7 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "numba", "pyyaml", "matplotlib", "mcap", "zstandard"],
+    install_requires=["setuptools", "numpy", "scipy", "numba", "pyyaml", "matplotlib", "mcap", "zstandard", "rerun-sdk"],
     zip_safe=False,
     maintainer="clutch_damper_ros maintainers",
     maintainer_email="maintainers@users.noreply.clutchdamperros.example",

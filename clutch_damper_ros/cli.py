@@ -369,8 +369,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_node_bench(args: argparse.Namespace) -> int:
     from .ros import bench
 
-    if args.record:
-        bench.recording_bench(args.duration, json_path=args.json)
+    if args.record or args.rerun:
+        bench.adapter_bench(args.duration, record=args.record, rerun=args.rerun, json_path=args.json)
     else:
         bench.run(args.duration, args.publish_rate_hz, json_path=args.json)
     return 0
@@ -495,6 +495,8 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--json", type=Path, default=None)
     nb.add_argument("--record", action="store_true",
                     help="measure the recording instead: the node without and with it, bag size, replay timing")
+    nb.add_argument("--rerun", action="store_true",
+                    help="measure the Rerun view instead: the node without and with it (saving an .rrd)")
     nb.set_defaults(func=cmd_node_bench)
 
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")

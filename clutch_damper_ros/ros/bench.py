@@ -175,32 +175,46 @@ def replay_timing(bag: Path, topic: str = "/damper/torque", rate: float = 1.0) -
             "replay_player": player_report}
 
 
-def recording_bench(duration_s: float, json_path: Path | None = None) -> dict:
-    """The node twice in the same session, without and with recording; then the bag replayed."""
+def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, json_path: Path | None = None) -> dict:
+    """The node in the same session without adapters, then with the recorder and/or the Rerun view
+    (saving an .rrd), each on its own; the recorded bag is then replayed into a subscriber."""
     import tempfile
 
     from ..recording.bag import bag_files, read_metadata
 
     plain = run(duration_s, quiet=True)
+    report: dict = {"duration_s": duration_s, "node_cpu_without_adapters": plain["node_cpu_fraction_of_one_core"]}
     with tempfile.TemporaryDirectory(prefix="clutch_damper_bench_") as tmp:
-        recorded = run(duration_s, quiet=True, node_params=("record.enabled:=true", f"record.path:={tmp}"))
-        bag = next(p for p in Path(tmp).iterdir() if p.is_dir())
-        size = sum(p.stat().st_size for p in bag_files(bag))
-        info = read_metadata(bag)
-        simulated_s = info["duration"]["nanoseconds"] * 1e-9
-        timing = replay_timing(bag)
-    report = {
-        "duration_s": duration_s,
-        "node_cpu_without_recording": plain["node_cpu_fraction_of_one_core"],
-        "node_cpu_with_recording": recorded["node_cpu_fraction_of_one_core"],
-        "recording_cpu_overhead_of_one_core": recorded["node_cpu_fraction_of_one_core"]
-        - plain["node_cpu_fraction_of_one_core"],
-        "messages_fraction_with_recording": recorded["messages_fraction"],
-        "latency_p99_ms_with_recording": recorded["latency_p99_ms"],
-        "bag_messages": info["message_count"],
-        "bag_mib_per_simulated_minute": size / 2**20 / simulated_s * 60.0 if simulated_s > 0 else float("nan"),
-        **{k: v for k, v in timing.items() if k != "replay_player"},
-    }
+        if record:
+            rec_dir = Path(tmp) / "record"
+            recorded = run(duration_s, quiet=True, node_params=("record.enabled:=true", f"record.path:={rec_dir}"))
+            bag = next(p for p in rec_dir.iterdir() if p.is_dir())
+            size = sum(p.stat().st_size for p in bag_files(bag))
+            info = read_metadata(bag)
+            simulated_s = info["duration"]["nanoseconds"] * 1e-9
+            timing = replay_timing(bag)
+            report.update({
+                "node_cpu_with_recording": recorded["node_cpu_fraction_of_one_core"],
+                "recording_cpu_overhead_of_one_core": recorded["node_cpu_fraction_of_one_core"]
+                - plain["node_cpu_fraction_of_one_core"],
+                "messages_fraction_with_recording": recorded["messages_fraction"],
+                "latency_p99_ms_with_recording": recorded["latency_p99_ms"],
+                "bag_messages": info["message_count"],
+                "bag_mib_per_simulated_minute": size / 2**20 / simulated_s * 60.0 if simulated_s > 0 else float("nan"),
+                **{k: v for k, v in timing.items() if k != "replay_player"},
+            })
+        if rerun:
+            view_dir = Path(tmp) / "rerun"
+            viewed = run(duration_s, quiet=True, node_params=("rerun:=save", f"record.path:={view_dir}"))
+            rrd = next(view_dir.glob("*.rrd"))
+            report.update({
+                "node_cpu_with_rerun_view": viewed["node_cpu_fraction_of_one_core"],
+                "rerun_cpu_overhead_of_one_core": viewed["node_cpu_fraction_of_one_core"]
+                - plain["node_cpu_fraction_of_one_core"],
+                "messages_fraction_with_rerun_view": viewed["messages_fraction"],
+                "latency_p99_ms_with_rerun_view": viewed["latency_p99_ms"],
+                "rrd_mib_per_simulated_minute": rrd.stat().st_size / 2**20 / duration_s * 60.0,
+            })
     _print(report)
     if json_path:
         json_path.parent.mkdir(parents=True, exist_ok=True)

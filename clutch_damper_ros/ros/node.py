@@ -357,6 +357,8 @@ class DamperNode(Node):
             with self.sim_lock:
                 self._flush_view()
                 self.view.close()
+            if self.view.rrd_path is not None and "save" in self.view.mode:
+                print(f"[INFO] [{NODE_NAME}]: rerun view saved: {self.view.rrd_path}", file=sys.stderr, flush=True)
         if self.recorder is not None:
             self.recorder.close()
             note = (f"bag written: {self.recorder.folder}" if self.recorder.error is None

@@ -11,7 +11,7 @@ Entities (under ``root``, "" for a single run):
   vehicle/speed                                                   Scalars [km/h]
   elements/displacement                                           J Scalars [mm]      (Fig. 8)
   elements/normal_force                                           J Scalars [N]
-  spring/displacement     Points2D (element i, x_i [mm]) now                         (Fig. 8)
+  spring/displacement     Points2D (element i, x_i [mm]) now (live: every 10th tick)   (Fig. 8)
   spring/normal_force     Points2D (element i, N_i [N]) now, red = outer guide, blue = inner
   hysteresis/loop         Points2D (wind-up [deg], damper torque [N*m]), a trail     (Figs. 9-10)
   status/gear, status/command_age, status/rejected_inputs, status/real_time_factor    Scalars
@@ -172,6 +172,7 @@ class RerunView:
         self.roots = roots or [""]
         self.elements = elements if isinstance(elements, dict) else {root: elements for root in self.roots}
         self.rrd_path = rrd_path
+        self.snapshot_every = 10 if live else 1  # live: the along-the-spring snapshots at 1/10 of the tick rate
         self.url: str | None = None
         self.rec = None
         if self.mode == "off":
@@ -259,11 +260,15 @@ class RerunView:
         rec.send_columns(p("elements/displacement"), indexes=idx, columns=rr.Scalars.columns(scalars=x_mm))
         rec.send_columns(p("elements/normal_force"), indexes=idx,
                          columns=rr.Scalars.columns(scalars=frames.element_normal_n))
-        along = np.tile(np.arange(1, J + 1, dtype=float), n)
-        lengths = [J] * n
+        # the "now" views: a snapshot every `snapshot_every` rows is plenty for a display
+        rows = slice(None, None, self.snapshot_every)
+        m = len(frames.sim_time_s[rows])
+        idx = self._indexes(frames.sim_time_s[rows], None if frames.wall_time_ns is None else frames.wall_time_ns[rows])
+        along = np.tile(np.arange(1, J + 1, dtype=float), m)
+        lengths = [J] * m
         rec.send_columns(p("spring/displacement"), indexes=idx, columns=rr.Points2D.columns(
-            positions=np.column_stack([along, x_mm.ravel()])).partition(lengths))
-        normal = frames.element_normal_n.ravel()
+            positions=np.column_stack([along, x_mm[rows].ravel()])).partition(lengths))
+        normal = frames.element_normal_n[rows].ravel()
         colours = np.where((normal >= 0.0)[:, None], np.array(OUTER), np.array(INNER)).astype(np.uint8)
         rec.send_columns(p("spring/normal_force"), indexes=idx, columns=rr.Points2D.columns(
             positions=np.column_stack([along, normal]), colors=colours).partition(lengths))

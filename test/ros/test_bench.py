@@ -24,17 +24,18 @@ def test_node_bench_reports_its_figures(tmp_path):
     assert report["messages_received"] > 1000 and report["commands_seen_applied"] > 10
 
 
-def test_recording_bench_reports_overhead_bag_size_and_replay_timing(tmp_path):
+def test_adapter_bench_reports_recording_and_rerun_overheads_bag_size_and_replay_timing(tmp_path):
     import subprocess
     import sys
 
     out = tmp_path / "recording_bench.json"
-    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "node-bench", "--record", "--duration", "2",
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "node-bench", "--record", "--rerun", "--duration", "2",
                            "--json", str(out)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads(out.read_text())
-    for key in ("node_cpu_without_recording", "node_cpu_with_recording", "recording_cpu_overhead_of_one_core",
-                "bag_mib_per_simulated_minute", "replay_timing_p99_deviation_ms"):
+    for key in ("node_cpu_without_adapters", "node_cpu_with_recording", "recording_cpu_overhead_of_one_core",
+                "bag_mib_per_simulated_minute", "replay_timing_p99_deviation_ms", "rerun_cpu_overhead_of_one_core",
+                "rrd_mib_per_simulated_minute"):
         assert key in report
     assert report["bag_messages"] > 4 * 1500 and report["bag_mib_per_simulated_minute"] > 0
     assert report["replay_messages_received"] == report["replay_messages_recorded"] > 1500
