@@ -6,8 +6,8 @@ sends them in batches with ``send_columns``.  Series names, units and colours ar
 static; the blueprint is sent by the project.
 
 Entities (under ``root``, "" for a single run):
-  torque/pump_side, torque/turbine_side, torque/engine_applied    Scalars [N*m]       (Fig. 7)
-  speeds/<engine|turbine|gearbox|wheel_left|wheel_right|vehicle>  Scalars [rpm]       (Fig. 6)
+  torque            3 Scalars: pump side, turbine side, engine torque applied [N*m]  (Fig. 7)
+  speeds            6 Scalars: engine, turbine, gearbox, wheel_left, wheel_right, vehicle [rpm]  (Fig. 6)
   vehicle/speed                                                   Scalars [km/h]
   elements/displacement                                           J Scalars [mm]      (Fig. 8)
   elements/normal_force                                           J Scalars [N]
@@ -206,18 +206,18 @@ class RerunView:
     def _static(self, root: str) -> None:
         rr, rec, J = self.rr, self.rec, self.elements[root]
         p = lambda name: _path(root, name)  # noqa: E731
+        rec.log(p("torque"), rr.SeriesLines(
+            names=["damper torque, pump side [N·m]", "damper torque, turbine side [N·m]", "engine torque applied [N·m]"],
+            colors=[(214, 39, 40), (31, 119, 180), (127, 127, 127)]), static=True)
+        rec.log(p("speeds"), rr.SeriesLines(names=[f"{name} [rpm]" for name in BODY_NAMES], colors=_SPEED_COLOURS),
+                static=True)
         series = {
-            "torque/pump_side": ("damper torque, pump side [N·m]", (214, 39, 40)),
-            "torque/turbine_side": ("damper torque, turbine side [N·m]", (31, 119, 180)),
-            "torque/engine_applied": ("engine torque applied [N·m]", (127, 127, 127)),
             "vehicle/speed": ("vehicle speed [km/h]", (44, 160, 44)),
             "status/gear": ("gear [-]", (148, 103, 189)),
             "status/command_age": ("command age [s]", (255, 127, 14)),
             "status/rejected_inputs": ("rejected inputs [count]", (214, 39, 40)),
             "status/real_time_factor": ("real-time factor achieved [-]", (44, 160, 44)),
         }
-        for name, colour in zip(BODY_NAMES, _SPEED_COLOURS):
-            series[f"speeds/{name}"] = (f"{name} [rpm]", colour)
         for entity, (label, colour) in series.items():
             rec.log(p(entity), rr.SeriesLines(names=[label], colors=[colour]), static=True)
         if J == 0:
@@ -243,14 +243,13 @@ class RerunView:
         p = lambda name: _path(root, name)  # noqa: E731
         n = len(frames)
         idx = self._indexes(frames.sim_time_s, frames.wall_time_ns)
-        for entity, values in (("torque/pump_side", frames.torque_pump_nm),
-                               ("torque/turbine_side", frames.torque_turbine_nm),
-                               ("torque/engine_applied", frames.engine_torque_nm),
-                               ("vehicle/speed", frames.speeds_rad_per_s[:, 5] * frames.tyre_radius_m * 3.6)):
-            rec.send_columns(p(entity), indexes=idx, columns=rr.Scalars.columns(scalars=values))
-        rpm = frames.speeds_rad_per_s * RPM_PER_RAD_S
-        for k, name in enumerate(BODY_NAMES):
-            rec.send_columns(p(f"speeds/{name}"), indexes=idx, columns=rr.Scalars.columns(scalars=rpm[:, k]))
+        # one entity per plot, its series side by side: fewer, larger batches
+        torques = np.column_stack([frames.torque_pump_nm, frames.torque_turbine_nm, frames.engine_torque_nm])
+        rec.send_columns(p("torque"), indexes=idx, columns=rr.Scalars.columns(scalars=torques))
+        rec.send_columns(p("speeds"), indexes=idx,
+                         columns=rr.Scalars.columns(scalars=frames.speeds_rad_per_s * RPM_PER_RAD_S))
+        rec.send_columns(p("vehicle/speed"), indexes=idx,
+                         columns=rr.Scalars.columns(scalars=frames.speeds_rad_per_s[:, 5] * frames.tyre_radius_m * 3.6))
         rec.send_columns(p("hysteresis/loop"), indexes=idx, columns=rr.Points2D.columns(
             positions=np.column_stack([np.degrees(frames.windup_rad), frames.torque_pump_nm]),
             radii=np.full(n, 0.3)))

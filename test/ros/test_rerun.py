@@ -36,7 +36,7 @@ def test_the_live_view_is_saved_beside_the_bag_and_a_replay_of_the_bag_gives_the
     verify(rrd)
     live = table(rrd)
     assert VIEW_ENTITIES | {"/events"} <= entities(live)
-    times, torque = series(live, "/torque/pump_side:Scalars:scalars")
+    times, torque = series(live, "/torque:Scalars:scalars")
     received = {round(m.header.stamp.sec * 1e6 + m.header.stamp.nanosec * 1e-3): m.wrench.torque.z
                 for m in probe.torque}
     common = [(v, received[round(t * 1e6)]) for t, v in zip(times, torque) if round(t * 1e6) in received]
@@ -57,7 +57,7 @@ def test_the_live_view_is_saved_beside_the_bag_and_a_replay_of_the_bag_gives_the
     assert done.returncode == 0, done.stdout + done.stderr
     replayed = table(tmp_path / "replayed" / "run.rrd")
     assert entities(replayed) == entities(live)
-    t_bag, torque_bag = series(replayed, "/torque/pump_side:Scalars:scalars")
+    t_bag, torque_bag = series(replayed, "/torque:Scalars:scalars")
     assert np.array_equal(t_bag, times) and np.array_equal(torque_bag, torque)
 
     check = subprocess.run([rerun_cli(), "mcap", "check", str(next(bag.glob("*.mcap")))], capture_output=True,

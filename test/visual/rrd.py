@@ -34,9 +34,9 @@ def entities(t) -> set[str]:
     return {name.split(":", 1)[0] for name in t.column_names if name.startswith("/")}
 
 
-def series(t, column: str) -> tuple[np.ndarray, np.ndarray]:
-    """(sim_time [s], first scalar) of the rows where ``column`` has a value."""
+def series(t, column: str, k: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(sim_time [s], scalar k) of the rows where ``column`` has a value."""
     times = t.column("sim_time").to_numpy().astype("timedelta64[ns]").astype(np.int64) * 1e-9
     values = t.column(column).to_pylist()
     keep = [i for i, v in enumerate(values) if v]
-    return times[keep], np.array([values[i][0] for i in keep])
+    return times[keep], np.array([values[i][k] for i in keep])

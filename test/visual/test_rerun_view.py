@@ -13,8 +13,7 @@ from clutch_damper_ros.visual.rerun_view import RerunError, RerunView, parse_mod
 from test.visual.rrd import entities, series, table, verify
 
 VIEW_ENTITIES = {
-    "/torque/pump_side", "/torque/turbine_side", "/torque/engine_applied", "/vehicle/speed",
-    *(f"/speeds/{n}" for n in ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")),
+    "/torque", "/speeds", "/vehicle/speed",
     "/elements/displacement", "/elements/normal_force", "/spring/displacement", "/spring/normal_force",
     "/hysteresis/loop", "/status/gear", "/status/command_age", "/status/rejected_inputs", "/status/real_time_factor",
 }
@@ -38,19 +37,25 @@ def test_simulate_writes_a_verified_rrd_with_every_entity_of_the_view(simulated)
     verify(simulated / "run.rrd")
     t = table(simulated / "run.rrd")
     assert VIEW_ENTITIES <= entities(t)
-    names = t.column("/torque/pump_side:SeriesLines:names").to_pylist()
-    assert ["damper torque, pump side [N·m]"] in names  # named once, with its unit
+    names = [n for n in t.column("/torque:SeriesLines:names").to_pylist() if n][0]
+    assert names == ["damper torque, pump side [N·m]", "damper torque, turbine side [N·m]",
+                     "engine torque applied [N·m]"]  # named once, with units
+    speeds = [n for n in t.column("/speeds:SeriesLines:names").to_pylist() if n][0]
+    assert speeds == ["engine [rpm]", "turbine [rpm]", "gearbox [rpm]", "wheel_left [rpm]", "wheel_right [rpm]",
+                      "vehicle [rpm]"]
 
 
 def test_the_values_read_back_are_the_model_outputs(simulated):
     params = load_parameters()
     result = run_scenario(params, paper_step(params))
     t = table(simulated / "run.rrd")
-    times, torque = series(t, "/torque/pump_side:Scalars:scalars")
+    times, torque = series(t, "/torque:Scalars:scalars")
     rows = np.rint(times / result.time_step_s).astype(int)
     assert len(rows) == len(result.time_s)
     np.testing.assert_allclose(torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
-    _, rpm = series(t, "/speeds/engine:Scalars:scalars")
+    _, turbine = series(t, "/torque:Scalars:scalars", 1)
+    np.testing.assert_allclose(turbine, result.damper_torque_turbine_side_nm[rows], rtol=0, atol=1e-9)
+    _, rpm = series(t, "/speeds:Scalars:scalars", 0)
     np.testing.assert_allclose(rpm, result.speeds_rad_per_s[rows, 0] * 30 / np.pi, rtol=1e-12)
     _, kmh = series(t, "/vehicle/speed:Scalars:scalars")
     assert kmh[0] == pytest.approx(40.0, rel=1e-6)
@@ -66,8 +71,8 @@ def test_a_recorded_bag_gives_the_same_view(simulated):
     assert entities(from_bag) >= VIEW_ENTITIES - {f"/status/{k}" for k in ("gear", "command_age", "rejected_inputs",
                                                                             "real_time_factor")}
     assert entities(from_bag) - {"/events"} <= entities(direct)
-    t_bag, torque_bag = series(from_bag, "/torque/pump_side:Scalars:scalars")
-    t_run, torque_run = series(direct, "/torque/pump_side:Scalars:scalars")
+    t_bag, torque_bag = series(from_bag, "/torque:Scalars:scalars")
+    t_run, torque_run = series(direct, "/torque:Scalars:scalars")
     by_time = {round(t * 1e6): v for t, v in zip(t_run, torque_run)}
     assert len(t_bag) == 600
     np.testing.assert_allclose(torque_bag, [by_time[round(t * 1e6)] for t in t_bag], rtol=0, atol=1e-9)
