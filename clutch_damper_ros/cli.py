@@ -372,7 +372,7 @@ def cmd_node_bench(args: argparse.Namespace) -> int:
     if args.record or args.rerun:
         bench.adapter_bench(args.duration, record=args.record, rerun=args.rerun, json_path=args.json)
     else:
-        bench.run(args.duration, args.publish_rate_hz, json_path=args.json)
+        bench.run(args.duration, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param))
     return 0
 
 
@@ -495,6 +495,8 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--json", type=Path, default=None)
     nb.add_argument("--record", action="store_true",
                     help="measure the recording instead: the node without and with it, bag size, replay timing")
+    nb.add_argument("--node-param", action="append", default=[], metavar="KEY:=VALUE",
+                    help="a ROS parameter for the measured node, e.g. realtime_priority:=50")
     nb.add_argument("--rerun", action="store_true",
                     help="measure the Rerun view instead: the node without and with it (saving an .rrd)")
     nb.set_defaults(func=cmd_node_bench)

@@ -135,6 +135,7 @@ SCHEMA: dict[str, _Spec] = {
     "max_resistance_torque_nm": _Spec(*_NONNEG),
     "max_command_rate_hz": _Spec(*_POS),
     "shift_time_s": _Spec(*_POS),
+    "realtime_priority": _Spec("int", lambda v: 0 <= v <= 99, "must be in [0, 99] (0: normal scheduling)"),
     # the recorder (clutch_damper_ros.recording), node and `simulate --record` alike
     "record.enabled": _Spec("bool"),
     "record.path": _Spec("str", lambda v: bool(v.strip()), "must be a non-empty path"),

@@ -2,12 +2,15 @@
 
 The node runs as its own process (real_time_factor 1, publish_rate_hz 1000 by default); this
 process subscribes and commands, and reports:
-- tracking: simulated time against wall time (offset removed), its worst deviation and drift;
+- tracking: simulated time against wall time (offset removed), its worst deviation and drift,
+  at arrival here and at the node's publication (the DDS source timestamp);
 - messages received against the nominal count;
 - CPU used by the node process, from /proc (fraction of one core);
 - latency from a command's send time to the arrival of the first damper torque computed with
   it: the `damper/torque` of the tick whose `powertrain/joint_states` reports that engine
-  torque as applied.
+  torque as applied (two DDS hops included);
+- the node's own figures from its last /diagnostics: command arrival in the node to that
+  damper torque published, and how late each tick starts against the steady clock.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
         json_path: Path | None = None, node_params: tuple[str, ...] = (), quiet: bool = False) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
@@ -45,15 +49,20 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
     node = rclpy.create_node("clutch_damper_bench")
     received: list[tuple[float, float, float]] = []  # (wall receive, sim stamp, applied torque)
 
-    def on_state(msg: JointState) -> None:
+    sources: list[int] = []  # DDS source timestamp: the node's wall clock when it published
+
+    def on_state(msg: JointState, info) -> None:
         received.append((time.monotonic(), msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.effort[0]))
+        sources.append(info["source_timestamp"])
 
     torque_arrivals: dict[float, float] = {}  # sim stamp -> wall arrival of damper/torque
 
     def on_torque(msg: WrenchStamped) -> None:
         torque_arrivals[round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6)] = time.monotonic()
 
+    diagnostics: list = []
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
     node.create_subscription(JointState, "powertrain/joint_states", on_state, qos)
     node.create_subscription(WrenchStamped, "damper/torque", on_torque, qos)
     command = node.create_publisher(Float64, "engine_torque_cmd", 10)
@@ -82,6 +91,10 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
             rclpy.spin_once(node, timeout_sec=0.0005)
         cpu = _cpu_seconds(node_proc.pid) - cpu0
         wall = time.monotonic() - wall0
+        count = len(diagnostics)
+        end = time.monotonic() + 1.5  # one more /diagnostics: the node's own timing figures
+        while len(diagnostics) == count and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         node_proc.send_signal(2)
         try:
@@ -92,7 +105,11 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
         rclpy.try_shutdown()
 
     rx = np.array(received)
-    in_window = rx[(rx[:, 0] >= wall0)]
+    window = rx[:, 0] >= wall0
+    in_window = rx[window]
+    sent_at = np.array(sources, dtype=np.int64)[window]
+    at_source = (in_window[:, 1] - in_window[0, 1]) - (sent_at - sent_at[0]) * 1e-9
+    at_source -= np.median(at_source)
     deviation = (in_window[:, 1] - in_window[0, 1]) - (in_window[:, 0] - in_window[0, 0])
     deviation -= np.median(deviation)
     drift = np.polyfit(in_window[:, 0] - in_window[0, 0], in_window[:, 1] - in_window[0, 1], 1)[0] - 1.0
@@ -110,6 +127,8 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
         "publish_rate_hz": publish_rate_hz,
         "tracking_max_deviation_ms": float(np.abs(deviation).max() * 1e3),
         "tracking_p99_deviation_ms": float(np.percentile(np.abs(deviation), 99) * 1e3),
+        "tracking_at_source_max_deviation_ms": float(np.abs(at_source).max() * 1e3),
+        "tracking_at_source_p99_deviation_ms": float(np.percentile(np.abs(at_source), 99) * 1e3),
         "tracking_drift_ppm": float(drift * 1e6),
         "messages_received": int(len(in_window)),
         "messages_nominal": expected,
@@ -121,6 +140,15 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
         "latency_p99_ms": float(np.percentile(latencies, 99) * 1e3) if latencies.size else float("nan"),
         "latency_max_ms": float(latencies.max() * 1e3) if latencies.size else float("nan"),
     }
+    # as the node itself measures it (arrival in the node -> damper torque published; tick start
+    # against the steady clock), from its last /diagnostics
+    own = {kv.key: kv.value for kv in diagnostics[-1].status[0].values} if diagnostics else {}
+    for key, name in (("command latency in node p50 [ms]", "node_latency_p50_ms"),
+                      ("command latency in node p99 [ms]", "node_latency_p99_ms"),
+                      ("command latency in node max [ms]", "node_latency_max_ms"),
+                      ("tick start lateness p99 [ms]", "node_tick_lateness_p99_ms"),
+                      ("tick start lateness max [ms]", "node_tick_lateness_max_ms")):
+        report[name] = float(own[key]) if key in own else float("nan")
     if not quiet:
         _print(report)
     if json_path:

@@ -15,6 +15,8 @@ Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
 
 from __future__ import annotations
 
+import collections
+import os
 import sys
 import threading
 from pathlib import Path
@@ -46,7 +48,7 @@ OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
 RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario",
-                "shift_time_s", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
+                "shift_time_s", "realtime_priority", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
 
 
 class DamperNode(Node):
@@ -89,6 +91,12 @@ class DamperNode(Node):
         self.recorder = self._start_recorder(subs)
         self.view, self.frames = self._start_view()
         self._events_shown = (0.0, 0)  # (second, count): at most 10 text events a second in the view
+        # timing as the node sees it: engine-torque command arrival -> first damper torque published
+        # with it, and how late each tick starts against the steady clock (both in s)
+        self._arrival: float | None = None
+        self._measured_arrival: float | None = None
+        self.latencies: collections.deque = collections.deque(maxlen=120_000)
+        self.lateness: collections.deque = collections.deque(maxlen=120_000)  # 2 min at 1 kHz
         self.thread = threading.Thread(target=self._run, name="clutch_damper_simulation", daemon=True)
 
     # --- parameters --------------------------------------------------------------------------
@@ -209,6 +217,10 @@ class DamperNode(Node):
                 return
             torque_bytes = self.encoder.damper_torque(live)
             self.pub_torque.publish(torque_bytes)
+            arrival = self._arrival
+            if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
+                self.latencies.append(time.monotonic() - arrival)
+                self._measured_arrival = arrival
             turbine, elements, powertrain, clock = self.encoder.rest(live)
             self.pub_torque_turbine.publish(turbine)
             self.pub_elements.publish(elements)
@@ -233,13 +245,27 @@ class DamperNode(Node):
                 rec.put("clock", t, clock, wall)
         self.stats["ticks"] += 1
 
+    def _realtime_priority(self) -> None:
+        """SCHED_FIFO for this thread when ``realtime_priority`` > 0 (needs CAP_SYS_NICE / root)."""
+        priority = self.params["realtime_priority"]
+        if priority <= 0:
+            return
+        try:
+            os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
+            self.get_logger().info(f"simulation thread at SCHED_FIFO priority {priority}")
+        except (OSError, AttributeError) as exc:
+            self.get_logger().warn(f"realtime_priority {priority} not granted ({exc}); running at normal priority")
+
     def _run(self) -> None:
+        self._realtime_priority()
         tick_sim_s = 1.0 / self.params["publish_rate_hz"]
         origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
+        target: float | None = None
         while rclpy.ok() and not self.finished.is_set():
             if self.paused.is_set():
                 time.sleep(0.005)
                 origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
+                target = None
                 continue
             if self.reset_requested.is_set():
                 with self.sim_lock:
@@ -251,6 +277,9 @@ class DamperNode(Node):
                     self._pending_event = "reset"
                 self.reset_requested.clear()
                 origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
+                target = None
+            if target is not None:
+                self.lateness.append(time.monotonic() - target)
             self._tick()
             if self.live.scenario_done:
                 self.finished.set()
@@ -265,6 +294,7 @@ class DamperNode(Node):
                     self.stats["step overruns"] += 1
                     if delay < -0.1:  # far behind: do not burst to catch up, re-anchor instead
                         origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
+                        target = None
 
     # --- callbacks ---------------------------------------------------------------------------
     def _command(self, key: str, data: bytes, value, note: str | None) -> None:
@@ -277,8 +307,12 @@ class DamperNode(Node):
             rec.command(key, self.bag_time_ns, time.time_ns(), data, note, value)
 
     def _on_engine_torque(self, data: bytes) -> None:
+        arrival = time.monotonic()
         value = cdr.decode_float64(data)
-        self._command("engine_torque_cmd", data, value, self.gate.engine_torque(value, time.monotonic()))
+        note = self.gate.engine_torque(value, arrival)
+        if note is None or "clamped" in note:
+            self._arrival = arrival
+        self._command("engine_torque_cmd", data, value, note)
 
     def _on_resistance_torque(self, data: bytes) -> None:
         value = cdr.decode_float64(data)
@@ -329,6 +363,8 @@ class DamperNode(Node):
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")
                for name, age in self.gate.ages(now).items()},
             "stale commands": ", ".join(stale) or "none",
+            **_percentiles("command latency in node", self.latencies),
+            **_percentiles("tick start lateness", self.lateness),
             "recording": (f"stopped: {record_error}" if record_error else
                           f"{rec.folder} ({rec.written} messages written)" if rec is not None else "off"),
         }
@@ -367,6 +403,15 @@ class DamperNode(Node):
                 self.get_logger().info(note)
             else:  # after SIGINT/SIGTERM the context is gone: rosout cannot take it
                 print(f"[INFO] [{NODE_NAME}]: {note}", file=sys.stderr, flush=True)
+
+
+def _percentiles(name: str, seconds: collections.deque) -> dict[str, str]:
+    """p50 / p99 / max in ms of the last values (for /diagnostics)."""
+    if not seconds:
+        return {}
+    values = np.array(list(seconds)) * 1e3  # list() copies atomically under the GIL
+    return {f"{name} p50 [ms]": f"{np.percentile(values, 50):.3f}", f"{name} p99 [ms]": f"{np.percentile(values, 99):.3f}",
+            f"{name} max [ms]": f"{values.max():.3f}"}
 
 
 def main(args: list[str] | None = None) -> int:

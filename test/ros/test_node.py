@@ -204,3 +204,19 @@ def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node):
     assert torque.max() > 100.0 and np.all(np.isfinite(torque))
     speeds = np.array([m.velocity[1] for m in probe.powertrain])
     assert np.ptp(speeds) == 0.0  # the turbine side is held at the bench speed
+
+
+def test_the_node_reports_its_own_timing_and_takes_a_realtime_priority(probe, start_node):
+    node = start_node("real_time_factor:=1.0", "realtime_priority:=10")
+    probe.connect()
+    for k in range(10):
+        probe.engine.publish(Float64(data=10.0 + k))
+        spin_until(probe.node, lambda: False, 0.05)
+    assert spin_until(probe.node, lambda: probe.diagnostics and "command latency in node p99 [ms]" in
+                      probe.diagnostic_values(), 10.0)
+    values = probe.diagnostic_values()
+    assert 0.0 < float(values["command latency in node p50 [ms]"]) < 50.0  # one tick + publishing, not seconds
+    assert float(values["tick start lateness max [ms]"]) >= 0.0
+    assert node.stop(signal.SIGINT) == 0
+    out = node.output()
+    assert "SCHED_FIFO priority 10" in out or "not granted" in out  # granted as root, a warning otherwise
