@@ -175,3 +175,29 @@ def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path)
     gaps = np.diff(t)
     assert np.median(gaps) == pytest.approx(1e-3, abs=3e-4)
     assert bag_files(folder)
+
+
+def test_replay_at_twice_the_rate_with_a_generated_clock(ros, tmp_path):
+    from rosgraph_msgs.msg import Clock
+
+    params = load_parameters().with_overrides({"scenario": "paper_step"})
+    folder = tmp_path / "bag"
+    record_scenario(params, folder)
+    node = ros.create_node("replay_clock_probe")
+    arrivals: list[float] = []
+    clocks: list[int] = []
+    node.create_subscription(WrenchStamped, "damper/torque", lambda m: arrivals.append(time.monotonic()), QOS)
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), QOS)
+    replay = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(folder), "--publish",
+                               "--topics", "/damper/torque", "--rate", "2", "--clock", "200",
+                               "--wait-for-subscribers", "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True)
+    spin_until(node, lambda: replay.poll() is not None and len(arrivals) >= 600, 30.0)
+    spin_until(node, lambda: False, 0.2)
+    out = replay.stdout.read()
+    assert replay.wait(timeout=10) == 0, out
+    node.destroy_node()
+    assert len(arrivals) == 600
+    assert abs((arrivals[-1] - arrivals[0]) - 0.2995) < 0.03  # 0.6 s of bag time at rate 2
+    assert len(clocks) >= 40 and clocks == sorted(clocks)  # 200 Hz over 0.3 s, bag time moving forward
+    assert clocks[-1] - clocks[0] == pytest.approx(0.6e9, abs=0.08e9)  # bag time, twice as fast as the wall

@@ -99,3 +99,27 @@ def test_modes_are_checked_and_spawn_without_a_display_is_a_clear_error(tmp_path
                            "--duration", "0.01", "--rerun", "spawn"], capture_output=True, text=True, timeout=120,
                           env={k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")})
     assert done.returncode == 2 and "needs a display" in done.stderr
+
+
+def test_serve_listens_on_loopback_until_interrupted(tmp_path):
+    import signal
+    import socket
+    import time
+
+    port = 20000 + __import__("os").getpid() % 20000
+    proc = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--out", str(tmp_path),
+                             "--duration", "0.05", "--rerun", "save+serve", "--rerun-port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = ""
+        end = time.monotonic() + 120
+        while "serving at" not in line and time.monotonic() < end and proc.poll() is None:
+            line = proc.stdout.readline()
+        assert f"serving at rerun+http://127.0.0.1:{port}/proxy" in line
+        with socket.create_connection(("127.0.0.1", port), timeout=5):
+            pass  # a viewer elsewhere could connect here
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out = proc.communicate(timeout=30)[0]
+    assert proc.returncode == 0, out
+    verify(tmp_path / "run.rrd")  # file + live together

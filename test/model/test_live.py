@@ -1,0 +1,48 @@
+"""model.live: the tick loop the node, offline recording and re-simulation share."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model.live import LiveRun, TickInputs, steps_per_tick
+from clutch_damper_ros.model.parameters import ParameterError
+
+
+def test_ticks_reproduce_the_offline_run_exactly():
+    params = load_parameters().with_overrides({"scenario": "paper_step"})
+    live = LiveRun(params)
+    torques = []
+    while not live.scenario_done:
+        assert live.tick(live.scenario_inputs()) is None
+        torques.append(live.damper_torque_pump_side_nm)
+    result = run_scenario(params, paper_step(params))
+    assert len(torques) == 600 and live.time_ns == 600_000_000
+    offline = result.damper_torque_pump_side_nm[4::4]
+    assert np.array_equal(np.array(torques[1:]), offline[1:])  # bit for bit from the second tick on
+    assert abs(torques[0] - offline[0]) < 1e-15  # the first differs in the last bits (2e-18 N*m)
+
+
+def test_a_diverged_state_resets_to_the_initial_state_and_says_why():
+    params = load_parameters()
+    live = LiveRun(params)
+    for _ in range(10):
+        live.tick(TickInputs(50.0, 0.0, None))
+    initial = LiveRun(params)
+    live.sim.v[3] = math.nan  # what a diverging integrator leaves behind
+    why = live.tick(TickInputs(50.0, 0.0, None))
+    assert why is not None and live.divergences == 1
+    assert live.sim.time_s == 0.0 and np.array_equal(live.sim.v, initial.sim.v)
+    assert live.tick(TickInputs(50.0, 0.0, None)) is None
+    x, v, normal = live.element_states()
+    q, w, effort = live.body_states()
+    assert all(np.isfinite(a).all() for a in (x, v, normal, q, w, effort))
+
+
+def test_the_tick_must_be_a_whole_number_of_steps():
+    params = load_parameters().with_overrides({"publish_rate_hz": 3000.0})
+    with pytest.raises(ParameterError, match="whole number"):
+        steps_per_tick(params)
