@@ -31,3 +31,27 @@ def paper_reference(duration_s: float = 0.3, rtol: float = 1e-8, **overrides):
     if overrides:
         p = p.with_overrides({k.replace("__", "."): v for k, v in overrides.items()})
     return solve_reference(p, paper_step(p, duration_s), rtol=rtol, atol_scale=rtol, output_interval_s=1e-3)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """mount(size) -> a fresh tmpfs of that size with a 64 KiB filler file in it (delete the
+    filler to make room again); unmounted afterwards.  Skips where mounting is not allowed."""
+    import os
+    import shutil
+
+    mounts = []
+
+    def mount(size: str):
+        folder = tmp_path / f"disk{len(mounts)}"
+        folder.mkdir()
+        if os.system(f"mount -t tmpfs -o size={size} tmpfs {folder} 2>/dev/null") != 0:
+            pytest.skip("cannot mount a small tmpfs here (needs root)")
+        mounts.append(folder)
+        (folder / "filler").write_bytes(bytes(64 * 1024))
+        return folder
+
+    yield mount
+    for folder in mounts:
+        shutil.rmtree(folder, ignore_errors=True)
+        os.system(f"umount {folder}")

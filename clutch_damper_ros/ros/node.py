@@ -28,6 +28,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -41,7 +42,8 @@ from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, lo
 from ..recording import cdr
 from ..recording.bag import BagError
 from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name
-from ..visual.rerun_view import FrameBuffer, RerunError, RerunView, StatusFrames, status_from_diagnostics
+from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewWorker,
+                                 status_from_diagnostics)
 from .commands import CommandGate
 
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -155,7 +157,7 @@ class DamperNode(Node):
         return recorder
 
     # --- the Rerun view ----------------------------------------------------------------------
-    def _start_view(self) -> tuple[RerunView | None, FrameBuffer | None]:
+    def _start_view(self) -> tuple[ViewWorker | None, FrameBuffer | None]:
         mode = self.params["rerun"]
         if mode == "off":
             return None, None
@@ -172,7 +174,8 @@ class DamperNode(Node):
         where = [str(rrd)] if "save" in mode else []
         where += [view.url] if view.url else []
         self.get_logger().info(f"rerun view ({mode}): {', '.join(where) or 'viewer spawned'}")
-        return view, FrameBuffer(self.live.sim.elements, self.params["vehicle.tyre_radius_m"])
+        # its own thread: a batch takes ~2.6 ms to send, the simulation thread only hands it over
+        return ViewWorker(view), FrameBuffer(self.live.sim.elements, self.params["vehicle.tyre_radius_m"])
 
     def _flush_view(self) -> None:
         frames = self.frames.take()
@@ -280,7 +283,12 @@ class DamperNode(Node):
                 target = None
             if target is not None:
                 self.lateness.append(time.monotonic() - target)
-            self._tick()
+            try:
+                self._tick()
+            except RCLError:
+                if self.context.ok():
+                    raise
+                break  # SIGINT/SIGTERM shut the context down mid-tick: stop quietly, main() closes the bag
             if self.live.scenario_done:
                 self.finished.set()
                 break

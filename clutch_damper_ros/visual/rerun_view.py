@@ -364,3 +364,51 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
     rows = [r for r, _ in status if not math.isnan(r[0])]
     st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
     return frames, st, events, J
+
+
+class ViewWorker:
+    """Sends to a `RerunView` from its own thread, so that a live source (the node's simulation
+    thread) only hands over a batch and goes on; ``log``, ``log_status`` and ``event`` queue."""
+
+    def __init__(self, view: RerunView):
+        import collections
+        import threading
+
+        self.view = view
+        self._queue: collections.deque = collections.deque()
+        self._wake = threading.Event()
+        self._stop = False
+        self._thread = threading.Thread(target=self._loop, name="clutch_damper_rerun", daemon=True)
+        self._thread.start()
+
+    def __getattr__(self, name):  # mode, url, rrd_path, ...
+        return getattr(self.view, name)
+
+    def log(self, frames: Frames, root: str = "") -> None:
+        self._queue.append((self.view.log, (frames, root)))
+        self._wake.set()
+
+    def log_status(self, status: StatusFrames, root: str = "") -> None:
+        self._queue.append((self.view.log_status, (status, root)))
+        self._wake.set()
+
+    def event(self, sim_time_s: float, text: str, level: str = "WARN", root: str = "") -> None:
+        self._queue.append((self.view.event, (sim_time_s, text, level, root)))
+        self._wake.set()
+
+    def _loop(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            while self._queue:
+                call, args = self._queue.popleft()
+                call(*args)
+            if self._stop:
+                return
+
+    def close(self) -> None:
+        """Send what is queued, then close the view."""
+        self._stop = True
+        self._wake.set()
+        self._thread.join(timeout=30.0)
+        self.view.close()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -134,38 +133,30 @@ def test_an_unwritable_folder_is_a_clear_error(tmp_path):
         BagWriter(tmp_path / "exists")
 
 
-def test_a_full_disk_stops_the_bag_and_keeps_what_was_flushed(tmp_path):
-    mount = tmp_path / "small"
-    mount.mkdir()
-    if os.system(f"mount -t tmpfs -o size=256k tmpfs {mount} 2>/dev/null") != 0:
-        pytest.skip("cannot mount a small tmpfs here (needs root)")
-    try:
-        folder = mount / "bag"
-        filler = mount / "filler"
-        filler.write_bytes(bytes(64 * 1024))
-        rng = np.random.default_rng(1)  # incompressible payload: fills the disk in a few chunks
-        w = BagWriter(folder)
-        topic = w.add_topic("/damper/elements", "sensor_msgs/msg/JointState")
-        names = [f"element_{i:02d}" for i in range(1, 11)]
-        error, written = None, 0
-        for second in range(100):
-            for i in range(100):
-                x = rng.standard_normal(10)
-                w.write(topic, T0 + (second * 100 + i) * 10_000_000, cdr.encode_joint_state(0, names, x, x, x))
-            try:
-                w.flush()
-                written += 100
-            except BagError as exc:
-                error = str(exc)
-                break
-        assert error is not None and "disk full" in error and "kept" in error
-        assert written > 0
-        with pytest.raises(BagError, match="closed"):
-            w.write(topic, T0, cdr.encode_joint_state(0, names, x, x, x))
-        filler.unlink()  # the user makes room, then repairs (a no-op for an MCAP file already whole)
-        repair_bag(folder)
-        msgs = _rosbags_messages(folder)
-        assert len(msgs) >= written and all(np.isfinite(m.position).all() for _, _, _, m in msgs)
-    finally:
-        shutil.rmtree(mount / "bag", ignore_errors=True)
-        os.system(f"umount {mount}")
+def test_a_full_disk_stops_the_bag_and_keeps_what_was_flushed(small_disk):
+    mount = small_disk("256k")
+    folder = mount / "bag"
+    filler = mount / "filler"
+    rng = np.random.default_rng(1)  # incompressible payload: fills the disk in a few chunks
+    w = BagWriter(folder)
+    topic = w.add_topic("/damper/elements", "sensor_msgs/msg/JointState")
+    names = [f"element_{i:02d}" for i in range(1, 11)]
+    error, written = None, 0
+    for second in range(100):
+        for i in range(100):
+            x = rng.standard_normal(10)
+            w.write(topic, T0 + (second * 100 + i) * 10_000_000, cdr.encode_joint_state(0, names, x, x, x))
+        try:
+            w.flush()
+            written += 100
+        except BagError as exc:
+            error = str(exc)
+            break
+    assert error is not None and "disk full" in error and "kept" in error
+    assert written > 0
+    with pytest.raises(BagError, match="closed"):
+        w.write(topic, T0, cdr.encode_joint_state(0, names, x, x, x))
+    filler.unlink()  # the user makes room, then repairs (a no-op for an MCAP file already whole)
+    repair_bag(folder)
+    msgs = _rosbags_messages(folder)
+    assert len(msgs) >= written and all(np.isfinite(m.position).all() for _, _, _, m in msgs)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -67,7 +65,8 @@ def test_a_live_run_is_recorded_as_published_and_resimulates_identically(probe, 
     probe.call(probe.pause, SetBool.Request(data=True))
     spin_until(probe.node, lambda: False, 0.3)
     assert node.stop(signal.SIGTERM) == 0
-    assert "bag written" in node.output()
+    out = node.output()
+    assert "bag written" in out and "Traceback" not in out
 
     folder = _bag(tmp_path)
     recorded = _read(folder, "/damper/torque")
@@ -116,37 +115,28 @@ def test_a_recording_killed_with_sigkill_keeps_all_but_its_last_second(probe, st
     assert sum(1 for _ in read_bag(folder)) > 4 * len(recorded)
 
 
-def test_a_full_disk_stops_the_recording_with_an_error_and_the_simulation_goes_on(probe, start_node, tmp_path):
-    mount = tmp_path / "small"
-    mount.mkdir()
-    if os.system(f"mount -t tmpfs -o size=1m tmpfs {mount} 2>/dev/null") != 0:
-        pytest.skip("cannot mount a small tmpfs here (needs root)")
-    try:
-        filler = mount / "filler"
-        filler.write_bytes(bytes(64 * 1024))
-        node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={mount}",
-                          "record.flush_interval_s:=0.25")
-        probe.connect()
-        assert spin_until(probe.node, lambda: probe.diagnostics and "recording stopped" in
-                          probe.diagnostics[-1].status[0].message, 60.0)
-        status = probe.diagnostics[-1].status[0]
-        assert status.level == b"\x02" and "disk full" in probe.diagnostic_values()["recording"]
-        before = len(probe.torque)
-        assert spin_until(probe.node, lambda: len(probe.torque) > before + 500, 5.0)  # still simulating
-        assert node.proc.poll() is None
-        assert node.stop(signal.SIGINT) == 0
-        assert "recording stopped: disk full" in node.output()
-        filler.unlink()
-        folder = _bag(mount)
-        repair_bag(folder)
-        recorded = _read(folder, "/damper/torque")
-        assert len(recorded) > 500
-        stamps = [_t(m) for _, m in recorded]
-        assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]
-        assert _agree_where_both_have_it(recorded, probe.torque) > 100
-    finally:
-        shutil.rmtree(mount / "filler", ignore_errors=True)
-        os.system(f"umount {mount}")
+def test_a_full_disk_stops_the_recording_with_an_error_and_the_simulation_goes_on(probe, start_node, small_disk):
+    mount = small_disk("1m")
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={mount}",
+                      "record.flush_interval_s:=0.25")
+    probe.connect()
+    assert spin_until(probe.node, lambda: probe.diagnostics and "recording stopped" in
+                      probe.diagnostics[-1].status[0].message, 60.0)
+    status = probe.diagnostics[-1].status[0]
+    assert status.level == b"\x02" and "disk full" in probe.diagnostic_values()["recording"]
+    before = len(probe.torque)
+    assert spin_until(probe.node, lambda: len(probe.torque) > before + 500, 5.0)  # still simulating
+    assert node.proc.poll() is None
+    assert node.stop(signal.SIGINT) == 0
+    assert "recording stopped: disk full" in node.output()
+    (mount / "filler").unlink()
+    folder = _bag(mount)
+    repair_bag(folder)
+    recorded = _read(folder, "/damper/torque")
+    assert len(recorded) > 500
+    stamps = [_t(m) for _, m in recorded]
+    assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]
+    assert _agree_where_both_have_it(recorded, probe.torque) > 100
 
 
 def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path):
