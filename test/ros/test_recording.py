@@ -191,3 +191,32 @@ def test_replay_at_twice_the_rate_with_a_generated_clock(ros, tmp_path):
     assert abs((arrivals[-1] - arrivals[0]) - 0.2995) < 0.03  # 0.6 s of bag time at rate 2
     assert len(clocks) >= 40 and clocks == sorted(clocks)  # 200 Hz over 0.3 s, bag time moving forward
     assert clocks[-1] - clocks[0] == pytest.approx(0.6e9, abs=0.08e9)  # bag time, twice as fast as the wall
+
+
+def test_an_unwritable_record_path_is_reported_and_the_node_runs_on(probe, start_node, tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={blocker}")
+    probe.connect()
+    assert spin_until(probe.node, lambda: probe.diagnostics and len(probe.torque) > 500, 15.0)
+    status = probe.diagnostics[-1].status[0]
+    assert status.level == b"\x02" and "cannot create the bag folder" in probe.diagnostic_values()["recording"]
+    assert node.stop(signal.SIGINT) == 0
+    assert "recording not started" in node.output()
+
+
+def test_replay_loops_until_interrupted(ros, tmp_path):
+    params = load_parameters().with_overrides({"scenario": "paper_step", "paper_step.duration_s": 0.2})
+    folder = tmp_path / "bag"
+    record_scenario(params, folder)
+    node = ros.create_node("replay_loop_probe")
+    values: list[float] = []
+    node.create_subscription(WrenchStamped, "damper/torque", lambda m: values.append(m.wrench.torque.z), QOS)
+    replay = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(folder), "--publish",
+                               "--topics", "/damper/torque", "--loop", "--wait-for-subscribers", "30"],
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert spin_until(node, lambda: len(values) >= 450, 30.0)  # a third pass has begun
+    replay.send_signal(signal.SIGINT)
+    assert replay.wait(timeout=10) == 0
+    node.destroy_node()
+    assert values[:200] == values[200:400]  # each pass plays the same recording
