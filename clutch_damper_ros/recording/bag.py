@@ -45,6 +45,14 @@ class Topic:
     count: int = 0
 
 
+def file_entry(name: str, summary) -> dict:
+    """One ``files`` entry of metadata.yaml from an MCAP file's summary."""
+    start = summary.start_ns
+    return {"path": name, "starting_time": {"nanoseconds_since_epoch": start or 0},
+            "duration": {"nanoseconds": (summary.end_ns - start) if start is not None else 0},
+            "message_count": summary.message_count}
+
+
 class BagWriter:
     """Write one bag folder.  ``write`` is cheap (appends to the chunk in memory); call
     :meth:`flush` at least once a second so a crash keeps all but the last second.
@@ -66,8 +74,9 @@ class BagWriter:
         self.max_bag_duration_ns = int(max_bag_duration_s * 1e9)
         self.custom_data = dict(custom_data or {})
         self.metadata = dict(metadata or {})
-        self.topics: list[Topic] = []
+        self.topics: list[Topic] = []  # Topic.count: messages accepted (their sequence numbers)
         self.files: list[dict] = []  # closed files: path, starting time, duration, count
+        self._summaries: list = []  # of the closed files: what is on disk
         self._file: McapFile | None = None
         self._file_start_ns: int | None = None
         self._channel_ids: list[int] = []
@@ -86,7 +95,6 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f"{path}: cannot write: {exc.strerror}") from None
         self._file_start_ns = None
-        self._file_counts = [0] * len(self.topics)
         self._write_metadata_yaml(in_progress=True)
 
     def _add_channel(self, topic: Topic, schema_ids: dict[str, int]) -> int:
@@ -108,7 +116,6 @@ class BagWriter:
             self._channel_ids.append(self._add_channel(topic, self._schema_ids()))
         except OSError as exc:
             raise self._fail(exc) from None
-        self._file_counts.append(0)
         return len(self.topics) - 1
 
     def _schema_ids(self) -> dict[str, int]:
@@ -128,7 +135,6 @@ class BagWriter:
         f.add_message(self._channel_ids[handle], log_time_ns, data,
                       log_time_ns if publish_time_ns is None else publish_time_ns, self.topics[handle].count)
         self.topics[handle].count += 1
-        self._file_counts[handle] += 1
 
     def flush(self) -> None:
         """End the current chunk and hand it to the OS (rotate first if the file is full)."""
@@ -146,10 +152,11 @@ class BagWriter:
         f = self._file
         assert f is not None
         f.close()
-        s = f.summary
-        self.files.append({"path": Path(f.path).name, "starting_time": {"nanoseconds_since_epoch": s.start_ns or 0},
-                           "duration": {"nanoseconds": (s.end_ns - s.start_ns) if s.start_ns is not None else 0},
-                           "message_count": s.message_count})
+        self._retire(f)
+
+    def _retire(self, f: McapFile) -> None:
+        self.files.append(file_entry(Path(f.path).name, f.summary))
+        self._summaries.append(f.summary)
         self._file = None
 
     def _rotate(self) -> None:
@@ -164,12 +171,7 @@ class BagWriter:
         path = self._file.path if self._file is not None else self.folder
         if self._file is not None:
             self._file.abandon()
-            s = self._file.summary
-            self.files.append({"path": Path(self._file.path).name,
-                               "starting_time": {"nanoseconds_since_epoch": s.start_ns or 0},
-                               "duration": {"nanoseconds": (s.end_ns - (s.start_ns or 0))},
-                               "message_count": s.message_count})
-            self._file = None
+            self._retire(self._file)
         self.closed = True
         try:
             self._write_metadata_yaml(in_progress=False)
@@ -196,15 +198,20 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        return sum(t.count for t in self.topics)
+        """Messages on disk, in every file of the bag."""
+        return sum(s.message_count for s in self._summaries) + (self._file.message_count if self._file else 0)
 
     # --- metadata.yaml -------------------------------------------------------------------------
     def _write_metadata_yaml(self, in_progress: bool) -> None:
         files = list(self.files)
+        summaries = list(self._summaries)
         if in_progress and self._file is not None:
             files.append({"path": Path(self._file.path).name, "starting_time": {"nanoseconds_since_epoch": 0},
                           "duration": {"nanoseconds": 0}, "message_count": 0})
-        write_metadata_yaml(self.folder, self.topics, files, self.custom_data)
+        # every file registers the topics in the same order: channel id = topic index + 1
+        on_disk = [Topic(t.name, t.msgtype, t.qos, sum(s.counts.get(i + 1, 0) for s in summaries))
+                   for i, t in enumerate(self.topics)]
+        write_metadata_yaml(self.folder, on_disk, files, self.custom_data)
 
 
 def write_metadata_yaml(folder: Path, topics: list[Topic], files: list[dict], custom_data: dict[str, str]) -> None:
@@ -320,9 +327,7 @@ def repair_bag(folder: str | os.PathLike) -> list[str]:
         s = result.summary
         report.append(f"{path.name}: " + ("already whole" if before.complete else
                                           f"repaired, {s.message_count} messages kept, {before.torn_bytes} torn bytes dropped"))
-        files.append({"path": path.name, "starting_time": {"nanoseconds_since_epoch": s.start_ns or 0},
-                      "duration": {"nanoseconds": (s.end_ns - s.start_ns) if s.start_ns is not None else 0},
-                      "message_count": s.message_count})
+        files.append(file_entry(path.name, s))
         for cid, channel in s.channels.items():
             schema = s.schemas.get(channel.schema_id)
             t = topics.setdefault(channel.topic, Topic(channel.topic, schema.name if schema else "",

@@ -102,7 +102,7 @@ class McapFile:
         self._summary = _Summary()
         self._compressor = zstandard.ZstdCompressor(level=compression_level)
         self._chunk = bytearray()
-        self._chunk_index: dict[int, list[tuple[int, int]]] = {}
+        self._chunk_index: dict[int, list[tuple[int, int]]] = {}  # channel -> (log time, offset) in the chunk
         self._chunk_start = 0
         self._chunk_end = 0
         self.closed = False
@@ -120,6 +120,7 @@ class McapFile:
 
     @property
     def message_count(self) -> int:
+        """Messages on disk (complete chunks); the chunk in progress is not counted until flushed."""
         return self._summary.message_count
 
     def _write(self, data: bytes) -> None:
@@ -175,7 +176,6 @@ class McapFile:
             self._chunk_start = log_time_ns
         if log_time_ns > self._chunk_end:
             self._chunk_end = log_time_ns
-        self._summary.counts[channel_id] += 1
 
     def flush(self) -> None:
         """End the chunk in progress and push it to the OS: from here on a crash cannot lose it.
@@ -210,6 +210,8 @@ class McapFile:
             s = self._summary
             s.start_ns = self._chunk_start if s.start_ns is None else min(s.start_ns, self._chunk_start)
             s.end_ns = max(s.end_ns, self._chunk_end)
+            for channel_id, records in self._chunk_index.items():
+                s.counts[channel_id] += len(records)
             self._chunk = bytearray()
             self._chunk_index = {}
         else:
