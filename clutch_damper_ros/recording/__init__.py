@@ -5,4 +5,6 @@ rosbag2 folder: metadata.yaml, rotation, reading, repair), `recorder` (the run's
 written from a background thread), `replay` (publish, re-simulate, info).
 """
 
-from .bag import BagError  # noqa: F401
+from .bag import BagError
+
+__all__ = ["BagError"]

@@ -170,10 +170,6 @@ class Recorder:
     def folder(self) -> Path:
         return self.settings.folder
 
-    @property
-    def recording(self) -> bool:
-        return self.error is None and not self._stop.is_set()
-
     # --- the caller's side ---------------------------------------------------------------------
     MAX_QUEUED = 50_000  # ~10 s of a 1 kHz run: reached only when the simulation outruns the disk
 
