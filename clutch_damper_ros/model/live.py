@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gearshift import GearShift
-from .layout import pack_parameters
+from .layout import IN_ENGINE_TORQUE, pack_parameters
 from .parameters import ParameterError, Parameters
 from .scenarios import Scenario, bench_hysteresis, paper_step
 from .simulation import DivergenceError, RecordBuffers, Simulation
@@ -72,6 +72,9 @@ class LiveRun:
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = RecordBuffers.allocate(1, self.sim.elements)
+        J = self.sim.elements
+        self._body = np.array([0, J + 1, J + 2, J + 3, J + 4, J + 5])
+        self._body_q, self._body_v, self._effort = np.zeros(6), np.zeros(6), np.zeros(6)
         self.buffer.rows = 0
         self.sim.advance(0, self.buffer, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
@@ -146,9 +149,10 @@ class LiveRun:
         """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
         effort = the torque driving that inertia from the engine side [N*m]:
         T_e, T_turbine side of the damper, T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
-        J = self.sim.elements
-        body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
         t_ts, t_lds, t_rds, t_tl, t_tr = self.sim.driveline_torques()[:5]
-        effort = np.array([self.applied_engine_torque_nm, self.damper_torque_turbine_side_nm, t_ts, t_lds, t_rds,
-                           t_tl + t_tr])
-        return self.buffer.q[0, body], self.buffer.v[0, body], effort
+        effort = self._effort  # reused: 1 kHz callers copy what they keep (the encoders do)
+        effort[0], effort[1] = self.sim.inputs[IN_ENGINE_TORQUE], self.buffer.torque[0, 1]
+        effort[2], effort[3], effort[4], effort[5] = t_ts, t_lds, t_rds, t_tl + t_tr
+        np.take(self.buffer.q[0], self._body, out=self._body_q)
+        np.take(self.buffer.v[0], self._body, out=self._body_v)
+        return self._body_q, self._body_v, effort
