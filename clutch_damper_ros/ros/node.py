@@ -15,7 +15,6 @@ Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
 
 from __future__ import annotations
 
-import collections
 import os
 import sys
 import threading
@@ -45,6 +44,7 @@ from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, Tic
 from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewWorker,
                                  status_from_diagnostics)
 from .commands import CommandGate
+from .timing import TimingHistogram
 
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -97,8 +97,8 @@ class DamperNode(Node):
         # with it, and how late each tick starts against the steady clock (both in s)
         self._arrival: float | None = None
         self._measured_arrival: float | None = None
-        self.latencies: collections.deque = collections.deque(maxlen=120_000)
-        self.lateness: collections.deque = collections.deque(maxlen=120_000)  # 2 min at 1 kHz
+        self.latencies = TimingHistogram()
+        self.lateness = TimingHistogram()
         self.thread = threading.Thread(target=self._run, name="clutch_damper_simulation", daemon=True)
 
     # --- parameters --------------------------------------------------------------------------
@@ -222,7 +222,7 @@ class DamperNode(Node):
             self.pub_torque.publish(torque_bytes)
             arrival = self._arrival
             if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
-                self.latencies.append(time.monotonic() - arrival)
+                self.latencies.add(time.monotonic() - arrival)
                 self._measured_arrival = arrival
             turbine, elements, powertrain, clock = self.encoder.rest(live)
             self.pub_torque_turbine.publish(turbine)
@@ -282,7 +282,7 @@ class DamperNode(Node):
                 origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
                 target = None
             if target is not None:
-                self.lateness.append(time.monotonic() - target)
+                self.lateness.add(time.monotonic() - target)
             try:
                 self._tick()
             except RCLError:
@@ -371,8 +371,8 @@ class DamperNode(Node):
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")
                for name, age in self.gate.ages(now).items()},
             "stale commands": ", ".join(stale) or "none",
-            **_percentiles("command latency in node", self.latencies),
-            **_percentiles("tick start lateness", self.lateness),
+            **self.latencies.summary("command latency in node"),
+            **self.lateness.summary("tick start lateness"),
             "recording": (f"stopped: {record_error}" if record_error else
                           f"{rec.folder} ({rec.written} messages written)" if rec is not None else "off"),
         }
@@ -411,15 +411,6 @@ class DamperNode(Node):
                 self.get_logger().info(note)
             else:  # after SIGINT/SIGTERM the context is gone: rosout cannot take it
                 print(f"[INFO] [{NODE_NAME}]: {note}", file=sys.stderr, flush=True)
-
-
-def _percentiles(name: str, seconds: collections.deque) -> dict[str, str]:
-    """p50 / p99 / max in ms of the last values (for /diagnostics)."""
-    if not seconds:
-        return {}
-    values = np.array(list(seconds)) * 1e3  # list() copies atomically under the GIL
-    return {f"{name} p50 [ms]": f"{np.percentile(values, 50):.3f}", f"{name} p99 [ms]": f"{np.percentile(values, 99):.3f}",
-            f"{name} max [ms]": f"{values.max():.3f}"}
 
 
 def main(args: list[str] | None = None) -> int:
