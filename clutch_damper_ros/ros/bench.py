@@ -10,7 +10,9 @@ process subscribes and commands, and reports:
   it: the `damper/torque` of the tick whose `powertrain/joint_states` reports that engine
   torque as applied (two DDS hops included);
 - the node's own figures from its last /diagnostics: command arrival in the node to that
-  damper torque published, and how late each tick starts against the steady clock.
+  damper torque published, and how late each tick starts against the steady clock;
+- a baseline measured first in the same session: how late a bare Python 1 kHz sleep loop
+  (no ROS, no model) starts its ticks on this machine.
 """
 
 from __future__ import annotations
@@ -30,8 +32,25 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def bare_loop_lateness(duration_s: float, rate_hz: float = 1000.0) -> tuple[float, float]:
+    """Baseline: a bare Python loop that only sleeps to a 1 kHz schedule, in its own process
+    (no ROS, no model): how late its ticks start here (p99, max) [ms].  What the node cannot beat
+    on this machine."""
+    code = ("import time,sys\nlate=[];t=time.monotonic();end=t+%r\nwhile t<end:\n t+=%r\n d=t-time.monotonic()\n"
+            " if d>0: time.sleep(d)\n late.append(time.monotonic()-t)\nlate.sort()\n"
+            "print(late[int(0.99*len(late))]*1e3, late[-1]*1e3)") % (duration_s, 1.0 / rate_hz)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=duration_s + 60)
+    p99, worst = (float(v) for v in out.stdout.split())
+    return p99, worst
+
+
 def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: float = 0.1,
-        json_path: Path | None = None, node_params: tuple[str, ...] = (), quiet: bool = False) -> dict:
+        json_path: Path | None = None, node_params: tuple[str, ...] = (), quiet: bool = False,
+        baseline_s: float | None = None) -> dict:
+    """The node measured for ``duration_s``; first (unless ``baseline_s`` is 0) a bare 1 kHz loop
+    for ``baseline_s`` (default: a quarter of the duration, at most 15 s) as the machine's baseline."""
+    baseline_s = min(15.0, duration_s / 4) if baseline_s is None else baseline_s
+    baseline = bare_loop_lateness(baseline_s) if baseline_s > 0 else (float("nan"), float("nan"))
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -123,6 +142,8 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
             first_tick[applied] = round(stamp, 6)
     latencies = np.array([torque_arrivals[first_tick[v]] - sent[v] for v in first_tick if first_tick[v] in torque_arrivals])
     report = {
+        "baseline_bare_loop_lateness_p99_ms": baseline[0],
+        "baseline_bare_loop_lateness_max_ms": baseline[1],
         "duration_s": wall,
         "publish_rate_hz": publish_rate_hz,
         "tracking_max_deviation_ms": float(np.abs(deviation).max() * 1e3),
@@ -210,12 +231,13 @@ def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, j
 
     from ..recording.bag import bag_files, read_metadata
 
-    plain = run(duration_s, quiet=True)
+    plain = run(duration_s, quiet=True, baseline_s=0)
     report: dict = {"duration_s": duration_s, "node_cpu_without_adapters": plain["node_cpu_fraction_of_one_core"]}
     with tempfile.TemporaryDirectory(prefix="clutch_damper_bench_") as tmp:
         if record:
             rec_dir = Path(tmp) / "record"
-            recorded = run(duration_s, quiet=True, node_params=("record.enabled:=true", f"record.path:={rec_dir}"))
+            recorded = run(duration_s, quiet=True, baseline_s=0,
+                       node_params=("record.enabled:=true", f"record.path:={rec_dir}"))
             bag = next(p for p in rec_dir.iterdir() if p.is_dir())
             size = sum(p.stat().st_size for p in bag_files(bag))
             info = read_metadata(bag)
@@ -233,7 +255,7 @@ def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, j
             })
         if rerun:
             view_dir = Path(tmp) / "rerun"
-            viewed = run(duration_s, quiet=True, node_params=("rerun:=save", f"record.path:={view_dir}"))
+            viewed = run(duration_s, quiet=True, baseline_s=0, node_params=("rerun:=save", f"record.path:={view_dir}"))
             rrd = next(view_dir.glob("*.rrd"))
             report.update({
                 "node_cpu_with_rerun_view": viewed["node_cpu_fraction_of_one_core"],

@@ -19,8 +19,10 @@ def test_node_bench_reports_its_figures(tmp_path):
     assert done.returncode == 0, done.stdout + done.stderr
     report = json.loads(out.read_text())
     for key in ("tracking_max_deviation_ms", "tracking_drift_ppm", "messages_fraction",
-                "node_cpu_fraction_of_one_core", "latency_p99_ms"):
+                "node_cpu_fraction_of_one_core", "latency_p99_ms", "node_latency_p99_ms",
+                "tracking_at_source_max_deviation_ms", "node_tick_lateness_max_ms"):
         assert key in report
+    assert 0.0 <= report["baseline_bare_loop_lateness_p99_ms"] <= report["baseline_bare_loop_lateness_max_ms"]
     assert report["messages_received"] > 1000 and report["commands_seen_applied"] > 10
 
 
