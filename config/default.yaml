@@ -17,8 +17,9 @@ clutch_damper:
     max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
     max_command_rate_hz: 2000.0         # messages per second and topic beyond this are a flood: dropped, counted
     shift_time_s: 0.3                   # gear_cmd: torque cut + synchroniser for at least this long (README)
-    realtime_priority: 0                # > 0: the simulation thread runs SCHED_FIFO at this priority (needs root or
-                                        # CAP_SYS_NICE; refused -> a warning, normal scheduling)
+    realtime_priority: 50               # > 0: in real time (real_time_factor > 0) the simulation thread runs SCHED_FIFO
+                                        # at this priority, as ros2_control's controller manager does by default
+                                        # (needs root or CAP_SYS_NICE; refused -> a warning, normal scheduling); 0: off
     # --- the recorder (node and `clutch-damper simulate --record`; README, Recording) ----------
     record:
       enabled: false                    # the node records every run when true (`make run` turns it on)

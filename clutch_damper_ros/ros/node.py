@@ -15,6 +15,7 @@ Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -249,9 +250,10 @@ class DamperNode(Node):
         self.stats["ticks"] += 1
 
     def _realtime_priority(self) -> None:
-        """SCHED_FIFO for this thread when ``realtime_priority`` > 0 (needs CAP_SYS_NICE / root)."""
+        """SCHED_FIFO for this thread when ``realtime_priority`` > 0 and the run is paced in real
+        time (needs CAP_SYS_NICE / root).  Never as fast as possible: that thread never sleeps."""
         priority = self.params["realtime_priority"]
-        if priority <= 0:
+        if priority <= 0 or self.params["real_time_factor"] == 0.0:
             return
         try:
             os.sched_setscheduler(threading.get_native_id(), os.SCHED_FIFO, os.sched_param(priority))
@@ -422,6 +424,8 @@ def main(args: list[str] | None = None) -> int:
         except ParameterError as exc:
             rclpy.logging.get_logger(NODE_NAME).error(str(exc))
             return 2
+        gc.collect()
+        gc.freeze()  # what start-up made is never collected again: no long GC pauses in the 1 ms loop
         node.thread.start()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
