@@ -91,6 +91,7 @@ class DamperNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.get_parameter("start_paused").value:
             self.paused.set()
+        self._record_error: str | None = None
         self.recorder = self._start_recorder(subs)
         self.view, self.frames = self._start_view()
         self._events_shown = (0.0, 0)  # (second, count): at most 10 text events a second in the view
@@ -360,7 +361,7 @@ class DamperNode(Node):
         achieved = (sim_time - last_sim) / (now - last_wall) if now > last_wall else 0.0
         stale = self.gate.stale(now)
         rec = self.recorder
-        record_error = rec.error if rec is not None else getattr(self, "_record_error", None)
+        record_error = rec.error if rec is not None else self._record_error
         values = {
             "simulated time [s]": f"{sim_time:.6f}",
             "real-time factor achieved": f"{achieved:.4f}",
