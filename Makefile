@@ -6,12 +6,14 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test bench calibrate clean
 
-$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py
+$(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py test/recording/foxglove/package.json
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	$(BIN)/rerun analytics disable >/dev/null  # no internet here: Rerun must not try to report usage
+	# Foxglove's MCAP reader for the tests; without Node.js those tests skip, saying why
+	-command -v npm >/dev/null && cd test/recording/foxglove && npm install --silent --no-audit --no-fund
 	touch $(STAMP)
 
 # the main job on the built-in default: the node driven by the paper's overshoot run (MODEL.md s5,

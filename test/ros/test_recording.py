@@ -220,3 +220,18 @@ def test_replay_loops_until_interrupted(ros, tmp_path):
     assert replay.wait(timeout=10) == 0
     node.destroy_node()
     assert values[:200] == values[200:400]  # each pass plays the same recording
+
+
+def test_the_node_rotates_its_bag_by_duration_as_rosbag2_does(probe, start_node, tmp_path):
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={tmp_path}",
+                      "record.max_bag_duration_s:=1.0")
+    probe.connect()
+    assert spin_until(probe.node, lambda: len(probe.torque) > 2500, 20.0)
+    assert node.stop(signal.SIGINT) == 0
+    folder = _bag(tmp_path)
+    files = sorted(folder.glob("*.mcap"))
+    assert len(files) >= 3
+    recorded = _read(folder, "/damper/torque")  # rosbags reads across the files
+    stamps = [_t(m) for _, m in recorded]
+    assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]
+    assert _agree_where_both_have_it(recorded, probe.torque) > 2000
