@@ -157,6 +157,7 @@ def publish(folder: str | Path, rate: float = 1.0, loop: bool = False, topics: s
             node_name: str = "clutch_damper_replay") -> PlaybackReport:
     """Play the bag into ROS with its original timing (``rate`` scales it); as ``ros2 bag play``."""
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
     from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -205,18 +206,26 @@ def publish(folder: str | Path, rate: float = 1.0, loop: bool = False, topics: s
                         break
                     wake = min(due, start + next_clock) if clock_pub is not None else due
                     time.sleep(max(0.0, min(wait, wake - now)) if wake > now else 0.0)
-                publishers[m.topic].publish(m.data)
+                try:
+                    publishers[m.topic].publish(m.data)
+                except RCLError:
+                    if rclpy.ok():
+                        raise
+                    break  # interrupted: the context is gone
                 lateness.append((time.monotonic() - due) * 1e3)
                 published += 1
             loops += 1
+            if not rclpy.ok():
+                break
             if not loop or (max_loops is not None and loops >= max_loops) or not rclpy.ok():
                 break
-        for pub in publishers.values():  # reliable subscribers get the last messages before we go
-            pub.wait_for_all_acked(Duration(seconds=2.0))
+        if rclpy.ok():
+            for pub in publishers.values():  # reliable subscribers get the last messages before we go
+                pub.wait_for_all_acked(Duration(seconds=2.0))
     finally:
         node.destroy_node()
         if own_context:
             rclpy.try_shutdown()
-    late = np.array(lateness)
+    late = np.array(lateness) if lateness else np.zeros(1)
     return PlaybackReport(published, loops, float(np.percentile(late, 50)), float(np.percentile(late, 99)),
                           float(late.max()))
