@@ -144,8 +144,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     """Integrate ``n_steps`` fixed steps of size h from time t0 with inputs held.
 
     q, v (J+6) and z (J) are updated in place (layout.py).  The state at the start of every
-    step whose global index (step_offset + s) is a multiple of ``record_every`` is written to
-    the record arrays from row ``rec_start``; the final state too if ``record_last``.
+    step whose global index (step_offset + s) is a multiple of ``record_every`` (0: none) is
+    written to the record arrays from row ``rec_start``; the final state too if ``record_last``.
     rec_torque columns: damper torque pump side, turbine side, engine torque (N*m).
     Returns (rows written, status); on divergence the state is left at the last finite step.
     """
@@ -245,7 +245,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
 
     rows = 0
     status = STATUS_OK
-    until_record = (record_every - step_offset % record_every) % record_every
+    until_record = (record_every - step_offset % record_every) % record_every if record_every > 0 else -1
     for s in range(n_steps + 1):
         t = t0 + s * h
         # ---------------- the state at the start of the step (MODEL.md s1-3) ---------------
@@ -341,7 +341,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
 
         # ---------------- record -----------------------------------------------------------
         due = until_record == 0
-        until_record = record_every - 1 if due else until_record - 1
+        if record_every > 0:
+            until_record = record_every - 1 if due else until_record - 1
         if (s < n_steps and due) or (s == n_steps and record_last):
             row = rec_start + rows
             if row < rec_t.shape[0]:

@@ -75,8 +75,7 @@ class LiveRun:
         J = self.sim.elements
         self._body = np.array([0, J + 1, J + 2, J + 3, J + 4, J + 5])
         self._body_q, self._body_v, self._effort = np.zeros(6), np.zeros(6), np.zeros(6)
-        self.buffer.rows = 0
-        self.sim.advance(0, self.buffer, record_last=True)  # the initial outputs
+        self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
 
     def apply_parameters(self, params: Parameters) -> None:
@@ -109,7 +108,7 @@ class LiveRun:
         buf = self.buffer
         buf.rows = 0
         try:
-            sim.advance(self.steps_per_tick, buf, record_every=1 << 30, record_last=True)
+            sim.advance(self.steps_per_tick, buf, record_every=0, record_last=True)  # the end state only
         except DivergenceError as exc:
             return self._reset(f"{exc}")
         # never publish a non-finite number: one sum is non-finite if any term is

@@ -199,7 +199,10 @@ class Simulation:
 
     # --- stepping ------------------------------------------------------------------------------
     def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False) -> int:
-        """Integrate ``n_steps`` steps with the inputs held; returns the rows recorded."""
+        """Integrate ``n_steps`` steps with the inputs held; returns the rows recorded.
+
+        A row at the start of every ``record_every``-th step (0: none), and the end state if
+        ``record_last``."""
         buf = buffers if buffers is not None else RecordBuffers.empty(self.elements)
         rows, status = kernel.advance(
             self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self.packed,

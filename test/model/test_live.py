@@ -18,12 +18,11 @@ def test_ticks_reproduce_the_offline_run_exactly():
     torques = []
     while not live.scenario_done:
         assert live.tick(live.scenario_inputs()) is None
+        assert live.buffer.t[0] == pytest.approx(live.sim.time_s, abs=1e-12)  # the tick's end state
         torques.append(live.damper_torque_pump_side_nm)
     result = run_scenario(params, paper_step(params))
     assert len(torques) == 600 and live.time_ns == 600_000_000
-    offline = result.damper_torque_pump_side_nm[4::4]
-    assert np.array_equal(np.array(torques[1:]), offline[1:])  # bit for bit from the second tick on
-    assert abs(torques[0] - offline[0]) < 1e-15  # the first differs in the last bits (2e-18 N*m)
+    assert np.array_equal(np.array(torques), result.damper_torque_pump_side_nm[4::4])  # bit for bit
 
 
 def test_a_diverged_state_resets_to_the_initial_state_and_says_why():
