@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -25,7 +25,6 @@ import yaml
 
 NODE_NAME = "clutch_damper"
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-ADAPTER_SECTIONS: tuple[str, ...] = ()  # sections passed through unchecked (none at present)
 
 
 def _default_config() -> Path:
@@ -217,7 +216,6 @@ class Parameters:
 
     values: Mapping[str, Any]
     source: str = "<defaults>"
-    adapter_values: Mapping[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
@@ -288,12 +286,12 @@ class Parameters:
                 raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key)}")
             merged[key] = _coerce(key, SCHEMA[key], value, origin)
         _check_consistency(merged, origin)
-        return Parameters(merged, self.source, self.adapter_values)
+        return Parameters(merged, self.source)
 
     def as_ros_yaml(self) -> str:
         """The set back in ROS parameter YAML form (for recording a run's parameters)."""
         tree: dict[str, Any] = {}
-        for key, value in {**self.values, **self.adapter_values}.items():
+        for key, value in self.values.items():
             node = tree
             *parents, leaf = key.split(".")
             for part in parents:
@@ -331,11 +329,8 @@ def parse_parameters(document: Any, source: str) -> Parameters:
         raise ParameterError(f"{source}: expected '{NODE_NAME}: ros__parameters:' at the top")
     flat = _flatten(node_section["ros__parameters"])
     values: dict[str, Any] = {}
-    adapter: dict[str, Any] = {}
     for key, value in flat.items():
-        if key.split(".", 1)[0] in ADAPTER_SECTIONS:
-            adapter[key] = value
-        elif key not in SCHEMA:
+        if key not in SCHEMA:
             raise ParameterError(f"{source}: unknown key '{key}'{_suggest(key)}")
         else:
             values[key] = _coerce(key, SCHEMA[key], value, source)
@@ -343,7 +338,7 @@ def parse_parameters(document: Any, source: str) -> Parameters:
     if missing:
         raise ParameterError(f"{source}: missing key '{missing[0]}'" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
     _check_consistency(values, source)
-    return Parameters(values, source, adapter)
+    return Parameters(values, source)
 
 
 def load_parameters(path: str | Path | None = None, overrides: list[str] | None = None) -> Parameters:

@@ -271,10 +271,6 @@ def decode_joint_state(data) -> tuple[int, str, list[str], np.ndarray, np.ndarra
     return (t, frame, names, r.float64_sequence(), r.float64_sequence(), r.float64_sequence())
 
 
-def decode_clock(data) -> int:
-    return CdrReader(data).stamp_ns()
-
-
 def decode_float64(data) -> float:
     return CdrReader(data).float64()
 

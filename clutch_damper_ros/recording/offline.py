@@ -30,8 +30,7 @@ def record_scenario(params: Parameters, folder: Path, source: str = "clutch-damp
     live = LiveRun(params)
     if live.scenario is None:
         raise ValueError("record_scenario needs scenario paper_step or hysteresis")
-    recorder = Recorder(RecordSettings(folder, params["record.max_bag_size_bytes"], params["record.max_bag_duration_s"],
-                                       params["record.flush_interval_s"]), params, source, threaded=False)
+    recorder = Recorder(RecordSettings.from_parameters(params, folder), params, source, threaded=False)
     encoder = TickEncoder(live.sim.elements)
     tick_ns = int(round(1e9 / params["publish_rate_hz"]))
     flush_ns = int(params["record.flush_interval_s"] * 1e9)

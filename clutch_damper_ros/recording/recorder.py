@@ -66,6 +66,29 @@ COMPARED_TOPICS = ("torque", "torque_turbine", "elements", "powertrain")  # re-s
 DIVERGENCE_EVENT = "reset (integrator divergence)"  # after the tick that diverged; "reset" = ~/reset
 
 
+def recorded_run(folder) -> tuple[dict[str, str], Parameters]:
+    """The ``clutch_damper_ros`` metadata of a bag and its parameters, validated as at load."""
+    import yaml
+
+    from ..model.parameters import parse_parameters
+    from .bag import read_run_metadata
+
+    run = read_run_metadata(folder)
+    return run, parse_parameters(yaml.safe_load(run["parameters"]), f"{folder} (recorded parameters)")
+
+
+def topic_keys(folder) -> dict[str, str]:
+    """Recorded topic name -> its key in ALL_TOPICS, whatever namespace or remap the node had."""
+    from .bag import read_metadata
+
+    recorded = [t["topic_metadata"]["name"] for t in read_metadata(folder)["topics_with_message_count"]]
+    keys = {}
+    for key, default, _ in ALL_TOPICS:
+        match = [n for n in recorded if n == default or n.endswith(default)]
+        keys[match[0] if match else default] = key
+    return keys
+
+
 def element_names(elements: int) -> list[str]:
     return [f"element_{i + 1:02d}" for i in range(elements)]
 
@@ -84,11 +107,12 @@ class TickEncoder:
         """First: it is what a test bench waits for."""
         return self.torque.encode(live.time_ns, live.damper_torque_pump_side_nm)
 
-    def rest(self, live) -> tuple[bytes, bytes, bytes, bytes]:
-        """(turbine-side torque, elements, powertrain, clock)."""
+    def rest(self, live, elements=None, bodies=None) -> tuple[bytes, bytes, bytes, bytes]:
+        """(turbine-side torque, elements, powertrain, clock); ``elements`` and ``bodies`` are
+        `live.element_states()` and `live.body_states()` when the caller already has them."""
         t = live.time_ns
-        x, xdot, normal = live.element_states()
-        q, w, effort = live.body_states()
+        x, xdot, normal = elements if elements is not None else live.element_states()
+        q, w, effort = bodies if bodies is not None else live.body_states()
         return (self.torque_turbine.encode(t, live.damper_torque_turbine_side_nm),
                 self.elements.encode(t, x, xdot, normal),
                 self.powertrain.encode(t, q, w, effort),
@@ -224,16 +248,15 @@ class Recorder:
         interval = self.settings.flush_interval_s
         while not self._stop.is_set() and self.error is None:
             self._stop.wait(0.02)
-            self._drain()
-            if self.error is None and time.monotonic() - last_flush >= interval:
+            if time.monotonic() - last_flush >= interval:
                 last_flush = time.monotonic()
-                try:
-                    self.writer.flush()
-                except BagError as exc:
-                    self._failed(str(exc))
+                self.flush()
+            else:
+                self._drain()
 
     def flush(self) -> None:
-        """Synchronous drain + flush (offline use; threaded recorders flush on their own)."""
+        """Drain the queue and end a chunk (the writer thread calls it every flush interval;
+        offline, unthreaded recorders call it themselves)."""
         self._drain()
         if self.error is None:
             try:

@@ -19,8 +19,8 @@ from .. import __version__
 from ..model.live import LiveRun, TickInputs
 from ..model.parameters import parse_parameters
 from . import cdr
-from .bag import BagError, read_bag, read_metadata, read_run_metadata
-from .recorder import ALL_TOPICS, COMPARED_TOPICS, DIVERGENCE_EVENT, TickEncoder
+from .bag import BagError, read_bag
+from .recorder import COMPARED_TOPICS, DIVERGENCE_EVENT, TickEncoder, recorded_run, topic_keys
 
 
 @dataclass
@@ -73,17 +73,11 @@ def _inputs(data: bytes) -> TickInputs:
 
 
 def resimulate(folder: str | Path) -> Resimulation:
-    run = read_run_metadata(folder)
-    params = parse_parameters(yaml.safe_load(run["parameters"]), f"{folder} (recorded parameters)")
+    run, params = recorded_run(folder)
     live = LiveRun(params)
     encoder = TickEncoder(live.sim.elements)
-    # the recorded names (namespaces, remaps) from the bag itself
-    recorded = {t["topic_metadata"]["name"] for t in read_metadata(folder)["topics_with_message_count"]}
     result = Resimulation(recorded_version=run.get("version", "?"))
-    by_name: dict[str, str] = {}
-    for key, default, _ in ALL_TOPICS:
-        match = [n for n in recorded if n == default or n.endswith(default)]
-        by_name[match[0] if match else default] = key
+    by_name = topic_keys(folder)
     for key in COMPARED_TOPICS:
         result.topics[key] = TopicComparison(next((n for n, k in by_name.items() if k == key), key))
     inputs = TickInputs(0.0, 0.0, None)

@@ -113,7 +113,7 @@ class DamperNode(Node):
         values = {key: self.get_parameter(key).value for key in SCHEMA}
         origin = f"ROS parameters of {self.get_fully_qualified_name()}"
         checked = defaults.with_overrides(values, origin=origin)
-        return Parameters(checked.values, origin, defaults.adapter_values)
+        return Parameters(checked.values, origin)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         try:
@@ -226,19 +226,20 @@ class DamperNode(Node):
             if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
                 self.latencies.add(time.monotonic() - arrival)
                 self._measured_arrival = arrival
-            turbine, elements, powertrain, clock = self.encoder.rest(live)
+            element_states, body_states = live.element_states(), live.body_states()
+            turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
             self.pub_torque_turbine.publish(turbine)
             self.pub_elements.publish(elements)
             self.pub_powertrain.publish(powertrain)
             if self.params["real_time_factor"] == 0.0:
                 self.pub_clock.publish(clock)
             if self.frames is not None:
-                x, _, normal = live.element_states()
-                q, w, _ = live.body_states()
+                x, _, normal = element_states
+                q, w, _ = body_states
                 if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
                                    live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
                                    x, normal):
-                    self.view.log(self.frames.take())
+                    self._flush_view()
         if rec is not None:
             wall = time.time_ns()
             t = self.bag_time_ns

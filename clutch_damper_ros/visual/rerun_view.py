@@ -319,40 +319,35 @@ def status_from_diagnostics(values: dict[str, str]) -> tuple[float, float, float
 def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str]], int]:
     """The view's columns from a recorded bag (a node's or an offline one): frames, status,
     events (sim time, text) and J."""
-    import yaml
-
-    from ..model.parameters import parse_parameters
     from ..recording import cdr
-    from ..recording.bag import read_bag, read_run_metadata
+    from ..recording.bag import read_bag
+    from ..recording.recorder import recorded_run, topic_keys
 
-    run = read_run_metadata(folder)
-    params = parse_parameters(yaml.safe_load(run["parameters"]), f"{folder} (recorded parameters)")
+    _, params = recorded_run(folder)
+    keys = topic_keys(folder)
     torque, turbine, elements, powertrain, status, events = [], [], [], [], [], []
     last_time = 0.0
     for m in read_bag(folder):
-        topic = m.topic
-        if topic.endswith("/damper/torque"):
+        key = keys.get(m.topic)
+        if key == "torque":
             t, _, _, z = cdr.decode_wrench_stamped(m.data)
             torque.append((t * 1e-9, z[2]))
             last_time = t * 1e-9
-        elif topic.endswith("/damper/torque_turbine_side"):
+        elif key == "torque_turbine":
             turbine.append(cdr.decode_wrench_stamped(m.data)[3][2])
-        elif topic.endswith("/damper/elements"):
+        elif key == "elements":
             _, _, _, x, _, normal = cdr.decode_joint_state(m.data)
             elements.append((x, normal))
-        elif topic.endswith("/powertrain/joint_states"):
+        elif key == "powertrain":
             _, _, _, q, w, effort = cdr.decode_joint_state(m.data)
             powertrain.append((q[0] - q[1], w, effort[0]))
-        elif topic.endswith("/diagnostics"):
+        elif key == "diagnostics":
             _, statuses = cdr.decode_diagnostic_array(m.data)
-            for st in statuses:
-                values = dict(st.values)
-                row = status_from_diagnostics(values)
-                status.append((row, m.log_time_ns))
-        elif topic.endswith("/rejected_commands"):
+            status += [status_from_diagnostics(dict(st.values)) for st in statuses]
+        elif key == "rejected":
             st = cdr.decode_diagnostic_status(m.data)
             events.append((last_time, f"rejected {st.name}: {st.message}"))
-        elif topic.endswith("/clutch_damper/events"):
+        elif key == "events":
             events.append((last_time, cdr.decode_string(m.data).split("\n", 1)[0]))
     n = min(len(torque), len(turbine), len(elements), len(powertrain))
     J = params.elements
@@ -361,7 +356,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         np.array([e for _, _, e in powertrain[:n]]), np.array([w for _, w, _ in powertrain[:n]]).reshape(n, 6),
         np.array([x for x, _ in elements[:n]]).reshape(n, J), np.array([nf for _, nf in elements[:n]]).reshape(n, J),
         np.array([d for d, _, _ in powertrain[:n]]), params["vehicle.tyre_radius_m"])
-    rows = [r for r, _ in status if not math.isnan(r[0])]
+    rows = [r for r in status if not math.isnan(r[0])]
     st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
     return frames, st, events, J
 
