@@ -31,6 +31,7 @@ setup(
         "console_scripts": [
             "clutch-damper = clutch_damper_ros.cli:main",
             "damper_node = clutch_damper_ros.ros.node:main",
+            "driveline_controller = clutch_damper_ros.ros.controller_node:main",
         ],
     },
 )

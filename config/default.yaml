@@ -20,6 +20,10 @@ clutch_damper:
     realtime_priority: 50               # > 0: in real time (real_time_factor > 0) the simulation thread runs SCHED_FIFO
                                         # at this priority, as ros2_control's controller manager does by default
                                         # (needs root or CAP_SYS_NICE; refused -> a warning, normal scheduling); 0: off
+    lockstep: false                     # true: after each period the node waits for one command (README, Lockstep)
+    lockstep_period_ticks: 1            # ticks per released period: 1 = a 1 ms controller task, 10 = 10 ms
+    lockstep_timeout_s: 1.0             # wall time without a command before /diagnostics says WARN (it keeps waiting)
+    stop_after_s: 0.0                   # end the run at this simulated time; 0 = run until stopped
     # --- the recorder (node and `clutch-damper simulate --record`; README, Recording) ----------
     record:
       enabled: false                    # the node records every run when true (`make run` turns it on)

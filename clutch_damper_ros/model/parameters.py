@@ -57,7 +57,7 @@ def _any(v: float) -> bool:
 
 
 @dataclass(frozen=True)
-class _Spec:
+class Spec:
     kind: str  # "float", "int", "bool", "str", "floats"
     check: Callable[[Any], bool] = _any
     requirement: str = ""
@@ -67,83 +67,87 @@ class _Spec:
 _POS = ("float", _positive, "must be > 0")
 _NONNEG = ("float", _non_negative, "must be >= 0")
 
-SCHEMA: dict[str, _Spec] = {
-    "damper.model": _Spec("str", choices=("discrete", "conventional")),
-    "arc_spring.count": _Spec("int", lambda v: v >= 1, "must be >= 1"),
-    "arc_spring.elements": _Spec("int", lambda v: v >= 1, "J must be >= 1"),
-    "arc_spring.radius_m": _Spec(*_POS),
-    "arc_spring.arc_angle_rad": _Spec("float", lambda v: 0.0 < v < 2.0 * math.pi, "must be in (0, 2 pi)"),
-    "arc_spring.mass_kg": _Spec(*_POS),
-    "arc_spring.rate_n_per_m": _Spec(*_POS),
-    "arc_spring.damping_ns_per_m": _Spec(*_NONNEG),
-    "friction.static_coefficient": _Spec(*_NONNEG),
-    "friction.kinetic_coefficient": _Spec(*_NONNEG),
-    "friction.stribeck_velocity_m_per_s": _Spec(*_POS),
-    "friction.stiffness_per_m": _Spec(*_POS),
-    "friction.damping_s_per_m": _Spec(*_NONNEG),
-    "conventional.stiffness_nm_per_rad": _Spec(*_POS),
-    "conventional.damping_nms_per_rad": _Spec(*_NONNEG),
-    "inner_damper.enabled": _Spec("bool"),
-    "inner_damper.engage_angle_rad": _Spec(*_POS),
-    "inner_damper.stiffness_nm_per_rad": _Spec(*_NONNEG),
-    "inner_damper.damping_nms_per_rad": _Spec(*_NONNEG),
-    "end_stop.enabled": _Spec("bool"),
-    "end_stop.angle_rad": _Spec(*_POS),
-    "end_stop.stiffness_nm_per_rad": _Spec(*_NONNEG),
-    "inertia.pump_kg_m2": _Spec(*_POS),
-    "inertia.turbine_kg_m2": _Spec(*_POS),
-    "inertia.gearbox_kg_m2": _Spec(*_POS),
-    "inertia.wheel_kg_m2": _Spec(*_POS),
-    "vehicle.mass_kg": _Spec(*_POS),
-    "vehicle.tyre_radius_m": _Spec(*_POS),
-    "shaft.turbine_stiffness_nm_per_rad": _Spec(*_POS),
-    "shaft.turbine_damping_nms_per_rad": _Spec(*_NONNEG),
-    "shaft.drive_stiffness_nm_per_rad": _Spec(*_POS),
-    "shaft.drive_damping_nms_per_rad": _Spec(*_NONNEG),
-    "tyre.stiffness_nm_per_rad": _Spec(*_POS),
-    "tyre.damping_nms_per_rad": _Spec(*_NONNEG),
-    "gears.ratios": _Spec("floats", lambda v: len(v) >= 1 and all(r > 0 for r in v), "must be a non-empty list of ratios > 0"),
-    "gears.reverse_ratio": _Spec("float", lambda v: v <= 0.0, "must be < 0 (or 0: no reverse gear)"),
-    "gears.final_drive_ratio": _Spec(*_POS),
-    "road.rolling_resistance_coefficient": _Spec(*_NONNEG),
-    "road.drag_area_m2": _Spec(*_NONNEG),
-    "road.air_density_kg_per_m3": _Spec(*_NONNEG),
-    "road.grade_rad": _Spec("float", lambda v: abs(v) < math.pi / 2, "must be in (-pi/2, pi/2)"),
-    "road.gravity_m_per_s2": _Spec(*_NONNEG),
-    "integrator.time_step_s": _Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
-    "integrator.friction_passes": _Spec("int", lambda v: v >= 1, "must be >= 1"),
-    "integrator.friction_tolerance": _Spec(*_POS),
-    "paper_step.initial_vehicle_speed_m_per_s": _Spec("float"),
-    "paper_step.gear": _Spec("int"),
-    "paper_step.step_time_s": _Spec(*_NONNEG),
-    "paper_step.engine_torque_before_nm": _Spec("float"),
-    "paper_step.engine_torque_after_nm": _Spec("float"),
-    "paper_step.duration_s": _Spec(*_POS),
-    "bench.engine_speed_rad_per_s": _Spec(*_NONNEG),
-    "bench.amplitude_rad": _Spec(*_POS),
-    "bench.mean_windup_rad": _Spec("float"),
-    "bench.frequency_hz": _Spec(*_POS),
-    "bench.cycles": _Spec("int", lambda v: v >= 1, "must be >= 1"),
+SCHEMA: dict[str, Spec] = {
+    "damper.model": Spec("str", choices=("discrete", "conventional")),
+    "arc_spring.count": Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "arc_spring.elements": Spec("int", lambda v: v >= 1, "J must be >= 1"),
+    "arc_spring.radius_m": Spec(*_POS),
+    "arc_spring.arc_angle_rad": Spec("float", lambda v: 0.0 < v < 2.0 * math.pi, "must be in (0, 2 pi)"),
+    "arc_spring.mass_kg": Spec(*_POS),
+    "arc_spring.rate_n_per_m": Spec(*_POS),
+    "arc_spring.damping_ns_per_m": Spec(*_NONNEG),
+    "friction.static_coefficient": Spec(*_NONNEG),
+    "friction.kinetic_coefficient": Spec(*_NONNEG),
+    "friction.stribeck_velocity_m_per_s": Spec(*_POS),
+    "friction.stiffness_per_m": Spec(*_POS),
+    "friction.damping_s_per_m": Spec(*_NONNEG),
+    "conventional.stiffness_nm_per_rad": Spec(*_POS),
+    "conventional.damping_nms_per_rad": Spec(*_NONNEG),
+    "inner_damper.enabled": Spec("bool"),
+    "inner_damper.engage_angle_rad": Spec(*_POS),
+    "inner_damper.stiffness_nm_per_rad": Spec(*_NONNEG),
+    "inner_damper.damping_nms_per_rad": Spec(*_NONNEG),
+    "end_stop.enabled": Spec("bool"),
+    "end_stop.angle_rad": Spec(*_POS),
+    "end_stop.stiffness_nm_per_rad": Spec(*_NONNEG),
+    "inertia.pump_kg_m2": Spec(*_POS),
+    "inertia.turbine_kg_m2": Spec(*_POS),
+    "inertia.gearbox_kg_m2": Spec(*_POS),
+    "inertia.wheel_kg_m2": Spec(*_POS),
+    "vehicle.mass_kg": Spec(*_POS),
+    "vehicle.tyre_radius_m": Spec(*_POS),
+    "shaft.turbine_stiffness_nm_per_rad": Spec(*_POS),
+    "shaft.turbine_damping_nms_per_rad": Spec(*_NONNEG),
+    "shaft.drive_stiffness_nm_per_rad": Spec(*_POS),
+    "shaft.drive_damping_nms_per_rad": Spec(*_NONNEG),
+    "tyre.stiffness_nm_per_rad": Spec(*_POS),
+    "tyre.damping_nms_per_rad": Spec(*_NONNEG),
+    "gears.ratios": Spec("floats", lambda v: len(v) >= 1 and all(r > 0 for r in v), "must be a non-empty list of ratios > 0"),
+    "gears.reverse_ratio": Spec("float", lambda v: v <= 0.0, "must be < 0 (or 0: no reverse gear)"),
+    "gears.final_drive_ratio": Spec(*_POS),
+    "road.rolling_resistance_coefficient": Spec(*_NONNEG),
+    "road.drag_area_m2": Spec(*_NONNEG),
+    "road.air_density_kg_per_m3": Spec(*_NONNEG),
+    "road.grade_rad": Spec("float", lambda v: abs(v) < math.pi / 2, "must be in (-pi/2, pi/2)"),
+    "road.gravity_m_per_s2": Spec(*_NONNEG),
+    "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
+    "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "integrator.friction_tolerance": Spec(*_POS),
+    "paper_step.initial_vehicle_speed_m_per_s": Spec("float"),
+    "paper_step.gear": Spec("int"),
+    "paper_step.step_time_s": Spec(*_NONNEG),
+    "paper_step.engine_torque_before_nm": Spec("float"),
+    "paper_step.engine_torque_after_nm": Spec("float"),
+    "paper_step.duration_s": Spec(*_POS),
+    "bench.engine_speed_rad_per_s": Spec(*_NONNEG),
+    "bench.amplitude_rad": Spec(*_POS),
+    "bench.mean_windup_rad": Spec("float"),
+    "bench.frequency_hz": Spec(*_POS),
+    "bench.cycles": Spec("int", lambda v: v >= 1, "must be >= 1"),
     # the ROS node's own keys (clutch_damper_ros.ros), validated here with the rest
-    "publish_rate_hz": _Spec("float", lambda v: 0.0 < v <= 10000.0, "must be in (0, 10000]"),
-    "real_time_factor": _Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
-    "command_timeout_s": _Spec(*_POS),
-    "stale_command_policy": _Spec("str", choices=("zero", "hold")),
-    "scenario": _Spec("str", choices=("none", "paper_step", "hysteresis")),
-    "max_engine_torque_nm": _Spec(*_POS),
-    "max_resistance_torque_nm": _Spec(*_NONNEG),
-    "max_command_rate_hz": _Spec(*_POS),
-    "shift_time_s": _Spec(*_POS),
-    "realtime_priority": _Spec("int", lambda v: 0 <= v <= 99, "must be in [0, 99] (0: normal scheduling)"),
+    "publish_rate_hz": Spec("float", lambda v: 0.0 < v <= 10000.0, "must be in (0, 10000]"),
+    "real_time_factor": Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
+    "command_timeout_s": Spec(*_POS),
+    "stale_command_policy": Spec("str", choices=("zero", "hold")),
+    "scenario": Spec("str", choices=("none", "paper_step", "hysteresis")),
+    "max_engine_torque_nm": Spec(*_POS),
+    "max_resistance_torque_nm": Spec(*_NONNEG),
+    "max_command_rate_hz": Spec(*_POS),
+    "shift_time_s": Spec(*_POS),
+    "realtime_priority": Spec("int", lambda v: 0 <= v <= 99, "must be in [0, 99] (0: normal scheduling)"),
+    "lockstep": Spec("bool"),
+    "lockstep_period_ticks": Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "lockstep_timeout_s": Spec(*_POS),
+    "stop_after_s": Spec("float", _non_negative, "must be >= 0 (0: run until stopped)"),
     # the recorder (clutch_damper_ros.recording), node and `simulate --record` alike
-    "record.enabled": _Spec("bool"),
-    "record.path": _Spec("str", lambda v: bool(v.strip()), "must be a non-empty path"),
-    "record.max_bag_size_bytes": _Spec("int", lambda v: v == 0 or v >= 65536, "must be 0 (no rotation) or >= 65536"),
-    "record.max_bag_duration_s": _Spec(*_NONNEG),
-    "record.flush_interval_s": _Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
+    "record.enabled": Spec("bool"),
+    "record.path": Spec("str", lambda v: bool(v.strip()), "must be a non-empty path"),
+    "record.max_bag_size_bytes": Spec("int", lambda v: v == 0 or v >= 65536, "must be 0 (no rotation) or >= 65536"),
+    "record.max_bag_duration_s": Spec(*_NONNEG),
+    "record.flush_interval_s": Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
     # the Rerun view (clutch_damper_ros.visual.rerun_view), node only; the CLI takes --rerun MODE
-    "rerun": _Spec("str", choices=("off", "spawn", "save", "serve", "save+spawn", "save+serve")),
-    "rerun_grpc_port": _Spec("int", lambda v: 1024 <= v <= 65535, "must be a port in [1024, 65535]"),
+    "rerun": Spec("str", choices=("off", "spawn", "save", "serve", "save+spawn", "save+serve")),
+    "rerun_grpc_port": Spec("int", lambda v: 1024 <= v <= 65535, "must be a port in [1024, 65535]"),
 }
 
 
@@ -158,7 +162,7 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def _coerce(key: str, spec: _Spec, value: Any, source: str) -> Any:
+def _coerce(key: str, spec: Spec, value: Any, source: str) -> Any:
     where = f"{source}: '{key}'"
     if spec.kind == "bool":
         if not isinstance(value, bool):
@@ -281,10 +285,8 @@ class Parameters:
             items = [_parse_override(text) for text in overrides]
             origin = origin or "--set"
         merged = dict(self.values)
-        for key, value in items:
-            if key not in SCHEMA:
-                raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key)}")
-            merged[key] = _coerce(key, SCHEMA[key], value, origin)
+        for key, value in items:  # a list of --set may name a key twice: the last one wins
+            merged = validate_overrides(merged, {key: value}, SCHEMA, origin)
         _check_consistency(merged, origin)
         return Parameters(merged, self.source)
 
@@ -300,10 +302,10 @@ class Parameters:
         return yaml.safe_dump({NODE_NAME: {"ros__parameters": tree}}, sort_keys=False)
 
 
-def _suggest(key: str) -> str:
+def _suggest(key: str, schema: Mapping[str, Any] | None = None) -> str:
     import difflib
 
-    close = difflib.get_close_matches(key, SCHEMA.keys(), n=1)
+    close = difflib.get_close_matches(key, (SCHEMA if schema is None else schema).keys(), n=1)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
@@ -316,27 +318,51 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
     if values["end_stop.enabled"] and values["inner_damper.enabled"]:
         if values["end_stop.angle_rad"] <= values["inner_damper.engage_angle_rad"]:
             raise ParameterError(f"{source}: 'end_stop.angle_rad' must exceed 'inner_damper.engage_angle_rad'")
+    _check_node(values, source)
+
+
+def _check_node(values: Mapping[str, Any], source: str) -> None:
+    if values["lockstep"] and values["scenario"] != "none":
+        raise ParameterError(f"{source}: 'lockstep' needs 'scenario: none' (a built-in scenario drives the inputs "
+                             f"itself; in lockstep the commands do), got scenario {values['scenario']!r}")
+
+
+def validate_section(document: Any, source: str, schema: Mapping[str, "Spec"], node_name: str) -> dict[str, Any]:
+    """The ``<node_name>: ros__parameters:`` section of a parsed YAML document, every key of
+    ``schema`` present and checked; ParameterError naming the key and ``source`` otherwise."""
+    if not isinstance(document, Mapping):
+        raise ParameterError(f"{source}: expected a mapping '{node_name}: ros__parameters: ...'")
+    node_section = document.get(node_name, document.get("/" + node_name))
+    if node_section is None and len(document) == 1:
+        node_section = next(iter(document.values()))  # a namespaced or renamed node
+    if not isinstance(node_section, Mapping) or not isinstance(node_section.get("ros__parameters"), Mapping):
+        raise ParameterError(f"{source}: expected '{node_name}: ros__parameters:' at the top")
+    flat = _flatten(node_section["ros__parameters"])
+    values: dict[str, Any] = {}
+    for key, value in flat.items():
+        if key not in schema:
+            raise ParameterError(f"{source}: unknown key '{key}'{_suggest(key, schema)}")
+        values[key] = _coerce(key, schema[key], value, source)
+    missing = [key for key in schema if key not in values]
+    if missing:
+        raise ParameterError(f"{source}: missing key '{missing[0]}'" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    return values
+
+
+def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any], schema: Mapping[str, "Spec"],
+                       origin: str) -> dict[str, Any]:
+    """``values`` with ``overrides`` applied, each checked against ``schema``."""
+    merged = dict(values)
+    for key, value in overrides.items():
+        if key not in schema:
+            raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key, schema)}")
+        merged[key] = _coerce(key, schema[key], value, origin)
+    return merged
 
 
 def parse_parameters(document: Any, source: str) -> Parameters:
     """Validate a parsed YAML document; raise ParameterError naming the key and ``source``."""
-    if not isinstance(document, Mapping):
-        raise ParameterError(f"{source}: expected a mapping '{NODE_NAME}: ros__parameters: ...'")
-    node_section = document.get(NODE_NAME, document.get("/" + NODE_NAME))
-    if node_section is None and len(document) == 1:
-        node_section = next(iter(document.values()))  # a namespaced or renamed node
-    if not isinstance(node_section, Mapping) or not isinstance(node_section.get("ros__parameters"), Mapping):
-        raise ParameterError(f"{source}: expected '{NODE_NAME}: ros__parameters:' at the top")
-    flat = _flatten(node_section["ros__parameters"])
-    values: dict[str, Any] = {}
-    for key, value in flat.items():
-        if key not in SCHEMA:
-            raise ParameterError(f"{source}: unknown key '{key}'{_suggest(key)}")
-        else:
-            values[key] = _coerce(key, SCHEMA[key], value, source)
-    missing = [key for key in SCHEMA if key not in values]
-    if missing:
-        raise ParameterError(f"{source}: missing key '{missing[0]}'" + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    values = validate_section(document, source, SCHEMA, NODE_NAME)
     _check_consistency(values, source)
     return Parameters(values, source)
 

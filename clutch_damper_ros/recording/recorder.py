@@ -9,7 +9,8 @@ are the simulation's own time.  publish_time is the wall clock at publication (o
 commands, at their arrival); offline it equals log_time.
 
 Recorded besides the published topics:
-- the commands as received (``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``);
+- the commands as received (``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``,
+  ``powertrain_cmd``);
 - ``/clutch_damper/rejected_commands`` (diagnostic_msgs/DiagnosticStatus): one per command the
   input gate refused or changed, name = topic, message = why, values = value and arrival time;
 - ``/clutch_damper/applied_inputs`` (sensor_msgs/JointState): the inputs handed to the model,
@@ -55,6 +56,7 @@ COMMAND_TOPICS = (
     ("engine_torque_cmd", "/engine_torque_cmd", "std_msgs/msg/Float64"),
     ("resistance_torque_cmd", "/resistance_torque_cmd", "std_msgs/msg/Float64"),
     ("gear_cmd", "/gear_cmd", "std_msgs/msg/Int32"),
+    ("powertrain_cmd", "/powertrain_cmd", JOINTS),  # several inputs at once, stamped (lockstep, README)
 )
 RECORD_TOPICS = (
     ("rejected", f"{NODE_NAMESPACE}/rejected_commands", "diagnostic_msgs/msg/DiagnosticStatus"),

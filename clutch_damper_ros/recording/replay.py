@@ -100,9 +100,11 @@ def resimulate(folder: str | Path) -> Resimulation:
                                                        f"{folder} (recorded parameter change)"))
         elif key == "torque":
             result.unmatched += len(expected)
-            if live.tick(inputs) is not None:
-                result.unmatched += 1  # diverged here but not in the recording
-            result.ticks += 1
+            # a lockstep node publishes the state it waits at (t = 0, after a reset) without a tick
+            if cdr.decode_wrench_stamped(message.data)[0] != live.time_ns:
+                if live.tick(inputs) is not None:
+                    result.unmatched += 1  # diverged here but not in the recording
+                result.ticks += 1
             turbine, elements, powertrain, _ = encoder.rest(live)
             expected = {"torque": encoder.damper_torque(live), "torque_turbine": turbine, "elements": elements,
                         "powertrain": powertrain}

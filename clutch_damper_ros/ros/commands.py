@@ -8,16 +8,25 @@ that diagnostics can say what was rejected; nothing refused ever reaches the mod
 - unknown gear: refused, the engaged gear is kept;
 - more than ``max_rate_hz`` messages per second on a topic (a flood): the excess is dropped;
 - a command older than ``timeout_s`` is stale: policy ``hold`` keeps it, policy ``zero``
-  ramps it linearly to 0 over a further ``timeout_s``.
+  ramps it linearly to 0 over a further ``timeout_s`` (not in lockstep: there the inputs are
+  what the last command said, whatever the wall clock).
+
+``powertrain_cmd`` (sensor_msgs/JointState) carries several inputs at once: names among
+``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``, values in ``position``, and the
+header stamp of the state it answers.  `LockstepQueue` holds the periods that commands release.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 import threading
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
+
+
+COMBINED_NAMES = ("engine_torque_cmd", "resistance_torque_cmd", "gear_cmd")
 
 
 @dataclass
@@ -54,9 +63,10 @@ class CommandGate:
             return True
         return False
 
-    def _torque(self, latest: _Latest, value: float, limit: float, now_s: float, topic: str) -> str | None:
+    def _torque(self, latest: _Latest, value: float, limit: float, now_s: float, topic: str,
+                flood_check: bool = True) -> str | None:
         with self._lock:
-            if self._flooded(latest, now_s, topic):
+            if flood_check and self._flooded(latest, now_s, topic):
                 return "flood"
             if not math.isfinite(value):
                 self.rejected[f"{topic}: non-finite"] += 1
@@ -70,13 +80,50 @@ class CommandGate:
             latest.received_s = now_s
             return note
 
-    def engine_torque(self, value: float, now_s: float) -> str | None:
-        """Offer an engine torque [N*m]; returns a message if it was refused or changed."""
-        return self._torque(self._engine, value, self.max_engine_torque_nm, now_s, "engine_torque_cmd")
+    def engine_torque(self, value: float, now_s: float, flood_check: bool = True) -> str | None:
+        """Offer an engine torque [N*m]; returns a message if it was refused or changed.  In
+        lockstep there is no flood check: each message releases one period, that is back-pressure."""
+        return self._torque(self._engine, value, self.max_engine_torque_nm, now_s, "engine_torque_cmd", flood_check)
 
-    def resistance_torque(self, value: float, now_s: float) -> str | None:
+    def resistance_torque(self, value: float, now_s: float, flood_check: bool = True) -> str | None:
         """Offer an extra road resistance at the wheels [N*m]."""
-        return self._torque(self._resistance, value, self.max_resistance_torque_nm, now_s, "resistance_torque_cmd")
+        return self._torque(self._resistance, value, self.max_resistance_torque_nm, now_s, "resistance_torque_cmd",
+                            flood_check)
+
+    def combined(self, names, values, now_s: float, flood_check: bool = True) -> list[str]:
+        """A ``powertrain_cmd``: each named input offered as if on its own topic; the messages of
+        what was refused or changed.  A refused engine torque refuses the whole command (the first
+        message says so): a period must not run on half a command."""
+        values = [float(v) for v in values]
+        if len(names) != len(values):
+            self.rejected["powertrain_cmd: malformed"] += 1
+            return [f"powertrain_cmd: {len(names)} names but {len(values)} positions; refused"]
+        given = dict(zip(names, values))
+        unknown = sorted(set(given) - set(COMBINED_NAMES))
+        if unknown or "engine_torque_cmd" not in given:
+            self.rejected["powertrain_cmd: malformed"] += 1
+            return [f"powertrain_cmd: names must include engine_torque_cmd and be among {', '.join(COMBINED_NAMES)}"
+                    f"{'; unknown ' + ', '.join(unknown) if unknown else ''}; refused"]
+        gear = given.get("gear_cmd")
+        if gear is not None and (not math.isfinite(gear) or gear != int(gear)):
+            self.rejected["powertrain_cmd: gear not a whole number"] += 1
+            return [f"powertrain_cmd: gear_cmd {gear!r} is not a whole number; refused"]
+        if not math.isfinite(given["engine_torque_cmd"]) or not math.isfinite(given.get("resistance_torque_cmd", 0.0)):
+            self.rejected["powertrain_cmd: non-finite"] += 1
+            return [f"powertrain_cmd: non-finite value in {given!r}; refused"]
+        if gear is not None:
+            with self._lock:
+                try:
+                    self.gear_ratio(int(gear))
+                except ValueError as exc:
+                    self.rejected["powertrain_cmd: unknown gear"] += 1
+                    return [f"powertrain_cmd: {exc}; refused"]
+        notes = [self.engine_torque(given["engine_torque_cmd"], now_s, flood_check)]
+        if "resistance_torque_cmd" in given:
+            notes.append(self.resistance_torque(given["resistance_torque_cmd"], now_s, flood_check))
+        if gear is not None:
+            notes.append(self.gear_command(int(gear), now_s))
+        return [n for n in notes if n]
 
     def gear_command(self, gear: int, now_s: float) -> str | None:
         with self._lock:
@@ -114,3 +161,44 @@ class CommandGate:
             self._engine = _Latest()
             self._resistance = _Latest()
             self.gear = None
+
+
+@dataclass(frozen=True)
+class Release:
+    """One command that releases one lockstep period: the inputs for it, and the stamp of the
+    state it answers (None for a plain engine_torque_cmd, which carries no stamp)."""
+
+    engine_torque_nm: float
+    resistance_torque_nm: float
+    gear: int | None
+    answers_ns: int | None
+    received_s: float
+
+
+class LockstepQueue:
+    """Commands waiting to release periods, in arrival order (one message, one period)."""
+
+    def __init__(self, capacity: int = 1000):
+        self._queue: collections.deque[Release] = collections.deque()
+        self._ready = threading.Condition()
+        self.capacity = capacity
+        self.dropped = 0
+
+    def put(self, release: Release) -> bool:
+        with self._ready:
+            if len(self._queue) >= self.capacity:
+                self.dropped += 1
+                return False
+            self._queue.append(release)
+            self._ready.notify()
+            return True
+
+    def take(self, timeout_s: float) -> Release | None:
+        with self._ready:
+            if not self._queue:
+                self._ready.wait(timeout_s)
+            return self._queue.popleft() if self._queue else None
+
+    def clear(self) -> None:
+        with self._ready:
+            self._queue.clear()

@@ -41,17 +41,18 @@ from ..model.live import LiveRun, TickInputs, steps_per_tick
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
 from ..recording import cdr
 from ..recording.bag import BagError
-from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name
+from ..recording.recorder import (DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name,
+                                  rejected_message)
 from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewWorker,
                                  status_from_diagnostics)
-from .commands import CommandGate
+from .commands import CommandGate, LockstepQueue, Release
 from .timing import TimingHistogram
 
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
 RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario",
-                "shift_time_s", "realtime_priority", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
+                "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
 
 
 class DamperNode(Node):
@@ -74,6 +75,13 @@ class DamperNode(Node):
         self.bag_time_ns = 0  # simulated time since start, across resets: the recording's clock
         self._pending_event: str | None = None
         self._achieved = (time.monotonic(), 0.0)
+        # lockstep (README, "Lockstep"): each accepted command releases one period of ticks
+        self.lockstep = self.params["lockstep"]
+        self.releases = LockstepQueue()
+        self._awaited_ns = 0  # stamp of the state the node waits at
+        self._waiting_since: float | None = None  # steady clock, while it waits
+        self._offered_to = 0  # subscribers of powertrain/joint_states when that state was last published
+        self._timeout_warned = False
 
         self.pub_torque = self.create_publisher(WrenchStamped, "damper/torque", OUTPUT_QOS)
         self.pub_torque_turbine = self.create_publisher(WrenchStamped, "damper/torque_turbine_side", OUTPUT_QOS)
@@ -84,7 +92,8 @@ class DamperNode(Node):
         subs = [self.create_subscription(Float64, "engine_torque_cmd", self._on_engine_torque, COMMAND_QOS, raw=True),
                 self.create_subscription(Float64, "resistance_torque_cmd", self._on_resistance_torque, COMMAND_QOS,
                                          raw=True),
-                self.create_subscription(Int32, "gear_cmd", self._on_gear, COMMAND_QOS, raw=True)]
+                self.create_subscription(Int32, "gear_cmd", self._on_gear, COMMAND_QOS, raw=True),
+                self.create_subscription(JointState, "powertrain_cmd", self._on_powertrain_cmd, COMMAND_QOS, raw=True)]
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -143,7 +152,8 @@ class DamperNode(Node):
                  "elements": self.pub_elements.topic_name, "powertrain": self.pub_powertrain.topic_name,
                  "clock": self.pub_clock.topic_name, "diagnostics": self.pub_diagnostics.topic_name,
                  "engine_torque_cmd": subscriptions[0].topic_name,
-                 "resistance_torque_cmd": subscriptions[1].topic_name, "gear_cmd": subscriptions[2].topic_name}
+                 "resistance_torque_cmd": subscriptions[1].topic_name, "gear_cmd": subscriptions[2].topic_name,
+                 "powertrain_cmd": subscriptions[3].topic_name}
         base = self.get_fully_qualified_name()
         names.update({"rejected": f"{base}/rejected_commands", "applied": f"{base}/applied_inputs",
                       "events": f"{base}/events"})
@@ -194,12 +204,15 @@ class DamperNode(Node):
         self._events_shown = (second, count + 1)
 
     # --- the simulation ----------------------------------------------------------------------
-    def _tick(self) -> None:
+    def _tick(self, inputs: TickInputs | None = None) -> None:
+        """One tick: ``inputs`` in lockstep, else the scenario's or the input gate's."""
         now = time.monotonic()
         rec = self.recorder
         with self.sim_lock:
             live = self.live
-            if live.scenario is not None:
+            if inputs is not None:
+                pass
+            elif live.scenario is not None:
                 inputs = live.scenario_inputs()
             else:
                 torque, resistance, gear = self.gate.snapshot(now)
@@ -220,26 +233,34 @@ class DamperNode(Node):
                 if rec is not None:
                     rec.event(self.bag_time_ns, DIVERGENCE_EVENT)
                 return
-            torque_bytes = self.encoder.damper_torque(live)
-            self.pub_torque.publish(torque_bytes)
-            arrival = self._arrival
-            if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
-                self.latencies.add(time.monotonic() - arrival)
-                self._measured_arrival = arrival
-            element_states, body_states = live.element_states(), live.body_states()
-            turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
-            self.pub_torque_turbine.publish(turbine)
-            self.pub_elements.publish(elements)
-            self.pub_powertrain.publish(powertrain)
-            if self.params["real_time_factor"] == 0.0:
-                self.pub_clock.publish(clock)
-            if self.frames is not None:
-                x, _, normal = element_states
-                q, w, _ = body_states
-                if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
-                                   live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
-                                   x, normal):
-                    self._flush_view()
+            self._publish_outputs(now, record=True)
+        self.stats["ticks"] += 1
+
+    def _publish_outputs(self, now: float, record: bool) -> None:
+        """Publish the state after the last tick (caller holds sim_lock); record it if ``record``."""
+        live = self.live
+        rec = self.recorder if record else None
+        torque_bytes = self.encoder.damper_torque(live)
+        self.pub_torque.publish(torque_bytes)
+        arrival = self._arrival
+        if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
+            self.latencies.add(time.monotonic() - arrival)
+            self._measured_arrival = arrival
+        element_states, body_states = live.element_states(), live.body_states()
+        turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
+        self.pub_torque_turbine.publish(turbine)
+        self.pub_elements.publish(elements)
+        self.pub_powertrain.publish(powertrain)
+        with_clock = self.lockstep or self.params["real_time_factor"] == 0.0
+        if with_clock:
+            self.pub_clock.publish(clock)
+        if self.frames is not None and record:
+            x, _, normal = element_states
+            q, w, _ = body_states
+            if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
+                               live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
+                               x, normal):
+                self._flush_view()
         if rec is not None:
             wall = time.time_ns()
             t = self.bag_time_ns
@@ -247,9 +268,54 @@ class DamperNode(Node):
             rec.put("torque_turbine", t, turbine, wall)
             rec.put("elements", t, elements, wall)
             rec.put("powertrain", t, powertrain, wall)
-            if self.params["real_time_factor"] == 0.0:
+            if with_clock:
                 rec.put("clock", t, clock, wall)
-        self.stats["ticks"] += 1
+
+    # --- lockstep ----------------------------------------------------------------------------
+    def _wait_here(self, publish: bool) -> None:
+        """The state now is the one the next command must answer; publish it (at t = 0 and after
+        a reset: recorded, as the bag's first message of the run)."""
+        with self.sim_lock:
+            if publish:
+                self._publish_outputs(time.monotonic(), record=True)
+            self._awaited_ns = self.live.time_ns
+        self._offered_to = self.pub_powertrain.get_subscription_count()
+        self._waiting_since = time.monotonic()
+        self._timeout_warned = False
+
+    def _await_release(self) -> TickInputs | None:
+        """The inputs of the next period, or None after a few ms without a command (the caller
+        loops: pause, reset and shutdown stay responsive, and simulated time stays put)."""
+        release = self.releases.take(0.005)
+        now = time.monotonic()
+        if release is None:
+            count = self.pub_powertrain.get_subscription_count()
+            if count > self._offered_to:  # a controller (re)joined: offer it the state it must answer (not recorded)
+                with self.sim_lock:
+                    self._publish_outputs(now, record=False)
+                self.stats["lockstep: state offered again to a new subscriber"] += 1
+            self._offered_to = count
+            waited = now - self._waiting_since if self._waiting_since is not None else 0.0
+            if waited > self.params["lockstep_timeout_s"] and not self._timeout_warned:
+                self._timeout_warned = True
+                self.get_logger().warn(self._waiting_text(now))
+            return None
+        if release.answers_ns is not None and release.answers_ns != self._awaited_ns:
+            why = (f"powertrain_cmd answers t = {release.answers_ns * 1e-9:.6f} s, the node waits at "
+                   f"t = {self._awaited_ns * 1e-9:.6f} s: refused")
+            self.gate.rejected["powertrain_cmd: answers another state"] += 1
+            self.get_logger().warn(why, throttle_duration_sec=1.0)
+            if self.recorder is not None:
+                self.recorder.put("rejected", self.bag_time_ns, rejected_message("powertrain_cmd", why, release.answers_ns,
+                                                                              time.time_ns()))
+            return None
+        self._waiting_since = None
+        return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear)
+
+    def _waiting_text(self, now: float) -> str:
+        waited = now - self._waiting_since if self._waiting_since is not None else 0.0
+        return (f"lockstep: waiting {waited:.1f} s for engine_torque_cmd or powertrain_cmd answering "
+                f"t = {self._awaited_ns * 1e-9:.6f} s; simulated time does not advance")
 
     def _realtime_priority(self) -> None:
         """SCHED_FIFO for this thread when ``realtime_priority`` > 0 and the run is paced in real
@@ -268,6 +334,10 @@ class DamperNode(Node):
         tick_sim_s = 1.0 / self.params["publish_rate_hz"]
         origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
         target: float | None = None
+        period_ticks = self.params["lockstep_period_ticks"]
+        ticks_left, period_inputs = 0, None
+        if self.lockstep:
+            self._wait_here(publish=True)
         while rclpy.ok() and not self.finished.is_set():
             if self.paused.is_set():
                 time.sleep(0.005)
@@ -285,15 +355,33 @@ class DamperNode(Node):
                 self.reset_requested.clear()
                 origin_wall, origin_sim = time.monotonic(), self.live.sim.time_s
                 target = None
+                if self.lockstep:
+                    self.releases.clear()
+                    ticks_left = 0
+                    with self.sim_lock:
+                        if self.recorder is not None:  # the reset, then the state the node waits at
+                            self.recorder.event(self.bag_time_ns, "reset")
+                            self._pending_event = None
+                    self._wait_here(publish=True)
+            if self.lockstep and ticks_left == 0:
+                period_inputs = self._await_release()
+                if period_inputs is None:
+                    continue
+                ticks_left = period_ticks
             if target is not None:
                 self.lateness.add(time.monotonic() - target)
             try:
-                self._tick()
+                self._tick(period_inputs)
+                if self.lockstep:
+                    ticks_left -= 1
+                    if ticks_left == 0:
+                        self._wait_here(publish=False)
             except RCLError:
                 if self.context.ok():
                     raise
                 break  # SIGINT/SIGTERM shut the context down mid-tick: stop quietly, main() closes the bag
-            if self.live.scenario_done:
+            stop_after = self.params["stop_after_s"]
+            if self.live.scenario_done or (stop_after > 0.0 and self.live.sim.time_s >= stop_after - 1e-9):
                 self.finished.set()
                 break
             rtf = self.params["real_time_factor"]
@@ -318,17 +406,39 @@ class DamperNode(Node):
         if rec is not None:
             rec.command(key, self.bag_time_ns, time.time_ns(), data, note, value)
 
+    def _release(self, arrival: float, answers_ns: int | None) -> str | None:
+        """In lockstep: the inputs as the gate now holds them release one period."""
+        torque, resistance, gear = self.gate.snapshot(arrival)
+        if self.releases.put(Release(torque, resistance, gear, answers_ns, arrival)):
+            return None
+        self.gate.rejected["lockstep: queue full"] += 1
+        return f"lockstep: {self.releases.capacity} commands already wait to release periods; dropped"
+
     def _on_engine_torque(self, data: bytes) -> None:
         arrival = time.monotonic()
         value = cdr.decode_float64(data)
-        note = self.gate.engine_torque(value, arrival)
+        note = self.gate.engine_torque(value, arrival, flood_check=not self.lockstep)
         if note is None or "clamped" in note:
             self._arrival = arrival
+            if self.lockstep:
+                note = self._release(arrival, None) or note
         self._command("engine_torque_cmd", data, value, note)
+
+    def _on_powertrain_cmd(self, data: bytes) -> None:
+        arrival = time.monotonic()
+        stamp, _, names, position, _, _ = cdr.decode_joint_state(data)
+        notes = self.gate.combined(names, position, arrival, flood_check=not self.lockstep)
+        if not (notes and notes[0].endswith("refused")) and "flood" not in notes:
+            self._arrival = arrival
+            if self.lockstep:
+                notes.append(self._release(arrival, stamp))
+        notes = [n for n in notes if n]
+        self._command("powertrain_cmd", data, dict(zip(names, position.tolist())), "; ".join(notes) or None)
 
     def _on_resistance_torque(self, data: bytes) -> None:
         value = cdr.decode_float64(data)
-        self._command("resistance_torque_cmd", data, value, self.gate.resistance_torque(value, time.monotonic()))
+        self._command("resistance_torque_cmd", data, value,
+                      self.gate.resistance_torque(value, time.monotonic(), flood_check=not self.lockstep))
 
     def _on_gear(self, data: bytes) -> None:
         value = cdr.decode_int32(data)
@@ -360,7 +470,8 @@ class DamperNode(Node):
         last_wall, last_sim = self._achieved
         self._achieved = (now, sim_time)
         achieved = (sim_time - last_sim) / (now - last_wall) if now > last_wall else 0.0
-        stale = self.gate.stale(now)
+        stale = [] if self.lockstep else self.gate.stale(now)  # lockstep holds each command for its period by design
+        waiting = self._waiting_since is not None and now - self._waiting_since > self.params["lockstep_timeout_s"]
         rec = self.recorder
         record_error = rec.error if rec is not None else self._record_error
         values = {
@@ -375,15 +486,18 @@ class DamperNode(Node):
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")
                for name, age in self.gate.ages(now).items()},
             "stale commands": ", ".join(stale) or "none",
+            **({"lockstep": (self._waiting_text(now) if waiting else
+                             f"period {self.params['lockstep_period_ticks']} ticks, waits at t = {self._awaited_ns * 1e-9:.6f} s")}
+               if self.lockstep else {}),
             **self.latencies.summary("command latency in node"),
             **self.lateness.summary("tick start lateness"),
             "recording": (f"stopped: {record_error}" if record_error else
                           f"{rec.folder} ({rec.written} messages written)" if rec is not None else "off"),
         }
-        trouble = stale or self.stats.get("integrator divergences (reset)") or self.gate.rejected
+        trouble = stale or waiting or self.stats.get("integrator divergences (reset)") or self.gate.rejected
         level = 2 if record_error else (1 if trouble else 0)
-        message = ("recording stopped" if record_error else "stale: " + ", ".join(stale) if stale
-                   else "inputs rejected" if self.gate.rejected else "running")
+        message = ("recording stopped" if record_error else self._waiting_text(now) if waiting
+                   else "stale: " + ", ".join(stale) if stale else "inputs rejected" if self.gate.rejected else "running")
         status = cdr.Status(level, "clutch_damper: simulation", message, "clutch_damper_ros",
                             tuple((k, str(v)) for k, v in values.items()))
         data = cdr.encode_diagnostic_array(time.time_ns(), [status])
@@ -434,7 +548,8 @@ def main(args: list[str] | None = None) -> int:
         while rclpy.ok() and not node.finished.is_set():
             executor.spin_once(timeout_sec=0.05)
         if node.finished.is_set():
-            node.get_logger().info(f"scenario '{node.params['scenario']}' done at t = {node.live.sim.time_s:.3f} s "
+            what = f"scenario '{node.params['scenario']}'" if node.params["scenario"] != "none" else "run"
+            node.get_logger().info(f"{what} done at t = {node.live.sim.time_s:.3f} s "
                                    f"of simulated time ({node.stats['ticks']} ticks published)")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -1,0 +1,68 @@
+"""The controller node's parameter set (``config/controller.yaml``), validated once at load."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from ..model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, Spec, load_parameters, validate_overrides, \
+    validate_section
+from .controllers import LAWS, PROFILES, DemandProfile, DrivelineController, demand_profile
+
+CONTROLLER_NODE_NAME = "driveline_controller"
+DEFAULT_CONTROLLER_CONFIG = DEFAULT_CONFIG.with_name("controller.yaml")
+
+CONTROLLER_SCHEMA: dict[str, Spec] = {
+    "controller": Spec("str", choices=LAWS),
+    "period_ticks": Spec("int", lambda v: v >= 1, "must be >= 1 (the plant's lockstep_period_ticks)"),
+    "damping_ratio": Spec("float", lambda v: 0.0 < v <= 5.0, "must be in (0, 5]"),
+    "plant_parameters_file": Spec("str"),
+    "demand.source": Spec("str", choices=("profile", "topic")),
+    "demand.profile": Spec("str", choices=PROFILES),
+    "demand.shift_time_s": Spec("float", lambda v: v > 0.0, "must be > 0"),
+    "demand.shift_gear": Spec("int"),
+    "command": Spec("str", choices=("combined", "separate")),
+}
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    values: Mapping[str, Any]
+    source: str
+
+    def __getitem__(self, key: str) -> Any:
+        return self.values[key]
+
+    def with_overrides(self, overrides: Mapping[str, Any], origin: str = "override") -> "ControllerSettings":
+        return ControllerSettings(validate_overrides(self.values, overrides, CONTROLLER_SCHEMA, origin), self.source)
+
+    def plant(self) -> Parameters:
+        """The plant's parameter set the gains are derived from (the package's default.yaml unless set)."""
+        return load_parameters(self["plant_parameters_file"] or None)
+
+    def profile(self, plant: Parameters) -> DemandProfile:
+        try:
+            return demand_profile(plant, self["demand.profile"], self["demand.shift_time_s"], self["demand.shift_gear"])
+        except ValueError as exc:
+            raise ParameterError(f"{self.source}: 'demand.shift_gear': {exc}") from None
+
+    def build(self, plant: Parameters) -> DrivelineController:
+        period_s = self["period_ticks"] / plant["publish_rate_hz"]
+        return DrivelineController(plant, self["controller"], period_s, self["damping_ratio"], self.profile(plant))
+
+
+def load_controller_settings(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> ControllerSettings:
+    path = Path(path) if path is not None else DEFAULT_CONTROLLER_CONFIG
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read parameter file: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    settings = ControllerSettings(validate_section(document, str(path), CONTROLLER_SCHEMA, CONTROLLER_NODE_NAME), str(path))
+    return settings.with_overrides(overrides, "override") if overrides else settings
+
+
