@@ -376,6 +376,14 @@ def cmd_node_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_closed_loop(args: argparse.Namespace) -> int:
+    from .ros import closed_loop
+
+    summary = closed_loop.run(_out_dir(args.out), args.controller, args.mode, args.period_ticks, args.duration,
+                              args.profile)
+    return 0 if summary["mode"] == "realtime" or summary["identical_to_in_process"] else 1
+
+
 # --- bags -----------------------------------------------------------------------------------------
 def cmd_replay(args: argparse.Namespace) -> int:
     from .recording import replay
@@ -500,6 +508,16 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--rerun", action="store_true",
                     help="measure the Rerun view instead: the node without and with it (saving an .rrd)")
     nb.set_defaults(func=cmd_node_bench)
+
+    cl = sub.add_parser("closed-loop", help="damper_node and driveline_controller as two processes: bag, "
+                                            "summary.json, open/closed-loop figure")
+    cl.add_argument("--controller", default="anti_jerk", choices=("open_loop", "feedback", "shaping", "anti_jerk"))
+    cl.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
+    cl.add_argument("--period-ticks", type=int, default=1, help="controller period in 1 ms ticks")
+    cl.add_argument("--duration", type=float, default=0.6, help="simulated seconds")
+    cl.add_argument("--profile", default="tip_in", choices=("tip_in", "tip_in_shift"))
+    cl.add_argument("--out", type=Path, default=Path("out/closed_loop"))
+    cl.set_defaults(func=cmd_closed_loop)
 
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
     _add_common(cal, None)

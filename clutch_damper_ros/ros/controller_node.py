@@ -25,7 +25,7 @@ from std_msgs.msg import Float64, Int32
 from ..control.settings import CONTROLLER_NODE_NAME, CONTROLLER_SCHEMA, load_controller_settings
 from ..model.parameters import ParameterError
 from ..recording import cdr
-from .node import COMMAND_QOS, OUTPUT_QOS
+from .node import COMMAND_QOS, OUTPUT_QOS, _executor
 
 COMBINED = ["engine_torque_cmd", "gear_cmd"]
 
@@ -105,7 +105,10 @@ def main(args: list[str] | None = None) -> int:
         except (ParameterError, ValueError) as exc:
             rclpy.logging.get_logger(CONTROLLER_NODE_NAME).error(str(exc))
             return 2
-        rclpy.spin(node)
+        executor = _executor()
+        executor.add_node(node)
+        while rclpy.ok():  # not executor.spin(): the EventsExecutor's spin() never runs timers here
+            executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

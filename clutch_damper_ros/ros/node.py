@@ -364,7 +364,12 @@ class DamperNode(Node):
                             self._pending_event = None
                     self._wait_here(publish=True)
             if self.lockstep and ticks_left == 0:
-                period_inputs = self._await_release()
+                try:
+                    period_inputs = self._await_release()
+                except RCLError:
+                    if self.context.ok():
+                        raise
+                    break  # shut down while waiting
                 if period_inputs is None:
                     continue
                 ticks_left = period_ticks
@@ -531,6 +536,18 @@ class DamperNode(Node):
                 print(f"[INFO] [{NODE_NAME}]: {note}", file=sys.stderr, flush=True)
 
 
+def _executor():
+    """rclpy's EventsExecutor where it exists (Jazzy's rclpy 7.1 has it, experimental): it costs a
+    fraction of SingleThreadedExecutor's per callback, which is most of a lockstep round trip."""
+    if os.environ.get("CLUTCH_DAMPER_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return SingleThreadedExecutor()
+
+
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
@@ -543,7 +560,7 @@ def main(args: list[str] | None = None) -> int:
         gc.collect()
         gc.freeze()  # what start-up made is never collected again: no long GC pauses in the 1 ms loop
         node.thread.start()
-        executor = SingleThreadedExecutor()
+        executor = _executor()
         executor.add_node(node)
         while rclpy.ok() and not node.finished.is_set():
             executor.spin_once(timeout_sec=0.05)

@@ -96,3 +96,24 @@ def hysteresis_figure(loops: list[dict], path: Path) -> Path:
         ax.legend(fontsize=7)
     axes[0].set_ylabel("damper torque, pump side [N·m]")
     return _finish(fig, path)
+
+
+def closed_loop_figure(open_loop, closed_loop, params, label: str, path: Path) -> Path:
+    """Open loop against closed loop on the same axes: the damper torque, and the engine and
+    wheel speeds (wheels referred to the engine by the gear ratio, so the shuffle shows)."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    ratio = params.overall_ratio(params["paper_step.gear"]) or 1.0
+    for run, name, style in ((open_loop, "open loop", "--"), (closed_loop, f"closed loop ({label})", "-")):
+        top.plot(run.time_s, run.damper_torque_pump_side_nm, style, label=f"damper torque, {name}")
+        top.plot(run.time_s, run.applied_engine_torque_nm, style, lw=0.8, alpha=0.6, label=f"engine torque, {name}")
+        bottom.plot(run.time_s, run.speeds_rad_per_s[:, 0] * RAD_S_TO_RPM, style, label=f"engine, {name}")
+        wheels = 0.5 * (run.speeds_rad_per_s[:, 3] + run.speeds_rad_per_s[:, 4])
+        bottom.plot(run.time_s, wheels * ratio * RAD_S_TO_RPM, style, label=f"wheels x G, {name}")
+    top.set_ylabel("torque [N·m]")
+    top.set_title("Tip-in: open loop against closed loop")
+    bottom.set_ylabel("speed [rpm]")
+    bottom.set_xlabel("time [s]")
+    for ax in (top, bottom):
+        ax.legend(fontsize=7, loc="lower right")
+        ax.grid(alpha=0.3)
+    return _finish(fig, path)
