@@ -79,7 +79,8 @@ class CdrWriter:
     def float64_sequence(self, values) -> int:
         """Returns the offset of the first double."""
         self.uint32(len(values))
-        self._align(8)
+        if len(values):  # as Fast-CDR: no padding for an empty sequence
+            self._align(8)
         at = len(self.buf)
         self.buf += np.asarray(values, dtype="<f8").tobytes()
         return at
@@ -135,7 +136,8 @@ class CdrReader:
 
     def float64_sequence(self) -> np.ndarray:
         n = self.uint32()
-        self._align(8)
+        if n:  # Fast-CDR aligns the elements, not an empty sequence
+            self._align(8)
         out = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.at).copy()
         self.at += 8 * n
         return out

@@ -63,3 +63,19 @@ def test_bytes_match_what_rclpy_serialises_field_for_field():
     d = serialization.deserialize_message(
         cdr.encode_diagnostic_array(0, [cdr.Status(2, "n", "m", "h", (("a", "b"),))]), DiagnosticArray)
     assert d.status[0].level == b"\x02" and d.status[0].values[0].key == "a"
+
+
+def test_joint_states_with_empty_sequences_have_no_padding_and_rclpy_reads_them():
+    # powertrain_cmd carries positions only; Fast-CDR pads no empty sequence (a 92-byte message
+    # from rclpy once failed to decode here when the reader padded)
+    serialization = pytest.importorskip("rclpy.serialization")
+    from sensor_msgs.msg import JointState
+
+    names = ["engine_torque_cmd", "gear_cmd"]
+    data = cdr.encode_joint_state(30_000_000, names, [80.0, 3.0])
+    assert len(data) == 92
+    msg = serialization.deserialize_message(data, JointState)
+    assert (msg.header.stamp.nanosec, list(msg.name), list(msg.position), len(msg.velocity), len(msg.effort)) == \
+        (30_000_000, names, [80.0, 3.0], 0, 0)
+    stamp, _, decoded_names, position, velocity, effort = cdr.decode_joint_state(data)
+    assert (stamp, decoded_names, list(position), velocity.size, effort.size) == (30_000_000, names, [80.0, 3.0], 0, 0)

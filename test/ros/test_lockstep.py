@@ -1,0 +1,132 @@
+"""Lockstep and the closed loop over real DDS: the node, the controller node and a probe, each its own
+process or node, on an isolated domain."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool
+
+from clutch_damper_ros.recording import cdr
+from clutch_damper_ros.recording.bag import read_bag
+from clutch_damper_ros.ros import closed_loop
+from test.ros.conftest import QOS, _t, spin_until
+
+
+def _quiet(probe, seconds: float) -> int:
+    """Spin for ``seconds``; the number of torque messages at the end."""
+    spin_until(probe.node, lambda: False, seconds)
+    return len(probe.torque)
+
+
+def test_one_command_releases_one_period_and_waiting_never_advances_time(probe, start_node):
+    node = start_node("lockstep:=true", "lockstep_period_ticks:=10", "lockstep_timeout_s:=0.5", "real_time_factor:=0.0")
+    clock: list = []
+    probe.node.create_subscription(Clock, "/clock", clock.append, QOS)
+    probe.connect()
+    assert spin_until(probe.node, lambda: len(probe.torque) >= 1 and len(clock) >= 1, 10.0)  # the state at t = 0
+    assert _t(probe.torque[0]) == 0.0 and _quiet(probe, 1.0) == 1  # and nothing more without a command
+    probe.engine.publish(Float64(data=50.0))
+    assert spin_until(probe.node, lambda: len(probe.torque) >= 11, 5.0)
+    assert _quiet(probe, 0.7) == 11  # one message, one period of 10 ticks: never more
+    assert [round(_t(m) * 1e3) for m in probe.torque] == list(range(11))
+    assert [round(c.clock.sec * 1e3 + c.clock.nanosec * 1e-6) for c in clock] == list(range(11))  # /clock every tick
+    assert probe.powertrain[-1].effort[0] == 50.0
+    # waiting: WARN in /diagnostics, saying what it waits for, and the services answer
+    assert spin_until(probe.node, lambda: probe.diagnostics and probe.diagnostics[-1].status[0].level in (1, b"\x01")
+                      and "lockstep: waiting" in probe.diagnostics[-1].status[0].message
+                      and "answering t = 0.010000 s" in probe.diagnostics[-1].status[0].message, 5.0)
+    assert probe.call(probe.pause, SetBool.Request(data=False)).success
+    for value in (60.0, 70.0):
+        probe.engine.publish(Float64(data=value))
+    assert spin_until(probe.node, lambda: len(probe.torque) >= 31, 5.0)
+    assert _quiet(probe, 0.5) == 31
+    assert [m.effort[0] for m in probe.powertrain[11:21]] == [60.0] * 10  # each command holds for its period
+    assert [m.effort[0] for m in probe.powertrain[21:31]] == [70.0] * 10
+    # a stamped command that answers another state is refused and releases nothing
+    stale = JointState(name=["engine_torque_cmd"], position=[80.0])
+    stale.header.stamp.nanosec = 10_000_000
+    pub = probe.node.create_publisher(JointState, "powertrain_cmd", 10)
+    assert spin_until(probe.node, lambda: pub.get_subscription_count() > 0, 5.0)
+    pub.publish(stale)
+    assert _quiet(probe, 0.7) == 31
+    fresh = JointState(name=["engine_torque_cmd", "gear_cmd"], position=[80.0, 3.0])
+    fresh.header.stamp.nanosec = 30_000_000
+    pub.publish(fresh)
+    assert spin_until(probe.node, lambda: len(probe.torque) >= 41, 5.0), (len(probe.torque), probe.diagnostic_values())
+    assert probe.powertrain[-1].effort[0] == 80.0
+    assert spin_until(probe.node, lambda: "rejected powertrain_cmd: answers another state" in probe.diagnostic_values(), 3.0)
+    assert node.stop(signal.SIGINT) == 0  # SIGINT while waiting
+
+
+def _controller(*params: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "clutch_damper_ros.ros.controller_node", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+
+
+def test_a_controller_that_stops_answering_is_waited_for_and_one_that_comes_back_resumes(probe, start_node):
+    node = start_node("lockstep:=true", "lockstep_timeout_s:=0.5", "real_time_factor:=0.0")
+    probe.connect()
+    controller = _controller()
+    try:
+        assert spin_until(probe.node, lambda: len(probe.torque) > 200, 30.0)  # the loop runs
+        controller.send_signal(signal.SIGKILL)
+        controller.wait(timeout=10)
+        held = _quiet(probe, 1.0)
+        assert _quiet(probe, 1.0) == held  # no time advance without it
+        assert spin_until(probe.node, lambda: probe.diagnostics and "lockstep: waiting" in
+                          probe.diagnostics[-1].status[0].message, 5.0)
+        assert probe.call(probe.pause, SetBool.Request(data=False)).success  # responsive while waiting
+        controller = _controller()  # comes back: the node offers it the state it waits at
+        assert spin_until(probe.node, lambda: len(probe.torque) > held + 200, 30.0)
+        stamps = [round(_t(m) * 1e3) for m in probe.torque]
+        assert sorted(set(stamps)) == list(range(max(stamps) + 1))  # no tick lost or skipped across the restart
+    finally:
+        controller.send_signal(signal.SIGINT)
+        controller.wait(timeout=10)
+    assert node.stop(signal.SIGINT) == 0
+
+
+def _outputs(folder) -> dict[str, list[bytes]]:
+    keep = {"/damper/torque", "/damper/torque_turbine_side", "/damper/elements", "/powertrain/joint_states", "/clock"}
+    out: dict[str, list[bytes]] = {k: [] for k in keep}
+    for m in read_bag(folder, keep):
+        out[m.topic].append(m.data)
+    return out
+
+
+def test_lockstep_loop_equals_the_in_process_loop_and_repeats_byte_for_byte_with_a_shift(tmp_path, ros):
+    runs = [closed_loop.run(tmp_path / f"run{k}", "anti_jerk", "lockstep", period_ticks=10, duration_s=0.8,
+                            profile="tip_in_shift", figure=False, quiet=True) for k in range(2)]
+    for summary in runs:
+        assert summary["identical_to_in_process"], summary["max_torque_deviation_from_in_process_nm"]
+    a, b = (_outputs(s["bag"]) for s in runs)
+    assert all(len(a[k]) == 801 for k in a)
+    assert a == b  # every recorded output, byte for byte
+    gears = [cdr.decode_joint_state(m.data)[3][-1] for m in read_bag(runs[0]["bag"], {"/clutch_damper/applied_inputs"})]
+    assert 3.0 in gears and 4.0 in gears  # the shift is in the run
+    last = cdr.decode_joint_state(a["/powertrain/joint_states"][-1])
+    from clutch_damper_ros.model import load_parameters
+    assert last[4][2] == pytest.approx(load_parameters().overall_ratio(4) * last[4][3], rel=0.01)  # in 4th (3rd: 33 % off)
+
+
+def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
+    summary = closed_loop.run(tmp_path, "anti_jerk", "lockstep", period_ticks=1, duration_s=0.6, figure=True, quiet=True)
+    closed, opened = summary["closed_loop"], summary["open_loop"]
+    assert summary["identical_to_in_process"]
+    assert opened["peak_damper_torque_nm"] > 140.0 and opened["residual_peak_to_peak_nm"] > 10.0  # what it starts from
+    assert closed["peak_damper_torque_nm"] <= 105.0  # the issue's targets
+    assert closed["time_to_90_percent_s"] <= 0.1
+    assert closed["residual_peak_to_peak_nm"] <= 1.0
+    assert abs(closed["final_damper_torque_nm"] - 100.0) < 0.5  # the feedforward delivers the demand itself
+    assert (tmp_path / "closed_loop.png").stat().st_size > 10_000
