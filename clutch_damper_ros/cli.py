@@ -369,7 +369,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_node_bench(args: argparse.Namespace) -> int:
     from .ros import bench
 
-    if args.record or args.rerun:
+    if args.lockstep:
+        bench.lockstep_bench(args.duration if args.duration != 60.0 else 5.0, json_path=args.json)
+    elif args.record or args.rerun:
         bench.adapter_bench(args.duration, record=args.record, rerun=args.rerun, json_path=args.json)
     else:
         bench.run(args.duration, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param))
@@ -507,6 +509,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="a ROS parameter for the measured node, e.g. realtime_priority:=50")
     nb.add_argument("--rerun", action="store_true",
                     help="measure the Rerun view instead: the node without and with it (saving an .rrd)")
+    nb.add_argument("--lockstep", action="store_true",
+                    help="measure the closed loop in lockstep instead (periods 1 and 10, --duration simulated s, "
+                         "default 5) beside the free-running node")
     nb.set_defaults(func=cmd_node_bench)
 
     cl = sub.add_parser("closed-loop", help="damper_node and driveline_controller as two processes: bag, "

@@ -270,3 +270,55 @@ def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, j
         json_path.parent.mkdir(parents=True, exist_ok=True)
         json_path.write_text(json.dumps(report, indent=2) + "\n")
     return report
+
+
+def _last_diagnostics(folder: Path) -> dict[str, str]:
+    from ..recording import cdr
+    from ..recording.bag import read_bag
+
+    last = None
+    for m in read_bag(folder, {"/diagnostics"}):
+        last = m.data
+    return dict(cdr.decode_diagnostic_array(last)[1][0].values) if last is not None else {}
+
+
+def lockstep_bench(duration_s: float = 5.0, json_path: Path | None = None) -> dict:
+    """The closed loop in lockstep with the controller in another process, at periods 1 and 10,
+    beside the node running free (real_time_factor 0, no controller) in the same session: loop
+    round trips per second, real-time factor, and where a period's wall time goes."""
+    import tempfile
+
+    from . import closed_loop
+
+    report: dict = {"simulated_s": duration_s}
+    with tempfile.TemporaryDirectory() as tmp:
+        env = closed_loop._ros_env()
+        free = subprocess.run([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args", "-p",
+                               "real_time_factor:=0.0", "-p", f"stop_after_s:={duration_s}", "-p", "record.enabled:=true",
+                               "-p", f"record.path:={tmp}/free"], env=env, capture_output=True, text=True, timeout=600)
+        if free.returncode != 0:
+            raise RuntimeError(free.stdout[-2000:] + free.stderr[-2000:])
+        _, wall = closed_loop.bag_run(closed_loop.newest_bag(Path(tmp) / "free"))
+        report["free_running_real_time_factor"] = (wall.size - 1) * 1e-3 / (wall[-1] - wall[0])
+        for period in (1, 10):
+            summary = closed_loop.run(Path(tmp) / f"p{period}", "anti_jerk", "lockstep", period, duration_s,
+                                      figure=False, quiet=True)
+            diagnostics = _last_diagnostics(Path(summary["bag"]))
+            report[f"period_{period}"] = {
+                "real_time_factor": summary["real_time_factor"],
+                "round_trips_per_s": summary["round_trips_per_s"],
+                "identical_to_in_process": summary["identical_to_in_process"],
+                "node_ticks_per_period_ms": float(diagnostics.get("lockstep per period: ticks, publishing included [ms]", "nan")),
+                "node_waiting_per_period_ms": float(diagnostics.get("lockstep per period: waiting for the command [ms]", "nan")),
+            }
+    for period in (1, 10):
+        r = report[f"period_{period}"]
+        print(f"lockstep, period {period:>2}: {r['round_trips_per_s']:7.0f} round trips/s, real-time factor "
+              f"{r['real_time_factor']:5.2f}; per period the node ticks {r['node_ticks_per_period_ms']:.3f} ms and waits "
+              f"{r['node_waiting_per_period_ms']:.3f} ms for the command (DDS both ways + the controller); "
+              f"identical to in-process: {r['identical_to_in_process']}")
+    print(f"free-running node, same session: real-time factor {report['free_running_real_time_factor']:.2f}")
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(report, indent=2) + "\n")
+    return report

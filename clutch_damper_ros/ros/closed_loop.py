@@ -144,9 +144,15 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
     settings = load_controller_settings(overrides={"controller": controller, "period_ticks": period_ticks,
                                                    "demand.profile": profile})
     node, ctl = start_pair(out, controller, mode, period_ticks, duration_s, profile)
-    if mode == "realtime":
-        release_when_connected()
-    code, node_out, ctl_out = finish_pair(node, ctl, timeout_s=120.0 + 20 * duration_s)
+    try:
+        if mode == "realtime":
+            release_when_connected()
+        code, node_out, ctl_out = finish_pair(node, ctl, timeout_s=120.0 + 20 * duration_s)
+    finally:  # never leave the pair running behind an error
+        for proc in (node, ctl):
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     if code != 0:
         raise RuntimeError(f"damper_node exited with {code}:\n{node_out[-2000:]}\n{ctl_out[-2000:]}")
     folder = newest_bag(out)

@@ -82,6 +82,7 @@ class DamperNode(Node):
         self._waiting_since: float | None = None  # steady clock, while it waits
         self._offered_to = 0  # subscribers of powertrain/joint_states when that state was last published
         self._timeout_warned = False
+        self._lockstep_time = {"waiting": 0.0, "ticking": 0.0, "periods": 0}  # where a round trip goes [s]
 
         self.pub_torque = self.create_publisher(WrenchStamped, "damper/torque", OUTPUT_QOS)
         self.pub_torque_turbine = self.create_publisher(WrenchStamped, "damper/torque_turbine_side", OUTPUT_QOS)
@@ -286,8 +287,11 @@ class DamperNode(Node):
     def _await_release(self) -> TickInputs | None:
         """The inputs of the next period, or None after a few ms without a command (the caller
         loops: pause, reset and shutdown stay responsive, and simulated time stays put)."""
+        waited_from = time.monotonic()
         release = self.releases.take(0.005)
         now = time.monotonic()
+        if self._lockstep_time["periods"]:  # not the wait for the controller to start
+            self._lockstep_time["waiting"] += now - waited_from
         if release is None:
             count = self.pub_powertrain.get_subscription_count()
             if count > self._offered_to:  # a controller (re)joined: offer it the state it must answer (not recorded)
@@ -310,6 +314,7 @@ class DamperNode(Node):
                                                                               time.time_ns()))
             return None
         self._waiting_since = None
+        self._lockstep_time["periods"] += 1
         return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear)
 
     def _waiting_text(self, now: float) -> str:
@@ -376,7 +381,9 @@ class DamperNode(Node):
             if target is not None:
                 self.lateness.add(time.monotonic() - target)
             try:
+                started = time.monotonic()
                 self._tick(period_inputs)
+                self._lockstep_time["ticking"] += time.monotonic() - started
                 if self.lockstep:
                     ticks_left -= 1
                     if ticks_left == 0:
@@ -491,6 +498,11 @@ class DamperNode(Node):
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")
                for name, age in self.gate.ages(now).items()},
             "stale commands": ", ".join(stale) or "none",
+            **({"lockstep per period: waiting for the command [ms]":
+                f"{1e3 * self._lockstep_time['waiting'] / max(1, self._lockstep_time['periods']):.4f}",
+                "lockstep per period: ticks, publishing included [ms]":
+                f"{1e3 * self._lockstep_time['ticking'] / max(1, self._lockstep_time['periods']):.4f}"}
+               if self.lockstep else {}),
             **({"lockstep": (self._waiting_text(now) if waiting else
                              f"period {self.params['lockstep_period_ticks']} ticks, waits at t = {self._awaited_ns * 1e-9:.6f} s")}
                if self.lockstep else {}),

@@ -74,8 +74,9 @@ def _controller(*params: str) -> subprocess.Popen:
     return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
 
 
-def test_a_controller_that_stops_answering_is_waited_for_and_one_that_comes_back_resumes(probe, start_node):
-    node = start_node("lockstep:=true", "lockstep_timeout_s:=0.5", "real_time_factor:=0.0")
+def test_a_controller_that_stops_answering_is_waited_for_and_one_that_comes_back_resumes(probe, start_node, tmp_path):
+    node = start_node("lockstep:=true", "lockstep_timeout_s:=0.5", "real_time_factor:=0.0", "record.enabled:=true",
+                      f"record.path:={tmp_path}")
     probe.connect()
     controller = _controller()
     try:
@@ -89,12 +90,14 @@ def test_a_controller_that_stops_answering_is_waited_for_and_one_that_comes_back
         assert probe.call(probe.pause, SetBool.Request(data=False)).success  # responsive while waiting
         controller = _controller()  # comes back: the node offers it the state it waits at
         assert spin_until(probe.node, lambda: len(probe.torque) > held + 200, 30.0)
-        stamps = [round(_t(m) * 1e3) for m in probe.torque]
-        assert sorted(set(stamps)) == list(range(max(stamps) + 1))  # no tick lost or skipped across the restart
     finally:
         controller.send_signal(signal.SIGINT)
         controller.wait(timeout=10)
     assert node.stop(signal.SIGINT) == 0
+    # the bag has every tick once: none lost or skipped across the restart (a slow subscriber such
+    # as this probe may miss some: the node's outputs keep the last 100 for it)
+    stamps = [cdr.decode_wrench_stamped(m.data)[0] for m in read_bag(closed_loop.newest_bag(tmp_path), {"/damper/torque"})]
+    assert stamps == [k * 1_000_000 for k in range(len(stamps))] and len(stamps) > held + 150
 
 
 def _outputs(folder) -> dict[str, list[bytes]]:
