@@ -26,6 +26,11 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <!-- pip-installed keys (rosdep's python.yaml convention); where a rosdep source lacks them,
+       pip install -r requirements.txt installs the same -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-rerun-sdk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
