@@ -13,6 +13,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
+from .control.controllers import LAWS, PROFILES
 from .model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
 from .model.scenarios import bench_hysteresis, paper_step, rad_per_s_to_rpm, rpm_to_rad_per_s
 from .model.simulation import DivergenceError, Result, compile_kernel, run_scenario
@@ -370,11 +371,11 @@ def cmd_node_bench(args: argparse.Namespace) -> int:
     from .ros import bench
 
     if args.lockstep:
-        bench.lockstep_bench(args.duration if args.duration != 60.0 else 5.0, json_path=args.json)
+        bench.lockstep_bench(args.duration or 5.0, json_path=args.json)
     elif args.record or args.rerun:
-        bench.adapter_bench(args.duration, record=args.record, rerun=args.rerun, json_path=args.json)
+        bench.adapter_bench(args.duration or 60.0, record=args.record, rerun=args.rerun, json_path=args.json)
     else:
-        bench.run(args.duration, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param))
+        bench.run(args.duration or 60.0, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param))
     return 0
 
 
@@ -500,7 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     nb = sub.add_parser("node-bench", help="the live ROS node measured from a separate subscriber process")
-    nb.add_argument("--duration", type=float, default=60.0, help="measured wall seconds")
+    nb.add_argument("--duration", type=float, default=None,
+                    help="measured wall seconds (default 60); with --lockstep, simulated seconds (default 5)")
     nb.add_argument("--publish-rate-hz", type=float, default=1000.0)
     nb.add_argument("--json", type=Path, default=None)
     nb.add_argument("--record", action="store_true",
@@ -510,17 +512,16 @@ def build_parser() -> argparse.ArgumentParser:
     nb.add_argument("--rerun", action="store_true",
                     help="measure the Rerun view instead: the node without and with it (saving an .rrd)")
     nb.add_argument("--lockstep", action="store_true",
-                    help="measure the closed loop in lockstep instead (periods 1 and 10, --duration simulated s, "
-                         "default 5) beside the free-running node")
+                    help="measure the closed loop in lockstep instead: periods 1 and 10 beside the free-running node")
     nb.set_defaults(func=cmd_node_bench)
 
     cl = sub.add_parser("closed-loop", help="damper_node and driveline_controller as two processes: bag, "
                                             "summary.json, open/closed-loop figure")
-    cl.add_argument("--controller", default="anti_jerk", choices=("open_loop", "feedback", "shaping", "anti_jerk"))
+    cl.add_argument("--controller", default="anti_jerk", choices=LAWS)
     cl.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
     cl.add_argument("--period-ticks", type=int, default=1, help="controller period in 1 ms ticks")
     cl.add_argument("--duration", type=float, default=0.6, help="simulated seconds")
-    cl.add_argument("--profile", default="tip_in", choices=("tip_in", "tip_in_shift"))
+    cl.add_argument("--profile", default="tip_in", choices=PROFILES)
     cl.add_argument("--out", type=Path, default=Path("out/closed_loop"))
     cl.set_defaults(func=cmd_closed_loop)
 

@@ -9,7 +9,7 @@ each period.  This loop does the same, so the DDS loop must equal it bit for bit
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,17 +27,16 @@ class LoopRun:
     damper_torque_turbine_side_nm: np.ndarray
     applied_engine_torque_nm: np.ndarray
     speeds_rad_per_s: np.ndarray  # (n, 6): engine, turbine, gearbox, wheel_left, wheel_right, vehicle
-    commands: list = field(default_factory=list)  # (time_ns answered, Command)
 
     @property
     def time_s(self) -> np.ndarray:
         return self.time_ns * 1e-9
 
 
-def run_closed_loop(plant: Parameters, controller: DrivelineController | None, period_ticks: int,
+def run_closed_loop(plant: Parameters, controller: DrivelineController, period_ticks: int,
                     duration_s: float, on_tick=None) -> LoopRun:
-    """``controller`` None: open loop on the controller's demand is not possible without one; pass
-    an ``open_loop`` controller instead.  ``on_tick(live)`` sees every tick (the initial state too)."""
+    """``duration_s`` of the loop from the initial state; the open loop is the ``open_loop``
+    controller.  ``on_tick(live)`` sees every tick (the initial state too)."""
     if plant["scenario"] != "none":
         plant = plant.with_overrides({"scenario": "none"})
     live = LiveRun(plant)
@@ -58,7 +57,6 @@ def run_closed_loop(plant: Parameters, controller: DrivelineController | None, p
     row = 0
     while row < ticks:
         command = controller.step(live.time_ns, live.body_states()[1])
-        out.commands.append((live.time_ns, command))
         inputs = TickInputs(command.engine_torque_nm, 0.0, command.gear)
         for _ in range(min(period_ticks, ticks - row)):
             trouble = live.tick(inputs)

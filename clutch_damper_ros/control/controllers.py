@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.parameters import Parameters
+from ..model.scenarios import TorqueStep, paper_step, step_at
 from .driveline import TwoInertiaDriveline, two_inertia_driveline
 
 DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
@@ -41,25 +42,14 @@ ENGINE, WHEEL_LEFT, WHEEL_RIGHT = 0, 3, 4
 
 
 @dataclass(frozen=True)
-class DemandStep:
-    """From ``time_s`` on, the driver demands ``torque_nm`` in gear ``gear``."""
-
-    time_s: float
-    torque_nm: float
-    gear: int
-
-
-@dataclass(frozen=True)
 class DemandProfile:
-    name: str
-    steps: tuple[DemandStep, ...]
+    """The driver's demand over time: engine torque and gear from each step's time on."""
 
-    def at(self, time_s: float) -> DemandStep:
-        current = self.steps[0]
-        for step in self.steps:
-            if time_s + 1e-12 >= step.time_s:
-                current = step
-        return current
+    name: str
+    steps: tuple[TorqueStep, ...]
+
+    def at(self, time_s: float) -> TorqueStep:
+        return step_at(self.steps, time_s) or self.steps[0]
 
     @property
     def gears(self) -> set[int]:
@@ -70,19 +60,33 @@ PROFILES = ("tip_in", "tip_in_shift")
 
 
 def demand_profile(plant: Parameters, name: str, shift_time_s: float = 0.4, shift_gear: int = 4) -> DemandProfile:
-    """``tip_in``: the paper's step (paper_step.*: 0 -> 100 N*m at 0.05 s in 3rd, from 40 km/h);
-    ``tip_in_shift``: the same, then a shift to ``shift_gear`` at ``shift_time_s``, demand held."""
-    v = plant.values
-    gear = v["paper_step.gear"]
-    steps = [DemandStep(0.0, v["paper_step.engine_torque_before_nm"], gear),
-             DemandStep(v["paper_step.step_time_s"], v["paper_step.engine_torque_after_nm"], gear)]
+    """``tip_in``: the paper's step, the steps of `model.scenarios.paper_step` (0 -> 100 N*m at
+    0.05 s in 3rd, from 40 km/h); ``tip_in_shift``: the same, then a shift to ``shift_gear`` at
+    ``shift_time_s`` with the demand held."""
+    steps = paper_step(plant).steps
     if name == "tip_in_shift":
-        steps.append(DemandStep(shift_time_s, v["paper_step.engine_torque_after_nm"], shift_gear))
+        plant.overall_ratio(shift_gear)  # unknown gear: ValueError now
+        steps += (TorqueStep(shift_time_s, steps[-1].engine_torque_nm, shift_gear),)
     elif name != "tip_in":
         raise ValueError(f"unknown demand profile {name!r}: one of {', '.join(PROFILES)}")
-    for s in steps:
-        plant.overall_ratio(s.gear)  # unknown gear: ValueError now
-    return DemandProfile(name, tuple(steps))
+    return DemandProfile(name, steps)
+
+
+@dataclass(frozen=True)
+class _GearLaw:
+    """The gains of one gear, computed once (see the module docstring)."""
+
+    overall_ratio: float
+    feedback_gain: float  # K [N*m per rad/s]
+    feedforward: float
+    shaping_time_constant_s: float
+    shaping_step: float  # 1 - exp(-period / tau): the filter's gain per period
+
+    @classmethod
+    def of(cls, model: TwoInertiaDriveline, damping_ratio: float, period_s: float) -> "_GearLaw":
+        tau = 1.0 / (damping_ratio * model.shuffle_rad_per_s)
+        return cls(model.overall_ratio, model.twist_feedback_gain(damping_ratio), model.inertia_compensation, tau,
+                   -math.expm1(-period_s / tau))
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,7 @@ class DrivelineController:
         self.limit_nm = plant["max_engine_torque_nm"]  # the actuator's limit, as the plant's gate has it
         self.models: dict[int, TwoInertiaDriveline] = {g: two_inertia_driveline(plant, g)
                                                        for g in self.profile.gears if plant.overall_ratio(g) != 0.0}
+        self._laws = {g: _GearLaw.of(m, damping_ratio, period_s) for g, m in self.models.items()}
         self.use_feedback = law in ("feedback", "anti_jerk")
         self.use_shaping = law == "shaping"
         self.use_feedforward = law in ("shaping", "anti_jerk")
@@ -116,36 +121,33 @@ class DrivelineController:
         self.reset()
 
     def reset(self) -> None:
-        self.shaped_nm = self.profile.at(0.0).torque_nm
+        self.shaped_nm = self.profile.at(0.0).engine_torque_nm
 
     def gains(self, gear: int) -> dict[str, float]:
         """The gains this controller uses in ``gear`` (for the README and summary.json)."""
-        m = self.models[gear]
+        m, law = self.models[gear], self._laws[gear]
         return {"overall_ratio": m.overall_ratio, "shuffle_hz": m.shuffle_hz,
-                "twist_feedback_gain_nm_per_rad_per_s": m.twist_feedback_gain(self.damping_ratio),
-                "feedforward_factor": m.inertia_compensation,
-                "shaping_time_constant_s": 1.0 / (self.damping_ratio * m.shuffle_rad_per_s),
+                "twist_feedback_gain_nm_per_rad_per_s": law.feedback_gain, "feedforward_factor": law.feedforward,
+                "shaping_time_constant_s": law.shaping_time_constant_s,
                 "uses": [name for name, on in (("shaping", self.use_shaping), ("feedforward", self.use_feedforward),
                                                ("feedback", self.use_feedback)) if on]}
 
     def step(self, time_ns: int, speeds: np.ndarray) -> Command:
         """The command for the period that starts at ``time_ns`` (the stamp of the state answered)."""
         wanted = self.profile.at(time_ns * 1e-9)
-        demand = wanted.torque_nm if self.external_demand_nm is None else self.external_demand_nm
-        model = self.models.get(wanted.gear)
-        if model is None:  # neutral: nothing to damp
+        demand = wanted.engine_torque_nm if self.external_demand_nm is None else self.external_demand_nm
+        law = self._laws.get(wanted.gear)
+        if law is None:  # neutral: nothing to damp
             return Command(self._limited(demand), wanted.gear)
         torque = demand
         if self.use_shaping:
-            tau = 1.0 / (self.damping_ratio * model.shuffle_rad_per_s)
-            self.shaped_nm += (demand - self.shaped_nm) * -math.expm1(-self.period_s / tau)
+            self.shaped_nm += (demand - self.shaped_nm) * law.shaping_step
             torque = self.shaped_nm
         if self.use_feedforward:
-            torque *= model.inertia_compensation
+            torque *= law.feedforward
         if self.use_feedback:
             wheels = 0.5 * (speeds[WHEEL_LEFT] + speeds[WHEEL_RIGHT])
-            twist_speed = speeds[ENGINE] / model.overall_ratio - wheels
-            torque -= model.twist_feedback_gain(self.damping_ratio) * twist_speed
+            torque -= law.feedback_gain * (speeds[ENGINE] / law.overall_ratio - wheels)  # K x twist speed
         return Command(self._limited(torque), wanted.gear)
 
     def _limited(self, torque: float) -> float:

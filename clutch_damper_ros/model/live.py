@@ -16,7 +16,7 @@ import numpy as np
 from .gearshift import GearShift
 from .layout import IN_ENGINE_TORQUE, pack_parameters
 from .parameters import ParameterError, Parameters
-from .scenarios import Scenario, bench_hysteresis, paper_step
+from .scenarios import Scenario, bench_hysteresis, paper_step, step_at
 from .simulation import DivergenceError, RecordBuffers, Simulation
 
 
@@ -86,11 +86,8 @@ class LiveRun:
 
     # --- inputs --------------------------------------------------------------------------------
     def scenario_inputs(self) -> TickInputs:
-        torque, gear = 0.0, None
-        for step in self.scenario.steps if self.scenario is not None else ():
-            if self.sim.time_s + 1e-12 >= step.time_s:
-                torque, gear = step.engine_torque_nm, step.gear
-        return TickInputs(torque, 0.0, gear)
+        step = step_at(self.scenario.steps, self.sim.time_s) if self.scenario is not None else None
+        return TickInputs(0.0, 0.0, None) if step is None else TickInputs(step.engine_torque_nm, 0.0, step.gear)
 
     @property
     def scenario_done(self) -> bool:

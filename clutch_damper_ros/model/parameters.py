@@ -284,9 +284,7 @@ class Parameters:
         else:
             items = [_parse_override(text) for text in overrides]
             origin = origin or "--set"
-        merged = dict(self.values)
-        for key, value in items:  # a list of --set may name a key twice: the last one wins
-            merged = validate_overrides(merged, {key: value}, SCHEMA, origin)
+        merged = validate_overrides(self.values, items, SCHEMA, origin)
         _check_consistency(merged, origin)
         return Parameters(merged, self.source)
 
@@ -349,11 +347,12 @@ def validate_section(document: Any, source: str, schema: Mapping[str, "Spec"], n
     return values
 
 
-def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any], schema: Mapping[str, "Spec"],
-                       origin: str) -> dict[str, Any]:
-    """``values`` with ``overrides`` applied, each checked against ``schema``."""
+def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] | list[tuple[str, Any]],
+                       schema: Mapping[str, "Spec"], origin: str) -> dict[str, Any]:
+    """``values`` with ``overrides`` (a mapping or (key, value) pairs, the last of a key winning)
+    applied, each checked against ``schema``."""
     merged = dict(values)
-    for key, value in overrides.items():
+    for key, value in (overrides.items() if isinstance(overrides, Mapping) else overrides):
         if key not in schema:
             raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key, schema)}")
         merged[key] = _coerce(key, schema[key], value, origin)

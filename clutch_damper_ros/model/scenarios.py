@@ -17,6 +17,15 @@ class TorqueStep:
     gear: int
 
 
+def step_at(steps: tuple[TorqueStep, ...], time_s: float) -> TorqueStep | None:
+    """The step in force at ``time_s`` (the last one started), None before the first."""
+    current = None
+    for step in steps:
+        if time_s + 1e-12 >= step.time_s:
+            current = step
+    return current
+
+
 @dataclass(frozen=True)
 class Bench:
     """Test bench: both damper sides driven (MODEL.md s1, s5 exp. 2).

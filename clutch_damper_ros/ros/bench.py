@@ -292,7 +292,7 @@ def lockstep_bench(duration_s: float = 5.0, json_path: Path | None = None) -> di
 
     report: dict = {"simulated_s": duration_s}
     with tempfile.TemporaryDirectory() as tmp:
-        env = closed_loop._ros_env()
+        env = closed_loop.ros_env()
         free = subprocess.run([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args", "-p",
                                "real_time_factor:=0.0", "-p", f"stop_after_s:={duration_s}", "-p", "record.enabled:=true",
                                "-p", f"record.path:={tmp}/free"], env=env, capture_output=True, text=True, timeout=600)

@@ -30,7 +30,7 @@ from ..recording.recorder import topic_keys
 MODES = ("lockstep", "realtime")
 
 
-def _ros_env() -> dict[str, str]:
+def ros_env() -> dict[str, str]:
     """This process's environment (its own rclpy too) with a domain of its own unless one is set."""
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -43,7 +43,7 @@ def start_pair(out: Path, controller: str, mode: str, period_ticks: int, duratio
     """The node (recording under ``out``) and the controller, each its own process."""
     if mode not in MODES:
         raise ParameterError(f"--mode must be one of {', '.join(MODES)}, got {mode!r}")
-    env = env or _ros_env()
+    env = env or ros_env()
     timing = (["lockstep:=true", "real_time_factor:=0.0"] if mode == "lockstep"
               else ["lockstep:=false", "real_time_factor:=1.0", "start_paused:=true", "stale_command_policy:=hold"])
     node_args = [*timing, f"lockstep_period_ticks:={period_ticks}", f"stop_after_s:={duration_s}",
@@ -126,7 +126,7 @@ def bag_run(folder: Path) -> tuple[LoopRun, np.ndarray]:
     return run, np.array([wall[s] for s in stamps])
 
 
-def speeds_identical(a: LoopRun, b: LoopRun) -> tuple[bool, float]:
+def loops_identical(a: LoopRun, b: LoopRun) -> tuple[bool, float]:
     """Bit-for-bit equality of every tick's torques and speeds, and the largest torque deviation."""
     if a.time_ns.shape != b.time_ns.shape or not np.array_equal(a.time_ns, b.time_ns):
         return False, float("inf")
@@ -157,11 +157,12 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
         raise RuntimeError(f"damper_node exited with {code}:\n{node_out[-2000:]}\n{ctl_out[-2000:]}")
     folder = newest_bag(out)
     recorded, wall = bag_run(folder)
-    step = settings.profile(plant).steps[1]
-    in_process = run_closed_loop(plant, settings.build(plant), period_ticks, duration_s)
+    step = settings.profile(plant).steps[1]  # the tip-in
+    controller_in_process = settings.build(plant)
+    in_process = run_closed_loop(plant, controller_in_process, period_ticks, duration_s)
     open_loop = run_closed_loop(plant, load_controller_settings(overrides={"controller": "open_loop",
                                 "demand.profile": profile}).build(plant), 1, duration_s)
-    identical, deviation = speeds_identical(recorded, in_process)
+    identical, deviation = loops_identical(recorded, in_process)
     if mode == "realtime":  # no t = 0 state and no in-process twin: compare the shared ticks
         common = np.intersect1d(recorded.time_ns, in_process.time_ns)
         deviation = float(np.max(np.abs(recorded.damper_torque_pump_side_nm[np.searchsorted(recorded.time_ns, common)]
@@ -173,14 +174,14 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
     summary = {
         "mode": mode, "controller": controller, "period_ticks": period_ticks, "profile": profile,
         "duration_s": duration_s, "bag": str(folder),
-        "closed_loop": tip_in_metrics(recorded, step.time_s, step.torque_nm),
-        "open_loop": tip_in_metrics(open_loop, step.time_s, step.torque_nm),
-        "in_process_closed_loop": tip_in_metrics(in_process, step.time_s, step.torque_nm),
+        "closed_loop": tip_in_metrics(recorded, step.time_s, step.engine_torque_nm),
+        "open_loop": tip_in_metrics(open_loop, step.time_s, step.engine_torque_nm),
+        "in_process_closed_loop": tip_in_metrics(in_process, step.time_s, step.engine_torque_nm),
         "identical_to_in_process": bool(identical),
         "max_torque_deviation_from_in_process_nm": deviation,
         "real_time_factor": simulated / span if span > 0 else float("nan"),
         "round_trips_per_s": (simulated / (period_ticks * 1e-3)) / span if span > 0 else float("nan"),
-        "gains": settings.build(plant).gains(step.gear),
+        "gains": controller_in_process.gains(step.gear),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if figure:

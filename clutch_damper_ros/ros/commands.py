@@ -111,13 +111,12 @@ class CommandGate:
         if not math.isfinite(given["engine_torque_cmd"]) or not math.isfinite(given.get("resistance_torque_cmd", 0.0)):
             self.rejected["powertrain_cmd: non-finite"] += 1
             return [f"powertrain_cmd: non-finite value in {given!r}; refused"]
-        if gear is not None:
-            with self._lock:
-                try:
-                    self.gear_ratio(int(gear))
-                except ValueError as exc:
-                    self.rejected["powertrain_cmd: unknown gear"] += 1
-                    return [f"powertrain_cmd: {exc}; refused"]
+        if gear is not None:  # checked before anything is applied: all or nothing
+            try:
+                self.gear_ratio(int(gear))
+            except ValueError as exc:
+                self.rejected["powertrain_cmd: unknown gear"] += 1
+                return [f"powertrain_cmd: {exc}; refused"]
         notes = [self.engine_torque(given["engine_torque_cmd"], now_s, flood_check)]
         if "resistance_torque_cmd" in given:
             notes.append(self.resistance_torque(given["resistance_torque_cmd"], now_s, flood_check))
@@ -172,7 +171,6 @@ class Release:
     resistance_torque_nm: float
     gear: int | None
     answers_ns: int | None
-    received_s: float
 
 
 class LockstepQueue:
@@ -182,12 +180,10 @@ class LockstepQueue:
         self._queue: collections.deque[Release] = collections.deque()
         self._ready = threading.Condition()
         self.capacity = capacity
-        self.dropped = 0
 
     def put(self, release: Release) -> bool:
         with self._ready:
             if len(self._queue) >= self.capacity:
-                self.dropped += 1
                 return False
             self._queue.append(release)
             self._ready.notify()

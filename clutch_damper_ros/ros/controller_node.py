@@ -46,7 +46,6 @@ class ControllerNode(Node):
         self.last_answered: int | None = None
         self.last_gear: int | None = None
         self.pending: list[tuple[object, bytes]] = []  # answers held until the plant's subscription is matched
-        self.answered = 0
         combined = self.settings["command"] == "combined"
         self.pub_combined = self.create_publisher(JointState, "powertrain_cmd", COMMAND_QOS) if combined else None
         self.pub_engine = None if combined else self.create_publisher(Float64, "engine_torque_cmd", COMMAND_QOS)
@@ -80,7 +79,6 @@ class ControllerNode(Node):
                 self._send(self.pub_gear, cdr.encode_int32(command.gear))
             self._send(self.pub_engine, cdr.encode_float64(command.engine_torque_nm))
         self.last_gear = command.gear
-        self.answered += 1
 
     def _send(self, publisher, data: bytes) -> None:
         # a message published before the plant's subscription matched would be lost, and lockstep

@@ -211,13 +211,10 @@ class DamperNode(Node):
         rec = self.recorder
         with self.sim_lock:
             live = self.live
-            if inputs is not None:
-                pass
-            elif live.scenario is not None:
+            if inputs is None and live.scenario is not None:
                 inputs = live.scenario_inputs()
-            else:
-                torque, resistance, gear = self.gate.snapshot(now)
-                inputs = TickInputs(torque, resistance, gear)
+            elif inputs is None:
+                inputs = TickInputs(*self.gate.snapshot(now))
             if rec is not None:
                 if self._pending_event is not None:
                     rec.event(self.bag_time_ns, self._pending_event)
@@ -383,8 +380,8 @@ class DamperNode(Node):
             try:
                 started = time.monotonic()
                 self._tick(period_inputs)
-                self._lockstep_time["ticking"] += time.monotonic() - started
                 if self.lockstep:
+                    self._lockstep_time["ticking"] += time.monotonic() - started
                     ticks_left -= 1
                     if ticks_left == 0:
                         self._wait_here(publish=False)
@@ -421,7 +418,7 @@ class DamperNode(Node):
     def _release(self, arrival: float, answers_ns: int | None) -> str | None:
         """In lockstep: the inputs as the gate now holds them release one period."""
         torque, resistance, gear = self.gate.snapshot(arrival)
-        if self.releases.put(Release(torque, resistance, gear, answers_ns, arrival)):
+        if self.releases.put(Release(torque, resistance, gear, answers_ns)):
             return None
         self.gate.rejected["lockstep: queue full"] += 1
         return f"lockstep: {self.releases.capacity} commands already wait to release periods; dropped"
