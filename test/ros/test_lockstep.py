@@ -1,4 +1,3 @@
-# named to run after test_recording.py: run before it, its replay-timing tests failed (under investigation, README note)
 """Lockstep and the closed loop over real DDS: the node, the controller node and a probe, each its own
 process or node, on an isolated domain."""
 
