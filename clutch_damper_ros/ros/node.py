@@ -246,9 +246,9 @@ class DamperNode(Node):
             self._measured_arrival = arrival
         element_states, body_states = live.element_states(), live.body_states()
         turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
+        self.pub_powertrain.publish(powertrain)  # next: what a controller answers, so its work overlaps the rest
         self.pub_torque_turbine.publish(turbine)
         self.pub_elements.publish(elements)
-        self.pub_powertrain.publish(powertrain)
         with_clock = self.lockstep or self.params["real_time_factor"] == 0.0
         if with_clock:
             self.pub_clock.publish(clock)
@@ -574,6 +574,7 @@ def main(args: list[str] | None = None) -> int:
         while rclpy.ok() and not node.finished.is_set():
             executor.spin_once(timeout_sec=0.05)
         if node.finished.is_set():
+            node._publish_diagnostics()  # the run's final figures, in the bag too (a short run may have none)
             what = f"scenario '{node.params['scenario']}'" if node.params["scenario"] != "none" else "run"
             node.get_logger().info(f"{what} done at t = {node.live.sim.time_s:.3f} s "
                                    f"of simulated time ({node.stats['ticks']} ticks published)")
