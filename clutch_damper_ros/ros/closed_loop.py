@@ -126,6 +126,24 @@ def bag_run(folder: Path) -> tuple[LoopRun, np.ndarray]:
     return run, np.array([wall[s] for s in stamps])
 
 
+def command_delays_ticks(folder: Path, tick_ns: int) -> dict[int, int]:
+    """How many ticks after the state it answers each ``powertrain_cmd`` took effect, counted.
+
+    A command arriving at bag time B (the ticks done by then) is applied from the tick starting at
+    B; it answers the state stamped S, so it is B - S late (0 in lockstep by construction)."""
+    keys = topic_keys(folder)
+    names = {v: k for k, v in keys.items()}
+    origin, delays = None, {}
+    for m in read_bag(folder, {names["torque"], names["powertrain_cmd"]}):
+        if keys[m.topic] == "torque":
+            if origin is None:
+                origin = m.log_time_ns - cdr.decode_wrench_stamped(m.data)[0]
+        elif origin is not None:
+            late = round((m.log_time_ns - origin - cdr.decode_joint_state(m.data)[0]) / tick_ns)
+            delays[late] = delays.get(late, 0) + 1
+    return dict(sorted(delays.items()))
+
+
 def loops_identical(a: LoopRun, b: LoopRun) -> tuple[bool, float]:
     """Bit-for-bit equality of every tick's torques and speeds, and the largest torque deviation."""
     if a.time_ns.shape != b.time_ns.shape or not np.array_equal(a.time_ns, b.time_ns):
@@ -182,6 +200,8 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
         "real_time_factor": simulated / span if span > 0 else float("nan"),
         "round_trips_per_s": (simulated / (period_ticks * 1e-3)) / span if span > 0 else float("nan"),
         "gains": controller_in_process.gains(step.gear),
+        "command_delay_ticks": {str(k): v for k, v in command_delays_ticks(
+            folder, int(round(1e9 / plant["publish_rate_hz"]))).items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if figure:
@@ -196,6 +216,7 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
               f"90 % after {c['time_to_90_percent_s']:.3f} s, residual {c['residual_peak_to_peak_nm']:.2f} N*m; "
               f"open loop: {o['peak_damper_torque_nm']:.1f} N*m, {o['time_to_90_percent_s']:.3f} s, "
               f"{o['residual_peak_to_peak_nm']:.2f} N*m")
+        print(f"commands applied this many ticks after the state they answer: {summary['command_delay_ticks']}")
         print(f"identical to the in-process loop: {identical} (max deviation {deviation:.3g} N*m); "
               f"real-time factor {summary['real_time_factor']:.2f}; wrote {out / 'summary.json'}")
     return summary

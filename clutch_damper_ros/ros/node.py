@@ -6,11 +6,14 @@ publishes.  Commands go through `commands.CommandGate`; messages are built in `m
 
 Topics (relative, so namespaces and remapping work):
   in   engine_torque_cmd (std_msgs/Float64, N*m), resistance_torque_cmd (Float64, N*m at the
-       wheels), gear_cmd (std_msgs/Int32: 0 neutral, 1..N, -1 reverse)
+       wheels), gear_cmd (std_msgs/Int32: 0 neutral, 1..N, -1 reverse), powertrain_cmd
+       (sensor_msgs/JointState: several of these at once, stamped with the state answered)
   out  damper/torque (WrenchStamped, torque.z = pump side), damper/torque_turbine_side
        (WrenchStamped, torque.z = turbine side), damper/elements and powertrain/joint_states
-       (JointState), /clock (when real_time_factor is 0), /diagnostics (1 Hz)
+       (JointState), /clock (when real_time_factor is 0 or in lockstep), /diagnostics (1 Hz)
 Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
+Lockstep (README, "Closed loop and lockstep"): after each period of lockstep_period_ticks the
+simulation thread waits for one command, which releases the next period.
 """
 
 from __future__ import annotations

@@ -127,6 +127,7 @@ def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
     summary = closed_loop.run(tmp_path, "anti_jerk", "lockstep", period_ticks=1, duration_s=0.6, figure=True, quiet=True)
     closed, opened = summary["closed_loop"], summary["open_loop"]
     assert summary["identical_to_in_process"]
+    assert list(summary["command_delay_ticks"]) == ["0"]  # every command took effect at the tick it answers
     assert opened["peak_damper_torque_nm"] > 140.0 and opened["residual_peak_to_peak_nm"] > 10.0  # what it starts from
     assert closed["peak_damper_torque_nm"] <= 105.0  # the targets
     assert closed["time_to_90_percent_s"] <= 0.1
