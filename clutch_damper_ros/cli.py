@@ -99,8 +99,8 @@ def _close_view(view) -> None:
     if view is None:
         return
     if view.url:
-        print(f"rerun: serving at {view.url} (Ctrl-C to stop)", flush=True)
-        try:
+        try:  # the print inside: a Ctrl-C that lands while it flushes is the same Ctrl-C
+            print(f"rerun: serving at {view.url} (Ctrl-C to stop)", flush=True)
             while True:
                 time.sleep(1.0)
         except KeyboardInterrupt:

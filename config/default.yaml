@@ -35,6 +35,10 @@ clutch_damper:
     rerun: "off"                        # off | spawn (a viewer window) | save (.rrd beside the bag) | serve (gRPC on
                                         # loopback) | save+spawn | save+serve;  `make run` uses save
     rerun_grpc_port: 9876               # serve / spawn: the viewer connects to rerun+http://127.0.0.1:<port>/proxy
+    rerun_live_rate_hz: 100.0           # serve: rows per simulated second sent to viewers (the bag and a saved .rrd
+                                        # keep every tick); a software-rendered web viewer ingests ~250 rows/s (README)
+    rerun_server_memory_limit: 64MiB    # serve: what the gRPC server keeps for viewers that connect late; beyond it
+                                        # the oldest data goes (at 100 Hz about 20 min of history; Rerun's own default 1GiB)
     # --- the model -------------------------------------------------------------------------------
     damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)

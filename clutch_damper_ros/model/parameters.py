@@ -148,6 +148,9 @@ SCHEMA: dict[str, Spec] = {
     # the Rerun view (clutch_damper_ros.visual.rerun_view), node only; the CLI takes --rerun MODE
     "rerun": Spec("str", choices=("off", "spawn", "save", "serve", "save+spawn", "save+serve")),
     "rerun_grpc_port": Spec("int", lambda v: 1024 <= v <= 65535, "must be a port in [1024, 65535]"),
+    "rerun_live_rate_hz": Spec("float", lambda v: v > 0.0, "must be > 0 (at most publish_rate_hz is used)"),
+    "rerun_server_memory_limit": Spec("str", lambda v: re.fullmatch(r"\d+(\.\d+)?\s*(B|KB|MB|GB|KiB|MiB|GiB|%)", v.strip())
+                                      is not None, "must be a size such as 64MiB, 1GB or 10%"),
 }
 
 

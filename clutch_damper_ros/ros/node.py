@@ -55,7 +55,8 @@ OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
 RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario",
-                "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port", *(k for k in SCHEMA if k.startswith("record."))}
+                "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port",
+                "rerun_live_rate_hz", "rerun_server_memory_limit", *(k for k in SCHEMA if k.startswith("record."))}
 
 
 class DamperNode(Node):
@@ -182,8 +183,10 @@ class DamperNode(Node):
         else:
             rrd = Path(self.params["record.path"]) / (default_bag_name() + ".rrd")
         try:
+            serve_every = max(1, round(self.params["publish_rate_hz"] / self.params["rerun_live_rate_hz"]))
             view = RerunView(mode, self.live.sim.elements, rrd, self.params["rerun_grpc_port"],
-                             recording_name=f"{self.get_fully_qualified_name()} live", live=True)
+                             recording_name=f"{self.get_fully_qualified_name()} live", live=True,
+                             server_memory_limit=self.params["rerun_server_memory_limit"], serve_every=serve_every)
         except (RerunError, OSError) as exc:
             self.get_logger().error(f"rerun view not started: {exc}; the simulation goes on")
             return None, None

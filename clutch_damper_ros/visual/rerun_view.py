@@ -57,6 +57,15 @@ class Frames:
     def __len__(self) -> int:
         return int(self.sim_time_s.size)
 
+    def every(self, k: int) -> "Frames":
+        """Every ``k``-th row (the live stream's lower rate)."""
+        if k <= 1:
+            return self
+        s = slice(None, None, k)
+        return Frames(self.sim_time_s[s], self.torque_pump_nm[s], self.torque_turbine_nm[s], self.engine_torque_nm[s],
+                      self.speeds_rad_per_s[s], self.element_x_m[s], self.element_normal_n[s], self.windup_rad[s],
+                      self.tyre_radius_m, None if self.wall_time_ns is None else self.wall_time_ns[s])
+
     @classmethod
     def from_result(cls, result, every: int = 1) -> "Frames":
         """From a `model.simulation.Result` (every ``every``-th row)."""
@@ -160,10 +169,16 @@ def blueprint(roots: list[str], live: bool = False):
 
 
 class RerunView:
-    """One Rerun recording stream with the project's blueprint; ``log`` sends a batch of frames."""
+    """The project's blueprint on one or two Rerun recording streams; ``log`` sends a batch of frames.
+
+    ``save`` and ``spawn`` get every row.  ``serve`` gets every ``serve_every``-th row (a lower live
+    rate, so a viewer on a slow machine keeps up), on its own stream when it comes with ``save``;
+    its gRPC server keeps at most ``server_memory_limit`` for viewers that connect late and
+    drops the oldest data beyond that."""
 
     def __init__(self, mode: str, elements: int | dict[str, int], rrd_path: Path | None = None, grpc_port: int = 9876,
-                 recording_name: str = "clutch damper", roots: list[str] | None = None, live: bool = False):
+                 recording_name: str = "clutch damper", roots: list[str] | None = None, live: bool = False,
+                 server_memory_limit: str = "1GiB", serve_every: int = 1):
         """``elements``: J, or J per root (the conventional model has none)."""
         import rerun as rr
 
@@ -174,37 +189,49 @@ class RerunView:
         self.rrd_path = rrd_path
         self.snapshot_every = 10 if live else 1  # live: the along-the-spring snapshots at 1/10 of the tick rate
         self.url: str | None = None
-        self.rec = None
+        self.streams: list[tuple[object, int]] = []  # (recording stream, every how many rows it gets)
         if self.mode == "off":
             return
         if "spawn" in self.mode and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise RerunError("rerun 'spawn' needs a display (none here): use 'save' or 'serve' and open the "
                              "viewer elsewhere")
-        self.rec = rr.RecordingStream("clutch_damper_ros", recording_id=str(uuid.uuid4()))
-        sinks = []
+        full = []
         if "save" in self.mode:
             if rrd_path is None:
                 raise RerunError("rerun 'save' needs a file path")
             rrd_path.parent.mkdir(parents=True, exist_ok=True)
-            sinks.append(rr.FileSink(str(rrd_path)))
-        if "serve" in self.mode:
-            sinks.append(rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port))
-            self.url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+            full.append(rr.FileSink(str(rrd_path)))
         if "spawn" in self.mode:
             rr.spawn(port=grpc_port, connect=False)
-            sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
-        self.rec.set_sinks(*sinks)
-        self.rec.send_recording_name(recording_name)
-        self.rec.send_blueprint(blueprint(self.roots, live))
-        for root in self.roots:
-            self._static(root)
+            full.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
+        served = []
+        if "serve" in self.mode:
+            served.append(rr.GrpcServerSink(bind_ip="127.0.0.1", port=grpc_port, server_memory_limit=server_memory_limit))
+            self.url = f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+        if full and served and serve_every > 1:  # the server at its own rate, the file with every row
+            groups = [(full, 1), (served, serve_every)]
+        else:
+            groups = [(full + served, serve_every if served and not full else 1)]
+        for sinks, k in groups:
+            rec = rr.RecordingStream("clutch_damper_ros", recording_id=str(uuid.uuid4()))
+            rec.set_sinks(*sinks)
+            rec.send_recording_name(recording_name if k == 1 else f"{recording_name} (every {k}th tick)")
+            rec.send_blueprint(blueprint(self.roots, live))
+            self.streams.append((rec, k))
+            for root in self.roots:
+                self._static(rec, root)
+
+    @property
+    def rec(self):
+        """The first stream (None when off)."""
+        return self.streams[0][0] if self.streams else None
 
     @property
     def enabled(self) -> bool:
-        return self.rec is not None
+        return bool(self.streams)
 
-    def _static(self, root: str) -> None:
-        rr, rec, J = self.rr, self.rec, self.elements[root]
+    def _static(self, rec, root: str) -> None:
+        rr, J = self.rr, self.elements[root]
         p = lambda name: _path(root, name)  # noqa: E731
         rec.log(p("torque"), rr.SeriesLines(
             names=["damper torque, pump side [N·m]", "damper torque, turbine side [N·m]", "engine torque applied [N·m]"],
@@ -237,9 +264,13 @@ class RerunView:
         return idx
 
     def log(self, frames: Frames, root: str = "") -> None:
-        if self.rec is None or len(frames) == 0:
+        for rec, every in self.streams:
+            self._send(rec, frames.every(every), root)
+
+    def _send(self, rec, frames: Frames, root: str) -> None:
+        if len(frames) == 0:
             return
-        rr, rec, J = self.rr, self.rec, frames.element_x_m.shape[1]
+        rr, J = self.rr, frames.element_x_m.shape[1]
         p = lambda name: _path(root, name)  # noqa: E731
         n = len(frames)
         idx = self._indexes(frames.sim_time_s, frames.wall_time_ns)
@@ -273,28 +304,28 @@ class RerunView:
             positions=np.column_stack([along, normal]), colors=colours).partition(lengths))
 
     def log_status(self, status: StatusFrames, root: str = "") -> None:
-        if self.rec is None or status.sim_time_s.size == 0:
+        if status.sim_time_s.size == 0:
             return
-        rr, rec = self.rr, self.rec
+        rr = self.rr
         idx = self._indexes(status.sim_time_s, status.wall_time_ns)
-        for entity, values in (("status/gear", status.gear), ("status/command_age", status.command_age_s),
-                               ("status/rejected_inputs", status.rejected_inputs),
-                               ("status/real_time_factor", status.real_time_factor)):
-            rec.send_columns(_path(root, entity), indexes=idx,
-                             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
+        for rec, _ in self.streams:
+            for entity, values in (("status/gear", status.gear), ("status/command_age", status.command_age_s),
+                                   ("status/rejected_inputs", status.rejected_inputs),
+                                   ("status/real_time_factor", status.real_time_factor)):
+                rec.send_columns(_path(root, entity), indexes=idx,
+                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)))
 
     def event(self, sim_time_s: float, text: str, level: str = "WARN", root: str = "") -> None:
         """A reset, a rejected input, a recording error: a line in the text log."""
-        if self.rec is None:
-            return
-        self.rec.set_time("sim_time", duration=sim_time_s)
-        self.rec.log(_path(root, "events"), self.rr.TextLog(text, level=level))
+        for rec, _ in self.streams:
+            rec.set_time("sim_time", duration=sim_time_s)
+            rec.log(_path(root, "events"), self.rr.TextLog(text, level=level))
 
     def close(self) -> None:
-        if self.rec is not None:
-            self.rec.flush()
-            self.rec.disconnect()
-            self.rec = None
+        for rec, _ in self.streams:
+            rec.flush()
+            rec.disconnect()
+        self.streams = []
 
 
 # --- the same view from a diagnostics message or a recorded bag ------------------------------

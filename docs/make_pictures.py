@@ -1,0 +1,82 @@
+"""The README's pictures, made from real runs: `make pictures` (or `python docs/make_pictures.py`).
+
+- the offline figures of the paper run and the hysteresis loops (`clutch-damper simulate`,
+  `clutch-damper hysteresis`);
+- the closed-loop comparison (`clutch-damper closed-loop`, lockstep, anti_jerk);
+- the Rerun view of the paper run, opened in Rerun's web viewer in headless Chromium
+  (Debian's `chromium`, driven by `playwright`; no browser is downloaded).
+
+Everything lands in docs/images/.  The browser screenshot needs `chromium` and `playwright`
+(`make pictures` installs playwright into the venv; chromium comes from `apt-get install chromium`).
+"""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+IMAGES = HERE / "images"
+CHROMIUM = "/usr/bin/chromium"
+
+
+def _cli(*args: str) -> None:
+    subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", *args], check=True)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000, settle_s: float = 40.0) -> None:
+    """The .rrd in Rerun's web viewer, served on loopback, as a person would see it."""
+    from playwright.sync_api import sync_playwright
+
+    web, grpc = _free_port(), _free_port()
+    rerun = Path(sys.executable).with_name("rerun")
+    server = subprocess.Popen([str(rerun), "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc), str(rrd)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(3.0)
+        url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM,
+                                        args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.goto(url)
+            time.sleep(settle_s)  # the WebAssembly viewer loads, then ingests the recording
+            page.screenshot(path=str(png))
+            browser.close()
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+def main() -> int:
+    IMAGES.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        _cli("simulate", "--out", str(out / "paper"), "--rerun", "save")
+        for name in ("speeds.png", "damper_torque.png", "element_displacements.png"):
+            shutil.copy(out / "paper" / name, IMAGES / name)
+        _cli("hysteresis", "--out", str(out / "hysteresis"))
+        shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
+        _cli("closed-loop", "--out", str(out / "closed"))
+        shutil.copy(out / "closed" / "closed_loop.png", IMAGES / "closed_loop.png")
+        if Path(CHROMIUM).exists():
+            rerun_screenshot(out / "paper" / "run.rrd", IMAGES / "rerun_view.png")
+        else:
+            print(f"no {CHROMIUM}: the Rerun view picture is not made (apt-get install chromium)", file=sys.stderr)
+    print(f"pictures in {IMAGES}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
