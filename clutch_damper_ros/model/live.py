@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gearshift import GearShift
-from .layout import IN_ENGINE_TORQUE, pack_parameters
+from .layout import IN_ENGINE_TORQUE, IN_OVERALL_RATIO, pack_parameters
 from .parameters import ParameterError, Parameters
 from .scenarios import Scenario, bench_hysteresis, paper_step, step_at
 from .simulation import DivergenceError, RecordBuffers, Simulation
@@ -130,6 +130,11 @@ class LiveRun:
     @property
     def damper_torque_turbine_side_nm(self) -> float:
         return float(self.buffer.torque[0, 1])
+
+    @property
+    def overall_ratio(self) -> float:
+        """G of the gear engaged now (0 in neutral and while a shift synchronises)."""
+        return float(self.sim.inputs[IN_OVERALL_RATIO])
 
     @property
     def applied_engine_torque_nm(self) -> float:

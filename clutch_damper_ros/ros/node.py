@@ -46,7 +46,7 @@ from ..recording import cdr
 from ..recording.bag import BagError
 from ..recording.recorder import (DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name,
                                   rejected_message)
-from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewWorker,
+from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewScales, ViewWorker,
                                  status_from_diagnostics)
 from .commands import CommandGate, LockstepQueue, Release
 from .timing import TimingHistogram
@@ -194,7 +194,7 @@ class DamperNode(Node):
         where += [view.url] if view.url else []
         self.get_logger().info(f"rerun view ({mode}): {', '.join(where) or 'viewer spawned'}")
         # its own thread: a batch takes ~2.6 ms to send, the simulation thread only hands it over
-        return ViewWorker(view), FrameBuffer(self.live.sim.elements, self.params["vehicle.tyre_radius_m"])
+        return ViewWorker(view), FrameBuffer(self.live.sim.elements, ViewScales.of(self.params))
 
     def _flush_view(self) -> None:
         frames = self.frames.take()
@@ -262,8 +262,8 @@ class DamperNode(Node):
             x, _, normal = element_states
             q, w, _ = body_states
             if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
-                               live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1], w,
-                               x, normal):
+                               live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1],
+                               live.overall_ratio, w, x, normal):
                 self._flush_view()
         if rec is not None:
             wall = time.time_ns()

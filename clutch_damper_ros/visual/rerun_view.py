@@ -7,13 +7,14 @@ static; the blueprint is sent by the project.
 
 Entities (under ``root``, "" for a single run):
   torque            3 Scalars: pump side, turbine side, engine torque applied [N*m]  (Fig. 7)
-  speeds            6 Scalars: engine, turbine, gearbox, wheel_left, wheel_right, vehicle [rpm]  (Fig. 6)
+  speeds            6 Scalars: engine, turbine, gearbox, wheel_left, wheel_right, vehicle [rpm]; the
+                    last three times G, referred to the engine side (Fig. 6)
   vehicle/speed                                                   Scalars [km/h]
   elements/displacement                                           J Scalars [mm]      (Fig. 8)
   elements/normal_force                                           J Scalars [N]
   spring/displacement     Points2D (element i, x_i [mm]) now (live: every 10th tick)   (Fig. 8)
   spring/normal_force     Points2D (element i, N_i [N]) now, red = outer guide, blue = inner
-  hysteresis/loop         Points2D (wind-up [deg], damper torque [N*m]), a trail     (Figs. 9-10)
+  hysteresis/loop         Points2D (wind-up x k_td [N*m], damper torque [N*m]), a trail  (Figs. 9-10)
   status/gear, status/command_age, status/rejected_inputs, status/real_time_factor    Scalars
 Timelines: ``sim_time`` always; ``wall_time`` where the node runs live.
 """
@@ -39,6 +40,25 @@ class RerunError(RuntimeError):
     """A Rerun mode that cannot work here (no display for spawn, an unknown mode)."""
 
 
+@dataclass(frozen=True)
+class ViewScales:
+    """What the display needs of the parameter set: km/h from the vehicle's speed, and the
+    wind-up in N*m (times the springs' small-angle rate k_td), so that the hysteresis loop
+    has both axes in N*m and fills its panel (in degrees it is a thin vertical streak)."""
+
+    tyre_radius_m: float
+    torsional_rate_nm_per_rad: float
+
+    @classmethod
+    def of(cls, params) -> "ViewScales":
+        return cls(params["vehicle.tyre_radius_m"], params.torsional_rate_nm_per_rad)
+
+
+def initial_overall_ratio(params) -> float:
+    """G at the start of a run: the paper scenario's gear when rolling, 0 on the test bench."""
+    return 0.0 if params["scenario"] == "hysteresis" else params.overall_ratio(params["paper_step.gear"])
+
+
 @dataclass
 class Frames:
     """The per-tick columns of a run, n rows (SI units; converted for display here)."""
@@ -51,7 +71,8 @@ class Frames:
     element_x_m: np.ndarray  # (n, J)
     element_normal_n: np.ndarray  # (n, J)
     windup_rad: np.ndarray
-    tyre_radius_m: float
+    overall_ratio: np.ndarray  # G engaged (0 in neutral or on the bench): wheels are shown times G
+    scales: ViewScales
     wall_time_ns: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -64,15 +85,18 @@ class Frames:
         s = slice(None, None, k)
         return Frames(self.sim_time_s[s], self.torque_pump_nm[s], self.torque_turbine_nm[s], self.engine_torque_nm[s],
                       self.speeds_rad_per_s[s], self.element_x_m[s], self.element_normal_n[s], self.windup_rad[s],
-                      self.tyre_radius_m, None if self.wall_time_ns is None else self.wall_time_ns[s])
+                      self.overall_ratio[s], self.scales, None if self.wall_time_ns is None else self.wall_time_ns[s])
 
     @classmethod
     def from_result(cls, result, every: int = 1) -> "Frames":
-        """From a `model.simulation.Result` (every ``every``-th row)."""
+        """From a `model.simulation.Result` (every ``every``-th row; one gear throughout)."""
         s = slice(None, None, every)
+        p = result.params
+        ratio = 0.0 if result.scenario == "bench_hysteresis" else p.overall_ratio(p["paper_step.gear"])
         return cls(result.time_s[s], result.damper_torque_pump_side_nm[s], result.damper_torque_turbine_side_nm[s],
                    result.engine_torque_nm[s], result.speeds_rad_per_s[s], result.element_displacement_m[s],
-                   result.element_normal_force_n[s], result.windup_rad[s], result.params["vehicle.tyre_radius_m"])
+                   result.element_normal_force_n[s], result.windup_rad[s], np.full(result.time_s[s].size, ratio),
+                   ViewScales.of(p))
 
 
 @dataclass
@@ -88,24 +112,25 @@ class StatusFrames:
 class FrameBuffer:
     """Preallocated rows filled one tick at a time by a live source, handed over in batches."""
 
-    def __init__(self, elements: int, tyre_radius_m: float, rows: int = 100):
+    def __init__(self, elements: int, scales: ViewScales, rows: int = 100):
         self.rows = rows
         self.n = 0
-        self.tyre_radius_m = tyre_radius_m
+        self.scales = scales
         self.t = np.zeros(rows)
         self.wall = np.zeros(rows, dtype=np.int64)
-        self.scalars = np.zeros((rows, 4))  # pump, turbine, engine, windup
+        self.scalars = np.zeros((rows, 5))  # pump, turbine, engine, windup, overall ratio
         self.speeds = np.zeros((rows, 6))
         self.x = np.zeros((rows, elements))
         self.normal = np.zeros((rows, elements))
 
-    def add(self, sim_time_s, wall_ns, torque_pump, torque_turbine, engine_torque, windup, speeds, x, normal) -> bool:
+    def add(self, sim_time_s, wall_ns, torque_pump, torque_turbine, engine_torque, windup, overall_ratio, speeds, x,
+            normal) -> bool:
         """Returns True when full."""
         i = self.n
         self.t[i] = sim_time_s
         self.wall[i] = wall_ns
         row = self.scalars[i]
-        row[0], row[1], row[2], row[3] = torque_pump, torque_turbine, engine_torque, windup
+        row[0], row[1], row[2], row[3], row[4] = torque_pump, torque_turbine, engine_torque, windup, overall_ratio
         self.speeds[i] = speeds
         self.x[i] = x
         self.normal[i] = normal
@@ -119,7 +144,17 @@ class FrameBuffer:
         self.n = 0
         return Frames(self.t[:n].copy(), self.scalars[:n, 0].copy(), self.scalars[:n, 1].copy(),
                       self.scalars[:n, 2].copy(), self.speeds[:n].copy(), self.x[:n].copy(), self.normal[:n].copy(),
-                      self.scalars[:n, 3].copy(), self.tyre_radius_m, self.wall[:n].copy())
+                      self.scalars[:n, 3].copy(), self.scalars[:n, 4].copy(), self.scales, self.wall[:n].copy())
+
+
+def engine_side_rpm(speeds_rad_per_s: np.ndarray, overall_ratio: np.ndarray) -> np.ndarray:
+    """The six speeds in rpm, the wheels and the vehicle times G (as the paper's Fig. 6 and the
+    offline figure show them), so that their oscillation against the engine shows; in neutral
+    or on the bench (G = 0) as they are."""
+    scale = np.where(overall_ratio == 0.0, 1.0, overall_ratio)
+    rpm = speeds_rad_per_s * RPM_PER_RAD_S
+    rpm[:, 3:] *= scale[:, None]
+    return rpm
 
 
 def parse_mode(mode: str | bool) -> str:
@@ -146,20 +181,33 @@ def blueprint(roots: list[str], live: bool = False):
 
     def grid(root: str):
         p = lambda name: _path(root, name)  # noqa: E731
+        # legends in the corner the curves leave free (after a tip-in they settle high), or none
+        # where a colour ramp says it (element 1 blue ... element J red)
+        low = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom)
+        hidden = rrb.PlotLegend(visible=False)
         return rrb.Grid(
-            rrb.TimeSeriesView(origin=p("torque"), name="Damper torque [N·m] (Fig. 7)", time_ranges=recent),
-            rrb.TimeSeriesView(origin=p("speeds"), name="Angular speeds [rpm] (Fig. 6)", time_ranges=recent),
-            rrb.TimeSeriesView(origin=p("vehicle"), name="Vehicle speed [km/h]", time_ranges=recent),
-            rrb.TimeSeriesView(origin=p("elements/displacement"), name="Element displacements [mm] (Fig. 8)",
-                               time_ranges=recent),
-            rrb.Spatial2DView(origin=p("spring/displacement"), name="Along the spring now: x_i [mm] vs element"),
-            rrb.TimeSeriesView(origin=p("elements/normal_force"), name="Normal forces N_i [N]", time_ranges=recent),
+            rrb.TimeSeriesView(origin=p("torque"), name="Damper torque [N·m] (Fig. 7)", time_ranges=recent,
+                               plot_legend=low),
+            rrb.TimeSeriesView(origin=p("speeds"), name="Angular speeds [rpm], wheels and vehicle x G (Fig. 6)",
+                               time_ranges=recent, plot_legend=low),
+            rrb.TimeSeriesView(origin=p("vehicle"), name="Vehicle speed [km/h]", time_ranges=recent, plot_legend=hidden),
+            rrb.TimeSeriesView(origin=p("elements/displacement"),
+                               name="Element displacements x_i [mm], element 1 blue ... J red (Fig. 8)",
+                               time_ranges=recent, plot_legend=hidden),
+            rrb.Spatial2DView(origin=p("spring/displacement"), name="Along the spring now: x_i [mm] vs element (y grows downward)"),
+            rrb.TimeSeriesView(origin=p("elements/normal_force"), name="Normal forces N_i [N], element 1 blue ... J red",
+                               time_ranges=recent, plot_legend=hidden),
             rrb.Spatial2DView(origin=p("spring/normal_force"),
-                              name="Contact now: N_i [N] vs element (red outer, blue inner guide)"),
-            rrb.Spatial2DView(origin=p("hysteresis"), name="Hysteresis: torque [N·m] vs wind-up [deg] (Figs. 9-10)",
+                              name="Contact now: N_i [N] vs element, red outer, blue inner guide (y grows downward)"),
+            rrb.Spatial2DView(origin=p("hysteresis"),
+                              name="Hysteresis: damper torque [N·m] vs wind-up x k_td [N·m], y grows downward (Figs. 9-10)",
                               time_ranges=trail),
-            rrb.TimeSeriesView(origin=p("status"), name="Gear, command age [s], rejected inputs, real-time factor",
-                               time_ranges=recent),
+            rrb.TimeSeriesView(origin=p("status"), contents=[p("status/gear"), p("status/command_age"),
+                                                             p("status/rejected_inputs")],
+                               name="Gear, command age [s], rejected inputs", time_ranges=recent,
+                               plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
+            rrb.TimeSeriesView(origin=p("status/real_time_factor"), name="Real-time factor achieved",
+                               time_ranges=recent, plot_legend=hidden),
             rrb.TextLogView(origin=p("events"), name="Events: resets, rejected inputs, recording"),
             name=root or "clutch damper",
         )
@@ -236,7 +284,8 @@ class RerunView:
         rec.log(p("torque"), rr.SeriesLines(
             names=["damper torque, pump side [N·m]", "damper torque, turbine side [N·m]", "engine torque applied [N·m]"],
             colors=[(214, 39, 40), (31, 119, 180), (127, 127, 127)]), static=True)
-        rec.log(p("speeds"), rr.SeriesLines(names=[f"{name} [rpm]" for name in BODY_NAMES], colors=_SPEED_COLOURS),
+        rec.log(p("speeds"), rr.SeriesLines(names=[f"{name}{' x G' if k >= 3 else ''} [rpm]"
+                                                    for k, name in enumerate(BODY_NAMES)], colors=_SPEED_COLOURS),
                 static=True)
         series = {
             "vehicle/speed": ("vehicle speed [km/h]", (44, 160, 44)),
@@ -278,12 +327,12 @@ class RerunView:
         torques = np.column_stack([frames.torque_pump_nm, frames.torque_turbine_nm, frames.engine_torque_nm])
         rec.send_columns(p("torque"), indexes=idx, columns=rr.Scalars.columns(scalars=torques))
         rec.send_columns(p("speeds"), indexes=idx,
-                         columns=rr.Scalars.columns(scalars=frames.speeds_rad_per_s * RPM_PER_RAD_S))
-        rec.send_columns(p("vehicle/speed"), indexes=idx,
-                         columns=rr.Scalars.columns(scalars=frames.speeds_rad_per_s[:, 5] * frames.tyre_radius_m * 3.6))
+                         columns=rr.Scalars.columns(scalars=engine_side_rpm(frames.speeds_rad_per_s, frames.overall_ratio)))
+        rec.send_columns(p("vehicle/speed"), indexes=idx, columns=rr.Scalars.columns(
+            scalars=frames.speeds_rad_per_s[:, 5] * frames.scales.tyre_radius_m * 3.6))
         rec.send_columns(p("hysteresis/loop"), indexes=idx, columns=rr.Points2D.columns(
-            positions=np.column_stack([np.degrees(frames.windup_rad), frames.torque_pump_nm]),
-            radii=np.full(n, 0.3)))
+            positions=np.column_stack([frames.windup_rad * frames.scales.torsional_rate_nm_per_rad,
+                                       frames.torque_pump_nm]), radii=np.full(n, 0.5)))
         if J == 0:  # the conventional model has no coil elements
             return
         x_mm = frames.element_x_m * 1e3
@@ -356,7 +405,8 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
 
     _, params = recorded_run(folder)
     keys = topic_keys(folder)
-    torque, turbine, elements, powertrain, status, events = [], [], [], [], [], []
+    torque, turbine, elements, powertrain, status, events, ratios = [], [], [], [], [], [], []
+    ratio = initial_overall_ratio(params)  # then the gear each tick was given (a shift shows at its request)
     last_time = 0.0
     for m in read_bag(folder):
         key = keys.get(m.topic)
@@ -372,6 +422,12 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         elif key == "powertrain":
             _, _, _, q, w, effort = cdr.decode_joint_state(m.data)
             powertrain.append((q[0] - q[1], w, effort[0]))
+            ratios.append(ratio)
+        elif key == "applied":
+            _, _, names, values, _, _ = cdr.decode_joint_state(m.data)
+            gear = dict(zip(names, values)).get("gear_cmd")
+            if gear is not None:
+                ratio = params.overall_ratio(int(gear))
         elif key == "diagnostics":
             _, statuses = cdr.decode_diagnostic_array(m.data)
             status += [status_from_diagnostics(dict(st.values)) for st in statuses]
@@ -386,7 +442,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         np.array([t for t, _ in torque[:n]]), np.array([z for _, z in torque[:n]]), np.array(turbine[:n]),
         np.array([e for _, _, e in powertrain[:n]]), np.array([w for _, w, _ in powertrain[:n]]).reshape(n, 6),
         np.array([x for x, _ in elements[:n]]).reshape(n, J), np.array([nf for _, nf in elements[:n]]).reshape(n, J),
-        np.array([d for d, _, _ in powertrain[:n]]), params["vehicle.tyre_radius_m"])
+        np.array([d for d, _, _ in powertrain[:n]]), np.array(ratios[:n]), ViewScales.of(params))
     rows = [r for r in status if not math.isnan(r[0])]
     st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
     return frames, st, events, J

@@ -41,8 +41,8 @@ def test_simulate_writes_a_verified_rrd_with_every_entity_of_the_view(simulated)
     assert names == ["damper torque, pump side [N·m]", "damper torque, turbine side [N·m]",
                      "engine torque applied [N·m]"]  # named once, with units
     speeds = [n for n in t.column("/speeds:SeriesLines:names").to_pylist() if n][0]
-    assert speeds == ["engine [rpm]", "turbine [rpm]", "gearbox [rpm]", "wheel_left [rpm]", "wheel_right [rpm]",
-                      "vehicle [rpm]"]
+    assert speeds == ["engine [rpm]", "turbine [rpm]", "gearbox [rpm]", "wheel_left x G [rpm]", "wheel_right x G [rpm]",
+                      "vehicle x G [rpm]"]
 
 
 def test_the_values_read_back_are_the_model_outputs(simulated):
@@ -57,6 +57,14 @@ def test_the_values_read_back_are_the_model_outputs(simulated):
     np.testing.assert_allclose(turbine, result.damper_torque_turbine_side_nm[rows], rtol=0, atol=1e-9)
     _, rpm = series(t, "/speeds:Scalars:scalars", 0)
     np.testing.assert_allclose(rpm, result.speeds_rad_per_s[rows, 0] * 30 / np.pi, rtol=1e-12)
+    _, wheel = series(t, "/speeds:Scalars:scalars", 3)  # referred to the engine side: times G of 3rd
+    ratio = params["gears.ratios"][2] * params["gears.final_drive_ratio"]
+    np.testing.assert_allclose(wheel, result.speeds_rad_per_s[rows, 3] * ratio * 30 / np.pi, rtol=1e-12)
+    loop = [v for v in t.column("/hysteresis/loop:Points2D:positions").to_pylist() if v]
+    k_td = params["arc_spring.count"] * params["arc_spring.radius_m"] ** 2 * params["arc_spring.rate_n_per_m"]
+    np.testing.assert_allclose([p[0][0] for p in loop[::50]], result.windup_rad[rows][::50] * k_td, rtol=1e-6)
+    np.testing.assert_allclose([p[0][1] for p in loop[::50]], result.damper_torque_pump_side_nm[rows][::50],
+                               rtol=1e-6)
     _, kmh = series(t, "/vehicle/speed:Scalars:scalars")
     assert kmh[0] == pytest.approx(40.0, rel=1e-6)
     x = t.column("/elements/displacement:Scalars:scalars").to_pylist()
