@@ -383,7 +383,7 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     from .ros import closed_loop
 
     summary = closed_loop.run(_out_dir(args.out), args.controller, args.mode, args.period_ticks, args.duration,
-                              args.profile)
+                              args.profile, rerun=args.rerun_save)
     return 0 if summary["mode"] == "realtime" or summary["identical_to_in_process"] else 1
 
 
@@ -523,6 +523,8 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--duration", type=float, default=0.6, help="simulated seconds")
     cl.add_argument("--profile", default="tip_in", choices=PROFILES)
     cl.add_argument("--out", type=Path, default=Path("out/closed_loop"))
+    cl.add_argument("--rerun-save", action="store_true",
+                    help="also OUT/closed_loop.rrd: open and closed loop on the same axes, and the closed loop's view")
     cl.set_defaults(func=cmd_closed_loop)
 
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")

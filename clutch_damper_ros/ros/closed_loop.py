@@ -155,8 +155,44 @@ def loops_identical(a: LoopRun, b: LoopRun) -> tuple[bool, float]:
     return same, float(np.max(np.abs(a.damper_torque_pump_side_nm - b.damper_torque_pump_side_nm)))
 
 
+COMPARED = (("compared/damper_torque", "Damper torque [N·m]: open loop against closed loop"),
+            ("compared/engine_speed", "Engine speed [rpm]: open loop against closed loop"),
+            ("compared/twist_speed", "Twist speed w_e / G - w_wheels [rpm at the wheels]"))
+
+
+def compared_view(rrd: Path, bag: Path, open_loop: LoopRun, closed: LoopRun, label: str, ratio: float) -> Path:
+    """The Rerun view: the runs compared on the same axes, then the closed loop's own grid (from its bag)."""
+    from ..visual.rerun_view import RerunView, frames_from_bag
+
+    frames, status, events, elements = frames_from_bag(bag)
+    view = RerunView("save", elements, rrd, recording_name=f"closed loop ({label})", roots=["closed_loop"],
+                     comparisons=COMPARED)
+    view.log(frames, root="closed_loop")
+    view.log_status(status, root="closed_loop")
+    for t, text in events:
+        view.event(t, text, root="closed_loop")
+    common = np.intersect1d(open_loop.time_ns, closed.time_ns)
+    a, b = (np.searchsorted(r.time_ns, common) for r in (open_loop, closed))
+    rpm = 30.0 / np.pi
+
+    def twist(r: LoopRun, rows) -> np.ndarray:
+        w = r.speeds_rad_per_s[rows]
+        return (w[:, 0] / ratio - 0.5 * (w[:, 3] + w[:, 4])) * rpm
+
+    t = common * 1e-9
+    closed_label = f"closed loop, {label}"
+    view.log_compared("compared/damper_torque", t, {"open loop": open_loop.damper_torque_pump_side_nm[a],
+                                                   closed_label: closed.damper_torque_pump_side_nm[b]})
+    view.log_compared("compared/engine_speed", t, {"open loop": open_loop.speeds_rad_per_s[a, 0] * rpm,
+                                                  closed_label: closed.speeds_rad_per_s[b, 0] * rpm})
+    view.log_compared("compared/twist_speed", t, {"open loop": twist(open_loop, a), closed_label: twist(closed, b)})
+    view.close()
+    return rrd
+
+
 def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period_ticks: int = 1,
-        duration_s: float = 0.6, profile: str = "tip_in", figure: bool = True, quiet: bool = False) -> dict:
+        duration_s: float = 0.6, profile: str = "tip_in", figure: bool = True, quiet: bool = False,
+        rerun: bool = False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     plant = load_parameters()
     settings = load_controller_settings(overrides={"controller": controller, "period_ticks": period_ticks,
@@ -209,6 +245,10 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
 
         summary["figure"] = str(closed_loop_figure(open_loop, recorded, plant, f"{controller}, {mode}",
                                                    out / "closed_loop.png"))
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if rerun:
+        summary["rerun"] = str(compared_view(out / "closed_loop.rrd", folder, open_loop, recorded,
+                                             f"{controller}, {mode}", plant.overall_ratio(step.gear)))
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if not quiet:
         c, o = summary["closed_loop"], summary["open_loop"]

@@ -169,8 +169,9 @@ def _path(root: str, name: str) -> str:
     return f"/{root}/{name}" if root else f"/{name}"
 
 
-def blueprint(roots: list[str], live: bool = False):
-    """The project's layout: one grid per run (tabs when there are several)."""
+def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str, str], ...] = ()):
+    """The project's layout: one grid per run (tabs when there are several); ``comparisons``
+    (entity, title) add a first tab of runs compared on the same axes."""
     import rerun.blueprint as rrb
 
     timeline = "sim_time"
@@ -212,7 +213,12 @@ def blueprint(roots: list[str], live: bool = False):
             name=root or "clutch damper",
         )
 
-    layout = grid(roots[0]) if len(roots) == 1 else rrb.Tabs(*(grid(r) for r in roots))
+    grids = [grid(r) for r in roots]
+    if comparisons:
+        grids.insert(0, rrb.Vertical(*(rrb.TimeSeriesView(origin=f"/{entity}", name=title,
+                                                          plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.RightBottom))
+                                       for entity, title in comparisons), name="compared"))
+    layout = grids[0] if len(grids) == 1 else rrb.Tabs(*grids)
     return rrb.Blueprint(layout, rrb.TimePanel(timeline=timeline), collapse_panels=False)
 
 
@@ -226,7 +232,8 @@ class RerunView:
 
     def __init__(self, mode: str, elements: int | dict[str, int], rrd_path: Path | None = None, grpc_port: int = 9876,
                  recording_name: str = "clutch damper", roots: list[str] | None = None, live: bool = False,
-                 server_memory_limit: str = "1GiB", serve_every: int = 1):
+                 server_memory_limit: str = "1GiB", serve_every: int = 1,
+                 comparisons: tuple[tuple[str, str], ...] = ()):
         """``elements``: J, or J per root (the conventional model has none)."""
         import rerun as rr
 
@@ -264,7 +271,7 @@ class RerunView:
             rec = rr.RecordingStream("clutch_damper_ros", recording_id=str(uuid.uuid4()))
             rec.set_sinks(*sinks)
             rec.send_recording_name(recording_name if k == 1 else f"{recording_name} (every {k}th tick)")
-            rec.send_blueprint(blueprint(self.roots, live))
+            rec.send_blueprint(blueprint(self.roots, live, comparisons))
             self.streams.append((rec, k))
             for root in self.roots:
                 self._static(rec, root)
@@ -351,6 +358,16 @@ class RerunView:
         colours = np.where((normal >= 0.0)[:, None], np.array(OUTER), np.array(INNER)).astype(np.uint8)
         rec.send_columns(p("spring/normal_force"), indexes=idx, columns=rr.Points2D.columns(
             positions=np.column_stack([along, normal]), colors=colours).partition(lengths))
+
+    def log_compared(self, entity: str, sim_time_s: np.ndarray, series: dict[str, np.ndarray]) -> None:
+        """Several runs' values of one quantity on the same axes (``series``: label -> values at
+        ``sim_time_s``), under one of the ``comparisons`` entities given at construction."""
+        rr = self.rr
+        colours = [(127, 127, 127), (214, 39, 40), (31, 119, 180), (44, 160, 44)]
+        for rec, _ in self.streams:
+            rec.log(f"/{entity}", rr.SeriesLines(names=list(series), colors=colours[:len(series)]), static=True)
+            rec.send_columns(f"/{entity}", indexes=self._indexes(sim_time_s, None),
+                             columns=rr.Scalars.columns(scalars=np.column_stack(list(series.values()))))
 
     def log_status(self, status: StatusFrames, root: str = "") -> None:
         if status.sim_time_s.size == 0:

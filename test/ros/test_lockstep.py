@@ -124,7 +124,8 @@ def test_lockstep_loop_equals_the_in_process_loop_and_repeats_byte_for_byte_with
 
 
 def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
-    summary = closed_loop.run(tmp_path, "anti_jerk", "lockstep", period_ticks=1, duration_s=0.6, figure=True, quiet=True)
+    summary = closed_loop.run(tmp_path, "anti_jerk", "lockstep", period_ticks=1, duration_s=0.6, figure=True, quiet=True,
+                              rerun=True)
     closed, opened = summary["closed_loop"], summary["open_loop"]
     assert summary["identical_to_in_process"]
     assert list(summary["command_delay_ticks"]) == ["0"]  # every command took effect at the tick it answers
@@ -134,3 +135,12 @@ def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
     assert closed["residual_peak_to_peak_nm"] <= 1.0
     assert abs(closed["final_damper_torque_nm"] - 100.0) < 0.5  # the feedforward delivers the demand itself
     assert (tmp_path / "closed_loop.png").stat().st_size > 10_000
+    # the Rerun view: open and closed loop on the same axes, as the bag has them
+    from test.visual.rrd import series, table, verify
+
+    verify(tmp_path / "closed_loop.rrd")
+    t = table(tmp_path / "closed_loop.rrd")
+    _, opened_torque = series(t, "/compared/damper_torque:Scalars:scalars", 0)
+    _, closed_torque = series(t, "/compared/damper_torque:Scalars:scalars", 1)
+    assert opened_torque.max() == pytest.approx(opened["peak_damper_torque_nm"], abs=1e-9)
+    assert closed_torque.max() == pytest.approx(closed["peak_damper_torque_nm"], abs=1e-9)
