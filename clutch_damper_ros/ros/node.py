@@ -194,7 +194,8 @@ class DamperNode(Node):
         where += [view.url] if view.url else []
         self.get_logger().info(f"rerun view ({mode}): {', '.join(where) or 'viewer spawned'}")
         # its own thread: a batch takes ~2.6 ms to send, the simulation thread only hands it over
-        return ViewWorker(view), FrameBuffer(self.live.sim.elements, ViewScales.of(self.params))
+        # a batch every 100 rows the viewer is sent: its cost goes with the messages, not the rows
+        return ViewWorker(view), FrameBuffer(self.live.sim.elements, ViewScales.of(self.params), rows=100 * serve_every)
 
     def _flush_view(self) -> None:
         frames = self.frames.take()
