@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench calibrate clean
+.PHONY: run test bench calibrate pictures clean
 
 $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py test/recording/foxglove/package.json
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/clutch-damper bench --json out/bench.json
+
+# the README's pictures (docs/images/), from real runs; the Rerun view through Debian's chromium
+pictures: $(STAMP)
+	$(BIN)/python -m pip install --quiet playwright
+	$(BIN)/python docs/make_pictures.py
 
 calibrate: $(STAMP)
 	$(BIN)/clutch-damper calibrate --write config/default.yaml

@@ -68,10 +68,11 @@ def main() -> int:
             shutil.copy(out / "paper" / name, IMAGES / name)
         _cli("hysteresis", "--out", str(out / "hysteresis"))
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
-        _cli("closed-loop", "--out", str(out / "closed"))
+        _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")
         shutil.copy(out / "closed" / "closed_loop.png", IMAGES / "closed_loop.png")
         if Path(CHROMIUM).exists():
             rerun_screenshot(out / "paper" / "run.rrd", IMAGES / "rerun_view.png")
+            rerun_screenshot(out / "closed" / "closed_loop.rrd", IMAGES / "rerun_closed_loop.png")
         else:
             print(f"no {CHROMIUM}: the Rerun view picture is not made (apt-get install chromium)", file=sys.stderr)
     print(f"pictures in {IMAGES}")
