@@ -35,6 +35,20 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def stop_group(proc: subprocess.Popen) -> None:
+    """`rerun` is a Python wrapper that starts the real binary as a child: end the whole group,
+    or the binary lives on (and serves at half a core each)."""
+    import os
+    import signal
+
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=10)
+    except (ProcessLookupError, subprocess.TimeoutExpired):
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
 def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000, settle_s: float = 40.0) -> None:
     """The .rrd in Rerun's web viewer, served on loopback, as a person would see it."""
     from playwright.sync_api import sync_playwright
@@ -42,7 +56,7 @@ def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000
     web, grpc = _free_port(), _free_port()
     rerun = Path(sys.executable).with_name("rerun")
     server = subprocess.Popen([str(rerun), "--serve-web", "--web-viewer-port", str(web), "--port", str(grpc), str(rrd)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         time.sleep(3.0)
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
@@ -55,8 +69,7 @@ def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000
             page.screenshot(path=str(png))
             browser.close()
     finally:
-        server.terminate()
-        server.wait(timeout=10)
+        stop_group(server)
 
 
 def main() -> int:

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from make_pictures import CHROMIUM, _free_port  # noqa: E402
+from make_pictures import CHROMIUM, _free_port, stop_group  # noqa: E402
 
 
 def _cpu_seconds(pids: list[int]) -> float:
@@ -46,7 +46,8 @@ def measure(rate_hz: float, seconds: float, png: Path, connect_after_s: float = 
                              "-p", f"rerun_server_memory_limit:={limit}"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     viewer = subprocess.Popen([str(Path(sys.executable).with_name("rerun")), "--serve-web", "--web-viewer-port", str(web),
-                               "--port", str(web_grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                               "--port", str(web_grpc)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                              start_new_session=True)
     try:
         time.sleep(connect_after_s)  # the node is up and running (the viewer connected 6 s late)
         url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
@@ -65,9 +66,8 @@ def measure(rate_hz: float, seconds: float, png: Path, connect_after_s: float = 
         node_cpu = _cpu_seconds([node.pid])
     finally:
         node.send_signal(signal.SIGINT)
-        viewer.terminate()
+        stop_group(viewer)
         node.wait(timeout=20)
-        viewer.wait(timeout=10)
     return {"live_rate_hz": rate_hz, "browser_cpu_cores": cpu, "node_cpu_seconds": node_cpu, "screenshot": str(png)}
 
 
