@@ -53,3 +53,30 @@ def test_stale_commands_ramp_to_zero_or_hold(gate):
     assert gate.stale(0.75) == ["engine_torque_cmd"]
     gate.stale_policy = "hold"
     assert gate.snapshot(2.0)[0] == 100.0
+
+
+def test_a_combined_command_is_applied_whole_or_refused_whole(gate):
+    assert gate.combined(["engine_torque_cmd", "gear_cmd"], [60.0, 4.0], 0.0) == []
+    assert gate.snapshot(0.0) == (60.0, 0.0, 4)
+    for names, values, reason in ((["engine_torque_cmd", "gear_cmd"], [70.0, 9.0], "unknown gear"),
+                                  (["engine_torque_cmd", "gear_cmd"], [70.0, 3.5], "gear not a whole number"),
+                                  (["engine_torque_cmd", "resistance_torque_cmd"], [70.0, math.nan], "non-finite"),
+                                  (["gear_cmd"], [3.0], "malformed"), (["engine_torque_cmd", "brake"], [1.0, 2.0], "malformed"),
+                                  (["engine_torque_cmd"], [1.0, 2.0], "malformed")):
+        notes = gate.combined(names, values, 0.1)
+        assert len(notes) == 1 and notes[0].endswith("refused"), notes
+        assert gate.rejected[f"powertrain_cmd: {reason}"] >= 1
+        assert gate.snapshot(0.1) == (60.0, 0.0, 4)  # nothing of it applied
+    assert "clamped" in gate.combined(["engine_torque_cmd"], [1e6], 0.2)[0]  # clamped, not refused
+    assert gate.snapshot(0.2)[0] == 400.0
+
+
+def test_the_lockstep_queue_keeps_order_and_its_bound():
+    from clutch_damper_ros.ros.commands import LockstepQueue, Release
+
+    queue = LockstepQueue(capacity=2)
+    assert queue.take(0.0) is None  # nothing: no period released
+    assert queue.put(Release(1.0, 0.0, None, None)) and queue.put(Release(2.0, 0.0, 3, 5))
+    assert not queue.put(Release(3.0, 0.0, None, None))  # full: refused, not silently grown
+    assert [queue.take(0.0).engine_torque_nm, queue.take(0.0).engine_torque_nm] == [1.0, 2.0]
+    assert queue.take(0.0) is None
