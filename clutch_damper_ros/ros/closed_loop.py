@@ -192,12 +192,12 @@ def compared_view(rrd: Path, bag: Path, open_loop: LoopRun, closed: LoopRun, lab
 
 def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period_ticks: int = 1,
         duration_s: float = 0.6, profile: str = "tip_in", figure: bool = True, quiet: bool = False,
-        rerun: bool = False) -> dict:
+        rerun: bool = False, node_params: tuple[str, ...] = ()) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     plant = load_parameters()
     settings = load_controller_settings(overrides={"controller": controller, "period_ticks": period_ticks,
                                                    "demand.profile": profile})
-    node, ctl = start_pair(out, controller, mode, period_ticks, duration_s, profile)
+    node, ctl = start_pair(out, controller, mode, period_ticks, duration_s, profile, node_params)
     try:
         if mode == "realtime":
             release_when_connected()

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,12 +111,18 @@ def _outputs(folder) -> dict[str, list[bytes]]:
 
 def test_lockstep_loop_equals_the_in_process_loop_and_repeats_byte_for_byte_with_a_shift(tmp_path, ros):
     runs = [closed_loop.run(tmp_path / f"run{k}", "anti_jerk", "lockstep", period_ticks=10, duration_s=0.8,
-                            profile="tip_in_shift", figure=False, quiet=True) for k in range(2)]
+                            profile="tip_in_shift", figure=False, quiet=True,
+                            node_params=("rerun:=save",) if k else ()) for k in range(2)]
     for summary in runs:
         assert summary["identical_to_in_process"], summary["max_torque_deviation_from_in_process_nm"]
     a, b = (_outputs(s["bag"]) for s in runs)
     assert all(len(a[k]) == 801 for k in a)
-    assert a == b  # every recorded output, byte for byte
+    assert a == b  # every recorded output, byte for byte (the second run with the Rerun view on)
+    from clutch_damper_ros.recording.replay import resimulate
+    from test.visual.rrd import verify
+
+    assert resimulate(runs[0]["bag"]).identical  # the lockstep bag re-simulates bit for bit
+    verify(Path(runs[1]["bag"] + ".rrd"))  # the live view, saved beside the bag
     gears = [cdr.decode_joint_state(m.data)[3][-1] for m in read_bag(runs[0]["bag"], {"/clutch_damper/applied_inputs"})]
     assert 3.0 in gears and 4.0 in gears  # the shift is in the run
     last = cdr.decode_joint_state(a["/powertrain/joint_states"][-1])
