@@ -20,12 +20,13 @@ from make_pictures import CHROMIUM, _free_port, stop_group  # noqa: E402
 
 
 def _cpu_seconds(pids: list[int]) -> float:
+    from clutch_damper_ros.ros.bench import _cpu_seconds as one
+
     total = 0.0
     for pid in pids:
         try:
-            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-        except OSError:
+            total += one(pid)
+        except OSError:  # a renderer that came and went
             pass
     return total
 
