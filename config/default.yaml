@@ -44,6 +44,8 @@ clutch_damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)
     arc_spring:
       count: 2                          # n_s, springs in parallel; paper Eq. 8 factor 2
+      formulation: paper                # paper (MODEL.md s1-3, drive only) | consistent (s6: both directions,
+                                        # unilateral ends, chord potential); README, "Both directions"
       elements: 10                      # J, coil elements per spring; paper s4.2
       radius_m: 0.09                    # R, mean arc radius; typical 240 mm clutch disc / DMF
       arc_angle_rad: 2.4435             # 140 deg per spring, two springs around the disc

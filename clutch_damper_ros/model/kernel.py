@@ -25,8 +25,16 @@ Scheme (README, "Integrator"):
   block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
 
 Energy ledger: input and road work are exact for the held inputs (torque times angle step);
-dissipation and redirection powers are integrated by the trapezoidal rule from the state, so
-the ledger's closure is a genuine check of the integration, converging as the step shrinks.
+friction work is the impulse the solve applied times the step's mean sliding velocity; viscous
+dissipation, friction heat and the paper's redirection power are integrated by the trapezoidal
+rule from the state, so the ledger's closure is a genuine check of the integration, converging
+as the step shrinks.
+
+Formulations (``arc_spring.formulation``): the paper's chain of MODEL.md s1 (pump at element 1,
+turbine at element J, both ends bilateral) or the consistent one of s6 (the ends on whichever
+flange edges reach further in, unilateral end segments, forces from a chord potential with
+the exact tangent stiffness).  In coast the pump pushes element J, so the tridiagonal order
+becomes elements 1..J, pump.
 """
 
 from __future__ import annotations
@@ -38,25 +46,26 @@ from numba import njit
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
-from .arc_spring import half_angle_cos_sin, normal_force, segment_force
+from .arc_spring import chord_secant_force, chord_segment, half_angle_cos_sin, normal_force, segment_force
 from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED,
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL,
-    L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, N_LEDGER,
-    P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
+    L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LIFT_GAP_M, N_LEDGER,
+    P_BETA, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
     P_DISCRETE, P_ELEMENT_MASS, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
     P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_MU_K, P_MU_S, P_FRICTION_PASSES, P_FRICTION_TOL,
     P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STRIBECK_VELOCITY,
-    S_MAX_ITERATIONS, S_SOLVES, S_PEAK_TIME, S_PEAK_TORQUE, S_STEPS, S_SECOND_PASSES,
+    S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS, S_MIN_TIME, S_MIN_TORQUE, S_SOLVES,
+    S_PEAK_TIME, S_PEAK_TORQUE, S_STEPS, S_SECOND_PASSES,
 )
 from .powertrain import road_resistance_torque, shaft_torques, wind_up_coupling
 
 # ledger array: N_LEDGER values, then the trapezoid's memory of the previous state's powers
-LEDGER_SIZE = N_LEDGER + 6
+LEDGER_SIZE = N_LEDGER + 5
 _LG_READY = N_LEDGER
-_LG_VISC, _LG_FRIC, _LG_REDIR, _LG_HEAT, _LG_DRIVE = N_LEDGER + 1, N_LEDGER + 2, N_LEDGER + 3, N_LEDGER + 4, N_LEDGER + 5
+_LG_VISC, _LG_REDIR, _LG_HEAT, _LG_DRIVE = N_LEDGER + 1, N_LEDGER + 2, N_LEDGER + 3, N_LEDGER + 4
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
@@ -137,6 +146,63 @@ def solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, out, cp, y, w):
         out[i] = y[i] - w[i] * xt
 
 
+# consistent formulation: passes of the discrete-gradient step at most, and when they stop
+CHORD_PASSES_MAX = 12
+CHORD_TOLERANCE = 1e-11  # relative change of the segment forces between passes
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, tang, tang_el, kappa,
+               t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc):
+    """The next pass's segment forces for the step whose solve gave ``dv``; True unless converged.
+
+    The step's elastic force of each segment is its discrete gradient (arc_spring.chord_secant_force)
+    between the start and the end the pass predicts: the work then equals the potential's
+    change whatever the kinks inside the step (an end lifting off or landing, the torque
+    changing sign), so energy is conserved to the passes' tolerance; the forces stay pairwise
+    equal and opposite, so momentum is conserved exactly.  Where w changes sign within the step
+    the end forces are split between the flanges as max(w, 0) splits its change (lam).  The
+    matrix stays the start's tangent: t_cmp adds back what it applies, so that a converged pass
+    solves the discrete-gradient step itself.  The damping stays the trapezoid's.
+    """
+    J = tang.shape[0] - 1
+    it = J + 1
+    rate_end = windup_rate + dv[0] - dv[it]
+    if on_bench:  # the update puts the flanges exactly where the bench has them
+        windup_end = bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(bench[B_ANGULAR_FREQ] * (t + h))
+    else:
+        windup_end = windup + 0.5 * h * (windup_rate + rate_end)
+    if (windup >= 0.0) == (windup_end >= 0.0):
+        lam = 1.0 if windup >= 0.0 else 0.0
+    else:
+        lam = (max(windup_end, 0.0) - max(windup, 0.0)) / (windup_end - windup)
+    lam_box[0] = lam
+    dv_pump, dv_turb = R * dv[0], R * dv[it]
+    x0_start, x0_end = R * max(windup, 0.0), R * max(windup_end, 0.0)
+    dv_before = dv_pump if drive_order else dv_turb
+    scale = 0.0
+    change = 0.0
+    for j in range(J + 1):
+        if j < J:
+            x1_start = q[1 + j]
+            x1_end = q[1 + j] + 0.5 * h * (2.0 * v[1 + j] + dv[1 + j] - dv_turb)
+            dv_after = dv[1 + j]
+        else:
+            x1_start, x1_end = R * min(windup, 0.0), R * min(windup_end, 0.0)
+            dv_after = dv_turb if drive_order else dv_pump
+        force = chord_secant_force(x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc, j == 0 or j == J)
+        compensation = tang[j] - tang_el[j] + 0.25 * h * kappa[j] * (dv_after - dv_before)
+        total = force + compensation
+        change = max(change, abs(total - t_elem[j]))
+        scale = max(scale, abs(total))
+        t_elem[j] = total
+        t_bar[j] = force
+        t_cmp[j] = compensation
+        x0_start, x0_end = x1_start, x1_end
+        dv_before = dv_after
+    return change > CHORD_TOLERANCE * (1.0 + scale)
+
+
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
@@ -163,6 +229,8 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     mu_s, mu_k, vc = p[P_MU_S], p[P_MU_K], p[P_STRIBECK_VELOCITY]
     ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
     discrete = p[P_DISCRETE] != 0.0 and J > 0
+    consistent = discrete and p[P_CONSISTENT] != 0.0  # MODEL.md s6 instead of s1
+    kc, cc = p[P_CHORD_STIFFNESS], p[P_CHORD_DAMPING]
     frictional = discrete and mu_s > 0.0
     passes_max = int(p[P_FRICTION_PASSES])
     passes_tol = p[P_FRICTION_TOL]
@@ -179,10 +247,31 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     cb = math.cos(0.5 * beta)
     sb = math.sin(0.5 * beta)
     inv_4r = 0.25 / R
+    inv_2r = 0.5 / R
+    two_r = 2.0 * R
     inv_vc = 1.0 / vc
     inv_r = 1.0 / R
 
     seg = np.zeros(J + 1)
+    # consistent formulation, per segment 0..J (segment j joins chain nodes j and j+1; node 0 is
+    # the end next to element 1, node J+1 the one next to element J): tangential force on the
+    # node after it, outward push on each node, tangent stiffness, and its linear-system share
+    tang = np.zeros(J + 1)
+    tang_mid = np.zeros(J + 1)
+    tang_el = np.zeros(J + 1)  # the elastic part of tang
+    # what a pass applies per segment (MODEL.md s6 passes below): t_elem on the elements; on the
+    # flanges t_cmp by the matrix's order and t_bar split by lam (the pump's share of the end next
+    # to element 1: 1 in drive, 0 in coast, between when the step crosses w = 0)
+    t_elem = np.zeros(J + 1)
+    t_bar = np.zeros(J + 1)
+    t_cmp = np.zeros(J + 1)
+    radial = np.zeros(J + 1)
+    kappa = np.zeros(J + 1)
+    c_tan = np.zeros(J + 1)
+    k_seg = np.zeros(J + 1)
+    dv_pos = np.zeros(n)
+    lam_box = np.zeros(1)
+    lam = 1.0
     seg_mid = np.zeros(J + 1)
     ch = np.ones(J)
     nabs = np.zeros(J)
@@ -196,6 +285,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     held_decay = np.zeros(J)
     held_phi = np.zeros(J)
     f_lin = np.zeros(J)
+    f_applied = np.zeros(J)  # the friction force of the step as the solve applied it
     df_lin = np.zeros(J)
     # cap on df/dv: Stribeck's negative slope must never empty a diagonal
     df_cap = 0.5 * m / h
@@ -254,14 +344,62 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         windup_rate = v[0] - vt
         t_couple, k_couple, c_couple, e_couple = wind_up_coupling(windup, windup_rate, p)
         sum_f = 0.0
-        p_fric = 0.0
         p_heat = 0.0
         p_redir = 0.0
         ke_el = 0.0
         e_bristle = 0.0
         e_chain = 0.0
         p_coil = 0.0
-        if discrete:
+        drive = windup >= 0.0
+        if consistent:
+            # the ends sit on whichever flange edge reaches further in (MODEL.md s6.1)
+            x_before = R * windup if drive else 0.0
+            xd_before = R * windup_rate if drive else 0.0
+            for j in range(J + 1):
+                if j < J:
+                    x_after, xd_after = q[1 + j], v[1 + j]
+                else:
+                    x_after = 0.0 if drive else R * windup
+                    xd_after = 0.0 if drive else R * windup_rate
+                f_chord, c_half, s_half, kappa[j], c_tan[j], compression, elastic, rate = chord_segment(
+                    x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == J)
+                seg[j] = f_chord
+                tang[j] = f_chord * c_half
+                tang_el[j] = elastic * c_half
+                radial[j] = f_chord * s_half
+                e_chain += elastic * elastic
+                p_coil += (f_chord - elastic) * rate
+                if j == 0 and compression < -LIFT_GAP_M and s < n_steps:
+                    stats[S_LIFTED_FIRST_END] += h
+                if j == J and compression < -LIFT_GAP_M and s < n_steps:
+                    stats[S_LIFTED_LAST_END] += h
+                x_before, xd_before = x_after, xd_after
+            for i in range(J):
+                u = v[1 + i]
+                wabs = u + R * vt
+                nf = normal_force(m, inv_r, R * vt, u, 1.0, radial[i], radial[i + 1])
+                nabs[i] = nf
+                na = abs(nf)
+                if frictional:
+                    if s == 0:
+                        gg[i], dgg[i], ee[i] = sliding_terms(u, h, mu_s, mu_k, inv_vc, ks)
+                    inv_g = 1.0 / gg[i]
+                    f = friction_force(na, z[i], u, inv_g, ks, kd)
+                    p_heat += dissipation_rate(na, z[i], u, inv_g, ks, kd)
+                else:
+                    f = 0.0
+                fr[i] = f
+                sum_f += f
+                ke_el += wabs * wabs
+                e_bristle += na * z[i] * z[i]
+            # the flange torques: R times the tangential end forces at its edges (s6.2, s6.4)
+            if drive:
+                t_pump = ns * R * tang[0] + t_couple
+                t_turb = ns * R * (tang[J] - sum_f) + t_couple
+            else:
+                t_pump = -ns * R * tang[J] + t_couple
+                t_turb = -ns * R * (tang[0] + sum_f) + t_couple
+        elif discrete:
             x_before = R * windup  # x_0, pump end plate
             xd_before = R * windup_rate
             for i in range(J):
@@ -292,7 +430,6 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                     f = 0.0
                 fr[i] = f
                 sum_f += f
-                p_fric -= f * u
                 p_redir += (1.0 - ch[i]) * (seg[i] - seg_next) * wabs
                 ke_el += wabs * wabs
                 e_bristle += na * z[i] * z[i]
@@ -310,24 +447,25 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         if t_pump > stats[S_PEAK_TORQUE]:
             stats[S_PEAK_TORQUE] = t_pump
             stats[S_PEAK_TIME] = t
+        if t_pump < stats[S_MIN_TORQUE]:
+            stats[S_MIN_TORQUE] = t_pump
+            stats[S_MIN_TIME] = t
 
         # ---------------- ledger (trapezoid over the step just ended) ----------------------
         p_visc = c_couple * windup_rate * windup_rate + ns * p_coil + (0.0 if on_bench else p_shaft)
-        p_drive = t_pump * v[0] - t_turb * vt
+        p_drive = t_pump * v[0] - (t_turb + ns * R * sum_f) * vt  # friction's share: booked per step below
         if ledger[_LG_READY] != 0.0 and s > 0:
             ledger[L_VISCOUS_DISSIPATION] += a2 * (ledger[_LG_VISC] + p_visc)
-            ledger[L_FRICTION_WORK] += a2 * (ledger[_LG_FRIC] + ns * p_fric)
             ledger[L_REDIRECTION_WORK] += a2 * (ledger[_LG_REDIR] + ns * p_redir)
             ledger[L_FRICTION_HEAT] += a2 * (ledger[_LG_HEAT] + ns * p_heat)
             if on_bench:
                 ledger[L_INPUT_WORK] += a2 * (ledger[_LG_DRIVE] + p_drive)
         ledger[_LG_READY] = 1.0
         ledger[_LG_VISC] = p_visc
-        ledger[_LG_FRIC] = ns * p_fric
         ledger[_LG_REDIR] = ns * p_redir
         ledger[_LG_HEAT] = ns * p_heat
         ledger[_LG_DRIVE] = p_drive
-        e_damper = (ns * e_chain / (2.0 * k) if discrete else 0.0) + e_couple
+        e_damper = (ns * e_chain / (2.0 * (kc if consistent else k)) if discrete else 0.0) + e_couple
         if on_bench:  # the drives supply the inertias' energy: keep only the damper's own
             ledger[L_KINETIC] = 0.5 * ns * m * ke_el
             ledger[L_POTENTIAL] = e_damper
@@ -363,7 +501,21 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         # ---------------- the linear system's fixed parts -----------------------------------
         # Spring forces extrapolated half a step, F+ = F + h/2 dF/dt: the trapezoid's
         # Q(q0) - h/2 K v0 for the chain (absolute element velocities w_i = x_i' + R w_t).
-        if discrete:
+        if consistent:
+            xd_before = R * windup_rate if drive else 0.0
+            for j in range(J + 1):
+                if j < J:
+                    xd_after = v[1 + j]
+                else:
+                    xd_after = 0.0 if drive else R * windup_rate
+                tang_mid[j] = tang[j] - a2 * kappa[j] * (xd_after - xd_before)
+                k_seg[j] = ns * (a4 * kappa[j] + a2 * c_tan[j])
+                t_elem[j] = tang_mid[j]  # the first pass: the linearised trapezoid
+                t_bar[j] = tang_mid[j]
+                t_cmp[j] = 0.0
+                xd_before = xd_after
+            lam = 1.0 if drive else 0.0
+        elif discrete:
             w_before = R * v[0]
             for i in range(J):
                 w_i = v[1 + i] + R * vt
@@ -373,11 +525,11 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         # pump row
         chain_pump = ns * k_eff * R * R if discrete else 0.0
         rhs_pump = te - t_couple - a2 * (k_couple * windup_rate)
-        if discrete:
+        if discrete and not consistent:
             rhs_pump -= ns * R * seg_mid[0]
         # driveline rows: h (Q - h/2 K v) over (t, g, l, r, c)
         q_t = t_couple - t_ts + a2 * k_couple * windup_rate
-        if discrete:
+        if discrete and not consistent:
             q_t += ns * R * seg_mid[J]
         gen_g = t_ts - ((t_lds + t_rds) / ratio if ratio != 0.0 else 0.0)
         gen_d0 = q_t
@@ -407,16 +559,26 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         while True:
             iterations += 1
             # A = M + h^2/4 K + h/2 C - h J_f with the friction as f(v1) = f0 + slope (v1 - v0)
-            di[0] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + chain_pump
-            up[0] = -ns * k_eff * R if discrete else 0.0
-            bcol[0] = -a4 * k_couple - a2 * c_couple
-            brow[0] = bcol[0]
-            rhs[0] = h * rhs_pump
+            # tridiagonal order: pump, elements 1..J; in coast (consistent formulation) the pump
+            # pushes element J: elements 1..J, pump
+            pp = 0 if (drive or not consistent) else J
+            off = 1 if pp == 0 else 0
+            if consistent:
+                k_pump = k_seg[0] if drive else k_seg[J]
+                k_turb = k_seg[J] if drive else k_seg[0]
+                di[pp] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + k_pump * R * R
+                lo[pp] = -k_pump * R if pp > 0 else 0.0
+                up[pp] = -k_pump * R if pp == 0 else 0.0
+            else:
+                di[0] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + chain_pump
+                up[0] = -ns * k_eff * R if discrete else 0.0
+            bcol[pp] = -a4 * k_couple - a2 * c_couple
+            brow[pp] = bcol[pp]
+            rhs[pp] = h * rhs_pump
             jf_tt = 0.0
             qf_t = 0.0
             for i in range(J):
                 row = 1 + i
-                coef = ns * ch[i] * k_eff
                 jf = 0.0
                 f0 = 0.0
                 if frictional:
@@ -429,42 +591,84 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                         slope = min(df_lin[i], df_cap)
                         f0 = f_lin[i] + slope * (v[row] - u_lin[i])
                     jf = ns * slope
-                di[row] = ns * m + 2.0 * coef - h * jf
-                lo[row] = -coef * (R if i == 0 else 1.0)
-                up[row] = -coef if i < J - 1 else 0.0
-                bcol[row] = h * R * jf - (coef * R if i == J - 1 else 0.0)
-                brow[row] = h * R * jf - (ns * R * k_eff if i == J - 1 else 0.0)
-                rhs[row] = h * ns * (ch[i] * (seg_mid[i] - seg_mid[i + 1]) + f0)
+                if consistent:
+                    pos = i + off
+                    lo_c = -k_seg[i]
+                    up_c = -k_seg[i + 1]
+                    border = h * R * jf
+                    if drive:
+                        if i == 0:  # after the pump
+                            lo_c *= R
+                        if i == J - 1:  # before the turbine
+                            border -= k_seg[J] * R
+                            up_c = 0.0
+                    else:
+                        if i == 0:  # after the turbine
+                            border -= k_seg[0] * R
+                            lo_c = 0.0
+                        if i == J - 1:  # before the pump
+                            up_c *= R
+                    di[pos] = ns * m + k_seg[i] + k_seg[i + 1] - h * jf
+                    lo[pos] = lo_c
+                    up[pos] = up_c
+                    bcol[pos] = border
+                    brow[pos] = border
+                    rhs[pos] = h * ns * (t_elem[i] - t_elem[i + 1] + f0)
+                else:
+                    coef = ns * ch[i] * k_eff
+                    di[row] = ns * m + 2.0 * coef - h * jf
+                    lo[row] = -coef * (R if i == 0 else 1.0)
+                    up[row] = -coef if i < J - 1 else 0.0
+                    bcol[row] = h * R * jf - (coef * R if i == J - 1 else 0.0)
+                    brow[row] = h * R * jf - (ns * R * k_eff if i == J - 1 else 0.0)
+                    rhs[row] = h * ns * (ch[i] * (seg_mid[i] - seg_mid[i + 1]) + f0)
                 jf_tt += R * R * jf
                 qf_t -= R * ns * f0
-            delta = a4 * k_couple + a2 * c_couple + chain_pump - h * jf_tt
+            if consistent:
+                delta = a4 * k_couple + a2 * c_couple + k_turb * R * R - h * jf_tt
+            else:
+                delta = a4 * k_couple + a2 * c_couple + chain_pump - h * jf_tt
             for a in range(5):
                 rhs[it + a] = rhs_d[a]
             rhs[it] += h * qf_t
+            if consistent:  # the chain's end forces on the flanges
+                ends = -lam * t_bar[0] + (1.0 - lam) * t_bar[J]
+                rhs[pp] += h * ns * R * (ends + (-t_cmp[0] if pp == 0 else t_cmp[J]))
+                ends = -(1.0 - lam) * t_bar[0] + lam * t_bar[J]
+                rhs[it] += h * ns * R * (ends + (t_cmp[J] if pp == 0 else -t_cmp[0]))
             if on_bench:
                 wf = bench[B_ANGULAR_FREQ]
-                di[0] = 1.0
-                up[0] = 0.0
-                bcol[0] = 0.0
-                rhs[0] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * (t + h)) - v[0]
+                di[pp] = 1.0
+                up[pp] = 0.0
+                lo[pp] = 0.0
+                bcol[pp] = 0.0
+                rhs[pp] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * (t + h)) - v[0]
                 for a in range(5):
                     rhs[it + a] = 0.0
                 rhs[it] = bench[B_SPEED] - vt
                 delta = 0.0
                 for i in range(nc):
                     brow[i] = 0.0
-            solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, dv, cp, ys, ws)
-            if not frictional:
-                break
+            if pp == 0:
+                solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, dv, cp, ys, ws)
+            else:  # back from (elements, pump) order
+                solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, dv_pos, cp, ys, ws)
+                dv[0] = dv_pos[J]
+                for i in range(J):
+                    dv[1 + i] = dv_pos[i]
+                for a in range(5):
+                    dv[nc + a] = dv_pos[nc + a]
             dvt = R * dv[it]  # turbine speed change as a guide velocity
             reversed_coil = False
-            for i in range(J):
+            for i in range(J if frictional else 0):
                 u1 = v[1 + i] + dv[1 + i] - dvt
                 u_end[i] = u1  # the update uses these very bits: calls of any length agree
                 gg[i], dgg[i], ee[i] = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
                 if held[i]:  # force and bristle state from the same linear model
                     z_new[i] = held_decay[i] * z[i] + held_phi[i] * u1
+                    f_applied[i] = -abs(nabs[i]) * (ks * z_new[i] + kd * (z_new[i] - z[i]) / h)
                     continue
+                f_applied[i] = f_lin[i] + min(df_lin[i], df_cap) * (u1 - u_lin[i])  # what the solve used
                 f1, df1, z1 = stepped_friction(abs(nabs[i]), z[i], u1, h, gg[i], dgg[i], ee[i], ks, kd)
                 z_new[i] = z1
                 if u1 * u_lin[i] < 0.0 and iterations < passes_max:
@@ -480,9 +684,15 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 u_lin[i] = u1
                 f_lin[i] = f1
                 df_lin[i] = df1
-            if not reversed_coil:
+            chord_again = False
+            if consistent and iterations < CHORD_PASSES_MAX:
+                chord_again = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, tang, tang_el,
+                                         kappa, t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc)
+                lam = lam_box[0]
+            if reversed_coil:
+                stats[S_SECOND_PASSES] += 1
+            if not (reversed_coil or chord_again):
                 break
-            stats[S_SECOND_PASSES] += 1
         stats[S_STEPS] += 1
         stats[S_SOLVES] += iterations
         if iterations > stats[S_MAX_ITERATIONS]:
@@ -495,6 +705,19 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         if not math.isfinite(total):
             status = STATUS_DIVERGED
             break
+        if frictional:
+            # friction work from the impulse the solve applied and the trapezoid's mean velocity:
+            # the kinetic energy moves by exactly that, so the ledger closes however stiff the
+            # bristle (a trapezoid over the state's force did not on the bench, where the guide
+            # moves at R w_t and the reaction's work is large)
+            work = 0.0
+            impulse = 0.0
+            for i in range(J):
+                work -= f_applied[i] * (v[1 + i] + u_end[i])
+                impulse += f_applied[i]
+            ledger[L_FRICTION_WORK] += a2 * ns * work
+            if on_bench:  # the turbine drive's work through the guide
+                ledger[L_INPUT_WORK] += h * ns * R * impulse * vt
         q0_pump = q[0]
         q0_vehicle = q[ic]
         q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]

@@ -25,8 +25,9 @@ from .parameters import Parameters
     P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT, P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE,
     P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
+    P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     N_PARAMS,
-) = range(39)
+) = range(42)
 
 # inputs held over a call -----------------------------------------------------------------------
 IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE, N_INPUTS = range(7)
@@ -51,7 +52,13 @@ LEDGER_NAMES = (
 # shift_release_j: drive-shaft spring energy let go when a shift unloads the shafts (neutral)
 
 # step statistics -------------------------------------------------------------------------------
-S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME, N_STATS = range(7)
+S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME = range(6)
+# consistent formulation (MODEL.md s6): seconds each spring end had a gap to its flange edges,
+# the end next to element 1 (pushed by the pump in drive) and the one next to element J; and the
+# most negative damper torque (coast)
+S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME, N_STATS = range(6, 11)
+# a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
+LIFT_GAP_M = 1e-9
 
 
 def pack_parameters(params: Parameters) -> np.ndarray:
@@ -64,6 +71,9 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_SEGMENT_STIFFNESS] = params.segment_stiffness_n_per_m
     p[P_SEGMENT_DAMPING] = params.segment_damping_ns_per_m
     p[P_BETA] = params.element_arc_angle_rad
+    p[P_CONSISTENT] = 1.0 if params.consistent else 0.0
+    p[P_CHORD_STIFFNESS] = params.chord_stiffness_n_per_m
+    p[P_CHORD_DAMPING] = params.chord_damping_ns_per_m
     p[P_MU_S] = v["friction.static_coefficient"]
     p[P_MU_K] = v["friction.kinetic_coefficient"]
     p[P_STRIBECK_VELOCITY] = v["friction.stribeck_velocity_m_per_s"]

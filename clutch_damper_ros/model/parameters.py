@@ -70,6 +70,7 @@ _NONNEG = ("float", _non_negative, "must be >= 0")
 SCHEMA: dict[str, Spec] = {
     "damper.model": Spec("str", choices=("discrete", "conventional")),
     "arc_spring.count": Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "arc_spring.formulation": Spec("str", choices=("consistent", "paper")),
     "arc_spring.elements": Spec("int", lambda v: v >= 1, "J must be >= 1"),
     "arc_spring.radius_m": Spec(*_POS),
     "arc_spring.arc_angle_rad": Spec("float", lambda v: 0.0 < v < 2.0 * math.pi, "must be in (0, 2 pi)"),
@@ -247,6 +248,23 @@ class Parameters:
     def segment_damping_ns_per_m(self) -> float:
         """c = (J + 1) c_spring: the coil's material damping, scaled like k (README, Model)."""
         return (self.values["arc_spring.elements"] + 1) * self.values["arc_spring.damping_ns_per_m"]
+
+    @property
+    def consistent(self) -> bool:
+        """True for MODEL.md s6 (windows, unilateral ends, chord potential), False for the paper's s1."""
+        return self.values["arc_spring.formulation"] == "consistent"
+
+    @property
+    def chord_stiffness_n_per_m(self) -> float:
+        """k_c = k / cos^2(beta/2): a chord segment's rate such that the small-angle torsional rate
+        stays k_td = n_s R^2 k_spring (MODEL.md s6.3: the chord is cos(beta/2) of the arc, and
+        the flange takes the chord force's tangential part, cos(beta/2) again)."""
+        return self.segment_stiffness_n_per_m / math.cos(0.5 * self.element_arc_angle_rad) ** 2
+
+    @property
+    def chord_damping_ns_per_m(self) -> float:
+        """c_c = c / cos^2(beta/2), scaled like k_c so that the small-angle damping is the paper's."""
+        return self.segment_damping_ns_per_m / math.cos(0.5 * self.element_arc_angle_rad) ** 2
 
     @property
     def element_arc_angle_rad(self) -> float:

@@ -12,8 +12,8 @@ import numpy as np
 from . import kernel
 from .layout import (
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_MAX_ITERATIONS, S_PEAK_TIME, S_PEAK_TORQUE,
-    S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS,
+    S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
 )
 from .parameters import Parameters
 from .powertrain import shaft_torques
@@ -121,6 +121,7 @@ class Simulation:
         self.ledger = kernel.new_ledger()
         self.stats = np.zeros(N_STATS)
         self.stats[S_PEAK_TORQUE] = -np.inf
+        self.stats[S_MIN_TORQUE] = np.inf
         self.inputs = np.zeros(N_INPUTS)
         self.bench = np.zeros(N_BENCH)
         self.gear = 0
@@ -191,9 +192,15 @@ class Simulation:
         self.v[:] = 0.0
         self.z[:] = 0.0
         self.q[0] = mean_windup_rad - amplitude_rad
-        # coils at their frictionless static equilibrium for that wind-up: equal segment forces
-        x0 = self.params["arc_spring.radius_m"] * self.q[0]
-        self.q[1:J + 1] = x0 * (J - np.arange(J)) / (J + 1)
+        # coils at their frictionless static equilibrium for that wind-up: equal segment forces,
+        # the spring's ends where the flanges hold them (MODEL.md s1; s6.1 in both directions)
+        x_wind = self.params["arc_spring.radius_m"] * self.q[0]
+        if self.params.consistent:
+            x_first, x_last = max(x_wind, 0.0), min(x_wind, 0.0)
+        else:
+            x_first, x_last = x_wind, 0.0
+        along = np.arange(1, J + 1) / (J + 1)
+        self.q[1:J + 1] = x_first + (x_last - x_first) * along
         self.v[0] = self.v[J + 1] = speed_rad_per_s
         self.ledger[:] = 0.0
 
@@ -226,6 +233,11 @@ class Simulation:
             "steps_with_second_pass": float(self.stats[S_SECOND_PASSES]),
             "peak_damper_torque_nm": float(self.stats[S_PEAK_TORQUE]),
             "peak_time_s": float(self.stats[S_PEAK_TIME]),
+            "lowest_damper_torque_nm": float(self.stats[S_MIN_TORQUE]),
+            "lowest_time_s": float(self.stats[S_MIN_TIME]),
+            # consistent formulation only (the paper's ends never leave their plates)
+            "element_1_end_lifted_s": float(self.stats[S_LIFTED_FIRST_END]),
+            "element_J_end_lifted_s": float(self.stats[S_LIFTED_LAST_END]),
         }
 
 
