@@ -3,8 +3,9 @@
 #
 # The paper (../shared/seed) gives almost no values: only J = 10, the 3rd-gear overall ratio
 # 6.654, 40 km/h and the 0 -> 100 N*m step at 0.05 s. Everything else is a plausible
-# passenger-car value (source in the comment beside it); the friction coefficients are then
-# calibrated with `clutch-damper calibrate` so that the paper's overshoot run peaks at 145 N*m.
+# passenger-car value (source in the comment beside it); the drive-shaft damping
+# (shaft.drive_damping_nms_per_rad) is then calibrated with `clutch-damper calibrate` so that
+# the paper's overshoot run peaks at 145 N*m in the default (consistent) formulation.
 clutch_damper:
   ros__parameters:
     # --- the ROS node (damper_node); the command line ignores these ---------------------------
@@ -44,8 +45,8 @@ clutch_damper:
       model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)
     arc_spring:
       count: 2                          # n_s, springs in parallel; paper Eq. 8 factor 2
-      formulation: paper                # paper (MODEL.md s1-3, drive only) | consistent (s6: both directions,
-                                        # unilateral ends, chord potential); README, "Both directions"
+      formulation: consistent           # consistent (MODEL.md s6: both directions, unilateral ends, chord potential)
+                                        # | paper (s1-3, drive only, as published); README, "Both directions"
       elements: 10                      # J, coil elements per spring; paper s4.2
       radius_m: 0.09                    # R, mean arc radius; typical 240 mm clutch disc / DMF
       arc_angle_rad: 2.4435             # 140 deg per spring, two springs around the disc
@@ -83,7 +84,7 @@ clutch_damper:
       turbine_stiffness_nm_per_rad: 8000.0   # k_ts, input shaft
       turbine_damping_nms_per_rad: 1.0       # c_ts
       drive_stiffness_nm_per_rad: 10000.0    # k_ds, each half shaft
-      drive_damping_nms_per_rad: 91.4119       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
+      drive_damping_nms_per_rad: 91.4663       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
     tyre:
       stiffness_nm_per_rad: 10000.0     # k_tyre, torsional/longitudinal compliance, each
       damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
@@ -108,6 +109,10 @@ clutch_damper:
       engine_torque_before_nm: 0.0
       engine_torque_after_nm: 100.0
       duration_s: 0.6
+    tip_out:                            # after paper_step's tip-in, a tip-out into coast (MODEL.md s6)
+      time_s: 0.35                      # the tip-in's transient has settled by then
+      engine_torque_nm: -50.0           # engine braking, as in issue 14's tip-out
+      duration_s: 0.7
     bench:                              # MODEL.md s5 experiment 2, test bench
       engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
       amplitude_rad: 0.15               # half stroke of the prescribed wind-up

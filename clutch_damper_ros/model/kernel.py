@@ -148,7 +148,7 @@ def solve_bordered(lo, di, up, bcol, brow, dinv, delta, rhs, nc, out, cp, y, w):
 
 # consistent formulation: passes of the discrete-gradient step at most, and when they stop
 CHORD_PASSES_MAX = 12
-CHORD_TOLERANCE = 1e-11  # relative change of the segment forces between passes
+CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (energy drift 3.9e-7 vs 2.7e-7 at 1e-11, 1.6 vs 2.1 solves a step)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
@@ -453,7 +453,10 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
 
         # ---------------- ledger (trapezoid over the step just ended) ----------------------
         p_visc = c_couple * windup_rate * windup_rate + ns * p_coil + (0.0 if on_bench else p_shaft)
-        p_drive = t_pump * v[0] - (t_turb + ns * R * sum_f) * vt  # friction's share: booked per step below
+        if consistent:  # the chain's and friction's shares: booked per step below
+            p_drive = t_couple * windup_rate
+        else:
+            p_drive = t_pump * v[0] - (t_turb + ns * R * sum_f) * vt  # friction's share: booked per step below
         if ledger[_LG_READY] != 0.0 and s > 0:
             ledger[L_VISCOUS_DISSIPATION] += a2 * (ledger[_LG_VISC] + p_visc)
             ledger[L_REDIRECTION_WORK] += a2 * (ledger[_LG_REDIR] + ns * p_redir)
@@ -718,6 +721,19 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             ledger[L_FRICTION_WORK] += a2 * ns * work
             if on_bench:  # the turbine drive's work through the guide
                 ledger[L_INPUT_WORK] += h * ns * R * impulse * vt
+        if consistent and on_bench:
+            # the drives' work on the chain: the step's end forces (as the passes applied them)
+            # times the flanges' angle steps, so that the bench ledger closes like the free one
+            node_first = R * dv[0] if pp == 0 else R * dv[it]
+            node_last = R * dv[it] if pp == 0 else R * dv[0]
+            damp_first = tang[0] - tang_el[0] - 0.5 * c_tan[0] * (dv[1] - node_first)
+            damp_last = tang[J] - tang_el[J] - 0.5 * c_tan[J] * (node_last - dv[J])
+            on_pump = -lam * t_bar[0] + (1.0 - lam) * t_bar[J] + (-damp_first if pp == 0 else damp_last)
+            on_turb = -(1.0 - lam) * t_bar[0] + lam * t_bar[J] + (damp_last if pp == 0 else -damp_first)
+            t1 = t + h
+            turb_step = bench[B_SPEED] * t1 - q[it]
+            pump_step = turb_step + bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(bench[B_ANGULAR_FREQ] * t1) - (q[0] - q[it])
+            ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
         q0_pump = q[0]
         q0_vehicle = q[ic]
         q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]

@@ -20,15 +20,68 @@ from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.sparse import lil_matrix
 
-from .layout import pack_parameters
-from .layout import (
-    P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
-    P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE, P_DRAG_TORQUE_COEF, P_ELEMENT_MASS,
-    P_GRADE_TORQUE, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL, P_INNER_ANGLE,
-    P_INNER_DAMPING, P_INNER_ON, P_INNER_STIFFNESS, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE,
-    P_MU_K, P_MU_S, P_RADIUS, P_ROLLING_TORQUE, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STOP_ANGLE,
-    P_STOP_ON, P_STOP_STIFFNESS, P_STRIBECK_VELOCITY, P_TYRE_RADIUS,
-)
+# the reference's own parameter vector, derived from the file's values here and not through
+# layout.pack_parameters or Parameters' derived properties: an error in either shows up as a
+# difference between kernel and reference instead of on both sides
+(
+    P_SPRINGS, P_RADIUS, P_ELEMENT_MASS, P_SEGMENT_STIFFNESS, P_SEGMENT_DAMPING, P_BETA,
+    P_MU_S, P_MU_K, P_STRIBECK_VELOCITY, P_BRISTLE_STIFFNESS, P_BRISTLE_DAMPING,
+    P_DISCRETE, P_CONSISTENT, P_CONV_STIFFNESS, P_CONV_DAMPING,
+    P_INNER_ON, P_INNER_ANGLE, P_INNER_STIFFNESS, P_INNER_DAMPING, P_STOP_ON, P_STOP_ANGLE, P_STOP_STIFFNESS,
+    P_I_PUMP, P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE,
+    P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT, P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE,
+    P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
+    _N,
+) = range(38)
+
+
+def reference_parameters(params: Parameters) -> np.ndarray:
+    """MODEL.md's symbols from the parameter file's values (SI), for the functions below."""
+    v = params.values
+    J = v["arc_spring.elements"]
+    p = np.zeros(_N)
+    p[P_SPRINGS] = v["arc_spring.count"]
+    p[P_RADIUS] = v["arc_spring.radius_m"]
+    p[P_ELEMENT_MASS] = v["arc_spring.mass_kg"] / J  # m = m_spring / J (s1)
+    p[P_SEGMENT_STIFFNESS] = (J + 1) * v["arc_spring.rate_n_per_m"]  # k: J + 1 segments in series
+    p[P_SEGMENT_DAMPING] = (J + 1) * v["arc_spring.damping_ns_per_m"]
+    p[P_BETA] = v["arc_spring.arc_angle_rad"] / J
+    p[P_MU_S] = v["friction.static_coefficient"]
+    p[P_MU_K] = v["friction.kinetic_coefficient"]
+    p[P_STRIBECK_VELOCITY] = v["friction.stribeck_velocity_m_per_s"]
+    p[P_BRISTLE_STIFFNESS] = v["friction.stiffness_per_m"]
+    p[P_BRISTLE_DAMPING] = v["friction.damping_s_per_m"]
+    p[P_DISCRETE] = v["damper.model"] == "discrete"
+    p[P_CONSISTENT] = v["arc_spring.formulation"] == "consistent"
+    p[P_CONV_STIFFNESS] = v["conventional.stiffness_nm_per_rad"]
+    p[P_CONV_DAMPING] = v["conventional.damping_nms_per_rad"]
+    p[P_INNER_ON] = v["inner_damper.enabled"]
+    p[P_INNER_ANGLE] = v["inner_damper.engage_angle_rad"]
+    p[P_INNER_STIFFNESS] = v["inner_damper.stiffness_nm_per_rad"]
+    p[P_INNER_DAMPING] = v["inner_damper.damping_nms_per_rad"]
+    p[P_STOP_ON] = v["end_stop.enabled"]
+    p[P_STOP_ANGLE] = v["end_stop.angle_rad"]
+    p[P_STOP_STIFFNESS] = v["end_stop.stiffness_nm_per_rad"]
+    p[P_I_PUMP] = v["inertia.pump_kg_m2"]
+    p[P_I_TURBINE] = v["inertia.turbine_kg_m2"]
+    p[P_I_GEARBOX] = v["inertia.gearbox_kg_m2"]
+    p[P_I_WHEEL] = v["inertia.wheel_kg_m2"]
+    r = v["vehicle.tyre_radius_m"]
+    p[P_I_VEHICLE] = v["vehicle.mass_kg"] * r * r  # the car's mass seen at the wheels (s4)
+    p[P_K_TURBINE_SHAFT] = v["shaft.turbine_stiffness_nm_per_rad"]
+    p[P_C_TURBINE_SHAFT] = v["shaft.turbine_damping_nms_per_rad"]
+    p[P_K_DRIVE_SHAFT] = v["shaft.drive_stiffness_nm_per_rad"]
+    p[P_C_DRIVE_SHAFT] = v["shaft.drive_damping_nms_per_rad"]
+    p[P_K_TYRE] = v["tyre.stiffness_nm_per_rad"]
+    p[P_C_TYRE] = v["tyre.damping_nms_per_rad"]
+    weight = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"]
+    p[P_ROLLING_TORQUE] = v["road.rolling_resistance_coefficient"] * weight * math.cos(v["road.grade_rad"]) * r
+    p[P_DRAG_TORQUE_COEF] = 0.5 * v["road.air_density_kg_per_m3"] * v["road.drag_area_m2"] * r ** 3  # F = rho/2 CdA v^2
+    p[P_GRADE_TORQUE] = weight * math.sin(v["road.grade_rad"]) * r
+    p[P_TYRE_RADIUS] = r
+    return p
+
+
 from .parameters import Parameters
 from .scenarios import Scenario
 
@@ -67,6 +120,56 @@ def _damper_forces(y, p, J):
 
 
 @njit(cache=True, error_model="numpy")
+def _consistent_damper_forces(y, p, J):
+    """MODEL.md s6 from the nodes' places on the guide: the spring's ends on the flange edges
+    that reach further in, chord segments, unilateral ends.  Same returns as _damper_forces."""
+    R = p[P_RADIUS]
+    beta = p[P_BETA]
+    shrink = math.cos(beta / 2.0) ** 2  # chord over arc, once in the force and once at the flange
+    k = p[P_SEGMENT_STIFFNESS] / shrink
+    c = p[P_SEGMENT_DAMPING] / shrink
+    m = p[P_ELEMENT_MASS]
+    ns = p[P_SPRINGS]
+    w_t = y[7]
+    windup, windup_rate = y[0] - y[1], y[6] - y[7]
+    x = y[12:12 + J]
+    xd = y[12 + J:12 + 2 * J]
+    z = y[12 + 2 * J:12 + 3 * J]
+    drive = windup >= 0.0
+    # arc places of the J + 2 nodes in the turbine frame, and their rates
+    s = np.empty(J + 2)
+    sd = np.empty(J + 2)
+    s[0] = R * max(windup, 0.0)
+    sd[0] = R * windup_rate if drive else 0.0
+    s[1:J + 1] = R * beta * np.arange(1, J + 1) + x
+    sd[1:J + 1] = xd
+    s[J + 1] = R * beta * (J + 1) + R * min(windup, 0.0)
+    sd[J + 1] = 0.0 if drive else R * windup_rate
+    half = (s[1:] - s[:-1]) / (2.0 * R)  # delta_j / 2
+    e = 2.0 * R * math.sin(beta / 2.0) - 2.0 * R * np.sin(half)  # l0 - l
+    F = k * e - c * np.cos(half) * (sd[1:] - sd[:-1])
+    for j in (0, J):
+        if e[j] <= 0.0 or F[j] < 0.0:
+            F[j] = 0.0
+    tang = F * np.cos(half)
+    push = F * np.sin(half)
+    N = m * (R * w_t + xd) ** 2 / R + push[:-1] + push[1:]
+    if p[P_MU_S] > 0.0:
+        g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
+        zdot = xd - np.abs(xd) * z / g
+        f = -np.abs(N) * (p[P_BRISTLE_STIFFNESS] * z + p[P_BRISTLE_DAMPING] * zdot)
+    else:
+        zdot = np.zeros(J)
+        f = np.zeros(J)
+    tangential = tang[:-1] - tang[1:] + f
+    if drive:
+        t_pump, t_turb = ns * R * tang[0], ns * R * (tang[J] - np.sum(f))
+    else:
+        t_pump, t_turb = -ns * R * tang[J], -ns * R * (tang[0] + np.sum(f))
+    return F, f, zdot, tangential, t_pump, t_turb
+
+
+@njit(cache=True, error_model="numpy")
 def _stage_torque(windup, rate, p):
     t = 0.0
     if p[P_DISCRETE] == 0.0:
@@ -91,7 +194,10 @@ def rhs(t, y, p, J, engine_torque, ratio, extra_resistance):
     t_pump = t_stage
     t_turb = t_stage
     if J > 0:
-        F, f, zdot, tangential, tp, tt = _damper_forces(y, p, J)
+        if p[P_CONSISTENT] != 0.0:
+            F, f, zdot, tangential, tp, tt = _consistent_damper_forces(y, p, J)
+        else:
+            F, f, zdot, tangential, tp, tt = _damper_forces(y, p, J)
         t_pump += tp
         t_turb += tt
     t_ts = p[P_K_TURBINE_SHAFT] * (th[1] - th[2]) + p[P_C_TURBINE_SHAFT] * (w[1] - w[2])
@@ -118,12 +224,16 @@ def rhs(t, y, p, J, engine_torque, ratio, extra_resistance):
 
 
 @njit(cache=True, error_model="numpy")
-def damper_torque_pump_side(y, p, J):
+def damper_torques(y, p, J):
+    """(T_pump, T_turbine) at the state y, in N*m (MODEL.md s3; s6.4)."""
     t = _stage_torque(y[0] - y[1], y[6] - y[7], p)
-    if J > 0:
-        t += p[P_SPRINGS] * p[P_RADIUS] * (p[P_SEGMENT_STIFFNESS] * (p[P_RADIUS] * (y[0] - y[1]) - y[12])
-                                           + p[P_SEGMENT_DAMPING] * (p[P_RADIUS] * (y[6] - y[7]) - y[12 + J]))
-    return t
+    if J == 0:
+        return t, t
+    if p[P_CONSISTENT] != 0.0:
+        _, _, _, _, tp, tt = _consistent_damper_forces(y, p, J)
+    else:
+        _, _, _, _, tp, tt = _damper_forces(y, p, J)
+    return t + tp, t + tt
 
 
 def jacobian_sparsity(J: int):
@@ -163,6 +273,7 @@ class ReferenceResult:
     states: np.ndarray
     wall_time_s: float
     rhs_evaluations: int
+    damper_torque_turbine_side_nm: np.ndarray | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -176,7 +287,7 @@ def solve_reference(
     """Integrate a torque-step scenario with ``solve_ivp``; segments split at input changes."""
     if scenario.bench is not None:
         raise ValueError("the reference solver covers powertrain scenarios, not the test bench")
-    p = pack_parameters(params)
+    p = reference_parameters(params)
     J = params.elements
     n = 12 + 3 * J
     y = np.zeros(n)
@@ -201,8 +312,11 @@ def solve_reference(
     rhs(0.0, y, p, J, 0.0, ratio, 0.0)  # compile outside the timing
     start = time.perf_counter()
     for (t0, t1), te in zip(zip(times[:-1], times[1:]), torques):
-        t_eval = np.arange(np.ceil(t0 / output_interval_s - 1e-9), np.floor(t1 / output_interval_s + 1e-9) + 1) * output_interval_s
-        t_eval = t_eval[(t_eval >= t0) & (t_eval <= t1)]
+        # sample numbers with a tolerance: 0.35 / 1e-3 is 349.99..., and a sample lost at a
+        # segment's end shifted every later one by an interval
+        first = math.ceil(t0 / output_interval_s - 1e-6)
+        last = math.floor(t1 / output_interval_s + 1e-6)
+        t_eval = np.clip(np.arange(first, last + 1) * output_interval_s, t0, t1)
         kwargs = {"jac_sparsity": sparsity} if sparsity is not None and method in ("Radau", "BDF") else {}
         sol = solve_ivp(rhs, (t0, t1), y, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
                         args=(p, J, te, ratio, 0.0), **kwargs)
@@ -216,5 +330,5 @@ def solve_reference(
     wall = time.perf_counter() - start
     t_all = np.concatenate(out_t)
     y_all = np.concatenate(out_y, axis=1)
-    torque = np.array([damper_torque_pump_side(y_all[:, i], p, J) for i in range(y_all.shape[1])])
-    return ReferenceResult(t_all, torque, y_all, wall, evaluations)
+    torques = np.array([damper_torques(y_all[:, i], p, J) for i in range(y_all.shape[1])]).reshape(-1, 2)
+    return ReferenceResult(t_all, torques[:, 0], y_all, wall, evaluations, torques[:, 1])

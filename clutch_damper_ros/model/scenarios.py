@@ -68,6 +68,21 @@ def paper_step(params: Parameters, duration_s: float | None = None) -> Scenario:
     )
 
 
+def tip_in_tip_out(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """The paper's run, then a tip-out to a negative (coast) torque: both directions of the spring
+    (MODEL.md s6).  Same start and tip-in as ``paper_step``; ``tip_out.*`` gives the rest."""
+    base = paper_step(params)
+    v = params.values
+    tip_out = TorqueStep(v["tip_out.time_s"], v["tip_out.engine_torque_nm"], base.initial_gear)
+    return Scenario(
+        name="tip_in_tip_out",
+        duration_s=duration_s if duration_s is not None else v["tip_out.duration_s"],
+        initial_vehicle_speed_m_per_s=base.initial_vehicle_speed_m_per_s,
+        initial_gear=base.initial_gear,
+        steps=base.steps + (tip_out,),
+    )
+
+
 def bench_hysteresis(
     params: Parameters,
     engine_speed_rad_per_s: float | None = None,

@@ -1,9 +1,10 @@
-"""The coil chain without friction: its static rate is n_s R^2 k_spring for any J (MODEL.md s1)."""
+"""The coil chain without friction against closed forms (MODEL.md s1, s6.3), and its scalar pieces."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from clutch_damper_ros.model import bench_hysteresis, run_scenario
@@ -11,19 +12,43 @@ from clutch_damper_ros.model.analysis import last_cycle, loop_figures
 from clutch_damper_ros.model.arc_spring import half_angle_cos_sin, normal_force, segment_force
 
 
-@pytest.mark.parametrize("elements", [1, 10, 40])
-def test_frictionless_chain_static_rate_is_ns_r2_k(params, elements):
-    p = params.with_overrides({"arc_spring.elements": elements, "friction.static_coefficient": 0.0,
-                               "friction.kinetic_coefficient": 0.0})
+def _static_torque(p, windup):
+    """Closed form: a frictionless chain at rest carries equal forces in equal segments.
+
+    Paper (MODEL.md s1): T = n_s R k_spring R w.  Consistent (s6): each of the J + 1 chords spans
+    beta - |w| / (J + 1) and presses with k_c (l0 - l), the flange takes R cos(delta/2) of it.
+    """
+    ns, R = p["arc_spring.count"], p["arc_spring.radius_m"]
+    J = p["arc_spring.elements"]
+    k_spring = p["arc_spring.rate_n_per_m"]
+    if p["arc_spring.formulation"] == "paper":
+        return ns * R * R * k_spring * windup
+    beta = p["arc_spring.arc_angle_rad"] / J
+    k_chord = (J + 1) * k_spring / np.cos(beta / 2) ** 2
+    delta = beta - np.abs(windup) / (J + 1)
+    force = k_chord * 2 * R * (np.sin(beta / 2) - np.sin(delta / 2))
+    return np.sign(windup) * ns * R * np.cos(delta / 2) * force
+
+
+@pytest.mark.parametrize("formulation,elements", [("paper", 1), ("paper", 10), ("paper", 40),
+                                                  ("consistent", 1), ("consistent", 10), ("consistent", 40)])
+def test_frictionless_chain_follows_its_closed_form_static_curve(params, formulation, elements):
+    p = params.with_overrides({"arc_spring.formulation": formulation, "arc_spring.elements": elements,
+                               "friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
     # quasi-static: 0.2 Hz wind-up, far below the first coil mode (229 Hz at J = 10)
     scenario = bench_hysteresis(p, engine_speed_rad_per_s=200.0, amplitude_rad=0.1, frequency_hz=0.2,
                                 mean_windup_rad=0.12, cycles=1)
     r = run_scenario(p, scenario, record_interval_s=1e-3)
     rows = last_cycle(r, 0.2)
-    figures = loop_figures(r.windup_rad[rows], r.damper_torque_pump_side_nm[rows], r.time_s[rows], 0.2)
-    expected = p["arc_spring.count"] * p["arc_spring.radius_m"] ** 2 * p["arc_spring.rate_n_per_m"]
-    assert figures.equivalent_stiffness_nm_per_rad == pytest.approx(expected, rel=2e-4)
-    assert abs(figures.loop_area_j) < 1e-3 * expected * 0.1**2  # nothing dissipated but coil damping
+    windup, torque = r.windup_rad[rows], r.damper_torque_pump_side_nm[rows]
+    expected = _static_torque(p, windup)
+    k_td = p["arc_spring.count"] * p["arc_spring.radius_m"] ** 2 * p["arc_spring.rate_n_per_m"]
+    # what is left is the coil damping (2 N*s/m per spring, at 0.2 Hz) and the coils' inertia
+    assert np.abs(torque - expected).max() < 1e-3 * k_td * 0.1
+    figures = loop_figures(windup, torque, r.time_s[rows], 0.2)
+    assert abs(figures.loop_area_j) < 1e-3 * k_td * 0.1**2
+    if formulation == "consistent" and elements >= 10:  # small spans: the small-angle rate is k_td
+        assert (_static_torque(p, 1e-4) / 1e-4) == pytest.approx(k_td, rel=1e-6)
 
 
 def test_half_angle_series_matches_cos_sin():

@@ -49,7 +49,10 @@ def test_element_displacements_are_not_linear_and_the_end_coil_is_partly_inactiv
 
 
 def test_discrete_loop_is_a_parallelogram_thickening_with_speed_and_the_conventional_an_ellipse(params):
-    loops = run_loops(params, ["discrete", "conventional"], [1000.0, 2000.0, 4000.0], None, None, None, 2)
+    # the paper's Fig. 9 stroke (0 to 0.3 rad) in the paper's formulation, whose end plates may
+    # pull; in the consistent one the loop pinches at w = 0 (test_both_directions.py)
+    loops = run_loops(params.with_overrides({"arc_spring.formulation": "paper"}), ["discrete", "conventional"],
+                      [1000.0, 2000.0, 4000.0], None, None, None, 2)
     discrete = [loop for loop in loops if loop["model"] == "discrete"]
     conventional = [loop for loop in loops if loop["model"] == "conventional"]
     # closer to a parallelogram (1.0) than to an ellipse (0.6); measured 0.92, 0.91, 0.82

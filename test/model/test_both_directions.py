@@ -1,0 +1,199 @@
+"""The spring in both directions (MODEL.md s6): conservation, coast, lift-off, symmetric loops.
+
+Each check runs the consistent formulation, and where the paper's formulation fails it (it is
+drive-only and not conservative), also the paper's, so that the check can be seen to fail.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.model import load_parameters, run_scenario
+from clutch_damper_ros.model.analysis import last_cycle
+from clutch_damper_ros.model.scenarios import bench_hysteresis, rpm_to_rad_per_s, tip_in_tip_out
+from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
+
+CONSERVATIVE = {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+                "arc_spring.damping_ns_per_m": 0.0, "shaft.turbine_damping_nms_per_rad": 0.0,
+                "shaft.drive_damping_nms_per_rad": 0.0, "tyre.damping_nms_per_rad": 0.0}
+
+
+def wound_up_start(p, gear, windup_rad, speed_rad_per_s=None):
+    """A Simulation rolling at 40 km/h (or with the engine side at ``speed_rad_per_s`` in
+    neutral), the pump ``windup_rad`` ahead, the coils at rest in their static equilibrium."""
+    sim = Simulation(p)
+    sim.set_rolling(40 / 3.6, gear)
+    J, R = sim.elements, p["arc_spring.radius_m"]
+    if speed_rad_per_s is not None:
+        sim.v[[0, J + 1, J + 2]] = speed_rad_per_s
+    sim.q[0] = windup_rad
+    x = R * windup_rad
+    first, last = (max(x, 0.0), min(x, 0.0)) if p.consistent else (x, 0.0)
+    sim.q[1:J + 1] = first + (last - first) * np.arange(1, J + 1) / (J + 1)
+    return sim
+
+
+def free_run(formulation, time_step_s, gear=3, speed_rad_per_s=None, duration_s=0.5, **changes):
+    p = load_parameters().with_overrides({"arc_spring.formulation": formulation,
+                                          "integrator.time_step_s": time_step_s, **changes})
+    sim = wound_up_start(p, gear, 0.1, speed_rad_per_s)
+    steps = int(round(duration_s / time_step_s))
+    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    sim.advance(steps, buf, 1, record_last=True)
+    return p, buf.to_result(sim, "free run", 0.0)
+
+
+@pytest.mark.parametrize("formulation", ["consistent", "paper"])
+def test_frictionless_undamped_free_run_conserves_energy_to_1e5_shrinking_with_the_step(formulation):
+    drifts = []
+    for h in (2.5e-4, 1.25e-4):
+        p, r = free_run(formulation, h, **CONSERVATIVE)
+        lg = r.ledger
+        energy = lg["kinetic_energy_j"] + lg["spring_energy_j"]
+        drifts.append(np.abs(energy - energy[0]).max() / lg["spring_energy_j"][0])
+        assert np.all(np.isfinite(energy))
+    if formulation == "paper":  # its projection makes a net internal torque (MODEL.md s6)
+        assert min(drifts) > 1e-3
+        return
+    assert drifts[0] < 1e-5  # measured 3.9e-7 at the default step
+    assert drifts[1] < drifts[0] / 4  # measured 2.7e-10: the passes' tolerance, then rounding
+    # the run crossed into coast and the ends lifted off: the kinks were exercised
+    assert r.damper_torque_pump_side_nm.min() < -20.0
+    assert r.stats["element_1_end_lifted_s"] > 0.005 and r.stats["element_J_end_lifted_s"] > 0.005
+
+
+def _engine_side_momentum(p, r):
+    """Pump, coils, turbine and gearbox: in neutral nothing outside acts on them."""
+    ns, R, m = p["arc_spring.count"], p["arc_spring.radius_m"], p["arc_spring.mass_kg"] / p["arc_spring.elements"]
+    w = r.speeds_rad_per_s
+    coils = ns * m * R * (r.element_velocity_m_per_s + R * w[:, 1:2]).sum(axis=1)
+    return p["inertia.pump_kg_m2"] * w[:, 0] + p["inertia.turbine_kg_m2"] * w[:, 1] + p["inertia.gearbox_kg_m2"] * w[:, 2] + coils
+
+
+@pytest.mark.parametrize("formulation", ["consistent", "paper"])
+def test_angular_momentum_in_neutral_is_conserved_with_friction_on(formulation):
+    p, r = free_run(formulation, 2.5e-4, gear=0, speed_rad_per_s=300.0)
+    momentum = _engine_side_momentum(p, r)
+    drift = np.abs(momentum - momentum[0]).max() / abs(momentum[0])
+    assert r.ledger["friction_heat_j"][-1] > 0.1  # friction worked: its reaction is internal too
+    if formulation == "paper":
+        assert drift > 1e-6
+    else:
+        assert drift < 1e-9  # measured at rounding level
+
+
+def _segment_compressions(p, r):
+    """x_before - x_after for every segment and tick (> 0: compressed), ends on the flange edges
+    that reach further in (MODEL.md s6.1) or, in the paper, at x_0 = R w and x_{J+1} = 0."""
+    R = p["arc_spring.radius_m"]
+    w = r.windup_rad[:, None]
+    x = r.element_displacement_m
+    first = R * np.maximum(w, 0.0) if p.consistent else R * w
+    last = R * np.minimum(w, 0.0) if p.consistent else np.zeros_like(w)
+    nodes = np.hstack([first, x, last])
+    return nodes[:, :-1] - nodes[:, 1:]
+
+
+@pytest.fixture(scope="module")
+def tip_runs():
+    runs = {}
+    for formulation in ("consistent", "paper"):
+        p = load_parameters().with_overrides({"arc_spring.formulation": formulation})
+        runs[formulation] = (p, run_scenario(p, tip_in_tip_out(p), record_interval_s=1e-3))
+    return runs
+
+
+def test_tip_in_tip_out_compresses_every_segment_and_presses_outward_in_both_directions(tip_runs):
+    p, r = tip_runs["consistent"]
+    torque = r.damper_torque_pump_side_nm
+    loaded = np.abs(torque) > 5.0  # away from the instants the torque passes zero
+    compression = _segment_compressions(p, r)
+    assert np.all(compression[loaded][:, 1:-1] > 0.0)  # the coil's turns: never in tension
+    # an end segment is slack (its coil off the plate) only just after the torque reverses:
+    # the far end is not reached yet (measured: 5 of 644 loaded ticks, at 0.054 s and 0.386 s)
+    slack = loaded & ((compression[:, 0] <= 0.0) | (compression[:, -1] <= 0.0))
+    assert slack.sum() < 0.02 * loaded.sum()
+    after_change = ((r.time_s > 0.05) & (r.time_s < 0.06)) | ((r.time_s > 0.35) & (r.time_s < 0.40))
+    assert np.all(after_change[slack])
+    assert np.all(r.element_normal_force_n[loaded] > 0.0)  # outer guide, drive and coast
+    drive = np.searchsorted(r.time_s, 0.3)
+    coast = np.searchsorted(r.time_s, 0.65)
+    assert torque[drive] > 90.0 and torque[coast] < -40.0
+    # friction holds the far coils back: the pushed end is the most compressed, and it changes sides
+    assert np.argmax(compression[drive]) == 0
+    assert np.argmax(compression[coast]) == compression.shape[1] - 1
+    assert r.stats["lowest_damper_torque_nm"] < -100.0  # the tip-out overshoots (measured -127.0)
+    # the paper's chain goes into tension in coast and is pulled onto the inner guide
+    pp, rp = tip_runs["paper"]
+    assert _segment_compressions(pp, rp)[coast].max() < 0.0
+    assert rp.element_normal_force_n[coast].max() < 0.0
+
+
+def test_pump_side_and_turbine_side_torques_differ_by_the_coils_momentum(params):
+    """Summing the coils' equations (s1, s6.3): T_pump - T_turbine = n_s R m sum(a_i), a_i the
+    coils' absolute accelerations; the friction's reaction on the turbine cancels its pull on
+    the coils.  A wrong sign of that reaction would leave 2 n_s R sum f."""
+    p = params
+    r = run_scenario(p, tip_in_tip_out(p))  # every step: the accelerations by central differences
+    ns, R = p["arc_spring.count"], p["arc_spring.radius_m"]
+    m = p["arc_spring.mass_kg"] / p["arc_spring.elements"]
+    acceleration = np.gradient(r.element_velocity_m_per_s + R * r.speeds_rad_per_s[:, 1:2], r.time_s, axis=0)
+    gap = r.damper_torque_pump_side_nm - r.damper_torque_turbine_side_nm
+    friction_torque = ns * R * np.abs(r.element_friction_force_n.sum(axis=1)).max()
+    assert friction_torque > 10.0  # measured 28.7 N*m
+    # differences of a 4 kHz sampled ringing coil: measured 1.10 N*m at most
+    assert np.abs(gap - ns * R * m * acceleration.sum(axis=1)).max() < 0.1 * friction_torque
+
+
+def _half_loops(r, frequency_hz):
+    rows = last_cycle(r, frequency_hz)
+    w, torque = r.windup_rad[rows], r.damper_torque_pump_side_nm[rows]
+    rate = np.gradient(w, r.time_s[rows])
+    up, down = rate > 0, rate < 0
+
+    def branch(mask, at):
+        order = np.argsort(w[mask])
+        return np.interp(at, w[mask][order], torque[mask][order])
+
+    return w, torque, lambda at: branch(up, at), lambda at: branch(down, at)
+
+
+@pytest.mark.parametrize("rpm", [1000.0, 2000.0, 4000.0])
+def test_symmetric_bench_loop_is_point_symmetric_and_each_half_a_parallelogram(params, rpm):
+    amplitude = 0.15
+    scenario = bench_hysteresis(params, rpm_to_rad_per_s(rpm), amplitude, 2.0, 0.0, 3)
+    r = run_scenario(params, scenario)
+    w, torque, loading, unloading = _half_loops(r, 2.0)
+    peak = np.abs(torque).max()
+    # the halves dissipate alike (measured 0.007 %, 0.11 %, 0.78 % apart)
+    middle = 0.5 * (w[1:] + w[:-1])
+    work = 0.5 * (torque[1:] + torque[:-1]) * np.diff(w)
+    drive, coast = work[middle > 0].sum(), work[middle < 0].sum()
+    assert drive > 0.5 and abs(drive / coast - 1.0) < 0.01
+    # point symmetry about the origin: the loading branch at w mirrors the unloading one at -w
+    # (measured within 0.31 % of the peak; nearer w = 0 the coils ring after the step there)
+    at = np.linspace(0.05, 0.14, 19)
+    assert np.abs(loading(at) + unloading(-at)).max() < 0.01 * peak
+    assert np.abs(loading(-at) + unloading(at)).max() < 0.01 * peak
+    for sign in (1.0, -1.0):  # each half about as thick at its edges as in its middle
+        thickness = lambda a: abs(loading(sign * a) - unloading(sign * a))  # noqa: E731
+        centre, half = amplitude / 2, amplitude / 2
+        ratio = 0.5 * (thickness(centre - 0.8 * half) + thickness(centre + 0.8 * half)) / thickness(centre)
+        assert ratio > 0.75  # an ellipse gives 0.6; measured 0.91, 0.89, 0.78
+    # friction keeps the coils compressed as w passes 0, so the torque steps there from one
+    # flange's edge to the other's (measured 2.3, 7.0, 26.6 N*m: more centrifugal force, more hold)
+    assert loading(0.001) - loading(-0.001) > 1.0
+
+
+def test_the_paper_run_in_both_formulations():
+    results = {}
+    for formulation in ("consistent", "paper"):
+        p = load_parameters().with_overrides({"arc_spring.formulation": formulation})
+        from clutch_damper_ros.model import paper_step
+
+        results[formulation] = run_scenario(p, paper_step(p), record_interval_s=1e-3).stats
+    # calibrated to 145.000 in the default formulation; the two agree to first order (MODEL.md s6)
+    assert results["consistent"]["peak_damper_torque_nm"] == pytest.approx(145.0, abs=0.01)
+    assert abs(results["paper"]["peak_damper_torque_nm"] - 145.0) < 0.2
+    assert results["consistent"]["element_1_end_lifted_s"] == 0.0  # drive throughout: no lift-off
