@@ -255,41 +255,50 @@ def cmd_bench(args: argparse.Namespace) -> int:
     print(header)
     for elements in args.elements_list:
         for rpm in args.speeds_rpm:
-            speed = rpm_to_rad_per_s(rpm) / ratio * base["vehicle.tyre_radius_m"]
-            params = base.with_overrides({"arc_spring.elements": elements, "paper_step.initial_vehicle_speed_m_per_s": speed})
-            scenario = paper_step(params, args.duration)
-            reference = solve_reference(params, scenario, rtol=args.reference_rtol, atol_scale=args.reference_rtol)
-            ref_peak = float(reference.damper_torque_pump_side_nm.max())
-            result = _timed_run(params, scenario, args.repeats)
-            rows.append({"integrator": "kernel", "elements": elements, "engine_speed_rpm": rpm,
-                         "time_step_s": result.time_step_s,
-                         "real_time_factor": result.real_time_factor,
-                         "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
-                         "peak_error_rel": result.stats["peak_damper_torque_nm"] / ref_peak - 1.0,
-                         "wall_ms_per_simulated_s": 1e3 / result.real_time_factor,
-                         "solves_per_step": result.stats["mean_solves_per_step"]})
-            if not args.no_baseline:
-                baseline = solve_reference(params, scenario, rtol=args.baseline_rtol, atol_scale=args.baseline_rtol)
-                rows.append({"integrator": f"solve_ivp Radau rtol={args.baseline_rtol:g}", "elements": elements,
-                             "engine_speed_rpm": rpm, "real_time_factor": baseline.real_time_factor,
-                             "peak_damper_torque_nm": float(baseline.damper_torque_pump_side_nm.max()),
-                             "peak_error_rel": float(baseline.damper_torque_pump_side_nm.max()) / ref_peak - 1.0})
-            rows.append({"integrator": f"reference Radau rtol={args.reference_rtol:g}", "elements": elements,
-                         "engine_speed_rpm": rpm, "real_time_factor": reference.real_time_factor,
-                         "peak_damper_torque_nm": ref_peak, "peak_error_rel": 0.0})
-            for row in rows[-(3 if not args.no_baseline else 2):]:
-                print(f"{row['integrator']:<28}{row['elements']:>4}{row['engine_speed_rpm']:>7.0f}"
-                      f"{row['real_time_factor']:>10.2f}{row['peak_damper_torque_nm']:>11.3f}{row['peak_error_rel']:>10.2%}")
-            if not args.no_baseline:
-                print(f"{'speed-up kernel / baseline':<28}{elements:>4}{rpm:>7.0f}"
-                      f"{rows[-3]['real_time_factor'] / rows[-2]['real_time_factor']:>10.0f}x")
-            sys.stdout.flush()
-    kernel_rows = [r for r in rows if r["integrator"] == "kernel"]
+            for formulation in args.formulations:
+                speed = rpm_to_rad_per_s(rpm) / ratio * base["vehicle.tyre_radius_m"]
+                params = base.with_overrides({"arc_spring.elements": elements, "arc_spring.formulation": formulation,
+                                              "paper_step.initial_vehicle_speed_m_per_s": speed})
+                scenario = paper_step(params, args.duration)
+                reference = solve_reference(params, scenario, rtol=args.reference_rtol, atol_scale=args.reference_rtol)
+                ref_peak = float(reference.damper_torque_pump_side_nm.max())
+                result = _timed_run(params, scenario, args.repeats)
+                rows.append({"integrator": f"kernel {formulation}", "formulation": formulation, "elements": elements, "engine_speed_rpm": rpm,
+                             "time_step_s": result.time_step_s,
+                             "real_time_factor": result.real_time_factor,
+                             "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
+                             "peak_error_rel": result.stats["peak_damper_torque_nm"] / ref_peak - 1.0,
+                             "wall_ms_per_simulated_s": 1e3 / result.real_time_factor,
+                             "solves_per_step": result.stats["mean_solves_per_step"]})
+                if not args.no_baseline:
+                    baseline = solve_reference(params, scenario, rtol=args.baseline_rtol, atol_scale=args.baseline_rtol)
+                    rows.append({"integrator": f"solve_ivp Radau rtol={args.baseline_rtol:g}", "formulation": formulation, "elements": elements,
+                                 "engine_speed_rpm": rpm, "real_time_factor": baseline.real_time_factor,
+                                 "peak_damper_torque_nm": float(baseline.damper_torque_pump_side_nm.max()),
+                                 "peak_error_rel": float(baseline.damper_torque_pump_side_nm.max()) / ref_peak - 1.0})
+                rows.append({"integrator": f"reference Radau rtol={args.reference_rtol:g}", "formulation": formulation, "elements": elements,
+                             "engine_speed_rpm": rpm, "real_time_factor": reference.real_time_factor,
+                             "peak_damper_torque_nm": ref_peak, "peak_error_rel": 0.0})
+                for row in rows[-(3 if not args.no_baseline else 2):]:
+                    print(f"{row['integrator']:<28}{row['elements']:>4}{row['engine_speed_rpm']:>7.0f}"
+                          f"{row['real_time_factor']:>10.2f}{row['peak_damper_torque_nm']:>11.3f}{row['peak_error_rel']:>10.2%}")
+                if not args.no_baseline:
+                    print(f"{'speed-up kernel / baseline':<28}{elements:>4}{rpm:>7.0f}"
+                          f"{rows[-3]['real_time_factor'] / rows[-2]['real_time_factor']:>10.0f}x")
+                sys.stdout.flush()
+    kernel_rows = [r for r in rows if r["integrator"].startswith("kernel")]
     for r in kernel_rows:
-        print(f"kernel J = {r['elements']:>3} at {r['engine_speed_rpm']:.0f} rpm: {r['wall_ms_per_simulated_s']:.2f} ms "
-              f"per simulated second, {r['solves_per_step']:.2f} solves per step")
+        print(f"kernel {r['formulation']:<10} J = {r['elements']:>3} at {r['engine_speed_rpm']:.0f} rpm: "
+              f"{r['wall_ms_per_simulated_s']:.2f} ms per simulated second, {r['solves_per_step']:.2f} solves per step")
+    for r in kernel_rows:  # the same run times both: the consistent formulation's cost over the paper's
+        paper = [q for q in kernel_rows if q["formulation"] == "paper" and q["elements"] == r["elements"]
+                 and q["engine_speed_rpm"] == r["engine_speed_rpm"]]
+        if r["formulation"] != "paper" and paper:
+            print(f"{r['formulation']} / paper cost at J = {r['elements']}, {r['engine_speed_rpm']:.0f} rpm: "
+                  f"x{r['wall_ms_per_simulated_s'] / paper[0]['wall_ms_per_simulated_s']:.2f}")
+    default_rows = [r for r in kernel_rows if r["formulation"] == args.formulations[0]]
     for rpm in args.speeds_rpm:
-        by_j = {r["elements"]: r["wall_ms_per_simulated_s"] for r in kernel_rows if r["engine_speed_rpm"] == rpm}
+        by_j = {r["elements"]: r["wall_ms_per_simulated_s"] for r in default_rows if r["engine_speed_rpm"] == rpm}
         if len(by_j) > 1:
             lo_j, hi_j = min(by_j), max(by_j)
             print(f"cost growth {lo_j} -> {hi_j} elements at {rpm:.0f} rpm: x{by_j[hi_j] / by_j[lo_j]:.2f} "
@@ -497,6 +506,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--reference-rtol", type=float, default=1e-8)
     bench.add_argument("--baseline-rtol", type=float, default=1e-6)
     bench.add_argument("--no-baseline", action="store_true")
+    bench.add_argument("--formulations", nargs="+", choices=["consistent", "paper"], default=["consistent", "paper"],
+                       help="arc_spring.formulation values, each timed in this run (MODEL.md s6 against s1)")
     bench.add_argument("--json", type=Path, default=None)
     bench.set_defaults(func=cmd_bench)
 

@@ -8,7 +8,7 @@ Simplified from how a synchronised manual gearbox shifts (README, "Gear shifts")
    spring energy the shafts still hold is booked as ``shift_release_j``;
 2. synchronise: neutral (G = 0); a synchroniser cone brakes or drives the gearbox towards the
    new gear's speed, T_sync = -T_max tanh((w_g - G_new w_wheels) / w_s) on the gearbox and
-   G_new T_sync / 2 on each wheel (its reaction through output shaft and differential); it
+   -G_new T_sync / 2 on each wheel (its reaction through output shaft and differential); it
    only dissipates;
 3. engage after at least ``shift_time_s`` once the speeds match within ``match_rad_per_s``;
    `Simulation.set_gear` keeps the drive-shaft wind-up continuous, and with matched speeds the

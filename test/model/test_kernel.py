@@ -30,13 +30,18 @@ def test_peak_converges_to_the_reference_as_the_step_halves():
     assert errors[2] < 0.005  # default step: within 0.5 % of the tight-tolerance solution (measured 0.02 %)
 
 
-def test_trajectory_follows_the_independent_reference():
+def test_trajectory_error_is_what_second_order_convergence_predicts():
+    """Halving the step must cut the error against the reference by 3x at least (second order
+    gives 4x), and then the triangle inequality bounds the default step's error by 1.5x the
+    change that halving makes: a bound from the kernel's convergence, not from a last result."""
     reference = paper_reference()
+    torque = {h: paper_run(h, 0.3, 1e-3).damper_torque_pump_side_nm for h in (2.5e-4, 1.25e-4)}
+    n = min(reference.time_s.size, *(t.size for t in torque.values()))
+    error = {h: np.abs(t[:n] - reference.damper_torque_pump_side_nm[:n]).max() for h, t in torque.items()}
+    change = np.abs(torque[2.5e-4][:n] - torque[1.25e-4][:n]).max()
+    assert error[1.25e-4] < error[2.5e-4] / 3.0  # measured 0.76 -> 0.053 N*m
+    assert error[2.5e-4] < 1.5 * change
     r = paper_run(None, 0.3, 1e-3)
-    n = min(r.time_s.size, reference.time_s.size)
-    assert np.allclose(r.time_s[:n], reference.time_s[:n])
-    error = np.abs(r.damper_torque_pump_side_nm[:n] - reference.damper_torque_pump_side_nm[:n])
-    assert error.max() < 1.0  # N*m over a 145 N*m transient (measured 0.16)
     speeds = reference.states[6:12, :n].T
     assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 5e-4 * speeds[0, 0]  # measured 3.7e-4
 
@@ -51,8 +56,15 @@ def test_outputs_are_finite_and_contact_side_is_reported():
     r = paper_run()
     for values in (r.damper_torque_pump_side_nm, r.element_normal_force_n, r.element_friction_force_n, r.speeds_rad_per_s):
         assert np.all(np.isfinite(values))
-    assert set(np.unique(r.element_contact_side)) <= {-1, 1}
-    assert np.all(r.element_normal_force_n[-1] > 0.0)  # compressed and spinning: outer guide
+    assert np.all(r.element_contact_side == 1)  # compressed and spinning: the outer guide throughout
+    # the paper's chain in coast is in tension and pulled onto the inner guide: side -1 is reached
+    from clutch_damper_ros.model import load_parameters, run_scenario
+    from clutch_damper_ros.model.scenarios import tip_in_tip_out
+
+    p = load_parameters().with_overrides({"arc_spring.formulation": "paper"})
+    coast = run_scenario(p, tip_in_tip_out(p), record_interval_s=1e-3)
+    sides = coast.element_contact_side[coast.time_s > 0.64]
+    assert np.all(sides == -1) and np.all(coast.element_normal_force_n[coast.time_s > 0.64] < 0.0)
 
 
 def test_calls_of_any_length_give_the_same_trajectory(params):
