@@ -103,16 +103,16 @@ def chord_segment(x_before, x_after, xd_before, xd_after, inv_2r, two_r, cos_hal
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def chord_secant_force(gap_start, gap_end, inv_2r, two_r, cos_half_beta, sin_half_beta, stiffness, unilateral):
+def chord_secant_force(e0, gap_start, gap_end, inv_2r, two_r, cos_half_beta, sin_half_beta, stiffness, unilateral):
     """The discrete gradient of a segment's potential over a step: -(phi(d1) - phi(d0)) / (d1 - d0).
 
-    ``gap_start``, ``gap_end`` are d = x_after - x_before at the step's start and end; phi is
+    ``gap_start``, ``gap_end`` are d = x_after - x_before at the step's start and end, ``e0``
+    the compression at the start (``chord_compression``, computed once a step); phi is
     1/2 k_c e^2 (an end segment: 1/2 k_c max(0, e)^2).  Applied as the step's mean tangential
     force it makes the step's work equal the potential's change exactly, kinks and all (contact,
     lift-off), so a frictionless, undamped chain conserves energy to the solver's tolerance.
     Both halves of the quotient are written without cancellation: 1/2 k_c (e0 + e1) cos(m) sinc(u).
     """
-    e0, _, _ = chord_compression(0.0, gap_start, inv_2r, two_r, cos_half_beta, sin_half_beta)
     e1, _, _ = chord_compression(0.0, gap_end, inv_2r, two_r, cos_half_beta, sin_half_beta)
     if unilateral and (e0 <= 0.0 or e1 <= 0.0):
         if e0 <= 0.0 and e1 <= 0.0:

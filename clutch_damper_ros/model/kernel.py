@@ -152,7 +152,7 @@ CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
-def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, tang, tang_el, kappa,
+def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, tang, tang_el, comp_start, kappa,
                t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc):
     """The next pass's segment forces for the step whose solve gave ``dv``; True unless converged.
 
@@ -190,7 +190,8 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
         else:
             x1_start, x1_end = R * min(windup, 0.0), R * min(windup_end, 0.0)
             dv_after = dv_turb if drive_order else dv_pump
-        force = chord_secant_force(x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc, j == 0 or j == J)
+        force = chord_secant_force(comp_start[j], x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc,
+                                   j == 0 or j == J)
         compensation = tang[j] - tang_el[j] + 0.25 * h * kappa[j] * (dv_after - dv_before)
         total = force + compensation
         change = max(change, abs(total - t_elem[j]))
@@ -259,6 +260,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     tang = np.zeros(J + 1)
     tang_mid = np.zeros(J + 1)
     tang_el = np.zeros(J + 1)  # the elastic part of tang
+    comp_start = np.zeros(J + 1)  # compression at the step's start, for the passes' secants
     # what a pass applies per segment (MODEL.md s6 passes below): t_elem on the elements; on the
     # flanges t_cmp by the matrix's order and t_bar split by lam (the pump's share of the end next
     # to element 1: 1 in drive, 0 in coast, between when the step crosses w = 0)
@@ -367,6 +369,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 tang[j] = f_chord * c_half
                 tang_el[j] = elastic * c_half
                 radial[j] = f_chord * s_half
+                comp_start[j] = compression
                 e_chain += elastic * elastic
                 p_coil += (f_chord - elastic) * rate
                 if j == 0 and compression < -LIFT_GAP_M and s < n_steps:
@@ -374,50 +377,29 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 if j == J and compression < -LIFT_GAP_M and s < n_steps:
                     stats[S_LIFTED_LAST_END] += h
                 x_before, xd_before = x_after, xd_after
-            for i in range(J):
-                u = v[1 + i]
-                wabs = u + R * vt
-                nf = normal_force(m, inv_r, R * vt, u, 1.0, radial[i], radial[i + 1])
-                nabs[i] = nf
-                na = abs(nf)
-                if frictional:
-                    if s == 0:
-                        gg[i], dgg[i], ee[i] = sliding_terms(u, h, mu_s, mu_k, inv_vc, ks)
-                    inv_g = 1.0 / gg[i]
-                    f = friction_force(na, z[i], u, inv_g, ks, kd)
-                    p_heat += dissipation_rate(na, z[i], u, inv_g, ks, kd)
-                else:
-                    f = 0.0
-                fr[i] = f
-                sum_f += f
-                ke_el += wabs * wabs
-                e_bristle += na * z[i] * z[i]
-            # the flange torques: R times the tangential end forces at its edges (s6.2, s6.4)
-            if drive:
-                t_pump = ns * R * tang[0] + t_couple
-                t_turb = ns * R * (tang[J] - sum_f) + t_couple
-            else:
-                t_pump = -ns * R * tang[J] + t_couple
-                t_turb = -ns * R * (tang[0] + sum_f) + t_couple
-        elif discrete:
-            x_before = R * windup  # x_0, pump end plate
+        if discrete:
+            x_before = R * windup  # the paper's x_0, pump end plate
             xd_before = R * windup_rate
             for i in range(J):
-                x_i = q[1 + i]
-                x_after = q[2 + i] if i < J - 1 else 0.0
-                xd_i = v[1 + i]
-                xd_after = v[2 + i] if i < J - 1 else 0.0
-                elastic = k * (x_before - x_i)
-                e_chain += elastic * elastic
-                seg[i] = segment_force(x_before, x_i, xd_before, xd_i, k, c_seg)
-                p_coil += c_seg * (xd_before - xd_i) * (xd_before - xd_i)
-                ch[i], sh_i = half_angle_cos_sin(x_before, x_after, inv_4r, cb, sb)
-                seg_next = segment_force(x_i, x_after, xd_i, xd_after, k, c_seg)
-                x_before = x_i
-                xd_before = xd_i
                 u = v[1 + i]
                 wabs = u + R * vt
-                nf = normal_force(m, inv_r, R * vt, u, sh_i, seg[i], seg_next)
+                if consistent:
+                    nf = normal_force(m, inv_r, R * vt, u, 1.0, radial[i], radial[i + 1])
+                else:
+                    x_i = q[1 + i]
+                    x_after = q[2 + i] if i < J - 1 else 0.0
+                    xd_i = v[1 + i]
+                    xd_after = v[2 + i] if i < J - 1 else 0.0
+                    elastic = k * (x_before - x_i)
+                    e_chain += elastic * elastic
+                    seg[i] = segment_force(x_before, x_i, xd_before, xd_i, k, c_seg)
+                    p_coil += c_seg * (xd_before - xd_i) * (xd_before - xd_i)
+                    ch[i], sh_i = half_angle_cos_sin(x_before, x_after, inv_4r, cb, sb)
+                    seg_next = segment_force(x_i, x_after, xd_i, xd_after, k, c_seg)
+                    x_before = x_i
+                    xd_before = xd_i
+                    nf = normal_force(m, inv_r, R * vt, u, sh_i, seg[i], seg_next)
+                    p_redir += (1.0 - ch[i]) * (seg[i] - seg_next) * wabs
                 nabs[i] = nf
                 na = abs(nf)
                 if frictional:
@@ -430,17 +412,24 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                     f = 0.0
                 fr[i] = f
                 sum_f += f
-                p_redir += (1.0 - ch[i]) * (seg[i] - seg_next) * wabs
                 ke_el += wabs * wabs
                 e_bristle += na * z[i] * z[i]
+        if not discrete:
+            t_pump = t_couple
+            t_turb = t_couple
+        elif consistent:  # the flange torques: R times the tangential end forces at its edges (s6.2, s6.4)
+            if drive:
+                t_pump = ns * R * tang[0] + t_couple
+                t_turb = ns * R * (tang[J] - sum_f) + t_couple
+            else:
+                t_pump = -ns * R * tang[J] + t_couple
+                t_turb = -ns * R * (tang[0] + sum_f) + t_couple
+        else:
             seg[J] = segment_force(x_before, 0.0, xd_before, 0.0, k, c_seg)
             e_chain += k * x_before * k * x_before
             p_coil += c_seg * xd_before * xd_before
             t_pump = ns * R * seg[0] + t_couple
             t_turb = ns * R * (seg[J] - sum_f) + t_couple
-        else:
-            t_pump = t_couple
-            t_turb = t_couple
         t_ts, t_lds, t_rds, t_tl, t_tr, e_shaft, p_shaft = shaft_torques(
             q[it], q[ig], q[il], q[ir], q[ic], vt, v[ig], v[il], v[ir], v[ic], ratio, offset, p)
         t_road = road_resistance_torque(v[ic], extra, p)
@@ -690,7 +679,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             chord_again = False
             if consistent and iterations < CHORD_PASSES_MAX:
                 chord_again = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, tang, tang_el,
-                                         kappa, t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc)
+                                         comp_start, kappa, t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc)
                 lam = lam_box[0]
             if reversed_coil:
                 stats[S_SECOND_PASSES] += 1

@@ -87,6 +87,16 @@ from .scenarios import Scenario
 
 
 @njit(cache=True, error_model="numpy")
+def _dahl_friction(N, xd, z, p):
+    """(f, z') of MODEL.md s2 for every element, given the normal forces N."""
+    if p[P_MU_S] == 0.0:
+        return np.zeros(xd.size), np.zeros(xd.size)
+    g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
+    zdot = xd - np.abs(xd) * z / g
+    return -np.abs(N) * (p[P_BRISTLE_STIFFNESS] * z + p[P_BRISTLE_DAMPING] * zdot), zdot
+
+
+@njit(cache=True, error_model="numpy")
 def _damper_forces(y, p, J):
     """Segment forces F (J+1), friction f (J), zdot (J) and the pump/turbine torques."""
     R = p[P_RADIUS]
@@ -108,13 +118,7 @@ def _damper_forces(y, p, J):
     F = k * (ext[:-1] - ext[1:]) + p[P_SEGMENT_DAMPING] * (extv[:-1] - extv[1:])
     gamma = p[P_BETA] + (ext[2:] - ext[:-2]) / (2.0 * R)
     N = m * (R * w_t + xd) ** 2 / R + np.sin(gamma / 2.0) * (F[:-1] + F[1:])
-    if p[P_MU_S] > 0.0:
-        g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
-        zdot = xd - np.abs(xd) * z / g
-        f = -np.abs(N) * (p[P_BRISTLE_STIFFNESS] * z + p[P_BRISTLE_DAMPING] * zdot)
-    else:
-        zdot = np.zeros(J)
-        f = np.zeros(J)
+    f, zdot = _dahl_friction(N, xd, z, p)
     tangential = np.cos(gamma / 2.0) * (F[:-1] - F[1:]) + f
     return F, f, zdot, tangential, ns * R * F[0], ns * R * (F[J] - np.sum(f))
 
@@ -154,13 +158,7 @@ def _consistent_damper_forces(y, p, J):
     tang = F * np.cos(half)
     push = F * np.sin(half)
     N = m * (R * w_t + xd) ** 2 / R + push[:-1] + push[1:]
-    if p[P_MU_S] > 0.0:
-        g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
-        zdot = xd - np.abs(xd) * z / g
-        f = -np.abs(N) * (p[P_BRISTLE_STIFFNESS] * z + p[P_BRISTLE_DAMPING] * zdot)
-    else:
-        zdot = np.zeros(J)
-        f = np.zeros(J)
+    f, zdot = _dahl_friction(N, xd, z, p)
     tangential = tang[:-1] - tang[1:] + f
     if drive:
         t_pump, t_turb = ns * R * tang[0], ns * R * (tang[J] - np.sum(f))
