@@ -111,67 +111,148 @@ def _close_view(view) -> None:
 
 
 # --- simulate -------------------------------------------------------------------------------------
-def paper_summary(result: Result) -> dict:
+SCENARIOS = ("paper_step", "tip_in_tip_out", "profile")
+
+
+def scenario_from_args(args: argparse.Namespace, params: Parameters):
+    """--scenario NAME / --profile PATH (which implies --scenario profile)."""
+    from .model.profiles import ProfileError
+    from .model.scenarios import from_profile, tip_in_tip_out
+
+    name = "profile" if getattr(args, "profile", None) else args.scenario
+    if name not in SCENARIOS:
+        raise ParameterError(f"--scenario {name!r}: known scenarios are {', '.join(SCENARIOS)}")
+    if name == "profile":
+        if not args.profile:
+            raise ParameterError("--scenario profile needs --profile PATH (a CSV or YAML profile, or a shipped one: "
+                                 "paper_tip_in, tip_in_tip_out, launch_1_2_3)")
+        try:
+            return from_profile(params, args.profile, args.duration)
+        except ProfileError as exc:
+            raise ParameterError(f"--profile: {exc}") from None
+    return paper_step(params, args.duration) if name == "paper_step" else tip_in_tip_out(params, args.duration)
+
+
+def run_summary(result: Result, stats: dict, first: dict, duration_s: float, residual_max_j: float,
+                wall_s: float) -> dict:
+    """summary.json: ``result`` is the run's last chunk (its last row is the end state)."""
     params = result.params
-    gear = params["paper_step.gear"]
-    residual = result.energy_residual_j()
-    input_work = result.ledger["input_work_j"][-1]
+    input_work = float(result.ledger["input_work_j"][-1]) - first["ledger"]["input_work_j"]
     return {
         "scenario": result.scenario,
         "model": params["damper.model"],
+        "formulation": params["arc_spring.formulation"],
         "elements": params.elements,
         "time_step_s": result.time_step_s,
-        "duration_s": float(result.time_s[-1]),
-        "peak_damper_torque_nm": result.stats["peak_damper_torque_nm"],
-        "peak_time_s": result.stats["peak_time_s"],
+        "duration_s": duration_s,
+        "peak_damper_torque_nm": stats["peak_damper_torque_nm"],
+        "peak_time_s": stats["peak_time_s"],
+        "lowest_damper_torque_nm": stats["lowest_damper_torque_nm"],
+        "lowest_time_s": stats["lowest_time_s"],
         "final_damper_torque_nm": float(result.damper_torque_pump_side_nm[-1]),
         "final_damper_torque_turbine_side_nm": float(result.damper_torque_turbine_side_nm[-1]),
-        "engine_speed_rpm_initial": rad_per_s_to_rpm(float(result.speeds_rad_per_s[0, 0])),
-        "vehicle_speed_kmh_initial": float(result.speeds_rad_per_s[0, 5]) * params["vehicle.tyre_radius_m"] * 3.6,
-        "gear": gear,
-        "overall_ratio": params.overall_ratio(gear),
-        "real_time_factor": result.real_time_factor,
+        "engine_speed_rpm_initial": rad_per_s_to_rpm(first["engine_speed_rad_per_s"]),
+        "engine_speed_rpm_final": rad_per_s_to_rpm(float(result.speeds_rad_per_s[-1, 0])),
+        "vehicle_speed_kmh_initial": first["vehicle_speed_rad_per_s"] * params["vehicle.tyre_radius_m"] * 3.6,
+        "vehicle_speed_kmh_final": float(result.speeds_rad_per_s[-1, 5]) * params["vehicle.tyre_radius_m"] * 3.6,
+        "real_time_factor": duration_s / wall_s if wall_s > 0 else float("inf"),
         "energy": {name: float(values[-1]) for name, values in result.ledger.items()},
-        "energy_residual_relative": float(np.max(np.abs(residual)) / input_work) if input_work else 0.0,
-        "integrator": result.stats,
+        "energy_residual_relative": residual_max_j / input_work if input_work else 0.0,
+        "integrator": stats,
         "config": params.source,
         "software_version": __version__,
         "note": "parameters are plausible passenger-car values calibrated to the paper's 145 N*m (README)",
     }
 
 
+def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s: float, chunk_s: float = 10.0,
+                      progress=None, each=None, table: bool = True) -> tuple[dict, Result, list]:
+    """Run ``scenario`` chunk by chunk: each chunk goes to OUT/run.parquet (and to ``each``) and
+    is let go; returns summary.json's content, the figures' series (decimation.py) and the
+    snapshots along the spring.  Memory stays flat however long the run."""
+    from .model.runner import ScenarioRun
+    from .recording.table import TableWriter
+    from .visual.decimation import Decimator
+
+    run = ScenarioRun(params, scenario, record_interval_s, chunk_s=chunk_s)
+    started = time.perf_counter()
+    decimator = Decimator(run.total_steps // run.record_every + 2)
+    writer, first, last, residual = None, None, None, 0.0
+    try:
+        for chunk in run.chunks(progress):
+            if first is None:
+                first = {"ledger": {k: float(v[0]) for k, v in chunk.ledger.items()},
+                         "engine_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 0]),
+                         "vehicle_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 5])}
+                if table:
+                    writer = TableWriter(out / "run.parquet", chunk, scenario.name)
+            if writer is not None:
+                writer.write(chunk)
+            if each is not None:
+                each(chunk)
+            decimator.add(chunk)
+            residual = max(residual, float(np.max(np.abs(chunk.energy_residual_j(first["ledger"])))))
+            last = chunk
+    finally:
+        if writer is not None:
+            writer.close()
+    summary = run_summary(last, run.sim.statistics(), first, run.total_steps * run.sim.time_step_s, residual,
+                          time.perf_counter() - started)
+    summary["wall_time_s"] = time.perf_counter() - started  # simulation, table, figures' series, view
+    summary["simulation_wall_time_s"] = run.wall_time_s
+    summary["rows_written"] = writer.rows if writer is not None else 0
+    summary["output_interval_s"] = run.record_every * run.sim.time_step_s
+    return summary, decimator.result(), decimator.snapshots()
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from .recording.table import TableError
     from .visual.figures import elements_figure, speeds_figure, torque_figure
 
-    if args.scenario != "paper_step":
-        raise ParameterError(f"--scenario {args.scenario!r}: known scenarios are paper_step")
     params = _parameters(args, args.model)
-    scenario = paper_step(params, args.duration)
+    scenario = scenario_from_args(args, params)
     out = _out_dir(args.out)
-    result = run_scenario(params, scenario, record_interval_s=args.record_interval, progress=_progress("simulate"))
-    summary = paper_summary(result)
-    _write_json(out / "summary.json", summary)
-    figures = [speeds_figure(result, out / "speeds.png"), torque_figure(result, out / "damper_torque.png"),
-               elements_figure(result, out / "element_displacements.png")]
+    interval = args.record_interval if args.record_interval is not None else 1.0 / params["publish_rate_hz"]
     view = _open_view(args, out / "run.rrd", params.elements, name=f"simulate {scenario.name}")
+    frames_to_view = None
     if view is not None:
-        from .visual.rerun_view import Frames, StatusFrames
+        from .visual.rerun_view import Frames
 
-        view.log(Frames.from_result(result))
-        ends = np.array([result.time_s[0], result.time_s[-1]])
+        def frames_to_view(chunk: Result) -> None:
+            view.log(Frames.from_result(chunk))
+    try:
+        summary, series, snapshots = simulate_streamed(params, scenario, out, interval, progress=_progress("simulate"),
+                                                       each=frames_to_view)
+    except TableError as exc:
+        raise ParameterError(str(exc)) from None
+    _write_json(out / "summary.json", summary)
+    long_run = series.time_s.size < summary["rows_written"]
+    figures = [speeds_figure(series, out / "speeds.png"), torque_figure(series, out / "damper_torque.png"),
+               elements_figure(series, out / "element_displacements.png", snapshots if long_run else None)]
+    if view is not None:
+        from .visual.rerun_view import StatusFrames
+
+        ends = np.array([0.0, summary["duration_s"]])
         view.log_status(StatusFrames(ends, np.full(2, float(scenario.initial_gear)), np.full(2, np.nan), np.zeros(2),
-                                     np.full(2, result.real_time_factor)))
+                                     np.full(2, summary["real_time_factor"])))
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
           f"real-time factor {summary['real_time_factor']:.1f}")
-    print(f"wrote {out / 'summary.json'} and {', '.join(f.name for f in figures)} in {out}")
+    print(f"wrote {out / 'summary.json'}, run.parquet ({summary['rows_written']} rows) and "
+          f"{', '.join(f.name for f in figures)} in {out}")
     if args.record:
         from .recording.offline import record_scenario
 
         bag = out / "bag"
         if bag.exists():
             raise ParameterError(f"--record: {bag} already exists; a bag is never overwritten (choose another --out)")
-        recorder = record_scenario(params.with_overrides({"scenario": "paper_step", "paper_step.duration_s":
-                                                          scenario.duration_s}), bag)
+        # the bag's parameters name the scenario, so that `replay --resimulate` starts where this run did
+        if scenario.profile is not None:
+            named = {"scenario": "profile", "profile.path": str(Path(scenario.profile.path).resolve())}
+        elif scenario.name == "tip_in_tip_out":
+            named = {"scenario": "tip_in_tip_out", "tip_out.duration_s": scenario.duration_s}
+        else:
+            named = {"scenario": "paper_step", "paper_step.duration_s": scenario.duration_s}
+        recorder = record_scenario(params.with_overrides(named), bag, scenario=scenario)
         print(f"recorded {recorder.writer.message_count} messages to the bag {bag}")
     _close_view(view)
     return 0
@@ -396,6 +477,63 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     return 0 if summary["mode"] == "realtime" or summary["identical_to_in_process"] else 1
 
 
+# --- sweep ----------------------------------------------------------------------------------------
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import pyarrow.parquet as pq
+
+    from .studies.study import StudyError, load_study, resolve_study_path
+    from .studies.sweep import RESULTS, print_summary, run_study
+    from .visual.study_figures import design_figure, feasible_and_pareto, metric_figures
+
+    try:
+        study = load_study(resolve_study_path(args.study))
+    except StudyError as exc:
+        raise ParameterError(str(exc)) from None
+    out = _out_dir(args.out)
+    if args.workers < 1:
+        raise ParameterError(f"--workers {args.workers}: must be >= 1")
+
+    def say(text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+
+    try:
+        summary = run_study(study, out, scheduler=args.scheduler, workers=args.workers, report=say)
+    except KeyboardInterrupt:
+        print(f"sweep interrupted; what finished is in {out / 'cases.jsonl'} and {out / RESULTS}; "
+              f"run the same command again to go on", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        raise ParameterError(f"--scheduler {args.scheduler}: cannot reach the scheduler: {exc}") from None
+    table = pq.read_table(str(out / RESULTS)).to_pydict()
+    figures = metric_figures(table, study.varied, list(study.metrics), out / "figures")
+    if study.design is not None:
+        figures.append(design_figure(table, study.design, out / "design.png"))
+        feasible, pareto = feasible_and_pareto(table, study.design)
+        key, group = study.design["minimise"][0], study.design["group_by"]
+        groups = sorted({table[group][i] for i in range(len(feasible))}) if group else [None]
+        summary["lowest_feasible"] = []
+        for value in groups:
+            members = [i for i in np.flatnonzero(feasible) if group is None or table[group][i] == value]
+            if members:
+                i = min(members, key=lambda j: table[key][j])
+                summary["lowest_feasible"].append({"case_id": table["case_id"][i], **{
+                    k: table[k][i] for k in dict.fromkeys(study.varied + list(study.design["minimise"]))}})
+            else:
+                summary["lowest_feasible"].append({"case_id": None, **({group: value} if group else {})})
+        summary["feasible"] = int(feasible.sum())
+        summary["pareto"] = int(pareto.sum())
+    _write_json(out / "summary.json", summary)
+    print_summary(study, out, summary)
+    if study.design is not None:
+        print(f"  feasible {summary['feasible']}, on the Pareto front {summary['pareto']}; "
+              f"lowest feasible {study.design['minimise'][0]}:")
+        for best in summary["lowest_feasible"]:
+            print("    " + (", ".join(f"{k} = {v:g}" for k, v in best.items() if k != "case_id") if best["case_id"]
+                            else f"none feasible at {best}"))
+    print(f"wrote {out / RESULTS}, summary.json and {len(figures)} figures in {out}")
+    return 0
+
+
 # --- bags -----------------------------------------------------------------------------------------
 def cmd_replay(args: argparse.Namespace) -> int:
     from .recording import replay
@@ -453,10 +591,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     sim = sub.add_parser("simulate", help="run a scenario offline; summary.json and figures")
     _add_common(sim, "out/simulate")
-    sim.add_argument("--scenario", default="paper_step", help="paper_step (MODEL.md s5, experiment 1)")
+    sim.add_argument("--scenario", default="paper_step",
+                     help="paper_step (MODEL.md s5, experiment 1) | tip_in_tip_out (s6) | profile (with --profile)")
+    sim.add_argument("--profile", default=None, metavar="PATH",
+                     help="an input profile (CSV or YAML; README, Input profiles), or a shipped one by name: "
+                          "paper_tip_in, tip_in_tip_out, launch_1_2_3")
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
-    sim.add_argument("--duration", type=float, default=None, help="simulated seconds (default paper_step.duration_s)")
-    sim.add_argument("--record-interval", type=float, default=None, help="output interval in s (default: every step)")
+    sim.add_argument("--duration", type=float, default=None,
+                     help="simulated seconds (default: the scenario's, e.g. paper_step.duration_s)")
+    sim.add_argument("--record-interval", type=float, default=None,
+                     help="output interval in s (default: the node's publish interval, 1 / publish_rate_hz)")
     _add_rerun(sim)
     sim.add_argument("--record", action="store_true",
                      help="also write the run, tick by tick as the node publishes it, to the bag OUT/bag/")
@@ -537,6 +681,15 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--rerun-save", action="store_true",
                     help="also OUT/closed_loop.rrd: open and closed loop on the same axes, and the closed loop's view")
     cl.set_defaults(func=cmd_closed_loop)
+
+    sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
+    sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")
+    sw.add_argument("--out", type=Path, default=Path("out/sweep"),
+                    help="output folder; a rerun with the same folder skips the finished cases")
+    sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                    help="an existing Dask scheduler (dask scheduler / dask worker); default: a LocalCluster")
+    sw.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    sw.set_defaults(func=cmd_sweep)
 
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
     _add_common(cal, None)

@@ -13,7 +13,11 @@ clutch_damper:
     real_time_factor: 1.0               # simulated s per wall s; 0 = as fast as possible (publishes /clock)
     command_timeout_s: 0.5              # a command older than this is stale
     stale_command_policy: zero          # zero: ramp a stale command to 0 over command_timeout_s | hold
-    scenario: none                      # none | paper_step | hysteresis: drive the inputs from inside
+    scenario: none                      # none | paper_step | tip_in_tip_out | hysteresis | profile: drive the inputs
+                                        # from inside (profile: from the file profile.path)
+    profile:
+      path: ""                          # a profile file (CSV or YAML; README, "Input profiles") or the name of one in
+                                        # config/profiles: paper_tip_in | tip_in_tip_out | launch_1_2_3
     max_engine_torque_nm: 400.0         # |engine_torque_cmd| beyond this is clamped and counted
     max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
     max_command_rate_hz: 2000.0         # messages per second and topic beyond this are a flood: dropped, counted

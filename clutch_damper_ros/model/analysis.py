@@ -78,3 +78,26 @@ def peak(result: Result) -> tuple[float, float]:
     """(peak damper torque on the pump side in N*m, its time in s) over the recorded rows."""
     i = int(np.argmax(result.damper_torque_pump_side_nm))
     return float(result.damper_torque_pump_side_nm[i]), float(result.time_s[i])
+
+
+def segment_compressions(displacement_m: np.ndarray, windup_rad: float, radius_m: float, consistent: bool) -> np.ndarray:
+    """d_j = x_j - x_{j+1}, j = 0..J, along one spring at one instant (MODEL.md s1; s6.1 for the
+    ends): x_0 = R w and x_{J+1} = 0 in the paper formulation; x_0 = R max(w, 0) and
+    x_{J+1} = R min(w, 0) in the consistent one.  Positive = compressed, in drive and coast."""
+    x_wind = radius_m * windup_rad
+    first, last = (max(x_wind, 0.0), min(x_wind, 0.0)) if consistent else (x_wind, 0.0)
+    chain = np.concatenate(([first], np.asarray(displacement_m, dtype=float), [last]))
+    return chain[:-1] - chain[1:]
+
+
+def compression_evenness(displacement_m: np.ndarray, windup_rad: float, radius_m: float,
+                         consistent: bool) -> tuple[float, float]:
+    """(near, far): the compression of the segment at the loaded flange (the pump's in drive, the
+    turbine's in coast) and of the one at the other end, each over the mean compression (1 and 1
+    for a spring compressed linearly; the paper's "end coil partly inactive" is far < 1)."""
+    d = segment_compressions(displacement_m, windup_rad, radius_m, consistent)
+    mean = float(np.mean(d))
+    if mean == 0.0:
+        return 1.0, 1.0
+    near, far = (d[0], d[-1]) if windup_rad >= 0.0 else (d[-1], d[0])
+    return float(near / mean), float(far / mean)

@@ -207,8 +207,11 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
-            ledger, stats):
-    """Integrate ``n_steps`` fixed steps of size h from time t0 with inputs held.
+            ledger, stats, torque_per_step, resistance_per_step):
+    """Integrate ``n_steps`` fixed steps of size h from time t0 = step_offset h with inputs held.
+
+    Except: a non-empty ``torque_per_step`` / ``resistance_per_step`` gives the engine torque T_e /
+    the extra road resistance of step s (index s, the last entry past its end): an input profile.
 
     q, v (J+6) and z (J) are updated in place (layout.py).  The state at the start of every
     step whose global index (step_offset + s) is a multiple of ``record_every`` (0: none) is
@@ -338,8 +341,13 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
     rows = 0
     status = STATUS_OK
     until_record = (record_every - step_offset % record_every) % record_every if record_every > 0 else -1
+    n_torque, n_resistance = torque_per_step.shape[0], resistance_per_step.shape[0]
     for s in range(n_steps + 1):
-        t = t0 + s * h
+        t = (step_offset + s) * h  # from the global step index: the same instant however the run is cut
+        if n_torque > 0:
+            te = torque_per_step[min(s, n_torque - 1)]
+        if n_resistance > 0:
+            extra = resistance_per_step[min(s, n_resistance - 1)]
         # ---------------- the state at the start of the step (MODEL.md s1-3) ---------------
         vt = v[it]
         windup = q[0] - q[it]

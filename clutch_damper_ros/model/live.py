@@ -16,7 +16,8 @@ import numpy as np
 from .gearshift import GearShift
 from .layout import IN_ENGINE_TORQUE, IN_OVERALL_RATIO, pack_parameters
 from .parameters import ParameterError, Parameters
-from .scenarios import Scenario, bench_hysteresis, paper_step, step_at
+from .profiles import ProfileError
+from .scenarios import Scenario, bench_hysteresis, from_profile, paper_step, step_at, tip_in_tip_out
 from .simulation import DivergenceError, RecordBuffers, Simulation
 
 
@@ -32,12 +33,20 @@ def steps_per_tick(params: Parameters) -> int:
 
 
 def built_in_scenario(params: Parameters) -> Scenario | None:
-    """The ``scenario`` parameter: none, paper_step or hysteresis."""
+    """The ``scenario`` parameter: none, paper_step, tip_in_tip_out, hysteresis or profile
+    (``profile.path``; ParameterError naming the file, line and column if it is bad)."""
     name = params["scenario"]
     if name == "hysteresis":
         return bench_hysteresis(params)
     if name == "paper_step":
         return paper_step(params)
+    if name == "tip_in_tip_out":
+        return tip_in_tip_out(params)
+    if name == "profile":
+        try:
+            return from_profile(params, params["profile.path"])
+        except ProfileError as exc:
+            raise ParameterError(f"{params.source}: 'profile.path': {exc}") from None
     return None
 
 
@@ -53,8 +62,10 @@ class TickInputs:
 class LiveRun:
     """Simulation + gear shift + scenario, advanced a tick at a time; outputs after each tick."""
 
-    def __init__(self, params: Parameters):
+    def __init__(self, params: Parameters, scenario: Scenario | None = None):
+        """``scenario``: run this one instead of the parameter ``scenario``'s."""
         self.params = params
+        self._scenario = scenario
         self.steps_per_tick = steps_per_tick(params)
         self.tick_s = 1.0 / params["publish_rate_hz"]
         self.time_step_ns = int(round(params["integrator.time_step_s"] * 1e9))
@@ -65,10 +76,12 @@ class LiveRun:
         """Back to the configured initial state."""
         p = self.params
         self.sim = Simulation(p)
-        self.scenario = built_in_scenario(p)
+        self.scenario = self._scenario if self._scenario is not None else built_in_scenario(p)
         if self.scenario is not None and self.scenario.bench is not None:
             b = self.scenario.bench
             self.sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
+        elif self.scenario is not None:
+            self.sim.set_rolling(self.scenario.initial_vehicle_speed_m_per_s, self.scenario.initial_gear)
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = RecordBuffers.allocate(1, self.sim.elements)
@@ -86,6 +99,10 @@ class LiveRun:
 
     # --- inputs --------------------------------------------------------------------------------
     def scenario_inputs(self) -> TickInputs:
+        if self.scenario is not None and self.scenario.profile is not None:
+            profile = self.scenario.profile
+            torque, resistance = profile.over(self.sim.time_s, self.tick_s)
+            return TickInputs(torque, resistance, profile.gear_at(self.sim.time_s))
         step = step_at(self.scenario.steps, self.sim.time_s) if self.scenario is not None else None
         return TickInputs(0.0, 0.0, None) if step is None else TickInputs(step.engine_torque_nm, 0.0, step.gear)
 
@@ -98,7 +115,7 @@ class LiveRun:
         """Advance one tick.  Returns None, or why the run was reset (divergence, non-finite output)."""
         sim = self.sim
         gear = inputs.gear_request
-        if gear is not None and self.scenario is None and gear != (self.shift.target if self.shift.shifting else sim.gear):
+        if gear is not None and gear != (self.shift.target if self.shift.shifting else sim.gear):
             self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
         sim.engine_torque_nm = self.shift.engine_torque(inputs.engine_torque_nm)
         sim.extra_resistance_nm = inputs.resistance_torque_nm

@@ -133,7 +133,8 @@ SCHEMA: dict[str, Spec] = {
     "real_time_factor": Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
     "command_timeout_s": Spec(*_POS),
     "stale_command_policy": Spec("str", choices=("zero", "hold")),
-    "scenario": Spec("str", choices=("none", "paper_step", "hysteresis")),
+    "scenario": Spec("str", choices=("none", "paper_step", "tip_in_tip_out", "hysteresis", "profile")),
+    "profile.path": Spec("str"),
     "max_engine_torque_nm": Spec(*_POS),
     "max_resistance_torque_nm": Spec(*_NONNEG),
     "max_command_rate_hz": Spec(*_POS),
@@ -344,6 +345,9 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
 
 
 def _check_node(values: Mapping[str, Any], source: str) -> None:
+    if values["scenario"] == "profile" and not values["profile.path"].strip():
+        raise ParameterError(f"{source}: 'scenario: profile' needs 'profile.path' (a profile file, or the name of one "
+                             f"in config/profiles: paper_tip_in, tip_in_tip_out, launch_1_2_3)")
     if values["lockstep"] and values["scenario"] != "none":
         raise ParameterError(f"{source}: 'lockstep' needs 'scenario: none' (a built-in scenario drives the inputs "
                              f"itself; in lockstep the commands do), got scenario {values['scenario']!r}")

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from .parameters import Parameters
+from .profiles import Profile, load_profile
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,19 @@ class Scenario:
     initial_gear: int = 0
     steps: tuple[TorqueStep, ...] = field(default_factory=tuple)
     bench: Bench | None = None
+    profile: Profile | None = None  # inputs from a file (profiles.py) instead of steps
+
+
+def from_profile(params: Parameters, path, duration_s: float | None = None) -> Scenario:
+    """A scenario driven by an input profile file (profiles.py; ProfileError if it is bad)."""
+    profile = load_profile(path, params)
+    return Scenario(
+        name=f"profile:{profile.name}",
+        duration_s=duration_s if duration_s is not None else profile.duration_s,
+        initial_vehicle_speed_m_per_s=profile.initial_vehicle_speed_m_per_s,
+        initial_gear=profile.initial_gear,
+        profile=profile,
+    )
 
 
 def paper_step(params: Parameters, duration_s: float | None = None) -> Scenario:

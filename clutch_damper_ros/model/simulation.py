@@ -45,12 +45,22 @@ class Result:
     damper_torque_turbine_side_nm: np.ndarray
     engine_torque_nm: np.ndarray
     ledger: dict[str, np.ndarray]
+    overall_ratio: np.ndarray  # G of the gear engaged at each row (0: neutral, also while a shift synchronises)
     stats: dict[str, float] = field(default_factory=dict)
     wall_time_s: float = 0.0
 
     @property
     def elements(self) -> int:
         return self.element_displacement_m.shape[1]
+
+    @classmethod
+    def concatenate(cls, parts: "list[Result]") -> "Result":
+        """One result from consecutive chunks of one run (the last chunk's statistics)."""
+        last = parts[-1]
+        arrays = {name: np.concatenate([getattr(r, name) for r in parts]) for name in _ROW_FIELDS}
+        ledger = {name: np.concatenate([r.ledger[name] for r in parts]) for name in last.ledger}
+        return cls(params=last.params, scenario=last.scenario, time_step_s=last.time_step_s, ledger=ledger,
+                   stats=dict(last.stats), wall_time_s=last.wall_time_s, **arrays)
 
     @property
     def windup_rad(self) -> np.ndarray:
@@ -67,12 +77,15 @@ class Result:
         """Friction work less the bristle energy stored: heat, as the ledger books it."""
         return self.ledger["friction_work_j"] - (self.ledger["bristle_energy_j"] - self.ledger["bristle_energy_j"][0])
 
-    def energy_residual_j(self) -> np.ndarray:
-        """Input work - road work - (change of kinetic + spring + bristle) - dissipation."""
+    def energy_residual_j(self, start: "dict[str, float] | None" = None) -> np.ndarray:
+        """Input work - road work - (change of kinetic + spring + bristle) - dissipation, since
+        ``start`` (the ledger at the run's first row; default this result's first row)."""
         lg = self.ledger
-        stored = (lg["kinetic_energy_j"] - lg["kinetic_energy_j"][0]) + (lg["spring_energy_j"] - lg["spring_energy_j"][0])
-        stored = stored + (lg["bristle_energy_j"] - lg["bristle_energy_j"][0])
-        dissipated = self.friction_dissipation_j + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
+        first = start if start is not None else {name: values[0] for name, values in lg.items()}
+        stored = (lg["kinetic_energy_j"] - first["kinetic_energy_j"]) + (lg["spring_energy_j"] - first["spring_energy_j"])
+        stored = stored + (lg["bristle_energy_j"] - first["bristle_energy_j"])
+        heat = lg["friction_work_j"] - (lg["bristle_energy_j"] - first["bristle_energy_j"])
+        dissipated = heat + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
         dissipated = dissipated + lg["shift_release_j"]
         return lg["input_work_j"] - lg["road_work_j"] - stored - dissipated
 
@@ -82,7 +95,11 @@ class Result:
         return simulated / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
 
+_ROW_FIELDS = ("time_s", "angles_rad", "speeds_rad_per_s", "element_displacement_m", "element_velocity_m_per_s",
+               "element_bristle_m", "element_normal_force_n", "element_friction_force_n", "damper_torque_pump_side_nm",
+               "damper_torque_turbine_side_nm", "engine_torque_nm", "overall_ratio")
 _COMPILED = False
+_NO_SCHEDULE = np.zeros(0)  # inputs held over the call
 
 
 def compile_kernel() -> float:
@@ -98,7 +115,7 @@ def compile_kernel() -> float:
         p = np.zeros(N_PARAMS)
         kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0.0, 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
-                       buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS))
+                       buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE)
         _COMPILED = True
     return time.perf_counter() - start
 
@@ -205,18 +222,29 @@ class Simulation:
         self.ledger[:] = 0.0
 
     # --- stepping ------------------------------------------------------------------------------
-    def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False) -> int:
+    def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False,
+                torque_per_step: np.ndarray | None = None, resistance_per_step: np.ndarray | None = None) -> int:
         """Integrate ``n_steps`` steps with the inputs held; returns the rows recorded.
 
         A row at the start of every ``record_every``-th step (0: none), and the end state if
-        ``record_last``."""
+        ``record_last``.  ``torque_per_step`` / ``resistance_per_step`` (n_steps + 1 values, the
+        last for the end row) replace the held engine torque / extra resistance step by step; the
+        held inputs are then left at their last values."""
         buf = buffers if buffers is not None else RecordBuffers.empty(self.elements)
+        torque = _NO_SCHEDULE if torque_per_step is None else np.ascontiguousarray(torque_per_step, dtype=np.float64)
+        resistance = (_NO_SCHEDULE if resistance_per_step is None
+                      else np.ascontiguousarray(resistance_per_step, dtype=np.float64))
         rows, status = kernel.advance(
             self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self.packed,
             self.inputs, self.bench, record_every, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
-            self.ledger, self.stats,
+            self.ledger, self.stats, torque, resistance,
         )
+        if torque.size:
+            self.inputs[IN_ENGINE_TORQUE] = torque[-1]
+        if resistance.size:
+            self.inputs[IN_EXTRA_RESISTANCE] = resistance[-1]
+        buf.ratio[buf.rows:buf.rows + rows] = self.inputs[IN_OVERALL_RATIO]  # held over the call
         buf.rows += rows
         if status != kernel.STATUS_OK:
             raise DivergenceError(f"integrator diverged near t = {self.time_s:.6f} s")
@@ -251,6 +279,7 @@ class RecordBuffers:
     friction: np.ndarray
     torque: np.ndarray
     ledger: np.ndarray
+    ratio: np.ndarray
     rows: int = 0
 
     @classmethod
@@ -258,7 +287,7 @@ class RecordBuffers:
         n = elements + 6
         return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, elements)),
                    np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
-                   np.zeros((rows, N_LEDGER)))
+                   np.zeros((rows, N_LEDGER)), np.zeros(rows))
 
     @classmethod
     def empty(cls, elements: int) -> "RecordBuffers":
@@ -279,6 +308,7 @@ class RecordBuffers:
             damper_torque_turbine_side_nm=self.torque[:r, 1].copy(),
             engine_torque_nm=self.torque[:r, 2].copy(),
             ledger={name: self.ledger[:r, i].copy() for i, name in enumerate(LEDGER_NAMES)},
+            overall_ratio=self.ratio[:r].copy(),
             stats=sim.statistics(), wall_time_s=wall,
         )
 
@@ -289,36 +319,9 @@ def run_scenario(
     record_interval_s: float | None = None,
     progress: Callable[[float, float], None] | None = None,
 ) -> Result:
-    """Run ``scenario`` from its initial state; record every ``record_interval_s`` (default: every step)."""
-    sim = Simulation(params)
-    h = sim.time_step_s
-    total_steps = int(round(scenario.duration_s / h))
-    every = max(1, int(round((record_interval_s or h) / h)))
-    buf = RecordBuffers.allocate(total_steps // every + 2, sim.elements)
-    if scenario.bench is not None:
-        b = scenario.bench
-        sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
-        changes = [(0, None)]
-    else:
-        sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
-        changes = [(int(round(s.time_s / h)), s) for s in scenario.steps] or [(0, None)]
-    changes.append((total_steps, None))
-    # split into chunks at input changes and at least every 0.05 s for progress reports
-    chunk = max(1, int(round(0.05 / h)))
-    start = time.perf_counter()
-    for (begin, step), (end, _) in zip(changes[:-1], changes[1:]):
-        if step is not None:
-            sim.engine_torque_nm = step.engine_torque_nm
-            if step.gear != sim.gear:
-                sim.set_gear(step.gear)
-        at = max(begin, sim.step_count)
-        while at < end:
-            n = min(chunk, end - at)
-            sim.advance(n, buf, every, record_last=(at + n == total_steps))
-            at += n
-            if progress is not None:
-                progress(sim.time_s, scenario.duration_s)
-    if total_steps == 0:
-        sim.advance(0, buf, every, record_last=True)
-    wall = time.perf_counter() - start
-    return buf.to_result(sim, scenario.name, wall)
+    """Run ``scenario`` from its initial state; record every ``record_interval_s`` (default: every step).
+
+    The whole run in memory; ``runner.ScenarioRun`` streams it in chunks instead."""
+    from .runner import run_scenario as run
+
+    return run(params, scenario, record_interval_s, progress)

@@ -11,6 +11,7 @@ from typing import Callable
 
 from ..model.live import LiveRun
 from ..model.parameters import Parameters
+from ..model.scenarios import Scenario
 from . import cdr
 from .recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder
 
@@ -25,11 +26,12 @@ def offline_diagnostics(live: LiveRun, stamp_ns: int, ticks: int, resets: int) -
 
 
 def record_scenario(params: Parameters, folder: Path, source: str = "clutch-damper simulate",
-                    progress: Callable[[float, float], None] | None = None) -> Recorder:
-    """Run ``params['scenario']`` (paper_step or hysteresis) to its end into a bag at ``folder``."""
-    live = LiveRun(params)
+                    progress: Callable[[float, float], None] | None = None, scenario: Scenario | None = None) -> Recorder:
+    """Run ``scenario`` (default: ``params['scenario']``, a built-in one or a profile) to its
+    end into a bag at ``folder``."""
+    live = LiveRun(params, scenario)
     if live.scenario is None:
-        raise ValueError("record_scenario needs scenario paper_step or hysteresis")
+        raise ValueError("record_scenario needs a scenario (the parameter 'scenario' is none)")
     recorder = Recorder(RecordSettings.from_parameters(params, folder), params, source, threaded=False)
     encoder = TickEncoder(live.sim.elements)
     tick_ns = int(round(1e9 / params["publish_rate_hz"]))

@@ -27,7 +27,12 @@ def _finish(fig, path: Path) -> Path:
 def speeds_figure(result: Result, path: Path) -> Path:
     """Fig. 6: the six angular speeds, referred to the engine side by the gear ratio."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    ratio = result.params.overall_ratio(result.params["paper_step.gear"]) or 1.0
+    # wheels referred to the engine by the gear engaged (held through a shift's neutral)
+    ratio = result.overall_ratio.copy()
+    engaged = np.flatnonzero(ratio != 0.0)
+    if engaged.size:
+        ratio = ratio[engaged[np.clip(np.searchsorted(engaged, np.arange(ratio.size), side="right") - 1, 0, None)]]
+    ratio[ratio == 0.0] = 1.0
     for k, name in enumerate(INERTIA_NAMES):
         scale = RAD_S_TO_RPM * (ratio if k >= 3 else 1.0)
         ax.plot(result.time_s, result.speeds_rad_per_s[:, k] * scale, label=name + (" (x G)" if k >= 3 else ""))
@@ -56,8 +61,14 @@ def torque_figure(result: Result, path: Path) -> Path:
     return _finish(fig, path)
 
 
-def elements_figure(result: Result, path: Path) -> Path:
-    """Fig. 8: element displacements over time, and along the spring at chosen instants."""
+def elements_figure(result: Result, path: Path, snapshots: list | None = None) -> Path:
+    """Fig. 8: element displacements over time, and along the spring at chosen instants.
+
+    ``snapshots`` (decimation.Snapshot) for a decimated long run; else half-way to the peak, the
+    peak and the end, from the rows.  The title states the run's own compression evenness at
+    the peak (analysis.compression_evenness)."""
+    from ..model.analysis import compression_evenness
+
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     x_mm = result.element_displacement_m * 1e3
     for i in range(result.elements):
@@ -68,15 +79,28 @@ def elements_figure(result: Result, path: Path) -> Path:
     if result.elements <= 10:
         left.legend(fontsize=6, ncol=2)
     left.grid(alpha=0.3)
-    i_peak = int(np.argmax(result.damper_torque_pump_side_nm))
-    pump_end = result.params["arc_spring.radius_m"] * result.windup_rad * 1e3
+    R = result.params["arc_spring.radius_m"]
+    if snapshots is None:
+        from .decimation import Snapshot
+
+        i_peak = int(np.argmax(result.damper_torque_pump_side_nm))
+        snapshots = [Snapshot(label, float(result.time_s[row]), float(result.windup_rad[row]),
+                              result.element_displacement_m[row], float(result.damper_torque_pump_side_nm[row]))
+                     for row, label in ((i_peak // 2, "half-way to the peak"), (i_peak, "at the peak torque"),
+                                        (-1, "end of run"))]
     positions = np.arange(0, result.elements + 2)
-    for row, label in ((i_peak // 2, "half-way to the peak"), (i_peak, "at the peak torque"), (-1, "end of run")):
-        profile = np.concatenate(([pump_end[row]], x_mm[row], [0.0]))
-        right.plot(positions, profile, marker="o", ms=3, label=f"t = {result.time_s[row]:.3f} s, {label}")
-    right.set_xlabel("position along the spring (0 = pump end plate, J+1 = turbine end plate)")
+    consistent = result.params.consistent
+    for snap in snapshots:
+        x_wind = R * snap.windup_rad * 1e3
+        ends = (max(x_wind, 0.0), min(x_wind, 0.0)) if consistent else (x_wind, 0.0)
+        profile = np.concatenate(([ends[0]], snap.element_displacement_m * 1e3, [ends[1]]))
+        right.plot(positions, profile, marker="o", ms=3, label=f"t = {snap.time_s:.3f} s, {snap.label}")
+    peak = max(snapshots, key=lambda s: s.damper_torque_pump_side_nm)
+    near, far = compression_evenness(peak.element_displacement_m, peak.windup_rad, R, consistent)
+    right.set_xlabel("position along the spring (0 = pump end, J+1 = turbine end)")
     right.set_ylabel("displacement [mm]")
-    right.set_title("Along the spring: not linear, end coil partly inactive")
+    right.set_title(f"Along the spring at the peak (t = {peak.time_s:.3f} s): segment compression\n"
+                    f"far end {far:.0%}, loaded end {near:.0%} of the mean (linear: 100 %)", fontsize=10)
     right.legend(fontsize=7)
     right.grid(alpha=0.3)
     return _finish(fig, path)

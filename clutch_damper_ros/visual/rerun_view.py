@@ -89,13 +89,13 @@ class Frames:
 
     @classmethod
     def from_result(cls, result, every: int = 1) -> "Frames":
-        """From a `model.simulation.Result` (every ``every``-th row; one gear throughout)."""
+        """From a `model.simulation.Result` (every ``every``-th row)."""
         s = slice(None, None, every)
         p = result.params
-        ratio = 0.0 if result.scenario == "bench_hysteresis" else p.overall_ratio(p["paper_step.gear"])
+        ratio = np.zeros(result.time_s[s].size) if result.scenario == "bench_hysteresis" else result.overall_ratio[s]
         return cls(result.time_s[s], result.damper_torque_pump_side_nm[s], result.damper_torque_turbine_side_nm[s],
                    result.engine_torque_nm[s], result.speeds_rad_per_s[s], result.element_displacement_m[s],
-                   result.element_normal_force_n[s], result.windup_rad[s], np.full(result.time_s[s].size, ratio),
+                   result.element_normal_force_n[s], result.windup_rad[s], ratio,
                    ViewScales.of(p))
 
 

@@ -51,7 +51,7 @@ def test_the_values_read_back_are_the_model_outputs(simulated):
     t = table(simulated / "run.rrd")
     times, torque = series(t, "/torque:Scalars:scalars")
     rows = np.rint(times / result.time_step_s).astype(int)
-    assert len(rows) == len(result.time_s)
+    assert np.array_equal(rows, np.arange(0, len(result.time_s), 4))  # simulate's output interval: 1 ms
     np.testing.assert_allclose(torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
     _, turbine = series(t, "/torque:Scalars:scalars", 1)
     np.testing.assert_allclose(turbine, result.damper_torque_turbine_side_nm[rows], rtol=0, atol=1e-9)
@@ -68,7 +68,7 @@ def test_the_values_read_back_are_the_model_outputs(simulated):
     _, kmh = series(t, "/vehicle/speed:Scalars:scalars")
     assert kmh[0] == pytest.approx(40.0, rel=1e-6)
     x = t.column("/elements/displacement:Scalars:scalars").to_pylist()
-    np.testing.assert_allclose([v for v in x if v][300], result.element_displacement_m[300] * 1e3, rtol=1e-12)
+    np.testing.assert_allclose([v for v in x if v][300], result.element_displacement_m[rows[300]] * 1e3, rtol=1e-12)
 
 
 def test_a_recorded_bag_gives_the_same_view(simulated):
