@@ -31,6 +31,7 @@ from .study import Study
 JOURNAL = "cases.jsonl"
 RESULTS = "results.parquet"
 SYNC_INTERVAL_S = 0.5
+SUSPECT_RESIDUAL = 1e-3  # energy_residual_relative beyond this: the case's step is too coarse
 BATCH_MAX = 25  # cases per task at most
 TASKS_PER_WORKER = 8  # at least this many tasks per worker, for balance
 
@@ -253,6 +254,13 @@ def print_summary(study: Study, out: Path, summary: dict, file=sys.stdout) -> No
         values = [table[metric][i] for i in ok if table[metric][i] is not None and math.isfinite(table[metric][i])]
         if values:
             print(f"  {metric:<34} min {min(values):12.5g}  max {max(values):12.5g}", file=file)
+    residual = table.get("energy_residual_relative")
+    if residual is not None:  # the ledger's closure: a case far from it needs a smaller step
+        loose = [i for i in ok if residual[i] is not None and residual[i] > SUSPECT_RESIDUAL]
+        if loose:
+            print(f"  {len(loose)} cases close their energy ledger only within "
+                  f"{max(residual[i] for i in loose):.1%} (> {SUSPECT_RESIDUAL:g}): not converged in the step; "
+                  f"rerun them with a smaller integrator.time_step_s", file=file)
     for i in failed[:5]:
         print(f"  failed {table['case_id'][i]}: {table['reason'][i]}", file=file)
     if len(failed) > 5:

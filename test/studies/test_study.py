@@ -1,0 +1,147 @@
+"""Study files: cases from grids and samplers, every kind of bad file refused by name, and the
+metrics against physics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.studies.metrics import METRICS
+from clutch_damper_ros.studies.study import StudyError, load_study, packaged_studies_dir
+from clutch_damper_ros.studies.sweep import run_case
+
+
+def write(tmp_path, text: str, name: str = "study.yaml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+BASE = """study:
+  scenario: paper_step
+  duration_s: 0.2
+  axes:
+    arc_spring.rate_n_per_m: {start: 20000, stop: 30000, num: 3}
+    friction.static_coefficient: [0.05, 0.07]
+  tie:
+    friction.kinetic_coefficient: friction.static_coefficient
+"""
+
+
+def test_a_grid_is_every_combination_with_stable_case_ids(tmp_path):
+    study = load_study(write(tmp_path, BASE))
+    assert len(study.cases) == 6
+    assert {c["values"]["arc_spring.rate_n_per_m"] for c in study.cases} == {20000.0, 25000.0, 30000.0}
+    assert all(c["values"]["friction.kinetic_coefficient"] == c["values"]["friction.static_coefficient"]
+               for c in study.cases)
+    again = load_study(write(tmp_path, BASE, "copy.yaml"))
+    assert [c["case_id"] for c in again.cases] == [c["case_id"] for c in study.cases]
+    assert len({c["case_id"] for c in study.cases}) == 6
+
+
+@pytest.mark.parametrize("method, spec", [
+    ("sobol", "{low: 20000, high: 30000}"), ("latin_hypercube", "{low: 20000, high: 30000}"),
+    ("monte_carlo", "{normal: {mean: 28000, std: 500}}"),
+])
+def test_samplers_draw_seeded_points_inside_their_bounds(tmp_path, method, spec):
+    text = f"""study:
+  scenario: paper_step
+  axes:
+    friction.static_coefficient: [0.07]
+  samples:
+    method: {method}
+    count: 16
+    seed: 3
+    parameters:
+      arc_spring.rate_n_per_m: {spec}
+"""
+    study = load_study(write(tmp_path, text))
+    rates = np.array([c["values"]["arc_spring.rate_n_per_m"] for c in study.cases])
+    assert rates.size == 16 and np.unique(rates).size == 16
+    if method == "monte_carlo":
+        assert abs(rates.mean() - 28000) < 4 * 500 / 4  # 4 standard errors
+    else:
+        assert rates.min() >= 20000 and rates.max() <= 30000
+        # space-filling: every eighth of the range holds at least one point
+        assert np.unique(np.floor((rates - 20000) / 1250)).size == 8
+    assert np.array_equal(rates, [c["values"]["arc_spring.rate_n_per_m"] for c in load_study(write(tmp_path, text, "b.yaml")).cases])
+
+
+@pytest.mark.parametrize("change, message", [
+    (("arc_spring.rate_n_per_m:", "arc_spring.rate:"), "unknown parameter 'arc_spring.rate' (did you mean 'arc_spring.rate_n_per_m'?)"),
+    (("scenario: paper_step", "scenario: paper"), "'paper' is neither a built-in scenario"),
+    (("num: 3", "num: 0"), "'num' must be a whole number >= 1"),
+    (("[0.05, 0.07]", "[]"), "an empty list of values"),
+    (("duration_s: 0.2", "duration_s: -1"), "'study.duration_s' must be > 0"),
+    (("  tie:", "  ties:"), "unknown key 'study.ties' (did you mean 'tie'?)"),
+    (("kinetic_coefficient: friction.static_coefficient", "kinetic_coefficient: friction.stiffness_per_m"),
+     "must be a varied parameter"),
+])
+def test_a_bad_study_is_refused_by_name(tmp_path, change, message):
+    path = write(tmp_path, BASE.replace(*change))
+    with pytest.raises(StudyError) as caught:
+        load_study(path)
+    assert str(caught.value).startswith(str(path)) and message in str(caught.value)
+
+
+def test_a_bad_metric_and_a_bad_design_are_refused(tmp_path):
+    with pytest.raises(StudyError, match="unknown metric 'peak_torque' .did you mean 'peak_time_s'|unknown metric 'peak_torque'"):
+        load_study(write(tmp_path, BASE + "  metrics: [peak_torque]\n"))
+    with pytest.raises(StudyError, match="minimise: two of the varied parameters and metrics"):
+        load_study(write(tmp_path, BASE + "  design: {minimise: [arc_spring.rate_n_per_m]}\n"))
+    with pytest.raises(StudyError, match="group_by: 'x' is not one of the axes"):
+        load_study(write(tmp_path, BASE + "  design: {minimise: [arc_spring.rate_n_per_m, peak_damper_torque_nm], "
+                                          "group_by: x}\n"))
+
+
+def test_the_shipped_studies_load():
+    for path in packaged_studies_dir().glob("*.yaml"):
+        study = load_study(path)
+        assert study.cases
+    assert len(load_study(packaged_studies_dir() / "paper_design.yaml").cases) == 1000
+
+
+def test_a_refused_value_makes_a_failed_case_with_the_reason(tmp_path):
+    study = load_study(write(tmp_path, BASE.replace("[0.05, 0.07]", "[-0.05, 0.07]")))
+    rows = [run_case(study.spec(), c) for c in study.cases]
+    failed = [r for r in rows if r["status"] == "failed"]
+    assert len(failed) == 3 and all("friction.static_coefficient" in r["reason"] and "must be >= 0" in r["reason"]
+                                    for r in failed)
+    assert all(math.isnan(r["peak_damper_torque_nm"]) for r in failed)
+    assert sum(r["status"] == "ok" for r in rows) == 3
+
+
+def test_the_metrics_of_a_case_are_those_of_the_run(params):
+    """Peak and settling against the run itself, by a different route (every row kept)."""
+    from clutch_damper_ros.model import paper_step, run_scenario
+
+    case = {"case_id": "x", "values": {}, "sample": -1}
+    row = run_case({"scenario": "paper_step", "duration_s": 0.6, "config": None, "fixed": {}, "metrics": list(METRICS)},
+                   case)
+    run = run_scenario(params, paper_step(params), record_interval_s=1e-3)
+    assert row["status"] == "ok", row["reason"]
+    assert row["peak_damper_torque_nm"] == run.stats["peak_damper_torque_nm"]
+    assert row["max_windup_rad"] == np.abs(run.windup_rad).max()
+    final = run.damper_torque_pump_side_nm[-1]
+    band = max(0.02 * abs(final - 0.0), 1.0)
+    outside = np.flatnonzero(np.abs(run.damper_torque_pump_side_nm - final) > band)
+    assert row["settling_time_s"] == pytest.approx(run.time_s[outside[-1] + 1] - 0.05, abs=1e-12)
+    assert row["end_stop_margin_rad"] == pytest.approx(params["end_stop.angle_rad"] - row["max_windup_rad"])
+    assert math.isnan(row["loop_area_j"])  # not a bench scenario
+
+
+def test_without_friction_the_spring_compresses_evenly_and_at_its_rate(params):
+    """Frictionless, on the bench at 2000 rpm: every segment compressed alike (ratio 1), and the
+    loop's equivalent stiffness the closed form n_s R^2 k (MODEL.md s4) within the coils' inertia."""
+    spec = {"scenario": "bench_hysteresis", "duration_s": None, "config": None, "metrics": list(METRICS),
+            "fixed": {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0}}
+    row = run_case(spec, {"case_id": "x", "values": {}, "sample": -1})
+    assert row["status"] == "ok", row["reason"]
+    assert row["far_end_compression_ratio"] == pytest.approx(1.0, abs=2e-3)
+    k_td = params["arc_spring.count"] * params["arc_spring.radius_m"] ** 2 * params["arc_spring.rate_n_per_m"]
+    assert row["equivalent_stiffness_nm_per_rad"] == pytest.approx(k_td, rel=5e-3)
+    # with friction the far end lags: the paper's "end coil partly inactive"
+    spec["fixed"] = {}
+    assert run_case(spec, {"case_id": "y", "values": {}, "sample": -1})["far_end_compression_ratio"] < 0.9
