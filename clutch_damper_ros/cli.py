@@ -457,6 +457,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_scale(args: argparse.Namespace) -> int:
+    from . import scale_bench
+
+    out = _out_dir(args.out)
+    results = {}
+    if args.what in ("long", "both"):
+        results["long_runs"] = scale_bench.long_runs(out, args.durations)
+    if args.what in ("studies", "both"):
+        results["studies"] = scale_bench.studies(out, args.study, args.worker_counts)
+    _write_json(out / "bench_scale.json", {**results, "software_version": __version__})
+    print(f"wrote {out / 'bench_scale.json'}")
+    return 0
+
+
 def cmd_node_bench(args: argparse.Namespace) -> int:
     from .ros import bench
 
@@ -654,6 +668,16 @@ def build_parser() -> argparse.ArgumentParser:
                        help="arc_spring.formulation values, each timed in this run (MODEL.md s6 against s1)")
     bench.add_argument("--json", type=Path, default=None)
     bench.set_defaults(func=cmd_bench)
+
+    bs = sub.add_parser("bench-scale", help="long runs (wall time, peak memory) and studies (per-case overhead, "
+                                            "1 against 2 workers)")
+    bs.add_argument("what", nargs="?", choices=("long", "studies", "both"), default="both")
+    bs.add_argument("--durations", type=float, nargs="+", default=[600.0, 3600.0],
+                    help="simulated seconds of the drive cycle, each in its own process (and a 1 s baseline)")
+    bs.add_argument("--study", default="paper_design", help="the study timed on 1 and on 2 workers")
+    bs.add_argument("--worker-counts", type=int, nargs="+", default=[1, 2])
+    bs.add_argument("--out", type=Path, default=Path("out/bench_scale"))
+    bs.set_defaults(func=cmd_bench_scale)
 
     nb = sub.add_parser("node-bench", help="the live ROS node measured from a separate subscriber process")
     nb.add_argument("--duration", type=float, default=None,

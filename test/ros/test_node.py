@@ -220,3 +220,43 @@ def test_the_node_reports_its_own_timing_and_takes_a_realtime_priority(probe, st
     assert node.stop(signal.SIGINT) == 0
     out = node.output()
     assert "SCHED_FIFO priority 10" in out or "not granted" in out  # granted as root, a warning otherwise
+
+
+def test_a_profile_drives_the_node_through_its_shifts_as_offline(probe, start_node, tmp_path):
+    """scenario: profile over DDS: the node runs the file's torque and gear rows (shifts
+    included) tick for tick as LiveRun does offline."""
+    from clutch_damper_ros.model.live import LiveRun
+
+    profile = tmp_path / "shift.csv"
+    profile.write_text("# initial_vehicle_speed_m_per_s: 11.1111111\n# initial_gear: 3\n# duration_s: 0.8\n"
+                       "time_s,engine_torque_nm,gear\n0.0,20.0,3\n0.1,60.0,3\n0.2,60.0,4\n")
+    node = start_node("scenario:=profile", f"profile.path:={profile}", "real_time_factor:=0.0", "start_paused:=true")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: node.proc.poll() is not None and len(probe.torque) >= 800, 30.0)
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.proc.wait(timeout=10) == 0
+    assert "scenario 'profile' done" in node.output()
+    params = load_parameters().with_overrides({"scenario": "profile", "profile.path": str(profile)})
+    live = LiveRun(params)
+    offline, ratios = [], []
+    while not live.scenario_done:
+        assert live.tick(live.scenario_inputs()) is None
+        offline.append(live.damper_torque_pump_side_nm)
+        ratios.append(live.overall_ratio)
+    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    assert torque.size == len(offline) == 800
+    assert np.array_equal(torque, offline)
+    assert {0.0, params.overall_ratio(3), params.overall_ratio(4)} <= set(ratios)  # through neutral into 4th
+
+
+def test_a_bad_profile_stops_the_node_at_start_naming_file_line_and_column(tmp_path):
+    import subprocess
+    import sys
+
+    profile = tmp_path / "bad.csv"
+    profile.write_text("# initial_vehicle_speed_m_per_s: 11.1\ntime_s,engine_torque_nm,gear\n0.0,20.0,3\n0.1,x,3\n")
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args", "-p", "scenario:=profile",
+                           "-p", f"profile.path:={profile}"], capture_output=True, text=True, timeout=30)
+    assert done.returncode == 2
+    assert f"{profile}, line 4, column 'engine_torque_nm': 'x' is not a number" in done.stdout + done.stderr
