@@ -6,7 +6,8 @@ way: wall time, peak memory, and the kernel's own share.
 
 ``studies``: one study on a LocalCluster of 1 and of 2 worker processes, in the same run: the
 per-case overhead beyond the simulation itself, the speed-up of two workers over one, and the
-wall time of the whole study.
+wall time of the whole study; and, as the machine's own limit, the same cases on 2 plain
+processes against 1.
 """
 
 from __future__ import annotations
@@ -94,6 +95,37 @@ def long_runs(out: Path, durations: list[float], keep_tables: bool = False, base
     return rows
 
 
+def _cases_in_a_process(spec: dict, cases: list[dict]) -> float:
+    from .studies.sweep import run_cases, warm_up
+
+    warm_up()
+    started = time.perf_counter()
+    run_cases(spec, cases)
+    return time.perf_counter() - started
+
+
+def plain_process_scaling(study, processes: int = 2) -> float:
+    """The machine's own limit, without Dask: the study's cases split over ``processes`` plain
+    processes started together, against all of them in one (best of 2 each)."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    spec, cases = study.spec(), study.cases
+    share = -(-len(cases) // processes)
+    parts = [cases[k:k + share] for k in range(0, len(cases), share)]
+
+    def timed(n: int, work: list) -> float:
+        best = float("inf")
+        for _ in range(2):
+            with ProcessPoolExecutor(n) as pool:
+                pool.submit(_cases_in_a_process, spec, cases[:1]).result()  # start and load the kernel
+                started = time.perf_counter()
+                list(pool.map(_cases_in_a_process, [spec] * len(work), work))
+                best = min(best, time.perf_counter() - started)
+        return best
+
+    return timed(1, [cases]) / timed(processes, parts)
+
+
 def studies(out: Path, study_name: str, worker_counts: list[int]) -> list[dict]:
     import shutil
 
@@ -124,6 +156,8 @@ def studies(out: Path, study_name: str, worker_counts: list[int]) -> list[dict]:
               flush=True)
     by = {r["workers"]: r for r in rows}
     if 1 in by and 2 in by:
-        print(f"speed-up of 2 workers over 1: x{by[1]['cases_wall_s'] / by[2]['cases_wall_s']:.2f} "
-              f"(on {os.cpu_count()} cores)")
+        plain = plain_process_scaling(study, 2)
+        rows.append({"baseline": "2 plain processes against 1, the same cases, no Dask", "speed_up": plain})
+        print(f"speed-up of 2 workers over 1: x{by[1]['cases_wall_s'] / by[2]['cases_wall_s']:.2f}; of 2 plain "
+              f"processes over 1 on the same cases, measured just after: x{plain:.2f} (on {os.cpu_count()} cores)")
     return rows
