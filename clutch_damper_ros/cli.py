@@ -16,7 +16,8 @@ from . import __version__
 from .control.controllers import LAWS, PROFILES
 from .model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
 from .model.scenarios import bench_hysteresis, paper_step, rad_per_s_to_rpm, rpm_to_rad_per_s
-from .model.simulation import DivergenceError, Result, compile_kernel, run_scenario
+from .model.runner import run_scenario
+from .model.simulation import DivergenceError, Result, compile_kernel
 from .recording.bag import BagError
 
 CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"
@@ -166,7 +167,7 @@ def run_summary(result: Result, stats: dict, first: dict, duration_s: float, res
 
 
 def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s: float, chunk_s: float = 10.0,
-                      progress=None, each=None, table: bool = True) -> tuple[dict, Result, list]:
+                      progress=None, each=None) -> tuple[dict, Result, list]:
     """Run ``scenario`` chunk by chunk: each chunk goes to OUT/run.parquet (and to ``each``) and
     is let go; returns summary.json's content, the figures' series (decimation.py) and the
     snapshots along the spring.  Memory stays flat however long the run."""
@@ -184,10 +185,8 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
                 first = {"ledger": {k: float(v[0]) for k, v in chunk.ledger.items()},
                          "engine_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 0]),
                          "vehicle_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 5])}
-                if table:
-                    writer = TableWriter(out / "run.parquet", chunk, scenario.name)
-            if writer is not None:
-                writer.write(chunk)
+                writer = TableWriter(out / "run.parquet", chunk, scenario.name, replace=True)
+            writer.write(chunk)
             if each is not None:
                 each(chunk)
             decimator.add(chunk)
@@ -196,11 +195,11 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
     finally:
         if writer is not None:
             writer.close()
-    summary = run_summary(last, run.sim.statistics(), first, run.total_steps * run.sim.time_step_s, residual,
-                          time.perf_counter() - started)
-    summary["wall_time_s"] = time.perf_counter() - started  # simulation, table, figures' series, view
+    wall = time.perf_counter() - started  # simulation, table, figures' series, view
+    summary = run_summary(last, run.sim.statistics(), first, run.total_steps * run.sim.time_step_s, residual, wall)
+    summary["wall_time_s"] = wall
     summary["simulation_wall_time_s"] = run.wall_time_s
-    summary["rows_written"] = writer.rows if writer is not None else 0
+    summary["rows_written"] = writer.rows
     summary["output_interval_s"] = run.record_every * run.sim.time_step_s
     return summary, decimator.result(), decimator.snapshots()
 
@@ -214,15 +213,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = _out_dir(args.out)
     interval = args.record_interval if args.record_interval is not None else 1.0 / params["publish_rate_hz"]
     view = _open_view(args, out / "run.rrd", params.elements, name=f"simulate {scenario.name}")
-    frames_to_view = None
-    if view is not None:
+    def frames_to_view(chunk: Result) -> None:
         from .visual.rerun_view import Frames
 
-        def frames_to_view(chunk: Result) -> None:
-            view.log(Frames.from_result(chunk))
+        view.log(Frames.from_result(chunk))
+
     try:
         summary, series, snapshots = simulate_streamed(params, scenario, out, interval, progress=_progress("simulate"),
-                                                       each=frames_to_view)
+                                                       each=frames_to_view if view is not None else None)
     except TableError as exc:
         raise ParameterError(str(exc)) from None
     _write_json(out / "summary.json", summary)

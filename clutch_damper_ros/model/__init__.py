@@ -6,10 +6,11 @@
 """
 
 from .parameters import ParameterError, Parameters, load_parameters
-from .scenarios import Scenario, bench_hysteresis, paper_step
-from .simulation import Result, Simulation, run_scenario
+from .runner import ScenarioRun, run_scenario
+from .scenarios import Scenario, bench_hysteresis, from_profile, paper_step, tip_in_tip_out
+from .simulation import Result, Simulation
 
 __all__ = [
     "ParameterError", "Parameters", "load_parameters", "Scenario", "bench_hysteresis",
-    "paper_step", "Result", "Simulation", "run_scenario",
+    "paper_step", "tip_in_tip_out", "from_profile", "Result", "Simulation", "ScenarioRun", "run_scenario",
 ]

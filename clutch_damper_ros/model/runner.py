@@ -16,7 +16,7 @@ from typing import Callable, Iterator
 from .gearshift import GearShift
 from .live import steps_per_tick
 from .parameters import Parameters
-from .scenarios import Scenario, step_at
+from .scenarios import Scenario
 from .simulation import RecordBuffers, Result, Simulation
 
 DEFAULT_CHUNK_S = 1.0
@@ -69,7 +69,8 @@ class ScenarioRun:
         last chunk ends with the final state."""
         sim, scenario, profile = self.sim, self.scenario, self.scenario.profile
         h, every, total = sim.time_step_s, self.record_every, self.total_steps
-        buf = RecordBuffers.allocate(self.chunk_steps // every + 3, sim.elements)
+        # a shift's last tick may run past the chunk's end: room for one tick more
+        buf = RecordBuffers.allocate((self.chunk_steps + self.steps_per_tick) // every + 3, sim.elements)
         start = time.perf_counter()
         at, chunk_end = 0, min(self.chunk_steps, total)
         if scenario.bench is None:
@@ -82,7 +83,7 @@ class ScenarioRun:
                 self._apply_changes(at)
             shifting = self.shift.shifting or self.shift.phase == "ramp"
             if shifting:  # a tick at a time with the shift's inputs, as the node does
-                n = min(self.steps_per_tick, total - at)
+                n = min(self.steps_per_tick, self._next_change(at) - at)  # never past an input change
                 commanded = profile.over(at * h, n * h)[0] if profile is not None else self._commanded
                 if profile is not None:
                     sim.extra_resistance_nm = profile.over(at * h, n * h)[1]

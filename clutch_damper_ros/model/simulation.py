@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -17,7 +16,6 @@ from .layout import (
 )
 from .parameters import Parameters
 from .powertrain import shaft_torques
-from .scenarios import Scenario
 
 INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
 
@@ -230,7 +228,16 @@ class Simulation:
         ``record_last``.  ``torque_per_step`` / ``resistance_per_step`` (n_steps + 1 values, the
         last for the end row) replace the held engine torque / extra resistance step by step; the
         held inputs are then left at their last values."""
-        buf = buffers if buffers is not None else RecordBuffers.empty(self.elements)
+        if buffers is None:  # the state only
+            buf, record_every, record_last = RecordBuffers.empty(self.elements), 0, False
+        else:
+            buf = buffers
+        # the kernel drops rows past the buffer's end: refuse loudly instead
+        first = self.step_count
+        due = ((first + n_steps - 1) // record_every - (first - 1) // record_every) if record_every > 0 and n_steps else 0
+        needed = due + (1 if record_last else 0)
+        if buf.rows + needed > buf.t.shape[0]:
+            raise ValueError(f"record buffer of {buf.t.shape[0]} rows too small for {needed} more after {buf.rows}")
         torque = _NO_SCHEDULE if torque_per_step is None else np.ascontiguousarray(torque_per_step, dtype=np.float64)
         resistance = (_NO_SCHEDULE if resistance_per_step is None
                       else np.ascontiguousarray(resistance_per_step, dtype=np.float64))
@@ -311,17 +318,3 @@ class RecordBuffers:
             overall_ratio=self.ratio[:r].copy(),
             stats=sim.statistics(), wall_time_s=wall,
         )
-
-
-def run_scenario(
-    params: Parameters,
-    scenario: Scenario,
-    record_interval_s: float | None = None,
-    progress: Callable[[float, float], None] | None = None,
-) -> Result:
-    """Run ``scenario`` from its initial state; record every ``record_interval_s`` (default: every step).
-
-    The whole run in memory; ``runner.ScenarioRun`` streams it in chunks instead."""
-    from .runner import run_scenario as run
-
-    return run(params, scenario, record_interval_s, progress)

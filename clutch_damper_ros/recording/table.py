@@ -56,7 +56,9 @@ class TableWriter:
     chunk one file ``part-NNNNNN.parquet``, written beside and renamed into place, so that a
     crash or a full disk keeps every part before it readable."""
 
-    def __init__(self, path: Path, result_like: Result, scenario: str):
+    def __init__(self, path: Path, result_like: Result, scenario: str, replace: bool = False):
+        """``replace``: an earlier table at ``path`` (a folder of parts and nothing else) is
+        deleted first, as a rerun overwrites its figures; anything else there is refused."""
         self.path = Path(path)
         self.names = column_names(result_like.elements)
         meta = {"clutch_damper_ros.parameters": result_like.params.as_ros_yaml(),
@@ -67,7 +69,14 @@ class TableWriter:
         self.rows = 0
         self.parts = 0
         if self.path.exists():
-            raise TableError(f"{self.path}: already exists; a table is never overwritten (choose another --out)")
+            ours = self.path.is_dir() and all(p.name.startswith("part-") and p.name.endswith((".parquet", ".partial"))
+                                              for p in self.path.iterdir())
+            if not (replace and ours):
+                raise TableError(f"{self.path}: already exists" + (" and is not a table of parts" if replace else "")
+                                 + "; choose another --out")
+            for part in self.path.iterdir():
+                part.unlink()
+            self.path.rmdir()
         try:
             self.path.mkdir(parents=True)
         except OSError as exc:

@@ -156,7 +156,7 @@ def _client(scheduler: str | None, workers: int):
 
 
 def run_study(study: Study, out: Path, scheduler: str | None = None, workers: int = 2,
-              report: Callable[[str], None] | None = None, batch: int = 0) -> dict:
+              report: Callable[[str], None] | None = None) -> dict:
     """Run the study's unfinished cases; returns a summary (cases, done before, run now, failed, walls)."""
     from dask.distributed import as_completed
 
@@ -180,7 +180,7 @@ def run_study(study: Study, out: Path, scheduler: str | None = None, workers: in
             summary["setup_s"] = time.perf_counter() - started
             spec = client.scatter(study.spec(), broadcast=True)
             clock = time.perf_counter()
-            size = batch or max(1, min(BATCH_MAX, -(-len(todo) // (n_workers * TASKS_PER_WORKER))))
+            size = max(1, min(BATCH_MAX, -(-len(todo) // (n_workers * TASKS_PER_WORKER))))
             batches = {f"cases-{todo[k]['case_id']}-{len(todo[k:k + size])}": todo[k:k + size]
                        for k in range(0, len(todo), size)}
             # pure=False: a batch sent again after a resume is run, not looked up

@@ -81,6 +81,6 @@ def test_calls_of_any_length_give_the_same_trajectory(params):
     for _ in range(300):
         sim.engine_torque_nm = 100.0 if sim.time_s >= params["paper_step.step_time_s"] - 1e-12 else 0.0
         buf.rows = 0
-        sim.advance(steps, buf, 1 << 30, True)
+        sim.advance(steps, buf, 0, True)  # the end state only
         torque.append(buf.torque[0, 0])
     assert np.abs(np.array(torque) - offline.damper_torque_pump_side_nm[1:301]).max() < 1e-12

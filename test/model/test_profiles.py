@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import paper_step, run_scenario
 from clutch_damper_ros.model.profiles import ProfileError, load_profile, packaged_profiles_dir
 from clutch_damper_ros.model.scenarios import from_profile, tip_in_tip_out
+from test.model.test_both_directions import _engine_side_momentum
 
 
 def write(tmp_path, text: str, name: str = "profile.csv"):
@@ -42,13 +43,6 @@ def test_every_shipped_profile_loads(params):
     for name in names:
         profile = load_profile(name, params)
         assert profile.duration_s > 0 and profile.time_s.size >= 2
-
-
-def _engine_side_momentum(p, r):
-    ns, R, m = p["arc_spring.count"], p["arc_spring.radius_m"], p["arc_spring.mass_kg"] / p["arc_spring.elements"]
-    w = r.speeds_rad_per_s
-    coils = ns * m * R * (r.element_velocity_m_per_s + R * w[:, 1:2]).sum(axis=1)
-    return p["inertia.pump_kg_m2"] * w[:, 0] + p["inertia.turbine_kg_m2"] * w[:, 1] + p["inertia.gearbox_kg_m2"] * w[:, 2] + coils
 
 
 def test_a_linear_torque_ramp_gives_the_closed_form_impulse(tmp_path, params):

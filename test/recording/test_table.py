@@ -88,3 +88,10 @@ def test_a_full_disk_stops_the_table_with_a_clear_error_and_keeps_the_parts(smal
     assert not list((disk / "run.parquet").glob("*.partial"))
     with pytest.raises(TableError, match="already exists"):
         TableWriter(disk / "run.parquet", run, "again")
+    # a rerun replaces its own table, and nothing else
+    (disk / "filler").unlink()
+    assert TableWriter(disk / "run.parquet", run, "again", replace=True).parts == 0
+    assert not (disk / "run.parquet").exists() or not list((disk / "run.parquet").iterdir())
+    (disk / "run.parquet" / "notes.txt").write_text("mine")
+    with pytest.raises(TableError, match="is not a table of parts"):
+        TableWriter(disk / "run.parquet", run, "again", replace=True)

@@ -136,7 +136,7 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     for torque in applied:
         sim.engine_torque_nm = torque
         buf.rows = 0
-        sim.advance(4, buf, 1 << 30, True)
+        sim.advance(4, buf, 0, True)  # the end state only
         offline.append(buf.torque[0, 0])
     live = np.array([m.wrench.torque.z for m in probe.torque[:n]])
     assert np.abs(live - np.array(offline)).max() < 1e-9
