@@ -489,6 +489,75 @@ def cmd_closed_loop(args: argparse.Namespace) -> int:
     return 0 if summary["mode"] == "realtime" or summary["identical_to_in_process"] else 1
 
 
+# --- modes and Campbell ---------------------------------------------------------------------------
+def _variants(args: argparse.Namespace) -> tuple[str, ...]:
+    from .model.linear import VARIANTS
+
+    return VARIANTS if args.model == "both" else (("conventional",) if args.model == "conventional"
+                                                  else VARIANTS[1:])
+
+
+def _mode_row(mode) -> dict:
+    return {"frequency_hz": mode.frequency_hz, "damping_ratio": mode.damping_ratio, "inertias": mode.inertias,
+            "coils": [float(c) for c in mode.coils], "moves": mode.main_inertias}
+
+
+def cmd_modes(args: argparse.Namespace) -> int:
+    from .model.linear import modes, operating_point, variant_parameters, vehicle_speed_for
+
+    params = _parameters(args)
+    params.overall_ratio(args.gear)
+    if args.engine_rpm is not None:
+        if args.engine_rpm <= 0:
+            raise ParameterError(f"--engine-rpm {args.engine_rpm:g}: must be > 0")
+        speed = vehicle_speed_for(params, args.gear, args.engine_rpm)
+    else:
+        speed = args.vehicle_speed_kmh / 3.6
+    out = _out_dir(args.out)
+    report = {"gear": args.gear, "vehicle_speed_m_per_s": speed, "mean_torque_nm": args.mean_torque, "variants": {}}
+    for variant in _variants(args):
+        point = operating_point(variant_parameters(params, variant), args.gear, speed, args.mean_torque)
+        found = [m for m in modes(point) if m.frequency_hz <= args.max_frequency_hz]
+        report["engine_speed_rpm"] = point.engine_speed_rpm
+        report["variants"][variant] = [_mode_row(m) for m in found]
+        print(f"{variant}: gear {args.gear}, {point.engine_speed_rpm:.0f} rpm, {args.mean_torque:g} N*m")
+        for m in found:
+            print("  " + m.describe())
+    _write_json(out / "modes.json", report)
+    print(f"wrote {out / 'modes.json'}")
+    return 0
+
+
+def cmd_campbell(args: argparse.Namespace) -> int:
+    from .model.linear import campbell
+    from .visual.figures import campbell_figure
+
+    params = _parameters(args)
+    params.overall_ratio(args.gear)
+    if args.gear == 0:
+        raise ParameterError("--gear 0: neutral ties no engine speed to the driveline; choose a gear")
+    low, high = args.rpm
+    if not 0 < low < high:
+        raise ParameterError(f"--rpm {low:g} {high:g}: needs 0 < low < high")
+    if args.points < 2:
+        raise ParameterError(f"--points {args.points}: needs at least 2")
+    if any(o <= 0 for o in args.orders):
+        raise ParameterError(f"--orders {' '.join(f'{o:g}' for o in args.orders)}: engine orders must be > 0")
+    out = _out_dir(args.out)
+    rpm = np.linspace(low, high, args.points)
+    table, crossings = campbell(params, args.gear, rpm, args.orders, args.mean_torque, _variants(args))
+    campbell_figure(rpm, table, args.orders, crossings, args.gear, args.mean_torque, out / "campbell.png")
+    _write_json(out / "campbell.json", {
+        "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": args.orders, "engine_speed_rpm": list(rpm),
+        "modes_hz": {v: [[None if not np.isfinite(x) else float(x) for x in row] for row in f] for v, f in table.items()},
+        "critical_speeds": [c.__dict__ for c in crossings]})
+    for c in crossings:
+        print(f"{c.variant:>18}: mode {c.mode_index + 1} meets order {c.order:g} at {c.engine_speed_rpm:6.0f} rpm "
+              f"({c.frequency_hz:.2f} Hz)")
+    print(f"wrote {out / 'campbell.json'} and campbell.png in {out}")
+    return 0
+
+
 # --- sweep ----------------------------------------------------------------------------------------
 def cmd_sweep(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
@@ -703,6 +772,28 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--rerun-save", action="store_true",
                     help="also OUT/closed_loop.rrd: open and closed loop on the same axes, and the closed loop's view")
     cl.set_defaults(func=cmd_closed_loop)
+
+    md = sub.add_parser("modes", help="linearise about a steady operating point: frequency, damping, shape")
+    _add_common(md, "out/modes")
+    md.add_argument("--gear", type=int, default=3)
+    md.add_argument("--vehicle-speed-kmh", type=float, default=40.0)
+    md.add_argument("--engine-rpm", type=float, default=None, help="instead of --vehicle-speed-kmh")
+    md.add_argument("--mean-torque", type=float, default=100.0, help="N*m, balanced by a road resistance")
+    md.add_argument("--model", choices=("both", "conventional", "discrete"), default="both",
+                    help="conventional, the discrete model's sticking and sliding limits, or all three")
+    md.add_argument("--max-frequency-hz", type=float, default=300.0)
+    md.set_defaults(func=cmd_modes)
+
+    cb = sub.add_parser("campbell", help="mode frequencies against engine speed with engine orders: critical speeds")
+    _add_common(cb, "out/campbell")
+    cb.add_argument("--gear", type=int, default=3)
+    cb.add_argument("--rpm", type=float, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
+    cb.add_argument("--points", type=int, default=21)
+    cb.add_argument("--orders", type=float, nargs="+", default=[2.0, 4.0],
+                    help="engine orders (2: a four-cylinder four-stroke's firing order)")
+    cb.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
+    cb.add_argument("--model", choices=("both", "conventional", "discrete"), default="both")
+    cb.set_defaults(func=cmd_campbell)
 
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
     sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")

@@ -141,3 +141,31 @@ def closed_loop_figure(open_loop, closed_loop, params, label: str, path: Path) -
         ax.legend(fontsize=7, loc="lower right")
         ax.grid(alpha=0.3)
     return _finish(fig, path)
+
+
+def campbell_figure(rpm: np.ndarray, table: dict, orders: list[float], crossings: list, gear: int,
+                    mean_torque_nm: float, path: Path) -> Path:
+    """Mode frequencies against engine speed, with the engine-order lines and the crossings
+    (critical speeds) marked."""
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    styles = {"conventional": ("C0", "-"), "discrete sticking": ("C3", "-"), "discrete sliding": ("C2", "--")}
+    top = 0.0
+    for variant, freq in table.items():
+        colour, line = styles.get(variant, ("k", ":"))
+        for k in range(freq.shape[1]):
+            ax.plot(rpm, freq[:, k], line, color=colour, marker="o", ms=2.5, label=variant if k == 0 else None)
+        top = max(top, float(np.nanmax(freq)) if np.isfinite(freq).any() else 0.0)
+    for order in orders:
+        ax.plot(rpm, order * rpm / 60.0, color="0.5", lw=0.8)
+        ax.annotate(f"order {order:g}", (rpm[-1], order * rpm[-1] / 60.0), fontsize=7, color="0.4",
+                    xytext=(-40, 4), textcoords="offset points")
+    for c in crossings:
+        ax.plot(c.engine_speed_rpm, c.frequency_hz, "kx", ms=7)
+    ax.set_ylim(0.0, 1.1 * max(top, max(orders) * rpm[-1] / 60.0))
+    ax.set_xlabel("engine speed [rpm]")
+    ax.set_ylabel("frequency [Hz]")
+    ax.set_title(f"Campbell diagram, gear {gear}, mean torque {mean_torque_nm:g} N·m: "
+                 f"{len(crossings)} critical speeds (x)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _finish(fig, path)
