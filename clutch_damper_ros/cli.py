@@ -558,6 +558,63 @@ def cmd_campbell(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_isolation(args: argparse.Namespace) -> int:
+    from .model.isolation import isolation_sweep
+    from .visual.figures import isolation_figures
+
+    params = _parameters(args)
+    if args.gear == 0:
+        raise ParameterError("--gear 0: neutral ties no engine speed to the driveline; choose a gear")
+    params.overall_ratio(args.gear)
+    low, high = args.rpm
+    if not 0 < low < high:
+        raise ParameterError(f"--rpm {low:g} {high:g}: needs 0 < low < high")
+    if args.points < 2:
+        raise ParameterError(f"--points {args.points}: needs at least 2")
+    orders = args.orders if args.orders is not None else list(params["engine.orders"])
+    if any(o <= 0 for o in orders):
+        raise ParameterError(f"--orders {' '.join(f'{o:g}' for o in orders)}: engine orders must be > 0")
+    amplitudes = args.amplitudes_nm
+    if amplitudes is None:
+        known = dict(zip(params["engine.orders"], params["engine.amplitudes_nm"]))
+        missing = [o for o in orders if o not in known]
+        if missing:
+            raise ParameterError(f"--orders: no amplitude for order {missing[0]:g} in engine.amplitudes_nm; "
+                                 f"give --amplitudes-nm")
+        amplitudes = [known[o] for o in orders]
+    if len(amplitudes) != len(orders) or any(a <= 0 for a in amplitudes):
+        raise ParameterError("--amplitudes-nm: one amplitude > 0 per order")
+    params = params.with_overrides({"engine.orders": orders, "engine.amplitudes_nm": amplitudes,
+                                    "engine.phases_rad": [0.0] * len(orders)})
+    out = _out_dir(args.out)
+    rpm = np.linspace(low, high, args.points)
+    variants = ("discrete", "conventional") if args.model == "both" else (args.model,)
+    started = time.perf_counter()
+    sweep = isolation_sweep(params, args.gear, rpm, args.mean_torque, variants, linear=not args.no_linear)
+    wall = time.perf_counter() - started
+    figures = isolation_figures(sweep, params, args.gear, args.mean_torque, out)
+    _write_json(out / "isolation.json", {
+        "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": orders, "amplitudes_nm": amplitudes,
+        "elements": params.elements, "time_step_s": params["integrator.time_step_s"], "wall_time_s": wall,
+        "models": {variant: [{"engine_speed_rpm": r.engine_speed_rpm,
+                              "speed_amplitude_rad_per_s": r.speed_amplitude_rad_per_s,
+                              "linear_speed_amplitude_rad_per_s": r.linear_speed_amplitude_rad_per_s,
+                              "damper_torque_amplitude_nm": r.damper_torque_amplitude_nm,
+                              "excitation_amplitude_nm": r.excitation_amplitude_nm,
+                              "transmissibility": r.transmissibility(),
+                              "transmissibility_linear": r.transmissibility(linear=True) if r.linear_speed_amplitude_rad_per_s else None}
+                             for r in rows] for variant, rows in sweep.items()}})
+    for variant, rows in sweep.items():
+        for k, order in enumerate(orders):
+            tr = [r.transmissibility()[k] for r in rows]
+            i = int(np.nanargmax(tr))
+            print(f"{variant:>12}, order {order:g}: transmissibility {min(tr):.4f} .. {max(tr):.4f}, "
+                  f"highest at {rows[i].engine_speed_rpm:.0f} rpm")
+    print(f"{args.points} speeds x {len(variants)} models in {wall:.1f} s; wrote {out / 'isolation.json'} and "
+          f"{', '.join(f.name for f in figures)} in {out}")
+    return 0
+
+
 # --- sweep ----------------------------------------------------------------------------------------
 def cmd_sweep(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
@@ -794,6 +851,19 @@ def build_parser() -> argparse.ArgumentParser:
     cb.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
     cb.add_argument("--model", choices=("both", "conventional", "discrete"), default="both")
     cb.set_defaults(func=cmd_campbell)
+
+    iso = sub.add_parser("isolation", help="engine-order isolation over a speed range: steady points, time domain "
+                                           "and linear, both models")
+    _add_common(iso, "out/isolation")
+    iso.add_argument("--orders", type=float, nargs="+", default=None, help="default: engine.orders")
+    iso.add_argument("--amplitudes-nm", type=float, nargs="+", default=None, help="default: engine.amplitudes_nm")
+    iso.add_argument("--rpm", type=float, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
+    iso.add_argument("--points", type=int, default=26, help="steady engine speeds in the range")
+    iso.add_argument("--gear", type=int, default=3)
+    iso.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
+    iso.add_argument("--model", choices=("both", "discrete", "conventional"), default="both")
+    iso.add_argument("--no-linear", action="store_true", help="skip the linear frequency response")
+    iso.set_defaults(func=cmd_isolation)
 
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
     sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")

@@ -102,6 +102,13 @@ clutch_damper:
       air_density_kg_per_m3: 1.2
       grade_rad: 0.0
       gravity_m_per_s2: 9.81
+    engine:                             # firing-order pulsation on top of the commanded torque (README, "Torsional
+                                        # vibration"); off in the paper scenario
+      pulsation: false                  # true: T_e = command + sum A_k cos(n_k theta_p + phi_k), theta_p the crank angle
+      orders: [2.0]                     # per crank revolution; 2 = a four-cylinder four-stroke's firing order
+      amplitudes_nm: [60.0]             # plausible, not from a measured engine: part load, 60 % of the paper's 100 N*m;
+                                        # a four-cylinder's 2nd-order gas torque is of the order of its mean torque
+      phases_rad: [0.0]
     integrator:
       time_step_s: 0.00025              # fixed step; 4 steps per 1 ms publish tick (README, Integrator)
       friction_passes: 2                # solves per step at most: a second, secant pass where a coil reverses

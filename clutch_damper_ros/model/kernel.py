@@ -56,11 +56,11 @@ from .layout import (
     P_BETA, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE,
     P_DISCRETE, P_ELEMENT_MASS, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
     P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_MU_K, P_MU_S, P_FRICTION_PASSES, P_FRICTION_TOL,
-    P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STRIBECK_VELOCITY,
+    P_PULSE_COUNT, P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS, P_STRIBECK_VELOCITY,
     S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS, S_MIN_TIME, S_MIN_TORQUE, S_SOLVES,
     S_PEAK_TIME, S_PEAK_TORQUE, S_STEPS, S_SECOND_PASSES,
 )
-from .powertrain import road_resistance_torque, shaft_torques, wind_up_coupling
+from .powertrain import engine_pulsation_torque, road_resistance_torque, shaft_torques, wind_up_coupling
 
 # ledger array: N_LEDGER values, then the trapezoid's memory of the previous state's powers
 LEDGER_SIZE = N_LEDGER + 5
@@ -348,6 +348,9 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             te = torque_per_step[min(s, n_torque - 1)]
         if n_resistance > 0:
             extra = resistance_per_step[min(s, n_resistance - 1)]
+        te_step = te  # T_e of this step: the command, plus the firing harmonics at the crank angle
+        if p[P_PULSE_COUNT] > 0.0 and not on_bench:
+            te_step = te + engine_pulsation_torque(q[0], v[0], h, p)
         # ---------------- the state at the start of the step (MODEL.md s1-3) ---------------
         vt = v[it]
         windup = q[0] - q[it]
@@ -492,7 +495,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 rec_friction[row, :] = fr
                 rec_torque[row, 0] = t_pump
                 rec_torque[row, 1] = t_turb
-                rec_torque[row, 2] = te
+                rec_torque[row, 2] = te_step
                 rec_ledger[row, :] = ledger[:N_LEDGER]
                 rows += 1
         if s == n_steps:
@@ -524,7 +527,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             seg_mid[J] = seg[J] + a2 * k * (w_before - R * vt)
         # pump row
         chain_pump = ns * k_eff * R * R if discrete else 0.0
-        rhs_pump = te - t_couple - a2 * (k_couple * windup_rate)
+        rhs_pump = te_step - t_couple - a2 * (k_couple * windup_rate)
         if discrete and not consistent:
             rhs_pump -= ns * R * seg_mid[0]
         # driveline rows: h (Q - h/2 K v) over (t, g, l, r, c)
@@ -754,7 +757,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             q[0] = q[it] + bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(wf * t1)
             v[0] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * t1)
         else:
-            ledger[L_INPUT_WORK] += te * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
+            ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
             ledger[L_INPUT_WORK] += t_wheel_extra * (q[il] - q0_left + q[ir] - q0_right)
             ledger[L_ROAD_WORK] += t_road * (q[ic] - q0_vehicle)
     return rows, status

@@ -26,8 +26,14 @@ from .parameters import Parameters
     P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
-    N_PARAMS,
+    P_PULSE_COUNT,
 ) = range(42)
+# the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
+PULSE_MAX = 4
+P_PULSE_ORDER = P_PULSE_COUNT + 1
+P_PULSE_AMPLITUDE = P_PULSE_ORDER + PULSE_MAX
+P_PULSE_PHASE = P_PULSE_AMPLITUDE + PULSE_MAX
+N_PARAMS = P_PULSE_PHASE + PULSE_MAX
 
 # inputs held over a call -----------------------------------------------------------------------
 IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE, N_INPUTS = range(7)
@@ -108,4 +114,9 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_TYRE_RADIUS] = r
     p[P_FRICTION_PASSES] = v["integrator.friction_passes"]
     p[P_FRICTION_TOL] = v["integrator.friction_tolerance"]
+    if v["engine.pulsation"]:
+        orders = v["engine.orders"]
+        p[P_PULSE_COUNT] = len(orders)
+        for k, (order, amplitude, phase) in enumerate(zip(orders, v["engine.amplitudes_nm"], v["engine.phases_rad"])):
+            p[P_PULSE_ORDER + k], p[P_PULSE_AMPLITUDE + k], p[P_PULSE_PHASE + k] = order, amplitude, phase
     return p

@@ -111,6 +111,11 @@ SCHEMA: dict[str, Spec] = {
     "road.air_density_kg_per_m3": Spec(*_NONNEG),
     "road.grade_rad": Spec("float", lambda v: abs(v) < math.pi / 2, "must be in (-pi/2, pi/2)"),
     "road.gravity_m_per_s2": Spec(*_NONNEG),
+    "engine.pulsation": Spec("bool"),
+    "engine.orders": Spec("floats", lambda v: 1 <= len(v) <= 4 and all(o > 0 for o in v),
+                          "must be a list of 1 to 4 engine orders > 0"),
+    "engine.amplitudes_nm": Spec("floats", lambda v: all(a >= 0 for a in v), "must be a list of amplitudes >= 0"),
+    "engine.phases_rad": Spec("floats"),
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
@@ -338,6 +343,10 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
             f"{source}: 'friction.kinetic_coefficient' ({values['friction.kinetic_coefficient']}) "
             f"must not exceed 'friction.static_coefficient' ({values['friction.static_coefficient']})"
         )
+    if not len(values["engine.orders"]) == len(values["engine.amplitudes_nm"]) == len(values["engine.phases_rad"]):
+        raise ParameterError(f"{source}: 'engine.orders', 'engine.amplitudes_nm' and 'engine.phases_rad' must have "
+                             f"the same length ({len(values['engine.orders'])}, {len(values['engine.amplitudes_nm'])}, "
+                             f"{len(values['engine.phases_rad'])})")
     if values["end_stop.enabled"] and values["inner_damper.enabled"]:
         if values["end_stop.angle_rad"] <= values["inner_damper.engage_angle_rad"]:
             raise ParameterError(f"{source}: 'end_stop.angle_rad' must exceed 'inner_damper.engage_angle_rad'")

@@ -26,6 +26,7 @@ from .layout import (
     P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,
     P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_INNER_ANGLE, P_INNER_DAMPING, P_INNER_ON,
     P_INNER_STIFFNESS, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_ROLLING_TORQUE,
+    P_PULSE_AMPLITUDE, P_PULSE_COUNT, P_PULSE_ORDER, P_PULSE_PHASE,
     P_STOP_ANGLE, P_STOP_ON, P_STOP_STIFFNESS, P_TYRE_RADIUS,
 )
 
@@ -78,6 +79,21 @@ def road_resistance_torque(vehicle_speed_rad_s, extra_torque, p):
         rolling = p[P_ROLLING_TORQUE] * math.tanh(vehicle_speed_rad_s * p[P_TYRE_RADIUS] / ROLLING_SMOOTHING_SPEED_M_PER_S)
     drag = p[P_DRAG_TORQUE_COEF] * vehicle_speed_rad_s * abs(vehicle_speed_rad_s)
     return rolling + drag + p[P_GRADE_TORQUE] + extra_torque
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def engine_pulsation_torque(theta_p, w_p, h, p):
+    """The firing harmonics' torque over one step, N*m: sum of A_k cos(n_k theta_p + phi_k)
+    averaged over the step's crank travel, taken as uniform at the start speed w_p (MODEL.md s5;
+    engine.* parameters): A_k cos(n_k theta_mid + phi_k) sinc(n_k w_p h / 2)."""
+    torque = 0.0
+    theta_mid = theta_p + 0.5 * h * w_p
+    for k in range(int(p[P_PULSE_COUNT])):
+        n = p[P_PULSE_ORDER + k]
+        half = 0.5 * n * w_p * h
+        mean = math.sin(half) / half if abs(half) > 1e-8 else 1.0
+        torque += p[P_PULSE_AMPLITUDE + k] * math.cos(n * theta_mid + p[P_PULSE_PHASE + k]) * mean
+    return torque
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)

@@ -169,3 +169,42 @@ def campbell_figure(rpm: np.ndarray, table: dict, orders: list[float], crossings
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _finish(fig, path)
+
+
+def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, folder: Path) -> list[Path]:
+    """isolation.png: transmissibility (gearbox over engine speed amplitude) against engine
+    speed per order, time domain and linear, both models; order_amplitudes.png: the speed
+    amplitudes at the engine, the gearbox and the wheels."""
+    paths = []
+    any_rows = next(iter(sweep.values()))
+    orders = any_rows[0].orders
+    fig, axes = plt.subplots(1, len(orders), figsize=(6.5 * len(orders), 4.2), squeeze=False)
+    for k, (ax, order) in enumerate(zip(axes[0], orders)):
+        for n, (variant, rows) in enumerate(sweep.items()):
+            rpm = np.array([r.engine_speed_rpm for r in rows])
+            ax.semilogy(rpm, [r.transmissibility()[k] for r in rows], "-o", ms=2.5, color=f"C{n}",
+                        label=f"{variant}, time domain")
+            if rows[0].linear_speed_amplitude_rad_per_s:
+                label = "linear" if variant == "conventional" else "linear (sticking limit)"
+                ax.semilogy(rpm, [r.transmissibility(linear=True)[k] for r in rows], "--", color=f"C{n}",
+                            label=f"{variant}, {label}")
+        ax.set_xlabel("engine speed [rpm]")
+        ax.set_ylabel("gearbox / engine speed amplitude")
+        ax.set_title(f"Isolation, order {order:g}, gear {gear}, mean {mean_torque_nm:g} N·m", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    paths.append(_finish(fig, folder / "isolation.png"))
+    fig, axes = plt.subplots(1, len(orders), figsize=(6.5 * len(orders), 4.2), squeeze=False)
+    for k, (ax, order) in enumerate(zip(axes[0], orders)):
+        for n, (variant, rows) in enumerate(sweep.items()):
+            rpm = np.array([r.engine_speed_rpm for r in rows])
+            for point, style in (("engine", "-"), ("gearbox", "--"), ("wheels", ":")):
+                ax.semilogy(rpm, [r.speed_amplitude_rad_per_s[point][k] * RAD_S_TO_RPM for r in rows], style,
+                            color=f"C{n}", label=f"{variant}: {point}")
+        ax.set_xlabel("engine speed [rpm]")
+        ax.set_ylabel(f"order {order:g} speed amplitude [rpm]")
+        ax.set_title(f"Order {order:g} amplitudes, {params['engine.amplitudes_nm'][k]:g} N·m excitation", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6, ncol=2)
+    paths.append(_finish(fig, folder / "order_amplitudes.png"))
+    return paths

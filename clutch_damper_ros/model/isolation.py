@@ -1,0 +1,151 @@
+"""Engine-order isolation: how much of the firing pulsation reaches the gearbox (no ROS import).
+
+Time domain, at steady points: the operating point of `linear.operating_point` (a mean torque
+balanced at the wheels), then the firing harmonics switched on (``engine.*``, MODEL.md s5),
+a settling time, and a measuring window.  Each quantity's order-n amplitude is its
+least-squares projection on cos(n theta_p) and sin(n theta_p), theta_p the crank angle itself
+(with a constant and a drift), so the window need not hold whole periods.
+
+Linear, at the same points: the kernel's step linearised (`linear.step_jacobian`), its input
+column dPhi/dT_e by a central difference, both mapped back to continuous time by the inverse
+of the trapezoidal (Tustin) map; then H(j w) = (j w I - A)^-1 B at w = n Omega.
+
+Transmissibility: the gearbox's speed amplitude over the engine's, at each order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .layout import IN_ENGINE_TORQUE, pack_parameters
+from .linear import operating_point, step_jacobian, variant_parameters, vehicle_speed_for
+from .parameters import Parameters
+from .simulation import RecordBuffers
+
+# speeds whose order amplitudes are reported: (name, index into the body speeds)
+POINTS = (("engine", 0), ("turbine", 1), ("gearbox", 2), ("wheels", 3))
+SETTLE_S = 2.0
+FORCED_SETTLE_S = 1.0
+WINDOW_S = 0.5
+
+
+@dataclass
+class SteadyResponse:
+    engine_speed_rpm: float
+    orders: list[float]
+    speed_amplitude_rad_per_s: dict[str, list[float]]  # per point, per order
+    damper_torque_amplitude_nm: list[float]
+    excitation_amplitude_nm: list[float]  # the engine torque's own, measured the same way
+    linear_speed_amplitude_rad_per_s: dict[str, list[float]] = field(default_factory=dict)
+
+    def transmissibility(self, linear: bool = False) -> list[float]:
+        amp = self.linear_speed_amplitude_rad_per_s if linear else self.speed_amplitude_rad_per_s
+        return [g / e if e > 0 else math.nan for g, e in zip(amp["gearbox"], amp["engine"])]
+
+
+def order_amplitude(theta: np.ndarray, t: np.ndarray, y: np.ndarray, order: float) -> float:
+    """|a + j b| of the least-squares fit y ~ c0 + c1 t + a cos(n theta) + b sin(n theta)."""
+    basis = np.column_stack([np.ones_like(t), t - t.mean(), np.cos(order * theta), np.sin(order * theta)])
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    return float(math.hypot(coef[2], coef[3]))
+
+
+def _pulsed(params: Parameters) -> Parameters:
+    return params.with_overrides({"engine.pulsation": True})
+
+
+def steady_response(params: Parameters, gear: int, engine_speed_rpm: float, mean_torque_nm: float,
+                    linear: bool = False, settle_s: float = SETTLE_S) -> SteadyResponse:
+    """The order amplitudes at one steady engine speed (``params``'s engine.* harmonics)."""
+    quiet = params.with_overrides({"engine.pulsation": False})
+    point = operating_point(quiet, gear, vehicle_speed_for(quiet, gear, engine_speed_rpm), mean_torque_nm, settle_s)
+    sim = point.sim
+    orders = list(params["engine.orders"])
+    lin: dict[str, list[float]] = {}
+    if linear:
+        lin = _linear_amplitudes(point, orders, list(params["engine.amplitudes_nm"]))
+    sim.packed[:] = pack_parameters(_pulsed(params))
+    sim.params = _pulsed(params)
+    h = sim.time_step_s
+    sim.advance(int(round(FORCED_SETTLE_S / h)))
+    steps = int(round(WINDOW_S / h))
+    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    sim.advance(steps, buf, 1, record_last=True)
+    J = sim.elements
+    r = buf.rows
+    t, theta = buf.t[:r], buf.q[:r, 0]
+    body = {"engine": buf.v[:r, 0], "turbine": buf.v[:r, J + 1], "gearbox": buf.v[:r, J + 2],
+            "wheels": 0.5 * (buf.v[:r, J + 3] + buf.v[:r, J + 4])}
+    speeds = {name: [order_amplitude(theta, t, body[name], n) for n in orders] for name, _ in POINTS}
+    return SteadyResponse(
+        engine_speed_rpm=float(np.mean(buf.v[:r, 0])) * 30.0 / math.pi, orders=orders,
+        speed_amplitude_rad_per_s=speeds,
+        damper_torque_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 0], n) for n in orders],
+        excitation_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 2], n) for n in orders],
+        linear_speed_amplitude_rad_per_s=lin)
+
+
+def continuous_system(point) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of dx/dt = A x + B T_e about ``point``, from the kernel's step (module docstring)."""
+    sim = point.sim
+    h = sim.time_step_s
+    a_step = step_jacobian(point)
+    n = a_step.shape[0]
+    eye = np.eye(n)
+    a_cont = (2.0 / h) * (a_step - eye) @ np.linalg.inv(a_step + eye)
+    saved = (sim.q.copy(), sim.v.copy(), sim.z.copy(), sim.ledger.copy(), sim.stats.copy(), sim.step_count,
+             sim.time_s, sim.inputs.copy())
+    columns = []
+    delta = 1.0  # N*m: the map is affine in T_e
+    for sign in (1.0, -1.0):
+        sim.q[:], sim.v[:], sim.z[:] = saved[0], saved[1], saved[2]
+        sim.step_count, sim.time_s = saved[5], saved[6]
+        sim.inputs[:] = saved[7]
+        sim.inputs[IN_ENGINE_TORQUE] += sign * delta
+        sim.advance(1)
+        columns.append(np.concatenate([sim.q, sim.v, sim.z]))
+    sim.q[:], sim.v[:], sim.z[:] = saved[0], saved[1], saved[2]
+    sim.ledger[:], sim.stats[:] = saved[3], saved[4]
+    sim.step_count, sim.time_s = saved[5], saved[6]
+    sim.inputs[:] = saved[7]
+    b_step = (columns[0] - columns[1]) / (2.0 * delta)
+    b_cont = (eye - 0.5 * h * a_cont) @ b_step / h
+    return a_cont, b_cont
+
+
+def _linear_amplitudes(point, orders: list[float], amplitudes: list[float]) -> dict[str, list[float]]:
+    a, b = continuous_system(point)
+    sim = point.sim
+    J = sim.elements
+    n = sim.q.size
+    omega = float(sim.v[0])
+    index = {"engine": n + 0, "turbine": n + J + 1, "gearbox": n + J + 2}
+    out: dict[str, list[float]] = {name: [] for name, _ in POINTS}
+    eye = np.eye(a.shape[0])
+    for order, amplitude in zip(orders, amplitudes):
+        response = np.linalg.solve(1j * order * omega * eye - a, b) * amplitude
+        for name, i in index.items():
+            out[name].append(float(abs(response[i])))
+        out["wheels"].append(float(abs(0.5 * (response[n + J + 3] + response[n + J + 4]))))
+    return out
+
+
+def isolation_sweep(params: Parameters, gear: int, rpm: np.ndarray, mean_torque_nm: float,
+                    variants: tuple[str, ...] = ("discrete", "conventional"), linear: bool = True,
+                    progress=None) -> dict[str, list[SteadyResponse]]:
+    """Steady points over ``rpm`` for each model ("discrete": the full model, friction and all;
+    the linear response of the discrete model is its sticking limit)."""
+    out: dict[str, list[SteadyResponse]] = {}
+    for variant in variants:
+        p = variant_parameters(params, "conventional") if variant == "conventional" else \
+            params.with_overrides({"damper.model": "discrete"})
+        rows = []
+        for r in rpm:
+            rows.append(steady_response(p, gear, float(r), mean_torque_nm, linear=linear))
+            if progress is not None:
+                progress(variant, float(r))
+        out[variant] = rows
+    return out

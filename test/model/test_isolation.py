@@ -1,0 +1,115 @@
+"""Engine-order excitation and isolation: closed forms, time domain against the linear response,
+the discrete model between its limits, and bad inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.cli import main
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model.isolation import continuous_system, order_amplitude, steady_response
+from clutch_damper_ros.model.linear import operating_point, variant_parameters
+
+
+def test_the_order_amplitude_of_a_known_signal_is_exact():
+    theta = np.linspace(0.0, 37.0, 4001) ** 1.1  # a crank angle at a varying speed
+    t = np.linspace(0.0, 0.5, theta.size)
+    y = 3.0 + 0.7 * t + 1.25 * np.cos(2.0 * theta + 0.4) + 0.3 * np.cos(4.0 * theta)
+    assert order_amplitude(theta, t, y, 2.0) == pytest.approx(1.25, rel=1e-3)
+
+
+def test_the_pulsation_closes_the_energy_ledger_and_leaves_the_mean(params):
+    pulsed = params.with_overrides({"engine.pulsation": True})
+    run = run_scenario(pulsed, paper_step(pulsed), record_interval_s=2.5e-4)
+    residual = np.abs(run.energy_residual_j()).max() / run.ledger["input_work_j"][-1]
+    assert residual < 1e-6  # measured 1.3e-7
+    swing = run.engine_torque_nm[run.time_s > 0.1] - 100.0
+    assert swing.max() == pytest.approx(60.0, rel=0.01) and swing.min() == pytest.approx(-60.0, rel=0.01)
+    assert not load_parameters()["engine.pulsation"]  # the paper run is unchanged by default
+
+
+def _closed_form_frf(p, omega: float) -> np.ndarray:
+    """Speed amplitudes of pump, turbine and gearbox in neutral for a unit engine torque at
+    omega, from M, C, K written out (MODEL.md s4): j w (K - w^2 M + j w C)^-1 e_pump."""
+    inertia = np.diag([p["inertia.pump_kg_m2"], p["inertia.turbine_kg_m2"], p["inertia.gearbox_kg_m2"]])
+    K, C = np.zeros((3, 3)), np.zeros((3, 3))
+    for a, b, k, c in ((0, 1, p["conventional.stiffness_nm_per_rad"], p["conventional.damping_nms_per_rad"]),
+                       (1, 2, p["shaft.turbine_stiffness_nm_per_rad"], p["shaft.turbine_damping_nms_per_rad"])):
+        for M, x in ((K, k), (C, c)):
+            M[a, a] += x
+            M[b, b] += x
+            M[a, b] -= x
+            M[b, a] -= x
+    angles = np.linalg.solve(K - omega ** 2 * inertia + 1j * omega * C, np.array([1.0, 0.0, 0.0]))
+    return np.abs(1j * omega * angles)
+
+
+@pytest.mark.parametrize("frequency_hz", [5.0, 16.0, 60.0, 104.0, 200.0])
+def test_the_linear_response_is_the_closed_form_one(params, frequency_hz):
+    p = variant_parameters(params, "conventional")
+    a, b = continuous_system(operating_point(p, 0, 11.1111111, 0.0, settle_s=0.0))
+    omega = 2.0 * math.pi * frequency_hz
+    response = np.linalg.solve(1j * omega * np.eye(a.shape[0]) - a, b)
+    n = a.shape[0] // 2
+    got = np.abs(response[[n + 0, n + 1, n + 2]])
+    np.testing.assert_allclose(got, _closed_form_frf(p, omega), rtol=1e-6)
+
+
+def _peak_rpm(rpm: np.ndarray, values: np.ndarray) -> float:
+    """The peak of a sampled curve, by a parabola through its highest sample and the neighbours."""
+    i = int(np.argmax(values))
+    y0, y1, y2 = np.log(values[i - 1:i + 2])
+    return float(rpm[i] + 0.5 * (y0 - y2) / (y0 - 2 * y1 + y2) * (rpm[1] - rpm[0]))
+
+
+def test_on_the_conventional_model_time_domain_and_linear_agree(params):
+    """Amplitude within 2 % over 1000-3500 rpm (order 2: up to 117 Hz) at the default step, the
+    gap being the integrator's: it shrinks about fourfold when h halves.  The resonance of the
+    isolation curve within 1 %."""
+    p = variant_parameters(params, "conventional")
+    rpm = np.linspace(2700.0, 3400.0, 15)
+    rows = [steady_response(p, 3, r, 50.0, linear=True) for r in rpm]
+    time_domain = np.array([r.transmissibility()[0] for r in rows])
+    linear = np.array([r.transmissibility(linear=True)[0] for r in rows])
+    assert _peak_rpm(rpm, time_domain) == pytest.approx(_peak_rpm(rpm, linear), rel=0.01)
+    gaps = {}
+    for h in (2.5e-4, 1.25e-4):
+        q = p.with_overrides({"integrator.time_step_s": h})
+        gaps[h] = []
+        for r in (1000.0, 2000.0, 3000.0, 3500.0):
+            row = steady_response(q, 3, r, 50.0, linear=True)
+            for point in ("engine", "gearbox", "wheels"):
+                gaps[h].append(abs(row.speed_amplitude_rad_per_s[point][0] / row.linear_speed_amplitude_rad_per_s[point][0] - 1))
+    assert max(gaps[2.5e-4]) < 0.02
+    assert max(gaps[1.25e-4]) < 0.4 * max(gaps[2.5e-4])
+
+
+def test_the_discrete_model_lies_between_its_sliding_and_sticking_limits(params):
+    for rpm in (1500.0, 3000.0, 5000.0):
+        full = steady_response(params, 3, rpm, 50.0, linear=True)
+        sliding = steady_response(variant_parameters(params, "discrete sliding"), 3, rpm, 50.0, linear=True)
+        assert sliding.transmissibility(linear=True)[0] < full.transmissibility()[0] < full.transmissibility(linear=True)[0]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["isolation", "--rpm", "6000", "1000"], "needs 0 < low < high"),
+    (["isolation", "--orders", "-2"], "engine orders must be > 0"),
+    (["isolation", "--orders", "3"], "no amplitude for order 3"),
+    (["isolation", "--orders", "2", "4", "--amplitudes-nm", "60"], "one amplitude > 0 per order"),
+    (["isolation", "--gear", "0"], "neutral ties no engine speed"),
+])
+def test_bad_isolation_inputs_are_refused_with_a_clear_message(tmp_path, capsys, argv, message):
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_bad_engine_harmonics_in_the_parameter_file_are_refused(params):
+    from clutch_damper_ros.model.parameters import ParameterError
+
+    with pytest.raises(ParameterError, match="must have the same length"):
+        params.with_overrides({"engine.orders": [2.0, 4.0]})
+    with pytest.raises(ParameterError, match="engine.orders"):
+        params.with_overrides({"engine.orders": [0.0]})
