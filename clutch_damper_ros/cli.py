@@ -590,12 +590,23 @@ def cmd_isolation(args: argparse.Namespace) -> int:
     rpm = np.linspace(low, high, args.points)
     variants = ("discrete", "conventional") if args.model == "both" else (args.model,)
     started = time.perf_counter()
-    sweep = isolation_sweep(params, args.gear, rpm, args.mean_torque, variants, linear=not args.no_linear)
+    if args.run_up is not None:
+        from .model.isolation import run_up
+        from .model.linear import variant_parameters
+
+        if args.run_up <= 0:
+            raise ParameterError(f"--run-up {args.run_up:g}: the rate must be > 0 rpm/s")
+        sweep = {v: run_up(variant_parameters(params, "conventional") if v == "conventional" else
+                           params.with_overrides({"damper.model": "discrete"}), args.gear, low, high,
+                           args.mean_torque, args.run_up) for v in variants}
+    else:
+        sweep = isolation_sweep(params, args.gear, rpm, args.mean_torque, variants, linear=not args.no_linear)
     wall = time.perf_counter() - started
     figures = isolation_figures(sweep, params, args.gear, args.mean_torque, out)
     _write_json(out / "isolation.json", {
         "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": orders, "amplitudes_nm": amplitudes,
         "elements": params.elements, "time_step_s": params["integrator.time_step_s"], "wall_time_s": wall,
+        "method": f"run-up {args.run_up:g} rpm/s" if args.run_up is not None else "steady points",
         "models": {variant: [{"engine_speed_rpm": r.engine_speed_rpm,
                               "speed_amplitude_rad_per_s": r.speed_amplitude_rad_per_s,
                               "linear_speed_amplitude_rad_per_s": r.linear_speed_amplitude_rad_per_s,
@@ -610,7 +621,9 @@ def cmd_isolation(args: argparse.Namespace) -> int:
             i = int(np.nanargmax(tr))
             print(f"{variant:>12}, order {order:g}: transmissibility {min(tr):.4f} .. {max(tr):.4f}, "
                   f"highest at {rows[i].engine_speed_rpm:.0f} rpm")
-    print(f"{args.points} speeds x {len(variants)} models in {wall:.1f} s; wrote {out / 'isolation.json'} and "
+    what = (f"a run-up at {args.run_up:g} rpm/s" if args.run_up is not None else f"{args.points} speeds") + \
+        f" x {len(variants)} models"
+    print(f"{what} in {wall:.1f} s; wrote {out / 'isolation.json'} and "
           f"{', '.join(f.name for f in figures)} in {out}")
     return 0
 
@@ -863,6 +876,8 @@ def build_parser() -> argparse.ArgumentParser:
     iso.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
     iso.add_argument("--model", choices=("both", "discrete", "conventional"), default="both")
     iso.add_argument("--no-linear", action="store_true", help="skip the linear frequency response")
+    iso.add_argument("--run-up", type=float, default=None, metavar="RPM_PER_S",
+                     help="a slow run-up at this rate instead of steady points (order-tracked in 0.25 s windows)")
     iso.set_defaults(func=cmd_isolation)
 
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")

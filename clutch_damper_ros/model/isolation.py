@@ -149,3 +149,49 @@ def isolation_sweep(params: Parameters, gear: int, rpm: np.ndarray, mean_torque_
                 progress(variant, float(r))
         out[variant] = rows
     return out
+
+
+def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_torque_nm: float,
+           rate_rpm_per_s: float, window_s: float = 0.25) -> list[SteadyResponse]:
+    """A slow run-up instead of steady points: from the operating point at ``rpm_low`` the road
+    resistance is lowered so that the engine gains ``rate_rpm_per_s`` (the net torque the
+    rigid powertrain needs for it), the harmonics on, until ``rpm_high``.  Each window of
+    ``window_s`` is order-tracked by the crank angle (the drift term takes the ramp)."""
+    quiet = params.with_overrides({"engine.pulsation": False})
+    point = operating_point(quiet, gear, vehicle_speed_for(quiet, gear, rpm_low), mean_torque_nm)
+    sim = point.sim
+    ratio = params.overall_ratio(gear)
+    coils = params["arc_spring.count"] * params["arc_spring.mass_kg"] * params["arc_spring.radius_m"] ** 2 \
+        if params["damper.model"] == "discrete" else 0.0
+    engine_side = params["inertia.pump_kg_m2"] + params["inertia.turbine_kg_m2"] + params["inertia.gearbox_kg_m2"] + coils
+    inertia = engine_side + (2.0 * params["inertia.wheel_kg_m2"] + params.vehicle_inertia_kg_m2) / ratio ** 2
+    net = inertia * rate_rpm_per_s * math.pi / 30.0
+    from .layout import IN_EXTRA_RESISTANCE
+
+    sim.inputs[IN_EXTRA_RESISTANCE] = ratio * (mean_torque_nm - net)
+    pulsed = _pulsed(params)
+    sim.packed[:] = pack_parameters(pulsed)
+    sim.params = pulsed
+    h = sim.time_step_s
+    steps = int(round(window_s / h))
+    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    orders = list(params["engine.orders"])
+    J = sim.elements
+    rows: list[SteadyResponse] = []
+    limit = int(round(1.5 * (rpm_high - rpm_low) / rate_rpm_per_s / window_s)) + 4  # a stalled run-up ends too
+    for _ in range(limit):
+        buf.rows = 0
+        sim.advance(steps, buf, 1)
+        r = buf.rows
+        t, theta = buf.t[:r], buf.q[:r, 0]
+        body = {"engine": buf.v[:r, 0], "turbine": buf.v[:r, J + 1], "gearbox": buf.v[:r, J + 2],
+                "wheels": 0.5 * (buf.v[:r, J + 3] + buf.v[:r, J + 4])}
+        rows.append(SteadyResponse(
+            engine_speed_rpm=float(np.mean(buf.v[:r, 0])) * 30.0 / math.pi, orders=orders,
+            speed_amplitude_rad_per_s={name: [order_amplitude(theta, t, body[name], n) for n in orders]
+                                       for name, _ in POINTS},
+            damper_torque_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 0], n) for n in orders],
+            excitation_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 2], n) for n in orders]))
+        if rows[-1].engine_speed_rpm >= rpm_high:
+            break
+    return rows

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .gearshift import GearShift
-from .layout import IN_ENGINE_TORQUE, IN_OVERALL_RATIO, pack_parameters
+from .layout import IN_OVERALL_RATIO, pack_parameters
 from .parameters import ParameterError, Parameters
 from .profiles import ProfileError
 from .scenarios import Scenario, bench_hysteresis, from_profile, paper_step, step_at, tip_in_tip_out
@@ -166,10 +166,11 @@ class LiveRun:
     def body_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
         effort = the torque driving that inertia from the engine side [N*m]:
-        T_e, T_turbine side of the damper, T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
+        T_e (with the firing harmonics when engine.pulsation is on), T_turbine side of the damper,
+        T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
         t_ts, t_lds, t_rds, t_tl, t_tr = self.sim.driveline_torques()[:5]
         effort = self._effort  # reused: 1 kHz callers copy what they keep (the encoders do)
-        effort[0], effort[1] = self.sim.inputs[IN_ENGINE_TORQUE], self.buffer.torque[0, 1]
+        effort[0], effort[1] = self.buffer.torque[0, 2], self.buffer.torque[0, 1]  # T_e with its harmonics, if on
         effort[2], effort[3], effort[4], effort[5] = t_ts, t_lds, t_rds, t_tl + t_tr
         np.take(self.buffer.q[0], self._body, out=self._body_q)
         np.take(self.buffer.v[0], self._body, out=self._body_v)

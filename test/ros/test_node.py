@@ -260,3 +260,25 @@ def test_a_bad_profile_stops_the_node_at_start_naming_file_line_and_column(tmp_p
                            "-p", f"profile.path:={profile}"], capture_output=True, text=True, timeout=30)
     assert done.returncode == 2
     assert f"{profile}, line 4, column 'engine_torque_nm': 'x' is not a number" in done.stdout + done.stderr
+
+
+def test_the_firing_harmonics_reach_the_node_and_its_engine_effort(probe, start_node):
+    """engine.pulsation on the node: the published engine effort is the command plus the 2nd
+    order's 60 N*m, tick for tick as LiveRun computes it offline."""
+    from clutch_damper_ros.model.live import LiveRun
+
+    node = start_node("scenario:=paper_step", "engine.pulsation:=true", "real_time_factor:=0.0", "start_paused:=true")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: node.proc.poll() is not None and len(probe.powertrain) >= 600, 30.0)
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.proc.wait(timeout=10) == 0
+    effort = np.array([m.effort[0] for m in probe.powertrain])
+    live = LiveRun(load_parameters().with_overrides({"scenario": "paper_step", "engine.pulsation": True}))
+    offline = []
+    while not live.scenario_done:
+        live.tick(live.scenario_inputs())
+        offline.append(live.body_states()[2][0])
+    assert np.array_equal(effort, offline)
+    after = effort[100:]  # from 0.1 s: 100 N*m and its 2nd order
+    assert after.max() == pytest.approx(160.0, abs=1.0) and after.min() == pytest.approx(40.0, abs=1.0)
