@@ -610,8 +610,7 @@ def cmd_isolation(args: argparse.Namespace) -> int:
         "models": {variant: [{"engine_speed_rpm": r.engine_speed_rpm,
                               "speed_amplitude_rad_per_s": r.speed_amplitude_rad_per_s,
                               "linear_speed_amplitude_rad_per_s": r.linear_speed_amplitude_rad_per_s,
-                              "damper_torque_amplitude_nm": r.damper_torque_amplitude_nm,
-                              "excitation_amplitude_nm": r.excitation_amplitude_nm,
+                              "torque_amplitude_nm": r.torque_amplitude_nm,
                               "transmissibility": r.transmissibility(),
                               "transmissibility_linear": r.transmissibility(linear=True) if r.linear_speed_amplitude_rad_per_s else None}
                              for r in rows] for variant, rows in sweep.items()}})

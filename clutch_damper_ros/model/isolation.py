@@ -20,13 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .layout import IN_ENGINE_TORQUE, pack_parameters
+from .layout import IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_OVERALL_RATIO, pack_parameters
 from .linear import operating_point, step_jacobian, variant_parameters, vehicle_speed_for
 from .parameters import Parameters
 from .simulation import RecordBuffers
 
-# speeds whose order amplitudes are reported: (name, index into the body speeds)
-POINTS = (("engine", 0), ("turbine", 1), ("gearbox", 2), ("wheels", 3))
+POINTS = ("engine", "turbine", "gearbox", "wheels")  # whose speed amplitudes are reported
 SETTLE_S = 2.0
 FORCED_SETTLE_S = 1.0
 WINDOW_S = 0.5
@@ -37,13 +36,32 @@ class SteadyResponse:
     engine_speed_rpm: float
     orders: list[float]
     speed_amplitude_rad_per_s: dict[str, list[float]]  # per point, per order
-    damper_torque_amplitude_nm: list[float]
-    excitation_amplitude_nm: list[float]  # the engine torque's own, measured the same way
+    torque_amplitude_nm: dict[str, list[float]]  # engine (T_e), damper (pump side), gearbox input (T_ts), wheels (T_lds + T_rds)
     linear_speed_amplitude_rad_per_s: dict[str, list[float]] = field(default_factory=dict)
 
     def transmissibility(self, linear: bool = False) -> list[float]:
         amp = self.linear_speed_amplitude_rad_per_s if linear else self.speed_amplitude_rad_per_s
         return [g / e if e > 0 else math.nan for g, e in zip(amp["gearbox"], amp["engine"])]
+
+
+def _window_response(sim, buf, orders: list[float]) -> SteadyResponse:
+    """The order amplitudes of the rows in ``buf`` (one window at one gear)."""
+    from .powertrain import shaft_torques
+
+    J, r = sim.elements, buf.rows
+    q, v = buf.q[:r], buf.v[:r]
+    t, theta = buf.t[:r], q[:, 0]
+    ratio, offset = sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET]
+    shafts = np.array([shaft_torques(q[i, J + 1], q[i, J + 2], q[i, J + 3], q[i, J + 4], q[i, J + 5], v[i, J + 1],
+                                     v[i, J + 2], v[i, J + 3], v[i, J + 4], v[i, J + 5], ratio, offset, sim.packed)[:3]
+                       for i in range(r)])
+    speeds = {"engine": v[:, 0], "turbine": v[:, J + 1], "gearbox": v[:, J + 2], "wheels": 0.5 * (v[:, J + 3] + v[:, J + 4])}
+    torques = {"engine": buf.torque[:r, 2], "damper": buf.torque[:r, 0], "gearbox input": shafts[:, 0],
+               "wheels": shafts[:, 1] + shafts[:, 2]}
+    return SteadyResponse(
+        engine_speed_rpm=float(np.mean(v[:, 0])) * 30.0 / math.pi, orders=orders,
+        speed_amplitude_rad_per_s={k: [order_amplitude(theta, t, y, n) for n in orders] for k, y in speeds.items()},
+        torque_amplitude_nm={k: [order_amplitude(theta, t, y, n) for n in orders] for k, y in torques.items()})
 
 
 def order_amplitude(theta: np.ndarray, t: np.ndarray, y: np.ndarray, order: float) -> float:
@@ -74,18 +92,9 @@ def steady_response(params: Parameters, gear: int, engine_speed_rpm: float, mean
     steps = int(round(WINDOW_S / h))
     buf = RecordBuffers.allocate(steps + 2, sim.elements)
     sim.advance(steps, buf, 1, record_last=True)
-    J = sim.elements
-    r = buf.rows
-    t, theta = buf.t[:r], buf.q[:r, 0]
-    body = {"engine": buf.v[:r, 0], "turbine": buf.v[:r, J + 1], "gearbox": buf.v[:r, J + 2],
-            "wheels": 0.5 * (buf.v[:r, J + 3] + buf.v[:r, J + 4])}
-    speeds = {name: [order_amplitude(theta, t, body[name], n) for n in orders] for name, _ in POINTS}
-    return SteadyResponse(
-        engine_speed_rpm=float(np.mean(buf.v[:r, 0])) * 30.0 / math.pi, orders=orders,
-        speed_amplitude_rad_per_s=speeds,
-        damper_torque_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 0], n) for n in orders],
-        excitation_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 2], n) for n in orders],
-        linear_speed_amplitude_rad_per_s=lin)
+    response = _window_response(sim, buf, orders)
+    response.linear_speed_amplitude_rad_per_s = lin
+    return response
 
 
 def continuous_system(point) -> tuple[np.ndarray, np.ndarray]:
@@ -123,7 +132,7 @@ def _linear_amplitudes(point, orders: list[float], amplitudes: list[float]) -> d
     n = sim.q.size
     omega = float(sim.v[0])
     index = {"engine": n + 0, "turbine": n + J + 1, "gearbox": n + J + 2}
-    out: dict[str, list[float]] = {name: [] for name, _ in POINTS}
+    out: dict[str, list[float]] = {name: [] for name in POINTS}
     eye = np.eye(a.shape[0])
     for order, amplitude in zip(orders, amplitudes):
         response = np.linalg.solve(1j * order * omega * eye - a, b) * amplitude
@@ -176,22 +185,12 @@ def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_
     steps = int(round(window_s / h))
     buf = RecordBuffers.allocate(steps + 2, sim.elements)
     orders = list(params["engine.orders"])
-    J = sim.elements
     rows: list[SteadyResponse] = []
     limit = int(round(1.5 * (rpm_high - rpm_low) / rate_rpm_per_s / window_s)) + 4  # a stalled run-up ends too
     for _ in range(limit):
         buf.rows = 0
         sim.advance(steps, buf, 1)
-        r = buf.rows
-        t, theta = buf.t[:r], buf.q[:r, 0]
-        body = {"engine": buf.v[:r, 0], "turbine": buf.v[:r, J + 1], "gearbox": buf.v[:r, J + 2],
-                "wheels": 0.5 * (buf.v[:r, J + 3] + buf.v[:r, J + 4])}
-        rows.append(SteadyResponse(
-            engine_speed_rpm=float(np.mean(buf.v[:r, 0])) * 30.0 / math.pi, orders=orders,
-            speed_amplitude_rad_per_s={name: [order_amplitude(theta, t, body[name], n) for n in orders]
-                                       for name, _ in POINTS},
-            damper_torque_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 0], n) for n in orders],
-            excitation_amplitude_nm=[order_amplitude(theta, t, buf.torque[:r, 2], n) for n in orders]))
+        rows.append(_window_response(sim, buf, orders))
         if rows[-1].engine_speed_rpm >= rpm_high:
             break
     return rows

@@ -194,17 +194,23 @@ def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, fol
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
     paths.append(_finish(fig, folder / "isolation.png"))
-    fig, axes = plt.subplots(1, len(orders), figsize=(6.5 * len(orders), 4.2), squeeze=False)
-    for k, (ax, order) in enumerate(zip(axes[0], orders)):
+    fig, axes = plt.subplots(2, len(orders), figsize=(6.5 * len(orders), 7.5), squeeze=False)
+    for k, order in enumerate(orders):
+        top, bottom = axes[0][k], axes[1][k]
         for n, (variant, rows) in enumerate(sweep.items()):
             rpm = np.array([r.engine_speed_rpm for r in rows])
             for point, style in (("engine", "-"), ("gearbox", "--"), ("wheels", ":")):
-                ax.semilogy(rpm, [r.speed_amplitude_rad_per_s[point][k] * RAD_S_TO_RPM for r in rows], style,
-                            color=f"C{n}", label=f"{variant}: {point}")
-        ax.set_xlabel("engine speed [rpm]")
-        ax.set_ylabel(f"order {order:g} speed amplitude [rpm]")
-        ax.set_title(f"Order {order:g} amplitudes, {params['engine.amplitudes_nm'][k]:g} N·m excitation", fontsize=9)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=6, ncol=2)
+                top.semilogy(rpm, [r.speed_amplitude_rad_per_s[point][k] * RAD_S_TO_RPM for r in rows], style,
+                             color=f"C{n}", label=f"{variant}: {point}")
+            for point, style in (("engine", "-"), ("gearbox input", "--"), ("wheels", ":")):
+                bottom.semilogy(rpm, [r.torque_amplitude_nm[point][k] for r in rows], style, color=f"C{n}",
+                                label=f"{variant}: {point}")
+        top.set_ylabel(f"order {order:g} speed amplitude [rpm]")
+        top.set_title(f"Order {order:g} amplitudes, {params['engine.amplitudes_nm'][k]:g} N·m excitation", fontsize=9)
+        bottom.set_ylabel(f"order {order:g} torque amplitude [N·m]")
+        bottom.set_xlabel("engine speed [rpm]")
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=6, ncol=2)
     paths.append(_finish(fig, folder / "order_amplitudes.png"))
     return paths
