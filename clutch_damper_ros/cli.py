@@ -27,6 +27,8 @@ CALIBRATION_TARGET_NM = 145.0
 # --- shared plumbing ------------------------------------------------------------------------------
 def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
     p.add_argument("--config", type=Path, default=None, help=f"parameter file (default {DEFAULT_CONFIG})")
+    p.add_argument("--overlay", action="append", default=[], type=Path, metavar="FILE",
+                   help="a partial parameter file laid over --config (repeatable), e.g. identify's fitted.yaml")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one parameter, e.g. --set friction.static_coefficient=0.08")
     p.add_argument("--elements", type=int, default=None, help="J, coil elements per spring")
@@ -36,7 +38,13 @@ def _add_common(p: argparse.ArgumentParser, out_default: str | None) -> None:
 
 
 def _parameters(args: argparse.Namespace, model: str | None = None) -> Parameters:
-    params = load_parameters(args.config, args.overrides)
+    from .model.parameters import apply_overlay
+
+    params = load_parameters(args.config)
+    for overlay in args.overlay:
+        params = apply_overlay(params, overlay)
+    if args.overrides:
+        params = params.with_overrides(args.overrides)
     extra: dict[str, object] = {}
     if model is not None:
         extra["damper.model"] = model

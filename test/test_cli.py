@@ -84,3 +84,15 @@ def test_bench_prints_and_writes_its_table(tmp_path, capsys):
     assert set(kernel) >= {"integrator", "elements", "engine_speed_rpm", "real_time_factor", "peak_error_rel"}
     assert kernel["real_time_factor"] > 10 * rows[1]["real_time_factor"]
     assert "speed-up" in capsys.readouterr().out
+
+
+def test_an_overlay_on_the_command_line_is_the_same_as_setting_its_keys(tmp_path):
+    overlay = tmp_path / "fitted.yaml"
+    overlay.write_text("clutch_damper:\n  ros__parameters:\n    arc_spring:\n      rate_n_per_m: 25000.0\n")
+    assert main(["simulate", "--overlay", str(overlay), "--duration", "0.3", "--out", str(tmp_path / "a")]) == 0
+    assert main(["simulate", "--set", "arc_spring.rate_n_per_m=25000.0", "--duration", "0.3",
+                 "--out", str(tmp_path / "b")]) == 0
+    a = json.loads((tmp_path / "a" / "summary.json").read_text())
+    b = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert a["peak_damper_torque_nm"] == b["peak_damper_torque_nm"] != pytest.approx(145.0, abs=0.5)
+    assert str(overlay) in a["config"]

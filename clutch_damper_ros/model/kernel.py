@@ -49,7 +49,7 @@ FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit),
 from .arc_spring import chord_secant_force, chord_segment, half_angle_cos_sin, normal_force, segment_force
 from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
 from .layout import (
-    B_AMPLITUDE, B_ANGULAR_FREQ, B_MEAN, B_ON, B_SPEED,
+    B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED,
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL,
     L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LIFT_GAP_M, N_LEDGER,
@@ -152,6 +152,20 @@ CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def bench_windup(bench, t):
+    """The bench's prescribed wind-up theta_p - theta_t and its rate at time t (layout.py)."""
+    wf = bench[B_ANGULAR_FREQ]
+    windup = bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(wf * t)
+    rate = bench[B_AMPLITUDE] * wf * math.sin(wf * t)
+    for k in range(int(bench[B_HARMONICS])):
+        a, b, kw = bench[B_SERIES + 2 * k], bench[B_SERIES + 2 * k + 1], (k + 1) * wf
+        c, sn = math.cos(kw * t), math.sin(kw * t)
+        windup += a * c + b * sn
+        rate += kw * (b * c - a * sn)
+    return windup, rate
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, tang, tang_el, comp_start, kappa,
                t_elem, t_bar, t_cmp, lam_box, inv_2r, two_r, cb, sb, kc):
     """The next pass's segment forces for the step whose solve gave ``dv``; True unless converged.
@@ -169,7 +183,7 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
     it = J + 1
     rate_end = windup_rate + dv[0] - dv[it]
     if on_bench:  # the update puts the flanges exactly where the bench has them
-        windup_end = bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(bench[B_ANGULAR_FREQ] * (t + h))
+        windup_end = bench_windup(bench, t + h)[0]
     else:
         windup_end = windup + 0.5 * h * (windup_rate + rate_end)
     if (windup >= 0.0) == (windup_end >= 0.0):
@@ -640,12 +654,11 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
                 ends = -(1.0 - lam) * t_bar[0] + lam * t_bar[J]
                 rhs[it] += h * ns * R * (ends + (t_cmp[J] if pp == 0 else -t_cmp[0]))
             if on_bench:
-                wf = bench[B_ANGULAR_FREQ]
                 di[pp] = 1.0
                 up[pp] = 0.0
                 lo[pp] = 0.0
                 bcol[pp] = 0.0
-                rhs[pp] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * (t + h)) - v[0]
+                rhs[pp] = bench[B_SPEED] + bench_windup(bench, t + h)[1] - v[0]
                 for a in range(5):
                     rhs[it + a] = 0.0
                 rhs[it] = bench[B_SPEED] - vt
@@ -732,7 +745,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             on_turb = -(1.0 - lam) * t_bar[0] + lam * t_bar[J] + (damp_last if pp == 0 else -damp_first)
             t1 = t + h
             turb_step = bench[B_SPEED] * t1 - q[it]
-            pump_step = turb_step + bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(bench[B_ANGULAR_FREQ] * t1) - (q[0] - q[it])
+            pump_step = turb_step + bench_windup(bench, t1)[0] - (q[0] - q[it])
             ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
         q0_pump = q[0]
         q0_vehicle = q[ic]
@@ -751,11 +764,11 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             v[it + a] = v_a
         if on_bench:
             t1 = t + h
-            wf = bench[B_ANGULAR_FREQ]
+            windup_end, rate_end = bench_windup(bench, t1)
             q[it] = bench[B_SPEED] * t1
             v[it] = bench[B_SPEED]
-            q[0] = q[it] + bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(wf * t1)
-            v[0] = bench[B_SPEED] + bench[B_AMPLITUDE] * wf * math.sin(wf * t1)
+            q[0] = q[it] + windup_end
+            v[0] = bench[B_SPEED] + rate_end
         else:
             ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
             ledger[L_INPUT_WORK] += t_wheel_extra * (q[il] - q0_left + q[ir] - q0_right)

@@ -403,6 +403,26 @@ def parse_parameters(document: Any, source: str) -> Parameters:
     return Parameters(values, source)
 
 
+def apply_overlay(params: Parameters, path: str | Path) -> Parameters:
+    """``params`` with a partial parameter file laid over it (the same ``clutch_damper:
+    ros__parameters:`` form, any subset of keys, each validated), as a second ``--params-file``
+    is for the node.  What `clutch-damper identify` writes is such a file."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read the overlay: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(document, Mapping) or not isinstance(document.get(NODE_NAME), Mapping) or \
+            not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
+        raise ParameterError(f"{path}: expected '{NODE_NAME}: ros__parameters:' at the top")
+    flat = _flatten(document[NODE_NAME]["ros__parameters"])
+    values = validate_overrides(params.values, flat, SCHEMA, str(path))
+    _check_consistency(values, str(path))
+    return Parameters(values, f"{params.source} + {path}")
+
+
 def load_parameters(path: str | Path | None = None, overrides: list[str] | None = None) -> Parameters:
     """Load and validate a parameter file (default: the package's ``config/default.yaml``)."""
     path = Path(path) if path is not None else DEFAULT_CONFIG

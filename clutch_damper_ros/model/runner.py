@@ -13,6 +13,8 @@ from __future__ import annotations
 import time
 from typing import Callable, Iterator
 
+import numpy as np
+
 from .gearshift import GearShift
 from .live import steps_per_tick
 from .parameters import Parameters
@@ -40,7 +42,8 @@ class ScenarioRun:
         sim = self.sim
         if scenario.bench is not None:
             b = scenario.bench
-            sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
+            sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz,
+                          np.array(b.harmonics) if b.harmonics else None)
         else:
             sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
         self.shift = GearShift(sim, self.steps_per_tick * h, shift_time_s=params["shift_time_s"])

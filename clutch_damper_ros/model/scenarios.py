@@ -40,6 +40,7 @@ class Bench:
     mean_windup_rad: float
     frequency_hz: float
     cycles: int
+    harmonics: tuple[tuple[float, float], ...] = ()  # a measured stroke's Fourier series on top (cos, sin of k f)
 
 
 @dataclass(frozen=True)

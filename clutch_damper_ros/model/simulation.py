@@ -10,7 +10,7 @@ import numpy as np
 
 from . import kernel
 from .layout import (
-    IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
+    B_SERIES, BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
     N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS,
     S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
 )
@@ -199,14 +199,23 @@ class Simulation:
         self.set_gear(gear)
         self.ledger[:] = 0.0
 
-    def set_bench(self, speed_rad_per_s: float, amplitude_rad: float, mean_windup_rad: float, frequency_hz: float) -> None:
-        """Both damper sides prescribed (see scenarios.Bench); the driveline is not used."""
-        self.bench[:] = (1.0, speed_rad_per_s, mean_windup_rad, amplitude_rad, 2.0 * math.pi * frequency_hz)
+    def set_bench(self, speed_rad_per_s: float, amplitude_rad: float, mean_windup_rad: float, frequency_hz: float,
+                  harmonics: np.ndarray | None = None) -> None:
+        """Both damper sides prescribed (see scenarios.Bench); the driveline is not used.
+        ``harmonics``: (K, 2) cos / sin coefficients of k f added to the wind-up (a measured stroke)."""
+        series = np.zeros((0, 2)) if harmonics is None else np.asarray(harmonics, dtype=float).reshape(-1, 2)
+        if series.shape[0] > BENCH_HARMONICS_MAX:
+            raise ValueError(f"{series.shape[0]} bench harmonics: at most {BENCH_HARMONICS_MAX}")
+        self.bench[:] = 0.0
+        self.bench[:6] = (1.0, speed_rad_per_s, mean_windup_rad, amplitude_rad, 2.0 * math.pi * frequency_hz,
+                          series.shape[0])
+        self.bench[B_SERIES:B_SERIES + series.size] = series.ravel()
         J = self.elements
         self.q[:] = 0.0
         self.v[:] = 0.0
         self.z[:] = 0.0
-        self.q[0] = mean_windup_rad - amplitude_rad
+        self.q[0] = mean_windup_rad - amplitude_rad + float(series[:, 0].sum())
+        rate0 = float(sum((k + 1) * 2.0 * math.pi * frequency_hz * b for k, (_, b) in enumerate(series)))
         # coils at their frictionless static equilibrium for that wind-up: equal segment forces,
         # the spring's ends where the flanges hold them (MODEL.md s1; s6.1 in both directions)
         x_wind = self.params["arc_spring.radius_m"] * self.q[0]
@@ -217,6 +226,7 @@ class Simulation:
         along = np.arange(1, J + 1) / (J + 1)
         self.q[1:J + 1] = x_first + (x_last - x_first) * along
         self.v[0] = self.v[J + 1] = speed_rad_per_s
+        self.v[0] += rate0
         self.ledger[:] = 0.0
 
     # --- stepping ------------------------------------------------------------------------------

@@ -88,3 +88,21 @@ def test_parameters_round_trip_through_ros_yaml(tmp_path, params):
     again = load_parameters(path)
     assert dict(again.values) == dict(params.values)
     assert all(not isinstance(v, float) or math.isfinite(v) for v in again.values.values())
+
+
+def test_an_overlay_changes_only_its_keys_and_is_checked_like_a_file(tmp_path):
+    from clutch_damper_ros.model.parameters import apply_overlay
+
+    base = load_parameters()
+    overlay = tmp_path / "o.yaml"
+    overlay.write_text("clutch_damper:\n  ros__parameters:\n    arc_spring:\n      rate_n_per_m: 25000.0\n")
+    changed = apply_overlay(base, overlay)
+    assert changed["arc_spring.rate_n_per_m"] == 25000.0
+    assert {k: v for k, v in changed.values.items() if k != "arc_spring.rate_n_per_m"} == \
+        {k: v for k, v in base.values.items() if k != "arc_spring.rate_n_per_m"}
+    overlay.write_text("clutch_damper:\n  ros__parameters:\n    arc_spring:\n      rate_n_per_mm: 1.0\n")
+    with pytest.raises(ParameterError, match=r"o.yaml: unknown key 'arc_spring.rate_n_per_mm' \(did you mean"):
+        apply_overlay(base, overlay)
+    overlay.write_text("clutch_damper:\n  ros__parameters:\n    friction:\n      kinetic_coefficient: 0.5\n")
+    with pytest.raises(ParameterError, match="must not exceed"):
+        apply_overlay(base, overlay)

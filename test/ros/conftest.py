@@ -25,8 +25,10 @@ def ros():
 
 
 class NodeProcess:
-    def __init__(self, *params: str):
+    def __init__(self, *params: str, params_files: tuple = ()):
         args = [sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args"]
+        for f in params_files:
+            args += ["--params-file", str(f)]
         for p in params:
             args += ["-p", p]
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -44,8 +46,8 @@ class NodeProcess:
 def start_node():
     started: list[NodeProcess] = []
 
-    def start(*params: str) -> NodeProcess:
-        node = NodeProcess(*params)
+    def start(*params: str, params_files: tuple = ()) -> NodeProcess:
+        node = NodeProcess(*params, params_files=params_files)
         started.append(node)
         return node
 

@@ -282,3 +282,27 @@ def test_the_firing_harmonics_reach_the_node_and_its_engine_effort(probe, start_
     assert np.array_equal(effort, offline)
     after = effort[100:]  # from 0.1 s: 100 N*m and its 2nd order
     assert after.max() == pytest.approx(160.0, abs=1.0) and after.min() == pytest.approx(40.0, abs=1.0)
+
+
+def test_a_parameter_overlay_is_taken_by_the_node_as_a_second_params_file(probe, start_node, tmp_path):
+    """The node takes a partial file (what identify writes) after the full one, as the command
+    line's --overlay does: the same run, tick for tick."""
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, apply_overlay
+
+    overlay = tmp_path / "fitted.yaml"
+    overlay.write_text("clutch_damper:\n  ros__parameters:\n    friction:\n      static_coefficient: 0.09\n"
+                       "      kinetic_coefficient: 0.085\n    arc_spring:\n      rate_n_per_m: 25000.0\n")
+    node = start_node("scenario:=paper_step", "real_time_factor:=0.0", "start_paused:=true",
+                      params_files=(DEFAULT_CONFIG, overlay))
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    spin_until(probe.node, lambda: node.proc.poll() is not None and len(probe.torque) >= 600, 30.0)
+    spin_until(probe.node, lambda: False, 0.3)
+    assert node.proc.wait(timeout=10) == 0
+    params = apply_overlay(load_parameters(), overlay)
+    assert params["arc_spring.rate_n_per_m"] == 25000.0
+    offline = run_scenario(params, paper_step(params), record_interval_s=1e-3)
+    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    assert np.abs(torque - offline.damper_torque_pump_side_nm[1:601]).max() < 1e-9
+    default = run_scenario(load_parameters(), paper_step(load_parameters()), record_interval_s=1e-3)
+    assert np.abs(torque - default.damper_torque_pump_side_nm[1:601]).max() > 1.0  # the overlay did change the run
