@@ -6,10 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
-from ..model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, Spec, load_parameters, validate_overrides, \
-    validate_section
+from ..model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, Spec, load_parameters, read_yaml, \
+    validate_overrides, validate_section
 from .controllers import LAWS, PROFILES, DemandProfile, DrivelineController, demand_profile
 
 CONTROLLER_NODE_NAME = "driveline_controller"
@@ -56,12 +54,7 @@ class ControllerSettings:
 
 def load_controller_settings(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> ControllerSettings:
     path = Path(path) if path is not None else DEFAULT_CONTROLLER_CONFIG
-    try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read parameter file: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    document = read_yaml(path, "parameter file")
     settings = ControllerSettings(validate_section(document, str(path), CONTROLLER_SCHEMA, CONTROLLER_NODE_NAME), str(path))
     return settings.with_overrides(overrides, "override") if overrides else settings
 

@@ -403,17 +403,22 @@ def parse_parameters(document: Any, source: str) -> Parameters:
     return Parameters(values, source)
 
 
+def read_yaml(path: Path, what: str, error: type[Exception] = ParameterError) -> Any:
+    """The parsed document at ``path``; ``error`` naming the file if it cannot be read or parsed."""
+    try:
+        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML: {exc}") from None
+
+
 def apply_overlay(params: Parameters, path: str | Path) -> Parameters:
     """``params`` with a partial parameter file laid over it (the same ``clutch_damper:
     ros__parameters:`` form, any subset of keys, each validated), as a second ``--params-file``
     is for the node.  What `clutch-damper identify` writes is such a file."""
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read the overlay: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    document = read_yaml(path, "the overlay")
     if not isinstance(document, Mapping) or not isinstance(document.get(NODE_NAME), Mapping) or \
             not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
         raise ParameterError(f"{path}: expected '{NODE_NAME}: ros__parameters:' at the top")
@@ -426,13 +431,6 @@ def apply_overlay(params: Parameters, path: str | Path) -> Parameters:
 def load_parameters(path: str | Path | None = None, overrides: list[str] | None = None) -> Parameters:
     """Load and validate a parameter file (default: the package's ``config/default.yaml``)."""
     path = Path(path) if path is not None else DEFAULT_CONFIG
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read parameter file: {exc.strerror}") from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    document = read_yaml(path, "parameter file")
     params = parse_parameters(document, str(path))
     return params.with_overrides(overrides) if overrides else params

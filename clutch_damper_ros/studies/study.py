@@ -43,9 +43,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from ..model.parameters import SCHEMA
+from ..model.parameters import SCHEMA, read_yaml
 from .metrics import METRICS
 
 SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis")
@@ -223,12 +222,7 @@ def load_study(path: str | Path) -> Study:
     """Read and check a study file; StudyError naming the file and the key otherwise."""
     path = Path(path)
     source = str(path)
-    try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise StudyError(f"{source}: cannot read the study file: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise StudyError(f"{source}: not valid YAML: {exc}") from None
+    document = read_yaml(path, "the study file", StudyError)
     if not isinstance(document, dict) or not isinstance(document.get("study"), dict):
         raise StudyError(f"{source}: expected a mapping 'study:' at the top")
     body = document["study"]
