@@ -635,6 +635,77 @@ def cmd_isolation(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- identify ------------------------------------------------------------------------------------
+def cmd_identify(args: argparse.Namespace) -> int:
+    from .identification.fit import CONVENTIONAL_FIT, DEFAULT_FIT, FitError, fit, model_torque, overlay_yaml
+    from .identification.loops import LoopError, read_loops
+    from .model.analysis import loop_figures
+    from .visual.figures import fit_figures
+
+    params = _parameters(args)
+    try:
+        loops = read_loops(args.measured)
+    except LoopError as exc:
+        raise ParameterError(str(exc)) from None
+    held = [l for l in loops if any(abs(l.engine_speed_rpm - r) <= 0.01 * r for r in args.hold_out)]
+    missing = [r for r in args.hold_out if not any(abs(l.engine_speed_rpm - r) <= 0.01 * r for l in loops)]
+    if missing:
+        raise ParameterError(f"--hold-out {missing[0]:g}: no loop at that speed (loops at "
+                             f"{', '.join(f'{l.engine_speed_rpm:.0f}' for l in loops)} rpm)")
+    used = [l for l in loops if l not in held]
+    if not used:
+        raise ParameterError("--hold-out: every loop is held out; nothing is left to fit")
+    out = _out_dir(args.out)
+    keys = args.fit or list(DEFAULT_FIT)
+    try:
+        result = fit(params.with_overrides({"damper.model": "discrete"}), used, keys)
+    except FitError as exc:
+        raise ParameterError(str(exc)) from None
+    report = {"discrete": result.as_dict(), "loops": [{"path": l.path, "engine_speed_rpm": l.engine_speed_rpm,
+                                                       "cycles": l.cycles, "frequency_hz": l.frequency_hz,
+                                                       "windup_fit_error_rad": l.windup_fit_error_rad,
+                                                       "held_out": l in held} for l in loops]}
+    print(f"discrete model, {len(keys)} parameters from {len(used)} loops: {result.evaluations} model runs of every "
+          f"loop, {result.wall_time_s:.1f} s; {result.message}")
+    for k in keys:
+        band = result.range_95[k]
+        print(f"  {k:<34} {result.start[k]:>11.5g} -> {result.values[k]:>11.5g}"
+              + (f"  95 %: {band[0]:.5g} .. {band[1]:.5g}" if band is not None else "  not fixed by the data"))
+    for k, v in result.tied.items():
+        print(f"  {k:<34} {'':>11}    {v:>11.5g}  follows friction.static_coefficient (a flat Stribeck curve)")
+    for group in result.unidentifiable:
+        print(f"  the data cannot separate: {', '.join(group)}")
+    fitted_params = params.with_overrides({"damper.model": "discrete", **result.values, **result.tied})
+    torques = {"discrete, fitted": [model_torque(fitted_params, l) for l in loops]}
+    if args.model == "both":
+        conventional = fit(params.with_overrides({"damper.model": "conventional"}), used, list(CONVENTIONAL_FIT))
+        report["conventional"] = conventional.as_dict()
+        conv_params = params.with_overrides({"damper.model": "conventional", **conventional.values})
+        torques["conventional, fitted"] = [model_torque(conv_params, l) for l in loops]
+    for k, loop in enumerate(loops):
+        rows = loop.last_cycle()
+        measured = loop_figures(loop.windup_rad[rows], loop.torque_nm[rows], loop.time_s[rows], loop.frequency_hz)
+        entry = report["loops"][k]
+        entry["measured"] = measured.as_dict()
+        for label, series in torques.items():
+            model = loop_figures(loop.windup_rad[rows], series[k][rows], loop.time_s[rows], loop.frequency_hz)
+            name = label.split(",")[0]
+            entry[name] = {**model.as_dict(), "rms_nm": float(np.sqrt(np.mean((series[k] - loop.torque_nm) ** 2))),
+                           "loop_area_error": model.loop_area_j / measured.loop_area_j - 1.0,
+                           "stiffness_error": model.equivalent_stiffness_nm_per_rad
+                           / measured.equivalent_stiffness_nm_per_rad - 1.0}
+        tag = " (held out: predicted)" if loop in held else ""
+        parts = [f"{name} RMS {entry[name]['rms_nm']:.3f} N*m, loop area {entry[name]['loop_area_error']:+.1%}, "
+                 f"k_eq {entry[name]['stiffness_error']:+.1%}" for name in (label.split(",")[0] for label in torques)]
+        print(f"  {loop.engine_speed_rpm:6.0f} rpm{tag}: " + "; ".join(parts))
+    (out / "fitted.yaml").write_text(overlay_yaml(result), encoding="utf-8")
+    _write_json(out / "fit.json", report)
+    figures = fit_figures(loops, torques, out)
+    print(f"wrote {out / 'fit.json'}, fitted.yaml (--overlay, or a second --params-file for the node) and "
+          f"{', '.join(f.name for f in figures)} in {out}")
+    return 0
+
+
 # --- sweep ----------------------------------------------------------------------------------------
 def cmd_sweep(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
@@ -886,6 +957,18 @@ def build_parser() -> argparse.ArgumentParser:
     iso.add_argument("--run-up", type=float, default=None, metavar="RPM_PER_S",
                      help="a slow run-up at this rate instead of steady points (order-tracked in 0.25 s windows)")
     iso.set_defaults(func=cmd_isolation)
+
+    idn = sub.add_parser("identify", help="fit the damper to measured hysteresis loops, with 95 % intervals")
+    _add_common(idn, "out/identify")
+    idn.add_argument("measured", type=Path, help="a loop CSV file, or a folder of them (README, Identification)")
+    idn.add_argument("--fit", nargs="+", default=None, metavar="KEY",
+                     help="parameters to fit (default: friction.static_coefficient, arc_spring.rate_n_per_m, "
+                          "arc_spring.mass_kg, friction.stiffness_per_m, arc_spring.damping_ns_per_m)")
+    idn.add_argument("--hold-out", type=float, nargs="+", default=[], metavar="RPM",
+                     help="loops at these speeds are not fitted, only predicted")
+    idn.add_argument("--model", choices=("discrete", "both"), default="both",
+                     help="both: also fit the conventional model to the same loops, to compare")
+    idn.set_defaults(func=cmd_identify)
 
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
     sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")

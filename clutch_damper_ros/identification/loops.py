@@ -211,3 +211,25 @@ def write_loop(path: Path, time_s: np.ndarray, engine_speed_rpm: float, windup_r
         for t, w, q in zip(time_s, windup_rad, torque_nm):
             f.write(f"{t:.6f},{engine_speed_rpm:.3f},{w:.9f},{q:.6f}\n")
     return path
+
+
+def synthetic_loops(params, speeds_rpm, folder: Path, noise: float = 0.01, seed: int = 0,
+                    amplitude_rad: float = 0.1, mean_windup_rad: float = 0.2) -> list[Path]:
+    """Loop files the model makes with ``params`` (a known truth): the bench at each speed, a
+    stroke mean +- amplitude (clear of w = 0, where the consistent formulation's torque steps),
+    Gaussian torque noise of ``noise`` times the torque's standard deviation, 1 ms samples."""
+    from ..model.runner import run_scenario
+    from ..model.scenarios import bench_hysteresis
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    paths = []
+    for rpm in speeds_rpm:
+        run = run_scenario(params, bench_hysteresis(params, rpm * math.pi / 30.0, amplitude_rad=amplitude_rad,
+                                                    mean_windup_rad=mean_windup_rad), record_interval_s=1e-3)
+        torque = run.damper_torque_pump_side_nm
+        noisy = torque + noise * float(np.std(torque)) * rng.standard_normal(torque.size)
+        paths.append(write_loop(folder / f"loop_{rpm:.0f}rpm.csv", run.time_s, rpm, run.windup_rad, noisy,
+                                comment=f"synthetic: the model with a known truth, {noise:.0%} torque noise"))
+    return paths

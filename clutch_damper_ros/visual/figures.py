@@ -214,3 +214,28 @@ def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, fol
             ax.legend(fontsize=6, ncol=2)
     paths.append(_finish(fig, folder / "order_amplitudes.png"))
     return paths
+
+
+def fit_figures(loops: list, fitted: dict, folder: Path) -> list[Path]:
+    """loops_fitted.png: each loop's last cycle, measured against the fitted model(s);
+    residuals.png: model minus measured over time.  ``fitted``: label -> list of model torques
+    at the measured instants, one per loop."""
+    fig, axes = plt.subplots(1, len(loops), figsize=(4.5 * len(loops), 4), squeeze=False)
+    fig2, axes2 = plt.subplots(len(loops), 1, figsize=(8, 2.2 * len(loops)), squeeze=False)
+    for k, loop in enumerate(loops):
+        rows = loop.last_cycle()
+        ax = axes[0][k]
+        ax.plot(np.degrees(loop.windup_rad[rows]), loop.torque_nm[rows], ".", ms=2, color="0.4", label="measured")
+        for n, (label, torques) in enumerate(fitted.items()):
+            ax.plot(np.degrees(loop.windup_rad[rows]), torques[k][rows], "-", lw=1.2, color=f"C{n}", label=label)
+            axes2[k][0].plot(loop.time_s, torques[k] - loop.torque_nm, lw=0.6, color=f"C{n}", label=label)
+        ax.set_title(f"{loop.engine_speed_rpm:.0f} rpm", fontsize=9)
+        ax.set_xlabel("wind-up [deg]")
+        ax.grid(alpha=0.3)
+        axes2[k][0].set_ylabel(f"{loop.engine_speed_rpm:.0f} rpm\nresidual [N·m]", fontsize=8)
+        axes2[k][0].grid(alpha=0.3)
+    axes[0][0].set_ylabel("damper torque [N·m]")
+    axes[0][0].legend(fontsize=7)
+    axes2[0][0].legend(fontsize=7)
+    axes2[-1][0].set_xlabel("time [s]")
+    return [_finish(fig, folder / "loops_fitted.png"), _finish(fig2, folder / "residuals.png")]

@@ -1,0 +1,210 @@
+"""Fitting the damper to measured loops, with confidence intervals that say what the data cannot.
+
+Each measured loop is re-run on the model's test bench (MODEL.md s5, experiment 2) at its held
+speed, driven by its own measured wind-up (loops.py).  The residual is the model's pump-side
+damper torque minus the measured one, averaged in ``PHASE_BINS`` bins of the cycle over every
+cycle after the first (the first carries the start from rest): the cycle-averaged loop.  The
+sample-by-sample residual would carry the model's steps at stick/slip transitions, single
+samples that jump by newtons when an input moves by 1e-9; in finite differences those swamp
+every gradient (measured: the fit then stops at 4-25 times the noise).
+
+``scipy.optimize.least_squares`` (trust region, bounds) moves the logarithms of the chosen
+parameters relative to their start values (positive by construction, well scaled); the model
+runs for every residual evaluation.  At the optimum, with J the Jacobian in those
+coordinates, s^2 = RSS / (m - p) and C = s^2 (J^T J)^-1: 95 % intervals value * exp(+-1.96
+sqrt(C_ii)) and the correlation matrix.  A direction the data do not fix (a singular value
+of J below 1e-6 of the largest, or |correlation| > 0.99) is named, and its parameters get no
+interval.  No ROS import.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model.parameters import SCHEMA, ParameterError, Parameters
+from ..model.runner import run_scenario
+from .loops import MeasuredLoop, loop_scenario
+
+# mu_k is not fitted apart by default: with mu_k < mu_s the bench torque is so sensitive to its
+# input (stick-slip) that a 6e-10 rad change of the stroke moves it by 0.7 N*m (median); a flat
+# Stribeck curve (the default, mu_k = mu_s) stays flat: mu_k follows mu_s
+DEFAULT_FIT = ("friction.static_coefficient", "arc_spring.rate_n_per_m", "arc_spring.mass_kg",
+               "friction.stiffness_per_m", "arc_spring.damping_ns_per_m")
+CONVENTIONAL_FIT = ("conventional.stiffness_nm_per_rad", "conventional.damping_nms_per_rad")
+MIN_FRICTION_PASSES = 4  # fewer leave the passes' tolerance decisions as noise in the residual
+UPPER = {"friction.static_coefficient": 1.0, "friction.kinetic_coefficient": 1.0}
+SINGULAR_RATIO = 1e-6
+DIFF_STEP = 1e-2  # relative: wide enough to step over the response's small discontinuities (stick/slip)
+CORRELATION_LIMIT = 0.99
+PHASE_BINS = 100
+
+
+class FitError(ValueError):
+    """A fit that cannot be set up (an unknown or non-numeric key, too few samples)."""
+
+
+def bounds_for(key: str) -> tuple[float, float]:
+    """From the schema's requirement: > 0 or >= 0 keys are bounded below by 0; friction
+    coefficients above by 1; the rest unbounded."""
+    spec = SCHEMA.get(key)
+    if spec is None:
+        raise FitError(f"--fit {key}: unknown parameter")
+    if spec.kind != "float":
+        raise FitError(f"--fit {key}: not a real-valued parameter ({spec.kind})")
+    low = 0.0 if spec.requirement in ("must be > 0", "must be >= 0") else -math.inf
+    return low, UPPER.get(key, math.inf)
+
+
+def _binned(loop: MeasuredLoop, difference: np.ndarray) -> np.ndarray:
+    """``difference`` averaged per phase bin over the cycles after the first (all, if one)."""
+    keep = loop.time_s >= (1.0 / loop.frequency_hz if loop.cycles >= 2.0 else 0.0) - 1e-12
+    phase = np.minimum((((loop.time_s[keep] * loop.frequency_hz) % 1.0) * PHASE_BINS).astype(int), PHASE_BINS - 1)
+    counts = np.bincount(phase, minlength=PHASE_BINS)
+    return np.bincount(phase, weights=difference[keep], minlength=PHASE_BINS) / np.maximum(counts, 1)
+
+
+def model_torque(params: Parameters, loop: MeasuredLoop) -> np.ndarray:
+    """The model's pump-side damper torque at the loop's measured instants."""
+    run = run_scenario(params, loop_scenario(loop))
+    return np.interp(loop.time_s, run.time_s, run.damper_torque_pump_side_nm)
+
+
+@dataclass
+class FitResult:
+    keys: list[str]
+    start: dict[str, float]
+    values: dict[str, float]
+    interval_95: dict[str, float | None]  # half-width; None where the data cannot fix it
+    range_95: dict[str, tuple[float, float] | None]  # (low, high)
+    correlation: np.ndarray
+    unidentifiable: list[list[str]]  # groups of parameters the data cannot separate
+    rms_per_loop_nm: list[float]
+    loops: list[str]
+    evaluations: int
+    wall_time_s: float
+    cost_nm2: float
+    singular_values: list[float] = field(default_factory=list)
+    message: str = ""
+    tied: dict[str, float] = field(default_factory=dict)  # moved with a fitted one (mu_k with mu_s)
+
+    def as_dict(self) -> dict:
+        return {"keys": self.keys, "start": self.start, "values": self.values, "interval_95": self.interval_95,
+                "range_95": self.range_95,
+                "correlation": [[float(x) for x in row] for row in self.correlation],
+                "unidentifiable": self.unidentifiable, "rms_per_loop_nm": self.rms_per_loop_nm,
+                "loops": self.loops, "evaluations": self.evaluations, "wall_time_s": self.wall_time_s,
+                "singular_values": self.singular_values, "message": self.message, "tied": self.tied}
+
+
+def _with(params: Parameters, keys: list[str], values: np.ndarray) -> Parameters:
+    changes = {k: float(v) for k, v in zip(keys, values)}
+    flat = params["friction.kinetic_coefficient"] == params["friction.static_coefficient"]
+    if "friction.static_coefficient" in changes and "friction.kinetic_coefficient" not in changes and flat:
+        changes["friction.kinetic_coefficient"] = changes["friction.static_coefficient"]  # a flat curve stays flat
+    if "friction.kinetic_coefficient" in changes:  # mu_k <= mu_s, which the schema demands
+        if "friction.static_coefficient" in changes:
+            changes["friction.kinetic_coefficient"] = min(changes["friction.kinetic_coefficient"],
+                                                          changes["friction.static_coefficient"])
+        else:  # mu_s not fitted: it keeps at least mu_k (a flat Stribeck curve stays flat)
+            changes["friction.static_coefficient"] = max(params["friction.static_coefficient"],
+                                                         changes["friction.kinetic_coefficient"])
+    return params.with_overrides(changes, origin="fit")
+
+
+def residuals(params: Parameters, loops: list[MeasuredLoop]) -> np.ndarray:
+    """The cycle-averaged torque residual, PHASE_BINS values per loop (module docstring)."""
+    return np.concatenate([_binned(loop, model_torque(params, loop) - loop.torque_nm) for loop in loops])
+
+
+def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[str, ...] = DEFAULT_FIT,
+        max_evaluations: int = 400) -> FitResult:
+    """Least squares from ``params``'s values as the start (module docstring)."""
+    from scipy.optimize import least_squares
+
+    keys = list(keys)
+    if params["integrator.friction_passes"] < MIN_FRICTION_PASSES:
+        params = params.with_overrides({"integrator.friction_passes": MIN_FRICTION_PASSES}, origin="fit")
+    for key in keys:
+        bounds_for(key)
+    start = np.array([float(params[k]) for k in keys])
+    for key, value in zip(keys, start):
+        if not value > 0.0:
+            raise FitError(f"--fit {key}: its start value {value:g} is not > 0; the fit moves its logarithm "
+                           f"(--set a positive start)")
+    upper = np.array([math.log(bounds_for(k)[1] / v) if math.isfinite(bounds_for(k)[1]) else math.inf
+                      for k, v in zip(keys, start)])
+    m = PHASE_BINS * len(loops)
+    if m <= len(keys):
+        raise FitError(f"{m} residuals for {len(keys)} parameters")
+    count = {"n": 0}
+
+    def f(y: np.ndarray) -> np.ndarray:
+        count["n"] += 1
+        try:
+            return residuals(_with(params, keys, start * np.exp(y)), loops)
+        except ParameterError:
+            return np.full(m, 1e6)
+
+    started = time.perf_counter()
+    solution = least_squares(f, np.zeros(len(keys)), bounds=(np.full(len(keys), -math.inf), upper),
+                             diff_step=DIFF_STEP, xtol=1e-10, ftol=1e-12, max_nfev=max_evaluations)
+    wall = time.perf_counter() - started
+    jac = solution.jac
+    rss = float(np.sum(solution.fun ** 2))
+    s2 = rss / max(m - len(keys), 1)
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    weak = sv < SINGULAR_RATIO * sv[0]
+    inv = np.zeros_like(sv)
+    inv[~weak] = 1.0 / sv[~weak] ** 2
+    cov = s2 * (vt.T * inv) @ vt  # in log coordinates, from the well-determined directions only
+    sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    groups: list[list[str]] = []
+    for direction in vt[weak]:
+        members = [keys[i] for i in np.flatnonzero(np.abs(direction) > 0.1)]
+        if members and members not in groups:
+            groups.append(members)
+    for i in range(len(keys)):
+        for j in range(i + 1, len(keys)):
+            if np.isfinite(corr[i, j]) and abs(corr[i, j]) > CORRELATION_LIMIT:
+                pair = [keys[i], keys[j]]
+                if not any(set(pair) <= set(g) for g in groups):
+                    groups.append(pair)
+    vague = {k for g in groups for k in g}
+    x = start * np.exp(solution.x)
+    values = _with(params, keys, x)
+    final = {k: float(values[k]) for k in keys}
+    tied = {k: float(values[k]) for k in ("friction.kinetic_coefficient",) if k not in keys and values[k] != params[k]}
+    ranges = {k: (None if k in vague else (float(x[i] * math.exp(-1.96 * sd[i])), float(x[i] * math.exp(1.96 * sd[i]))))
+              for i, k in enumerate(keys)}
+    interval = {k: (None if r is None else 0.5 * (r[1] - r[0])) for k, r in ranges.items()}
+    rms = [float(np.sqrt(np.mean((model_torque(values, loop) - loop.torque_nm) ** 2))) for loop in loops]
+    return FitResult(keys=keys, start={k: float(params[k]) for k in keys}, values=final, interval_95=interval,
+                     range_95=ranges, correlation=np.nan_to_num(corr, nan=0.0), unidentifiable=groups,
+                     rms_per_loop_nm=rms, loops=[l.path for l in loops], evaluations=count["n"], wall_time_s=wall,
+                     cost_nm2=rss, singular_values=[float(v) for v in sv], message=str(solution.message), tied=tied)
+
+
+def overlay_yaml(result: FitResult) -> str:
+    """A partial parameter file with the fitted values (ROS parameter YAML; --overlay, or a
+    second --params-file for the node)."""
+    import yaml
+
+    from ..model.parameters import NODE_NAME
+
+    tree: dict = {}
+    for key, value in {**result.values, **result.tied}.items():
+        node = tree
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = float(f"{value:.6g}")
+    header = "# fitted by clutch-damper identify: " + ", ".join(
+        f"{k} = {v:.6g}" + (f" +- {result.interval_95[k]:.2g}" if result.interval_95[k] is not None else " (not fixed by the data)")
+        for k, v in result.values.items()) + "\n"
+    return header + yaml.safe_dump({NODE_NAME: {"ros__parameters": tree}}, sort_keys=False)

@@ -1,0 +1,87 @@
+"""The fit against a known truth: synthetic loops from the model with other parameters and 1 %
+torque noise, fitted from the defaults."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.cli import main
+from clutch_damper_ros.identification.fit import DEFAULT_FIT, fit, overlay_yaml
+from clutch_damper_ros.identification.loops import read_loops, synthetic_loops
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.model.parameters import apply_overlay
+
+TRUTH = {"friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.09, "arc_spring.rate_n_per_m": 25000.0,
+         "arc_spring.mass_kg": 0.14, "friction.stiffness_per_m": 150000.0, "arc_spring.damping_ns_per_m": 3.0}
+
+
+@pytest.fixture(scope="module")
+def measured(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("loops")
+    truth = load_parameters().with_overrides({**TRUTH, "integrator.friction_passes": 4})
+    synthetic_loops(truth, [1000.0, 2000.0, 4000.0], folder, noise=0.01, seed=1)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def recovered(measured):
+    return fit(load_parameters(), read_loops(measured))
+
+
+def test_every_true_value_lies_inside_its_interval(recovered):
+    assert recovered.unidentifiable == []
+    for key in DEFAULT_FIT:
+        low, high = recovered.range_95[key]
+        assert low <= TRUTH[key] <= high, (key, low, TRUTH[key], high)
+    assert recovered.tied["friction.kinetic_coefficient"] == recovered.values["friction.static_coefficient"]
+    # the fit ends at the noise: 1 % of each loop's torque spread, 0.33-0.44 N*m
+    assert max(recovered.rms_per_loop_nm) < 0.5
+
+
+def test_the_overlay_it_writes_is_taken_by_the_command_line(recovered, tmp_path):
+    path = tmp_path / "fitted.yaml"
+    path.write_text(overlay_yaml(recovered))
+    params = apply_overlay(load_parameters(), path)
+    for key, value in {**recovered.values, **recovered.tied}.items():
+        assert params[key] == pytest.approx(value, rel=1e-5)
+    assert main(["simulate", "--overlay", str(path), "--duration", "0.2", "--out", str(tmp_path / "run")]) == 0
+
+
+def test_a_held_out_speed_is_predicted_and_the_conventional_model_fits_worse(measured, tmp_path, capsys):
+    assert main(["identify", str(measured), "--hold-out", "4000", "--out", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "fit.json").read_text())
+    held = next(l for l in report["loops"] if l["held_out"])
+    assert abs(held["discrete"]["loop_area_error"]) < 0.05 and abs(held["discrete"]["stiffness_error"]) < 0.05
+    for loop in report["loops"]:  # the paper's claim as a number: the parallelogram is the discrete model's
+        assert loop["conventional"]["rms_nm"] > 5 * loop["discrete"]["rms_nm"]
+    assert (tmp_path / "fitted.yaml").exists() and (tmp_path / "loops_fitted.png").exists()
+    assert "held out: predicted" in capsys.readouterr().out
+
+
+def test_a_parameter_the_data_cannot_see_is_named_not_given_an_interval(measured):
+    """On the bench the pump is driven: its inertia leaves no trace in the torque."""
+    result = fit(load_parameters(), read_loops(measured)[:1], ["arc_spring.rate_n_per_m", "inertia.pump_kg_m2"])
+    assert ["inertia.pump_kg_m2"] in result.unidentifiable
+    assert result.range_95["inertia.pump_kg_m2"] is None
+    assert result.range_95["arc_spring.rate_n_per_m"] is not None
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--fit", "arc_spring.rate"], "--fit arc_spring.rate: unknown parameter"),
+    (["--fit", "arc_spring.elements"], "not a real-valued parameter"),
+    (["--hold-out", "3000"], "--hold-out 3000: no loop at that speed"),
+    (["--hold-out", "1000", "2000", "4000"], "every loop is held out"),
+])
+def test_bad_identify_requests_are_refused(measured, tmp_path, capsys, extra, message):
+    assert main(["identify", str(measured), *extra, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_missing_or_bad_loop_file_is_refused_with_its_name(tmp_path, capsys):
+    assert main(["identify", str(tmp_path / "nothing.csv"), "--out", str(tmp_path / "o")]) == 2
+    assert "nothing.csv: cannot read the loop file" in capsys.readouterr().err
+    assert main(["identify", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "no *.csv loop files" in capsys.readouterr().err
