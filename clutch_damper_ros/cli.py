@@ -204,8 +204,10 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
         if writer is not None:
             writer.close()
     wall = time.perf_counter() - started  # simulation, table, figures' series, view
-    summary = run_summary(last, run.sim.statistics(), first, run.total_steps * run.sim.time_step_s, residual, wall)
+    duration = run.total_steps * run.sim.time_step_s
+    summary = run_summary(last, run.sim.statistics(), first, duration, residual, run.wall_time_s)
     summary["wall_time_s"] = wall
+    summary["real_time_factor_with_output"] = duration / wall if wall > 0 else float("inf")
     summary["simulation_wall_time_s"] = run.wall_time_s
     summary["rows_written"] = writer.rows
     summary["output_interval_s"] = run.record_every * run.sim.time_step_s
@@ -242,7 +244,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         view.log_status(StatusFrames(ends, np.full(2, float(scenario.initial_gear)), np.full(2, np.nan), np.zeros(2),
                                      np.full(2, summary["real_time_factor"])))
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
-          f"real-time factor {summary['real_time_factor']:.1f}")
+          f"real-time factor {summary['real_time_factor']:.1f} ({summary['real_time_factor_with_output']:.1f} with "
+          f"writing the table)")
     print(f"wrote {out / 'summary.json'}, run.parquet ({summary['rows_written']} rows) and "
           f"{', '.join(f.name for f in figures)} in {out}")
     if args.record:
