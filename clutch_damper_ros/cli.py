@@ -709,6 +709,30 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- fmu -----------------------------------------------------------------------------------------
+def cmd_fmu(args: argparse.Namespace) -> int:
+    from .fmu.build import build_fmu
+
+    params = _parameters(args)
+    h = params["integrator.time_step_s"]
+    if args.communication_step <= 0 or abs(args.communication_step / h - round(args.communication_step / h)) > 1e-9:
+        raise ParameterError(f"--communication-step {args.communication_step:g}: not a whole number of integrator "
+                             f"steps ({h:g} s)")
+    out = _out_dir(args.out)
+    path = build_fmu(params, out, args.communication_step)
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(str(path))
+    print(f"wrote {path} (FMI 2.0 co-simulation, J = {params.elements}); fmpy.validation: "
+          + ("no problem" if not problems else "; ".join(problems)))
+    if args.measure:
+        from .fmu.measure import real_time_factors
+
+        for line in real_time_factors(path, params):
+            print(line)
+    return 0 if not problems else 1
+
+
 # --- sweep ----------------------------------------------------------------------------------------
 def cmd_sweep(args: argparse.Namespace) -> int:
     import pyarrow.parquet as pq
@@ -972,6 +996,14 @@ def build_parser() -> argparse.ArgumentParser:
     idn.add_argument("--model", choices=("discrete", "both"), default="both",
                      help="both: also fit the conventional model to the same loops, to compare")
     idn.set_defaults(func=cmd_identify)
+
+    fm = sub.add_parser("fmu", help="an FMI 2.0 co-simulation FMU of the damper in its powertrain (pythonfmu)")
+    _add_common(fm, "out/fmu")
+    fm.add_argument("--communication-step", type=float, default=1e-3,
+                    help="s; a whole number of integrator steps (the FMU's parameter communication_step_s)")
+    fm.add_argument("--measure", action="store_true",
+                    help="also: the paper tip-in in fmpy at 1 ms and 10 ms steps, against the kernel, with real-time factors")
+    fm.set_defaults(func=cmd_fmu)
 
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
     sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")

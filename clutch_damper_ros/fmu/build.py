@@ -1,0 +1,39 @@
+"""`clutch-damper fmu`: build the FMU from the parameter set (pythonfmu's builder)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from ..model.parameters import Parameters
+
+# the physical parameters a user changes, exposed as FMI parameters with the file's values as starts
+EXPOSED = (
+    "arc_spring.radius_m", "arc_spring.arc_angle_rad", "arc_spring.mass_kg", "arc_spring.rate_n_per_m",
+    "arc_spring.damping_ns_per_m", "friction.static_coefficient", "friction.kinetic_coefficient",
+    "friction.stribeck_velocity_m_per_s", "friction.stiffness_per_m", "friction.damping_s_per_m",
+    "inertia.pump_kg_m2", "inertia.turbine_kg_m2", "inertia.gearbox_kg_m2", "inertia.wheel_kg_m2",
+    "vehicle.mass_kg", "vehicle.tyre_radius_m", "shaft.turbine_stiffness_nm_per_rad",
+    "shaft.turbine_damping_nms_per_rad", "shaft.drive_stiffness_nm_per_rad", "shaft.drive_damping_nms_per_rad",
+    "tyre.stiffness_nm_per_rad", "tyre.damping_nms_per_rad", "road.rolling_resistance_coefficient",
+    "road.drag_area_m2", "road.grade_rad", "paper_step.initial_vehicle_speed_m_per_s", "integrator.time_step_s",
+)
+SLAVE = Path(__file__).with_name("powertrain_slave.py")
+
+
+def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3) -> Path:
+    """ClutchDamper.fmu in ``out`` for ``params`` (J fixed at build: FMI 2.0 has no structural
+    parameters)."""
+    from pythonfmu.builder import FmuBuilder
+
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        script = Path(tmp) / "clutch_damper_fmu.py"
+        shutil.copy(SLAVE, script)
+        config = Path(tmp) / "fmu_config.json"
+        config.write_text(json.dumps({"elements": params.elements, "initial_gear": int(params["paper_step.gear"]),
+                                      "communication_step_s": communication_step_s,
+                                      "parameters": {k: float(params[k]) for k in EXPOSED}}, indent=1))
+        return Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))

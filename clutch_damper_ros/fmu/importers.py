@@ -1,0 +1,93 @@
+"""Run the FMU on the paper's tip-in in an importer the project did not write: fmpy or libcosim.
+
+``python -m clutch_damper_ros.fmu.importers fmpy|libcosim FMU STEP [KEY=VALUE ...]`` prints one
+JSON line: the damper torque at every communication point (t = 0 first) and the wall time of
+the stepping alone (instantiation and initialisation apart).  Each run is its own process, as
+in the tools that import FMUs: pythonfmu's wrapper does not survive several load/unload cycles
+in one process (seen here: glibc's "corrupted double-linked list" at exit).
+
+With ``--twice`` (fmpy) the FMU is reset after the run and run again; both runs are printed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+TORQUE = "damper_torque_pump_side_nm"
+
+
+def _tip_in_torque(t: float) -> float:
+    return 100.0 if t >= 0.05 - 1e-12 else 0.0
+
+
+def run_fmpy(path: str, step: float, starts: dict[str, float], twice: bool = False) -> dict:
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(path)
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="damper")
+    fmu.instantiate(loggingOn=True)  # the FMU's own messages (a refused step says why) reach stdout
+    runs = []
+    for _ in range(2 if twice else 1):
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["communication_step_s"]], [step])
+        for key, value in starts.items():
+            fmu.setReal([vr[key]], [value])
+        fmu.exitInitializationMode()
+        out = [fmu.getReal([vr[TORQUE]])[0]]
+        n = int(round(0.6 / step))
+        started = time.perf_counter()
+        for k in range(n):
+            fmu.setReal([vr["engine_torque_nm"]], [_tip_in_torque(k * step)])
+            fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+            out.append(fmu.getReal([vr[TORQUE]])[0])
+        runs.append({"torque": out, "stepping_wall_s": time.perf_counter() - started})
+        fmu.reset()
+    fmu.terminate()
+    fmu.freeInstance()
+    return {"runs": runs}
+
+
+def run_libcosim(path: str, step: float, starts: dict[str, float]) -> dict:
+    from fmpy import read_model_description
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
+    execution = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=path, instance_name="damper"))
+    execution.real_initial_value(index, vr["communication_step_s"], step)
+    for key, value in starts.items():
+        execution.real_initial_value(index, vr[key], value)
+    manipulator = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator=manipulator)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    out = []
+    n = int(round(0.6 / step))
+    started = time.perf_counter()
+    for k in range(n):
+        manipulator.slave_real_values(index, [vr["engine_torque_nm"]], [_tip_in_torque(k * step)])
+        execution.step()
+        out.append(observer.last_real_values(index, [vr[TORQUE]])[0])
+    return {"runs": [{"torque": out, "stepping_wall_s": time.perf_counter() - started, "first_point_s": step}]}
+
+
+def main(argv: list[str]) -> int:
+    tool, path, step = argv[0], argv[1], float(argv[2])
+    twice = "--twice" in argv
+    starts = {k: float(v) for k, v in (a.split("=", 1) for a in argv[3:] if "=" in a)}
+    result = run_fmpy(path, step, starts, twice) if tool == "fmpy" else run_libcosim(path, step, starts)
+    print("RESULT " + json.dumps(result), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

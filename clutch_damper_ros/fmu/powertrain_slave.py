@@ -1,0 +1,134 @@
+"""The FMI 2.0 co-simulation slave: the damper in its 6-DOF powertrain (pythonfmu builds it).
+
+Copied into the FMU's resources with ``fmu_config.json`` (J, the exposed parameters and their
+start values, written by `clutch-damper fmu`); the importing machine runs it in its Python,
+which must have clutch_damper_ros installed (README, "FMU").
+
+Each communication step runs the model's own `LiveRun` a 1 ms tick at a time (the node's
+tick: gear requests shift as in the node), or an integrator step at a time when the
+communication step is not a whole number of milliseconds.  A communication step that is not a
+whole number of integrator steps, or that differs from the parameter ``communication_step_s``,
+is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+
+SPEEDS = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
+
+
+class ClutchDamper(Fmi2Slave):
+    author = "clutch_damper_ros"
+    description = "Discrete arc-spring clutch damper (one mass per coil, extended Dahl friction) in a 6-DOF powertrain"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        config = json.loads((Path(self.resources) / "fmu_config.json").read_text())
+        self.elements = int(config["elements"])
+        self.parameter_values = dict(config["parameters"])  # dotted key -> value
+        self.inputs = {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0}
+        self.gear = int(config["initial_gear"])
+        self.outputs = {name: 0.0 for name in self._output_names()}
+        self.communication_step_s = float(config["communication_step_s"])
+        self.live = None
+        for key in self.parameter_values:
+            self.register_variable(Real(key, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                        start=self.parameter_values[key], getter=self._get_param(key),
+                                        setter=self._set_param(key)), nested=False)
+        self.register_variable(Real("communication_step_s", causality=Fmi2Causality.parameter,
+                                    variability=Fmi2Variability.fixed, start=self.communication_step_s,
+                                    getter=lambda: self.communication_step_s,
+                                    setter=lambda v: setattr(self, "communication_step_s", v)), nested=False)
+        for name in self.inputs:
+            self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                        start=0.0, getter=self._get_input(name), setter=self._set_input(name)),
+                                   nested=False)
+        self.register_variable(Integer("gear", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete,
+                                       start=self.gear, getter=lambda: self.gear,
+                                       setter=lambda v: setattr(self, "gear", int(v))), nested=False)
+        for name in self.outputs:
+            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                        initial=Fmi2Initial.exact, start=0.0, getter=self._get_output(name)),
+                                   nested=False)
+
+    def _output_names(self) -> list[str]:
+        names = ["damper_torque_pump_side_nm", "damper_torque_turbine_side_nm", "windup_rad"]
+        names += [f"{body}_speed_rad_per_s" for body in SPEEDS] + ["vehicle_speed_m_per_s"]
+        names += [f"element_{i}_displacement_m" for i in range(1, self.elements + 1)]
+        names += [f"element_{i}_normal_force_n" for i in range(1, self.elements + 1)]
+        return names
+
+    def _get_param(self, key):
+        return lambda: self.parameter_values[key]
+
+    def _set_param(self, key):
+        def setter(value):
+            self.parameter_values[key] = float(value)
+        return setter
+
+    def _get_input(self, name):
+        return lambda: self.inputs[name]
+
+    def _set_input(self, name):
+        def setter(value):
+            self.inputs[name] = float(value)
+        return setter
+
+    def _get_output(self, name):
+        return lambda: self.outputs[name]
+
+    # --- FMI ---------------------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        from clutch_damper_ros.model.live import LiveRun
+        from clutch_damper_ros.model.parameters import load_parameters
+
+        changes = dict(self.parameter_values)
+        changes["arc_spring.elements"] = self.elements
+        changes["paper_step.gear"] = self.gear  # the initial gear: the gear input's value at initialisation
+        base = load_parameters().with_overrides(changes, origin="FMU parameters")
+        h = base["integrator.time_step_s"]
+        steps = self.communication_step_s / h
+        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+            raise ValueError(f"communication_step_s = {self.communication_step_s:g} s is not a whole number of "
+                             f"integrator steps ({h:g} s)")
+        millis = self.communication_step_s / 1e-3
+        tick = 1e-3 if abs(millis - round(millis)) < 1e-9 and round(millis) >= 1 else h
+        self.params = base.with_overrides({"publish_rate_hz": 1.0 / tick, "scenario": "none"}, origin="FMU")
+        self.ticks_per_step = int(round(self.communication_step_s / tick))
+        self.live = LiveRun(self.params)
+        self._publish()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        from clutch_damper_ros.model.live import TickInputs
+
+        if abs(step_size - self.communication_step_s) > 1e-12 * max(1.0, step_size):
+            raise ValueError(f"communication step {step_size:g} s: this FMU was initialised for "
+                             f"communication_step_s = {self.communication_step_s:g} s")
+        for _ in range(self.ticks_per_step):
+            trouble = self.live.tick(TickInputs(self.inputs["engine_torque_nm"], self.inputs["extra_resistance_nm"],
+                                                self.gear))
+            if trouble is not None:
+                raise RuntimeError(f"t = {current_time:.6f} s: {trouble}")
+        self._publish()
+        return True
+
+    def _publish(self) -> None:
+        live, out = self.live, self.outputs
+        out["damper_torque_pump_side_nm"] = live.damper_torque_pump_side_nm
+        out["damper_torque_turbine_side_nm"] = live.damper_torque_turbine_side_nm
+        angles, speeds, _ = live.body_states()
+        out["windup_rad"] = float(angles[0] - angles[1])
+        for name, value in zip(SPEEDS, speeds):
+            out[f"{name}_speed_rad_per_s"] = float(value)
+        out["vehicle_speed_m_per_s"] = float(speeds[5]) * self.params["vehicle.tyre_radius_m"]
+        x, _, normal = live.element_states()
+        for i in range(self.elements):
+            out[f"element_{i + 1}_displacement_m"] = float(x[i])
+            out[f"element_{i + 1}_normal_force_n"] = float(normal[i])
+        if not all(math.isfinite(v) for v in out.values()):
+            raise RuntimeError("non-finite output")
