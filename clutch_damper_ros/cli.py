@@ -719,13 +719,14 @@ def cmd_fmu(args: argparse.Namespace) -> int:
         raise ParameterError(f"--communication-step {args.communication_step:g}: not a whole number of integrator "
                              f"steps ({h:g} s)")
     out = _out_dir(args.out)
-    path = build_fmu(params, out, args.communication_step)
+    path = build_fmu(params, out, args.communication_step, damper_only=args.damper_only)
     from fmpy.validation import validate_fmu
 
     problems = validate_fmu(str(path))
-    print(f"wrote {path} (FMI 2.0 co-simulation, J = {params.elements}); fmpy.validation: "
+    what = "the damper alone, both flange speeds in" if args.damper_only else "the damper in its powertrain"
+    print(f"wrote {path} (FMI 2.0 co-simulation, {what}, J = {params.elements}); fmpy.validation: "
           + ("no problem" if not problems else "; ".join(problems)))
-    if args.measure:
+    if args.measure and not args.damper_only:
         from .fmu.measure import real_time_factors
 
         for line in real_time_factors(path, params):
@@ -1001,6 +1002,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(fm, "out/fmu")
     fm.add_argument("--communication-step", type=float, default=1e-3,
                     help="s; a whole number of integrator steps (the FMU's parameter communication_step_s)")
+    fm.add_argument("--damper-only", action="store_true",
+                    help="the arc springs alone: pump and turbine speeds in, both damper torques out")
     fm.add_argument("--measure", action="store_true",
                     help="also: the paper tip-in in fmpy at 1 ms and 10 ms steps, against the kernel, with real-time factors")
     fm.set_defaults(func=cmd_fmu)

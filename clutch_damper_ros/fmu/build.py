@@ -23,8 +23,12 @@ EXPOSED = (
 SLAVE = Path(__file__).with_name("powertrain_slave.py")
 
 
-def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3) -> Path:
-    """ClutchDamper.fmu in ``out`` for ``params`` (J fixed at build: FMI 2.0 has no structural
+DAMPER_ONLY = tuple(k for k in EXPOSED if k.split(".")[0] in ("arc_spring", "friction", "integrator"))
+
+
+def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3, damper_only: bool = False) -> Path:
+    """ClutchDamper.fmu (or, ``damper_only``, ClutchDamperOnly.fmu: both flange speeds in,
+    both torques out) in ``out`` for ``params`` (J fixed at build: FMI 2.0 has no structural
     parameters)."""
     from pythonfmu.builder import FmuBuilder
 
@@ -33,7 +37,12 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3)
         script = Path(tmp) / "clutch_damper_fmu.py"
         shutil.copy(SLAVE, script)
         config = Path(tmp) / "fmu_config.json"
+        initial_speed = params["paper_step.initial_vehicle_speed_m_per_s"] / params["vehicle.tyre_radius_m"] * \
+            params.overall_ratio(params["paper_step.gear"])
         config.write_text(json.dumps({"elements": params.elements, "initial_gear": int(params["paper_step.gear"]),
                                       "communication_step_s": communication_step_s,
-                                      "parameters": {k: float(params[k]) for k in EXPOSED}}, indent=1))
+                                      "variant": "damper" if damper_only else "powertrain",
+                                      "initial_speed_rad_per_s": initial_speed,
+                                      "parameters": {k: float(params[k]) for k in (DAMPER_ONLY if damper_only else EXPOSED)}},
+                                     indent=1))
         return Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))

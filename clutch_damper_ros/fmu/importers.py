@@ -1,6 +1,7 @@
 """Run the FMU on the paper's tip-in in an importer the project did not write: fmpy or libcosim.
 
-``python -m clutch_damper_ros.fmu.importers fmpy|libcosim FMU STEP [KEY=VALUE ...]`` prints one
+``python -m clutch_damper_ros.fmu.importers fmpy|libcosim FMU STEP [KEY=VALUE ...]`` (or
+``fmpy-speeds FMU STEP SPEEDS.npy`` for the damper-only FMU) prints one
 JSON line: the damper torque at every communication point (t = 0 first) and the wall time of
 the stepping alone (instantiation and initialisation apart).  Each run is its own process, as
 in the tools that import FMUs: pythonfmu's wrapper does not survive several load/unload cycles
@@ -53,6 +54,36 @@ def run_fmpy(path: str, step: float, starts: dict[str, float], twice: bool = Fal
     return {"runs": runs}
 
 
+def run_fmpy_speeds(path: str, step: float, speeds_file: str) -> dict:
+    """The damper-only FMU driven by flange speeds held over each step (an .npy of shape (n, 2):
+    pump, turbine, rad/s)."""
+    import numpy as np
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    speeds = np.load(speeds_file)
+    description = read_model_description(path)
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="damper")
+    fmu.instantiate(loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["communication_step_s"], vr["pump_speed_rad_per_s"], vr["turbine_speed_rad_per_s"]],
+                [step, float(speeds[0, 0]), float(speeds[0, 1])])
+    fmu.exitInitializationMode()
+    out = [fmu.getReal([vr[TORQUE]])[0]]
+    started = time.perf_counter()
+    for k, (pump, turbine) in enumerate(speeds):
+        fmu.setReal([vr["pump_speed_rad_per_s"], vr["turbine_speed_rad_per_s"]], [float(pump), float(turbine)])
+        fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+        out.append(fmu.getReal([vr[TORQUE]])[0])
+    wall = time.perf_counter() - started
+    fmu.terminate()
+    fmu.freeInstance()
+    return {"runs": [{"torque": out, "stepping_wall_s": wall}]}
+
+
 def run_libcosim(path: str, step: float, starts: dict[str, float]) -> dict:
     from fmpy import read_model_description
     from libcosimpy.CosimExecution import CosimExecution
@@ -84,7 +115,10 @@ def main(argv: list[str]) -> int:
     tool, path, step = argv[0], argv[1], float(argv[2])
     twice = "--twice" in argv
     starts = {k: float(v) for k, v in (a.split("=", 1) for a in argv[3:] if "=" in a)}
-    result = run_fmpy(path, step, starts, twice) if tool == "fmpy" else run_libcosim(path, step, starts)
+    if tool == "fmpy-speeds":
+        result = run_fmpy_speeds(path, step, argv[3])
+    else:
+        result = run_fmpy(path, step, starts, twice) if tool == "fmpy" else run_libcosim(path, step, starts)
     print("RESULT " + json.dumps(result), flush=True)
     return 0
 

@@ -11,7 +11,8 @@ from ..model.live import LiveRun, TickInputs
 from ..model.parameters import Parameters
 
 
-def run_importer(tool: str, path: Path, step: float, starts: dict | None = None, twice: bool = False) -> dict:
+def run_importer(tool: str, path: Path, step: float, starts: dict | None = None, twice: bool = False,
+                 speeds_file: Path | None = None) -> dict:
     """importers.py in a process of its own; its JSON result."""
     import json
     import subprocess
@@ -19,6 +20,9 @@ def run_importer(tool: str, path: Path, step: float, starts: dict | None = None,
 
     command = [sys.executable, "-m", "clutch_damper_ros.fmu.importers", tool, str(path), repr(step)]
     command += [f"{k}={v!r}" for k, v in (starts or {}).items()] + (["--twice"] if twice else [])
+    if speeds_file is not None:
+        command = [sys.executable, "-m", "clutch_damper_ros.fmu.importers", "fmpy-speeds", str(path), repr(step),
+                   str(speeds_file)]
     done = subprocess.run(command, capture_output=True, text=True, timeout=600)
     line = next((l for l in done.stdout.splitlines() if l.startswith("RESULT ")), None)
     if line is None:
@@ -56,3 +60,16 @@ def real_time_factors(path: Path, params: Parameters) -> list[str]:
                      f"the kernel's (LiveRun, 1 ms ticks) {duration / kernel_wall:.0f}; largest difference "
                      f"{difference:.2e} N*m over {len(run['torque'])} points")
     return lines
+
+
+def flange_speeds_of_a_run(params: Parameters, communication_step_s: float):
+    """The paper run's flange speeds as a damper-only FMU gets them, held over each step: the
+    mean over the step, from the angles (n, 2), and the run's damper torque at the points."""
+    from ..model import paper_step, run_scenario
+
+    h = params["integrator.time_step_s"]
+    run = run_scenario(params, paper_step(params), record_interval_s=communication_step_s)
+    angles = run.angles_rad[:, :2]
+    means = np.diff(angles, axis=0) / np.diff(run.time_s)[:, None]
+    assert abs(np.diff(run.time_s)[0] - communication_step_s) < 1e-9 * h
+    return means, run.damper_torque_pump_side_nm

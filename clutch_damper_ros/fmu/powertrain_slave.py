@@ -1,4 +1,5 @@
-"""The FMI 2.0 co-simulation slave: the damper in its 6-DOF powertrain (pythonfmu builds it).
+"""The FMI 2.0 co-simulation slave: the damper in its 6-DOF powertrain, or the damper alone
+between two prescribed flange speeds (``variant: damper``); pythonfmu builds it.
 
 Copied into the FMU's resources with ``fmu_config.json`` (J, the exposed parameters and their
 start values, written by `clutch-damper fmu`); the importing machine runs it in its Python,
@@ -29,9 +30,16 @@ class ClutchDamper(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         config = json.loads((Path(self.resources) / "fmu_config.json").read_text())
+        self.damper_only = config.get("variant") == "damper"
+        if self.damper_only:  # the arc springs alone between two prescribed flanges
+            self.modelName = "ClutchDamperOnly"
+            self.description = ("Discrete arc-spring clutch damper alone: both flange speeds in, both torques out "
+                                "(one mass per coil, extended Dahl friction)")
         self.elements = int(config["elements"])
         self.parameter_values = dict(config["parameters"])  # dotted key -> value
-        self.inputs = {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0}
+        self.inputs = ({"pump_speed_rad_per_s": config["initial_speed_rad_per_s"],
+                        "turbine_speed_rad_per_s": config["initial_speed_rad_per_s"]} if self.damper_only
+                       else {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0})
         self.gear = int(config["initial_gear"])
         self.outputs = {name: 0.0 for name in self._output_names()}
         self.communication_step_s = float(config["communication_step_s"])
@@ -46,11 +54,12 @@ class ClutchDamper(Fmi2Slave):
                                     setter=lambda v: setattr(self, "communication_step_s", v)), nested=False)
         for name in self.inputs:
             self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                        start=0.0, getter=self._get_input(name), setter=self._set_input(name)),
-                                   nested=False)
-        self.register_variable(Integer("gear", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete,
-                                       start=self.gear, getter=lambda: self.gear,
-                                       setter=lambda v: setattr(self, "gear", int(v))), nested=False)
+                                        start=self.inputs[name], getter=self._get_input(name),
+                                        setter=self._set_input(name)), nested=False)
+        if not self.damper_only:
+            self.register_variable(Integer("gear", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete,
+                                           start=self.gear, getter=lambda: self.gear,
+                                           setter=lambda v: setattr(self, "gear", int(v))), nested=False)
         for name in self.outputs:
             self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
                                         initial=Fmi2Initial.exact, start=0.0, getter=self._get_output(name)),
@@ -58,7 +67,8 @@ class ClutchDamper(Fmi2Slave):
 
     def _output_names(self) -> list[str]:
         names = ["damper_torque_pump_side_nm", "damper_torque_turbine_side_nm", "windup_rad"]
-        names += [f"{body}_speed_rad_per_s" for body in SPEEDS] + ["vehicle_speed_m_per_s"]
+        if not self.damper_only:
+            names += [f"{body}_speed_rad_per_s" for body in SPEEDS] + ["vehicle_speed_m_per_s"]
         names += [f"element_{i}_displacement_m" for i in range(1, self.elements + 1)]
         names += [f"element_{i}_normal_force_n" for i in range(1, self.elements + 1)]
         return names
@@ -100,6 +110,17 @@ class ClutchDamper(Fmi2Slave):
         tick = 1e-3 if abs(millis - round(millis)) < 1e-9 and round(millis) >= 1 else h
         self.params = base.with_overrides({"publish_rate_hz": 1.0 / tick, "scenario": "none"}, origin="FMU")
         self.ticks_per_step = int(round(self.communication_step_s / tick))
+        if self.damper_only:
+            from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
+
+            self.steps_per_step = int(round(steps))
+            self.sim = Simulation(self.params)
+            self.sim.set_bench(self.inputs["turbine_speed_rad_per_s"], 0.0, 0.0, 0.0)  # unwound, coils at rest
+            self.sim.hold_flange_speeds(self.inputs["pump_speed_rad_per_s"], self.inputs["turbine_speed_rad_per_s"])
+            self.buffer = RecordBuffers.allocate(1, self.elements)
+            self.sim.advance(0, self.buffer, 0, True)
+            self._publish_damper()
+            return
         self.live = LiveRun(self.params)
         self._publish()
 
@@ -109,6 +130,12 @@ class ClutchDamper(Fmi2Slave):
         if abs(step_size - self.communication_step_s) > 1e-12 * max(1.0, step_size):
             raise ValueError(f"communication step {step_size:g} s: this FMU was initialised for "
                              f"communication_step_s = {self.communication_step_s:g} s")
+        if self.damper_only:  # both flange speeds held over the step, from where the flanges are
+            self.sim.hold_flange_speeds(self.inputs["pump_speed_rad_per_s"], self.inputs["turbine_speed_rad_per_s"])
+            self.buffer.rows = 0
+            self.sim.advance(self.steps_per_step, self.buffer, 0, True)
+            self._publish_damper()
+            return True
         for _ in range(self.ticks_per_step):
             trouble = self.live.tick(TickInputs(self.inputs["engine_torque_nm"], self.inputs["extra_resistance_nm"],
                                                 self.gear))
@@ -116,6 +143,17 @@ class ClutchDamper(Fmi2Slave):
                 raise RuntimeError(f"t = {current_time:.6f} s: {trouble}")
         self._publish()
         return True
+
+    def _publish_damper(self) -> None:
+        b, out, J = self.buffer, self.outputs, self.elements
+        out["damper_torque_pump_side_nm"] = float(b.torque[0, 0])
+        out["damper_torque_turbine_side_nm"] = float(b.torque[0, 1])
+        out["windup_rad"] = float(b.q[0, 0] - b.q[0, J + 1])
+        for i in range(J):
+            out[f"element_{i + 1}_displacement_m"] = float(b.q[0, 1 + i])
+            out[f"element_{i + 1}_normal_force_n"] = float(b.normal[0, i])
+        if not all(math.isfinite(v) for v in out.values()):
+            raise RuntimeError("non-finite output")
 
     def _publish(self) -> None:
         live, out = self.live, self.outputs

@@ -49,7 +49,7 @@ FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit),
 from .arc_spring import chord_secant_force, chord_segment, half_angle_cos_sin, normal_force, segment_force
 from .friction import dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction
 from .layout import (
-    B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED,
+    B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL,
     L_REDIRECTION_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, LIFT_GAP_M, N_LEDGER,
@@ -155,8 +155,8 @@ CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (
 def bench_windup(bench, t):
     """The bench's prescribed wind-up theta_p - theta_t and its rate at time t (layout.py)."""
     wf = bench[B_ANGULAR_FREQ]
-    windup = bench[B_MEAN] - bench[B_AMPLITUDE] * math.cos(wf * t)
-    rate = bench[B_AMPLITUDE] * wf * math.sin(wf * t)
+    windup = bench[B_MEAN] + bench[B_WINDUP_RATE] * t - bench[B_AMPLITUDE] * math.cos(wf * t)
+    rate = bench[B_WINDUP_RATE] + bench[B_AMPLITUDE] * wf * math.sin(wf * t)
     for k in range(int(bench[B_HARMONICS])):
         a, b, kw = bench[B_SERIES + 2 * k], bench[B_SERIES + 2 * k + 1], (k + 1) * wf
         c, sn = math.cos(kw * t), math.sin(kw * t)
@@ -744,7 +744,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
             on_pump = -lam * t_bar[0] + (1.0 - lam) * t_bar[J] + (-damp_first if pp == 0 else damp_last)
             on_turb = -(1.0 - lam) * t_bar[0] + lam * t_bar[J] + (damp_last if pp == 0 else -damp_first)
             t1 = t + h
-            turb_step = bench[B_SPEED] * t1 - q[it]
+            turb_step = bench[B_TURBINE_OFFSET] + bench[B_SPEED] * t1 - q[it]
             pump_step = turb_step + bench_windup(bench, t1)[0] - (q[0] - q[it])
             ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
         q0_pump = q[0]
@@ -765,7 +765,7 @@ def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every
         if on_bench:
             t1 = t + h
             windup_end, rate_end = bench_windup(bench, t1)
-            q[it] = bench[B_SPEED] * t1
+            q[it] = bench[B_TURBINE_OFFSET] + bench[B_SPEED] * t1
             v[it] = bench[B_SPEED]
             q[0] = q[it] + windup_end
             v[0] = bench[B_SPEED] + rate_end

@@ -41,9 +41,11 @@ IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEAR
 # gear shift (gearshift.py); their work counts as input work.
 
 # prescribed test-bench motion (MODEL.md s1: turbine driven, alpha_t prescribed) ---------------
-# theta_t = w0 t, theta_p = theta_t + mean - amp cos(wf t) + sum_k (a_k cos(k wf t) + b_k sin(k wf t)):
-# a measured stroke as a Fourier series (identification/loops.py), up to BENCH_HARMONICS_MAX terms
-B_ON, B_SPEED, B_MEAN, B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_SERIES = range(7)
+# theta_t = offset + w0 t, theta_p = theta_t + mean + rate t - amp cos(wf t) + sum_k (a_k cos(k wf t)
+# + b_k sin(k wf t)): a measured stroke as a Fourier series (identification/loops.py), up to
+# BENCH_HARMONICS_MAX terms; offset and rate hold both flange speeds from a given state (the
+# damper-only FMU, Simulation.hold_flange_speeds)
+B_ON, B_SPEED, B_MEAN, B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_TURBINE_OFFSET, B_WINDUP_RATE, B_SERIES = range(9)
 BENCH_HARMONICS_MAX = 16
 N_BENCH = B_SERIES + 2 * BENCH_HARMONICS_MAX
 

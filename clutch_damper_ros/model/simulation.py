@@ -10,7 +10,7 @@ import numpy as np
 
 from . import kernel
 from .layout import (
-    B_SERIES, BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
+    B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE, BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
     N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS,
     S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
 )
@@ -208,7 +208,7 @@ class Simulation:
             raise ValueError(f"{series.shape[0]} bench harmonics: at most {BENCH_HARMONICS_MAX}")
         self.bench[:] = 0.0
         self.bench[:6] = (1.0, speed_rad_per_s, mean_windup_rad, amplitude_rad, 2.0 * math.pi * frequency_hz,
-                          series.shape[0])
+                          series.shape[0])  # the offset and the rate stay 0
         self.bench[B_SERIES:B_SERIES + series.size] = series.ravel()
         J = self.elements
         self.q[:] = 0.0
@@ -228,6 +228,20 @@ class Simulation:
         self.v[0] = self.v[J + 1] = speed_rad_per_s
         self.v[0] += rate0
         self.ledger[:] = 0.0
+
+    def hold_flange_speeds(self, pump_speed_rad_per_s: float, turbine_speed_rad_per_s: float) -> None:
+        """Both flanges prescribed from here on at these speeds, continuing from the present
+        angles (the bench mode, MODEL.md s5; the damper-only FMU's inputs held over a step)."""
+        J = self.elements
+        t0 = self.step_count * self.time_step_s
+        windup = self.q[0] - self.q[J + 1]
+        rate = pump_speed_rad_per_s - turbine_speed_rad_per_s
+        self.bench[:] = 0.0
+        self.bench[B_ON] = 1.0
+        self.bench[B_SPEED] = turbine_speed_rad_per_s
+        self.bench[B_TURBINE_OFFSET] = self.q[J + 1] - turbine_speed_rad_per_s * t0
+        self.bench[B_MEAN] = windup - rate * t0
+        self.bench[B_WINDUP_RATE] = rate
 
     # --- stepping ------------------------------------------------------------------------------
     def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False,

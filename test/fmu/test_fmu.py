@@ -62,3 +62,24 @@ def test_a_communication_step_that_is_not_a_whole_number_of_steps_is_refused(fmu
         run_importer("fmpy", fmu, 3e-4)
     assert main(["fmu", "--communication-step", "3e-4", "--out", str(tmp_path)]) == 2
     assert "not a whole number of integrator steps" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("step, bound", [(2.5e-4, 0.2), (1e-3, 5.0)])
+def test_the_damper_alone_driven_by_a_full_runs_speeds_gives_its_torque(tmp_path, step, bound):
+    """The damper-only FMU, in fmpy, fed the paper run's flange speeds (each step's mean, held):
+    the run's damper torque, to 0.09 N*m at 0.25 ms and 3.5 N*m at 1 ms (the coils ring at the
+    speed steps; measured), the peak within 0.1 N*m either way."""
+    from fmpy.validation import validate_fmu
+
+    from clutch_damper_ros.fmu.measure import flange_speeds_of_a_run
+
+    params = load_parameters()
+    path = build_fmu(params, tmp_path, damper_only=True)
+    assert validate_fmu(str(path)) == [] and path.name == "ClutchDamperOnly.fmu"
+    means, torque = flange_speeds_of_a_run(params, step)
+    np.save(tmp_path / "speeds.npy", means)
+    run = run_importer("fmpy-speeds", path, step, speeds_file=tmp_path / "speeds.npy")["runs"][0]
+    out = np.array(run["torque"])
+    assert out.size == torque.size
+    assert np.abs(out - torque).max() < bound
+    assert out.max() == pytest.approx(torque.max(), abs=0.1)
