@@ -23,7 +23,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools", "numpy", "scipy", "numba", "pyyaml", "matplotlib", "mcap", "zstandard", "rerun-sdk",
-                      "pyarrow", "dask", "distributed", "pythonfmu"],
+                      "pyarrow", "dask", "distributed", "pythonfmu", "pythonfmu3"],
     zip_safe=False,
     maintainer="clutch_damper_ros maintainers",
     maintainer_email="maintainers@users.noreply.clutchdamperros.example",

@@ -719,14 +719,14 @@ def cmd_fmu(args: argparse.Namespace) -> int:
         raise ParameterError(f"--communication-step {args.communication_step:g}: not a whole number of integrator "
                              f"steps ({h:g} s)")
     out = _out_dir(args.out)
-    path = build_fmu(params, out, args.communication_step, damper_only=args.damper_only)
+    path = build_fmu(params, out, args.communication_step, damper_only=args.damper_only, fmi_version=args.fmi)
     from fmpy.validation import validate_fmu
 
     problems = validate_fmu(str(path))
     what = "the damper alone, both flange speeds in" if args.damper_only else "the damper in its powertrain"
-    print(f"wrote {path} (FMI 2.0 co-simulation, {what}, J = {params.elements}); fmpy.validation: "
+    print(f"wrote {path} (FMI {args.fmi}.0 co-simulation, {what}, J = {params.elements}); fmpy.validation: "
           + ("no problem" if not problems else "; ".join(problems)))
-    if args.measure and not args.damper_only:
+    if args.measure and not args.damper_only and args.fmi == 2:
         from .fmu.measure import real_time_factors
 
         for line in real_time_factors(path, params):
@@ -1002,6 +1002,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_common(fm, "out/fmu")
     fm.add_argument("--communication-step", type=float, default=1e-3,
                     help="s; a whole number of integrator steps (the FMU's parameter communication_step_s)")
+    fm.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3)")
     fm.add_argument("--damper-only", action="store_true",
                     help="the arc springs alone: pump and turbine speeds in, both damper torques out")
     fm.add_argument("--measure", action="store_true",

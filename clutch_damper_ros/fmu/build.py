@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -26,16 +25,31 @@ SLAVE = Path(__file__).with_name("powertrain_slave.py")
 DAMPER_ONLY = tuple(k for k in EXPOSED if k.split(".")[0] in ("arc_spring", "friction", "integrator"))
 
 
-def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3, damper_only: bool = False) -> Path:
+FMI3_IMPORTS = ("from pythonfmu3 import Fmi3Causality as Causality, Fmi3Initial as Initial, Fmi3Slave, "
+                "Fmi3Slave as Slave, Fmi3Variability as Variability, Int32 as Integer, Float64 as Real  # FMI-3")
+
+
+def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3, damper_only: bool = False,
+              fmi_version: int = 2) -> Path:
     """ClutchDamper.fmu (or, ``damper_only``, ClutchDamperOnly.fmu: both flange speeds in,
     both torques out) in ``out`` for ``params`` (J fixed at build: FMI 2.0 has no structural
     parameters)."""
-    from pythonfmu.builder import FmuBuilder
+    if fmi_version == 3:
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        from pythonfmu.builder import FmuBuilder
 
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         script = Path(tmp) / "clutch_damper_fmu.py"
-        shutil.copy(SLAVE, script)
+        text = SLAVE.read_text(encoding="utf-8")
+        if fmi_version == 3:
+            # pythonfmu3's builder finds the class by its literal base name
+            lines = [FMI3_IMPORTS if line.endswith("# FMI-2  # noqa: E501") else
+                     line.replace("class ClutchDamper(Slave):", "class ClutchDamper(Fmi3Slave):")
+                     for line in text.splitlines()]
+            text = "\n".join(lines) + "\n"
+        script.write_text(text, encoding="utf-8")
         config = Path(tmp) / "fmu_config.json"
         initial_speed = params["paper_step.initial_vehicle_speed_m_per_s"] / params["vehicle.tyre_radius_m"] * \
             params.overall_ratio(params["paper_step.gear"])

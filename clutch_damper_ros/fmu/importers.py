@@ -54,6 +54,19 @@ def run_fmpy(path: str, step: float, starts: dict[str, float], twice: bool = Fal
     return {"runs": runs}
 
 
+def run_fmpy_simulate(path: str, step: float) -> dict:
+    """fmpy's own driver (`simulate_fmu`), which reads FMI 2.0 and 3.0 alike: the tip-in."""
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    signal = np.array([(0.0, 0.0), (0.05, 0.0), (0.05, 100.0), (0.6, 100.0)],
+                      dtype=[("time", np.float64), ("engine_torque_nm", np.float64)])
+    started = time.perf_counter()
+    result = simulate_fmu(path, stop_time=0.6, step_size=step, output_interval=step, input=signal, output=[TORQUE],
+                          start_values={"communication_step_s": step})
+    return {"runs": [{"torque": [float(x) for x in result[TORQUE]], "stepping_wall_s": time.perf_counter() - started}]}
+
+
 def run_fmpy_speeds(path: str, step: float, speeds_file: str) -> dict:
     """The damper-only FMU driven by flange speeds held over each step (an .npy of shape (n, 2):
     pump, turbine, rad/s)."""
@@ -117,6 +130,8 @@ def main(argv: list[str]) -> int:
     starts = {k: float(v) for k, v in (a.split("=", 1) for a in argv[3:] if "=" in a)}
     if tool == "fmpy-speeds":
         result = run_fmpy_speeds(path, step, argv[3])
+    elif tool == "fmpy-simulate":
+        result = run_fmpy_simulate(path, step)
     else:
         result = run_fmpy(path, step, starts, twice) if tool == "fmpy" else run_libcosim(path, step, starts)
     print("RESULT " + json.dumps(result), flush=True)

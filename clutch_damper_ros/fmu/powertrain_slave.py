@@ -18,12 +18,13 @@ import json
 import math
 from pathlib import Path
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+# build.py swaps this line for pythonfmu3's names to make the FMI 3.0 FMU
+from pythonfmu import Fmi2Causality as Causality, Fmi2Initial as Initial, Fmi2Slave as Slave, Fmi2Variability as Variability, Integer, Real  # FMI-2  # noqa: E501
 
 SPEEDS = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
 
 
-class ClutchDamper(Fmi2Slave):
+class ClutchDamper(Slave):
     author = "clutch_damper_ros"
     description = "Discrete arc-spring clutch damper (one mass per coil, extended Dahl friction) in a 6-DOF powertrain"
 
@@ -35,6 +36,9 @@ class ClutchDamper(Fmi2Slave):
             self.modelName = "ClutchDamperOnly"
             self.description = ("Discrete arc-spring clutch damper alone: both flange speeds in, both torques out "
                                 "(one mass per coil, extended Dahl friction)")
+        self.fmi3 = Slave.__name__ == "Fmi3Slave"
+        if self.fmi3:
+            self.modelName = (self.modelName or type(self).__name__) + "Fmi3"
         self.elements = int(config["elements"])
         self.parameter_values = dict(config["parameters"])  # dotted key -> value
         self.inputs = ({"pump_speed_rad_per_s": config["initial_speed_rad_per_s"],
@@ -44,25 +48,29 @@ class ClutchDamper(Fmi2Slave):
         self.outputs = {name: 0.0 for name in self._output_names()}
         self.communication_step_s = float(config["communication_step_s"])
         self.live = None
+        if self.fmi3:  # FMI 3.0 wants its independent variable declared
+            self.time = 0.0
+            self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous),
+                                   nested=False)
         for key in self.parameter_values:
-            self.register_variable(Real(key, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+            self.register_variable(Real(key, causality=Causality.parameter, variability=Variability.fixed,
                                         start=self.parameter_values[key], getter=self._get_param(key),
                                         setter=self._set_param(key)), nested=False)
-        self.register_variable(Real("communication_step_s", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed, start=self.communication_step_s,
+        self.register_variable(Real("communication_step_s", causality=Causality.parameter,
+                                    variability=Variability.fixed, start=self.communication_step_s,
                                     getter=lambda: self.communication_step_s,
                                     setter=lambda v: setattr(self, "communication_step_s", v)), nested=False)
         for name in self.inputs:
-            self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+            self.register_variable(Real(name, causality=Causality.input, variability=Variability.continuous,
                                         start=self.inputs[name], getter=self._get_input(name),
                                         setter=self._set_input(name)), nested=False)
         if not self.damper_only:
-            self.register_variable(Integer("gear", causality=Fmi2Causality.input, variability=Fmi2Variability.discrete,
+            self.register_variable(Integer("gear", causality=Causality.input, variability=Variability.discrete,
                                            start=self.gear, getter=lambda: self.gear,
                                            setter=lambda v: setattr(self, "gear", int(v))), nested=False)
         for name in self.outputs:
-            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                        initial=Fmi2Initial.exact, start=0.0, getter=self._get_output(name)),
+            self.register_variable(Real(name, causality=Causality.output, variability=Variability.continuous,
+                                        initial=Initial.exact, start=0.0, getter=self._get_output(name)),
                                    nested=False)
 
     def _output_names(self) -> list[str]:
@@ -126,6 +134,8 @@ class ClutchDamper(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         from clutch_damper_ros.model.live import TickInputs
+
+        self.time = current_time + step_size
 
         if abs(step_size - self.communication_step_s) > 1e-12 * max(1.0, step_size):
             raise ValueError(f"communication step {step_size:g} s: this FMU was initialised for "

@@ -83,3 +83,15 @@ def test_the_damper_alone_driven_by_a_full_runs_speeds_gives_its_torque(tmp_path
     assert out.size == torque.size
     assert np.abs(out - torque).max() < bound
     assert out.max() == pytest.approx(torque.max(), abs=0.1)
+
+
+def test_an_fmi_3_fmu_validates_and_gives_the_kernels_torque(tmp_path):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    path = build_fmu(load_parameters(), tmp_path, fmi_version=3)
+    assert path.name == "ClutchDamperFmi3.fmu" and validate_fmu(str(path)) == []
+    assert read_model_description(str(path)).fmiVersion == "3.0"
+    run = run_importer("fmpy-simulate", path, 1e-2)["runs"][0]
+    kernel, _ = kernel_tip_in(load_parameters(), 1e-2)
+    assert np.abs(np.array(run["torque"]) - kernel).max() < 1e-9
