@@ -1,5 +1,6 @@
-"""The FMI 2.0 co-simulation slave: the damper in its 6-DOF powertrain, or the damper alone
-between two prescribed flange speeds (``variant: damper``); pythonfmu builds it.
+"""The co-simulation slave: the damper in its 6-DOF powertrain, or the damper alone between two
+prescribed flange speeds (``variant: damper``); pythonfmu builds it as FMI 2.0, pythonfmu3 (after
+build.py swaps the import line) as FMI 3.0.
 
 Copied into the FMU's resources with ``fmu_config.json`` (J, the exposed parameters and their
 start values, written by `clutch-damper fmu`); the importing machine runs it in its Python,
@@ -7,7 +8,8 @@ which must have clutch_damper_ros installed (README, "FMU").
 
 Each communication step runs the model's own `LiveRun` a 1 ms tick at a time (the node's
 tick: gear requests shift as in the node), or an integrator step at a time when the
-communication step is not a whole number of milliseconds.  A communication step that is not a
+communication step is not a whole number of milliseconds; the damper alone runs the bench mode
+with both flange speeds held over the step (`Simulation.hold_flange_speeds`).  A communication step that is not a
 whole number of integrator steps, or that differs from the parameter ``communication_step_s``,
 is refused.
 """
