@@ -72,6 +72,20 @@ def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000
         stop_group(server)
 
 
+def identify_pictures(out: Path) -> None:
+    """The README's identification example: synthetic loops of a known truth, fitted."""
+    from clutch_damper_ros.identification.loops import synthetic_loops
+    from clutch_damper_ros.model import load_parameters
+
+    truth = load_parameters().with_overrides({
+        "friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.09, "arc_spring.rate_n_per_m": 25000.0,
+        "arc_spring.mass_kg": 0.14, "friction.stiffness_per_m": 150000.0, "arc_spring.damping_ns_per_m": 3.0,
+        "integrator.friction_passes": 4})
+    synthetic_loops(truth, [1000.0, 2000.0, 4000.0], out / "loops", noise=0.01, seed=1)
+    _cli("identify", str(out / "loops"), "--out", str(out / "fit"))
+    shutil.copy(out / "fit" / "loops_fitted.png", IMAGES / "loops_fitted.png")
+
+
 def main() -> int:
     IMAGES.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -83,6 +97,11 @@ def main() -> int:
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
         _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")
         shutil.copy(out / "closed" / "closed_loop.png", IMAGES / "closed_loop.png")
+        _cli("isolation", "--points", "51", "--out", str(out / "isolation"))
+        shutil.copy(out / "isolation" / "isolation.png", IMAGES / "isolation.png")
+        _cli("sweep", "paper_design", "--out", str(out / "design"))
+        shutil.copy(out / "design" / "design.png", IMAGES / "design.png")
+        identify_pictures(out / "identify")
         if Path(CHROMIUM).exists():
             rerun_screenshot(out / "paper" / "run.rrd", IMAGES / "rerun_view.png")
             rerun_screenshot(out / "closed" / "closed_loop.rrd", IMAGES / "rerun_closed_loop.png")
