@@ -126,20 +126,18 @@ SCENARIOS = ("paper_step", "tip_in_tip_out", "profile")
 def scenario_from_args(args: argparse.Namespace, params: Parameters):
     """--scenario NAME / --profile PATH (which implies --scenario profile)."""
     from .model.profiles import ProfileError
-    from .model.scenarios import from_profile, tip_in_tip_out
+    from .model.scenarios import named
 
     name = "profile" if getattr(args, "profile", None) else args.scenario
     if name not in SCENARIOS:
         raise ParameterError(f"--scenario {name!r}: known scenarios are {', '.join(SCENARIOS)}")
-    if name == "profile":
-        if not args.profile:
-            raise ParameterError("--scenario profile needs --profile PATH (a CSV or YAML profile, or a shipped one: "
-                                 "paper_tip_in, tip_in_tip_out, launch_1_2_3)")
-        try:
-            return from_profile(params, args.profile, args.duration)
-        except ProfileError as exc:
-            raise ParameterError(f"--profile: {exc}") from None
-    return paper_step(params, args.duration) if name == "paper_step" else tip_in_tip_out(params, args.duration)
+    if name == "profile" and not args.profile:
+        raise ParameterError("--scenario profile needs --profile PATH (a CSV or YAML profile, or a shipped one: "
+                             "paper_tip_in, tip_in_tip_out, launch_1_2_3)")
+    try:
+        return named(params, name, args.duration, profile=args.profile)
+    except ProfileError as exc:
+        raise ParameterError(f"--profile: {exc}") from None
 
 
 def run_summary(result: Result, stats: dict, first: dict, duration_s: float, residual_max_j: float,

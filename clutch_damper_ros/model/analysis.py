@@ -94,10 +94,11 @@ def compression_evenness(displacement_m: np.ndarray, windup_rad: float, radius_m
                          consistent: bool) -> tuple[float, float]:
     """(near, far): the compression of the segment at the loaded flange (the pump's in drive, the
     turbine's in coast) and of the one at the other end, each over the mean compression (1 and 1
-    for a spring compressed linearly; the paper's "end coil partly inactive" is far < 1)."""
+    for a spring compressed linearly; the paper's "end coil partly inactive" is far < 1; NaN for
+    a spring not compressed at all)."""
     d = segment_compressions(displacement_m, windup_rad, radius_m, consistent)
     mean = float(np.mean(d))
     if mean == 0.0:
-        return 1.0, 1.0
+        return math.nan, math.nan
     near, far = (d[0], d[-1]) if windup_rad >= 0.0 else (d[-1], d[0])
     return float(near / mean), float(far / mean)

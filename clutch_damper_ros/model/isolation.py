@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .layout import IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_OVERALL_RATIO, pack_parameters
-from .linear import operating_point, step_jacobian, variant_parameters, vehicle_speed_for
+from .layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
+from .linear import one_step, operating_point, step_jacobian, variant_parameters, vehicle_speed_for
 from .parameters import Parameters
 from .simulation import RecordBuffers
 
@@ -105,22 +105,9 @@ def continuous_system(point) -> tuple[np.ndarray, np.ndarray]:
     n = a_step.shape[0]
     eye = np.eye(n)
     a_cont = (2.0 / h) * (a_step - eye) @ np.linalg.inv(a_step + eye)
-    saved = (sim.q.copy(), sim.v.copy(), sim.z.copy(), sim.ledger.copy(), sim.stats.copy(), sim.step_count,
-             sim.time_s, sim.inputs.copy())
-    columns = []
+    base = np.concatenate([sim.q, sim.v, sim.z])
     delta = 1.0  # N*m: the map is affine in T_e
-    for sign in (1.0, -1.0):
-        sim.q[:], sim.v[:], sim.z[:] = saved[0], saved[1], saved[2]
-        sim.step_count, sim.time_s = saved[5], saved[6]
-        sim.inputs[:] = saved[7]
-        sim.inputs[IN_ENGINE_TORQUE] += sign * delta
-        sim.advance(1)
-        columns.append(np.concatenate([sim.q, sim.v, sim.z]))
-    sim.q[:], sim.v[:], sim.z[:] = saved[0], saved[1], saved[2]
-    sim.ledger[:], sim.stats[:] = saved[3], saved[4]
-    sim.step_count, sim.time_s = saved[5], saved[6]
-    sim.inputs[:] = saved[7]
-    b_step = (columns[0] - columns[1]) / (2.0 * delta)
+    b_step = (one_step(sim, base, delta) - one_step(sim, base, -delta)) / (2.0 * delta)
     b_cont = (eye - 0.5 * h * a_cont) @ b_step / h
     return a_cont, b_cont
 

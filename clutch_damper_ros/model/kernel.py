@@ -219,10 +219,10 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
-def advance(q, v, z, t0, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
+def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
             ledger, stats, torque_per_step, resistance_per_step):
-    """Integrate ``n_steps`` fixed steps of size h from time t0 = step_offset h with inputs held.
+    """Integrate ``n_steps`` fixed steps of size h from the time step_offset h with inputs held.
 
     Except: a non-empty ``torque_per_step`` / ``resistance_per_step`` gives the engine torque T_e /
     the extra road resistance of step s (index s, the last entry past its end): an input profile.

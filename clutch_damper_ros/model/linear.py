@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import IN_EXTRA_RESISTANCE
+from .layout import IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE
 from .parameters import Parameters
-from .simulation import INERTIA_NAMES, RecordBuffers, Simulation
+from .simulation import INERTIA_NAMES, Simulation
 
 SETTLE_S = 3.0
 LIMITS = ("sticking", "sliding")
@@ -96,35 +96,34 @@ def _scales(sim: Simulation) -> np.ndarray:
     return np.concatenate([q, v, np.full(J, 1e-10)])
 
 
-def step_jacobian(point: OperatingPoint) -> np.ndarray:
-    """A = dPhi/dX of one kernel step at the operating point, by central differences."""
-    sim = point.sim
-    base = _state(sim)
+def one_step(sim: Simulation, x: np.ndarray, torque_change_nm: float = 0.0) -> np.ndarray:
+    """Phi(x): one kernel step from the state x at the simulation's time and inputs (the engine
+    torque changed by ``torque_change_nm``); the simulation is left as it was."""
+    n = sim.q.size
     saved = (sim.q.copy(), sim.v.copy(), sim.z.copy(), sim.ledger.copy(), sim.stats.copy(), sim.step_count,
              sim.time_s, sim.inputs.copy())
-    n, J = sim.q.size, sim.z.size
-    scale = _scales(sim)
-    out = np.empty((base.size, base.size))
-    buf = RecordBuffers.allocate(1, J)
-
-    def step(x: np.ndarray) -> np.ndarray:
-        sim.q[:], sim.v[:], sim.z[:] = x[:n], x[n:2 * n], x[2 * n:]
-        sim.step_count, sim.time_s = saved[5], saved[6]
-        sim.inputs[:] = saved[7]
-        buf.rows = 0
-        sim.advance(1, buf, 0, False)
-        return _state(sim)
-
     try:
-        for j in range(base.size):
-            e = np.zeros(base.size)
-            e[j] = scale[j]
-            out[:, j] = (step(base + e) - step(base - e)) / (2.0 * scale[j])
+        sim.q[:], sim.v[:], sim.z[:] = x[:n], x[n:2 * n], x[2 * n:]
+        sim.inputs[IN_ENGINE_TORQUE] += torque_change_nm
+        sim.advance(1)
+        return _state(sim)
     finally:
         sim.q[:], sim.v[:], sim.z[:] = saved[0], saved[1], saved[2]
         sim.ledger[:], sim.stats[:] = saved[3], saved[4]
         sim.step_count, sim.time_s = saved[5], saved[6]
         sim.inputs[:] = saved[7]
+
+
+def step_jacobian(point: OperatingPoint) -> np.ndarray:
+    """A = dPhi/dX of one kernel step at the operating point, by central differences."""
+    sim = point.sim
+    base = _state(sim)
+    scale = _scales(sim)
+    out = np.empty((base.size, base.size))
+    for j in range(base.size):
+        e = np.zeros(base.size)
+        e[j] = scale[j]
+        out[:, j] = (one_step(sim, base + e) - one_step(sim, base - e)) / (2.0 * scale[j])
     return out
 
 

@@ -17,7 +17,7 @@ from .gearshift import GearShift
 from .layout import IN_OVERALL_RATIO, pack_parameters
 from .parameters import ParameterError, Parameters
 from .profiles import ProfileError
-from .scenarios import Scenario, bench_hysteresis, from_profile, paper_step, step_at, tip_in_tip_out
+from .scenarios import Scenario, named, step_at
 from .simulation import DivergenceError, RecordBuffers, Simulation
 
 
@@ -35,19 +35,12 @@ def steps_per_tick(params: Parameters) -> int:
 def built_in_scenario(params: Parameters) -> Scenario | None:
     """The ``scenario`` parameter: none, paper_step, tip_in_tip_out, hysteresis or profile
     (``profile.path``; ParameterError naming the file, line and column if it is bad)."""
-    name = params["scenario"]
-    if name == "hysteresis":
-        return bench_hysteresis(params)
-    if name == "paper_step":
-        return paper_step(params)
-    if name == "tip_in_tip_out":
-        return tip_in_tip_out(params)
-    if name == "profile":
-        try:
-            return from_profile(params, params["profile.path"])
-        except ProfileError as exc:
-            raise ParameterError(f"{params.source}: 'profile.path': {exc}") from None
-    return None
+    if params["scenario"] == "none":
+        return None
+    try:
+        return named(params, params["scenario"], profile=params["profile.path"])
+    except ProfileError as exc:
+        raise ParameterError(f"{params.source}: 'profile.path': {exc}") from None
 
 
 @dataclass(frozen=True)

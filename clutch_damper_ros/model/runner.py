@@ -87,9 +87,9 @@ class ScenarioRun:
             shifting = self.shift.shifting or self.shift.phase == "ramp"
             if shifting:  # a tick at a time with the shift's inputs, as the node does
                 n = min(self.steps_per_tick, self._next_change(at) - at)  # never past an input change
-                commanded = profile.over(at * h, n * h)[0] if profile is not None else self._commanded
+                commanded = self._commanded
                 if profile is not None:
-                    sim.extra_resistance_nm = profile.over(at * h, n * h)[1]
+                    commanded, sim.extra_resistance_nm = profile.over(at * h, n * h)
                 sim.engine_torque_nm = self.shift.engine_torque(commanded)
                 sim.advance(n, buf, every, record_last=(at + n == total))
             else:

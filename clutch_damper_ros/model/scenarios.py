@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from .parameters import Parameters
 from .profiles import Profile, load_profile
@@ -116,6 +116,22 @@ def bench_hysteresis(
         cycles=v["bench.cycles"] if cycles is None else cycles,
     )
     return Scenario(name="bench_hysteresis", duration_s=bench.cycles / bench.frequency_hz, bench=bench)
+
+
+def named(params: Parameters, name: str, duration_s: float | None = None, profile=None) -> Scenario:
+    """A scenario by name: paper_step, tip_in_tip_out, hysteresis (or bench_hysteresis: the
+    test bench), or profile (the file ``profile``; ProfileError if it is bad).  ``duration_s``
+    overrides the scenario's own."""
+    if name == "paper_step":
+        return paper_step(params, duration_s)
+    if name == "tip_in_tip_out":
+        return tip_in_tip_out(params, duration_s)
+    if name in ("hysteresis", "bench_hysteresis"):
+        scenario = bench_hysteresis(params)
+        return scenario if duration_s is None else replace(scenario, duration_s=duration_s)
+    if name == "profile":
+        return from_profile(params, profile, duration_s)
+    raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis or profile")
 
 
 def rpm_to_rad_per_s(rpm: float) -> float:

@@ -10,7 +10,9 @@ import numpy as np
 
 from . import kernel
 from .layout import (
-    B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE, BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE, LEDGER_NAMES,
+    B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
+    BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
+    LEDGER_NAMES,
     N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS,
     S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
 )
@@ -111,7 +113,7 @@ def compile_kernel() -> float:
         J = 1
         buf = RecordBuffers.allocate(1, J)
         p = np.zeros(N_PARAMS)
-        kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0.0, 0, 0, 1e-4, p, np.zeros(N_INPUTS),
+        kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE)
         _COMPILED = True
@@ -206,9 +208,10 @@ class Simulation:
         series = np.zeros((0, 2)) if harmonics is None else np.asarray(harmonics, dtype=float).reshape(-1, 2)
         if series.shape[0] > BENCH_HARMONICS_MAX:
             raise ValueError(f"{series.shape[0]} bench harmonics: at most {BENCH_HARMONICS_MAX}")
-        self.bench[:] = 0.0
-        self.bench[:6] = (1.0, speed_rad_per_s, mean_windup_rad, amplitude_rad, 2.0 * math.pi * frequency_hz,
-                          series.shape[0])  # the offset and the rate stay 0
+        self.bench[:] = 0.0  # turbine offset and wind-up rate 0: the motion starts here at t = 0
+        self.bench[B_ON], self.bench[B_SPEED], self.bench[B_MEAN] = 1.0, speed_rad_per_s, mean_windup_rad
+        self.bench[B_AMPLITUDE], self.bench[B_ANGULAR_FREQ] = amplitude_rad, 2.0 * math.pi * frequency_hz
+        self.bench[B_HARMONICS] = series.shape[0]
         self.bench[B_SERIES:B_SERIES + series.size] = series.ravel()
         J = self.elements
         self.q[:] = 0.0
@@ -266,7 +269,7 @@ class Simulation:
         resistance = (_NO_SCHEDULE if resistance_per_step is None
                       else np.ascontiguousarray(resistance_per_step, dtype=np.float64))
         rows, status = kernel.advance(
-            self.q, self.v, self.z, self.time_s, self.step_count, n_steps, self.time_step_s, self.packed,
+            self.q, self.v, self.z, self.step_count, n_steps, self.time_step_s, self.packed,
             self.inputs, self.bench, record_every, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
             self.ledger, self.stats, torque, resistance,

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ..model.analysis import compression_evenness, last_cycle, loop_figures, segment_compressions
+from ..model.analysis import compression_evenness, last_cycle, loop_figures
 from ..model.simulation import Result
 
 METRICS = (
@@ -115,12 +115,9 @@ class MetricsAccumulator:
         out["energy_residual_relative"] = self.residual / abs(input_work) if input_work else 0.0
         if self.peak_state is not None and params.elements > 0 and params["damper.model"] == "discrete":
             x, w = self.peak_state
-            R = params["arc_spring.radius_m"]
-            d = segment_compressions(x, w, R, params.consistent)
-            if np.mean(d) != 0.0:
-                near, far = compression_evenness(x, w, R, params.consistent)
-                out["far_end_compression_ratio"] = far / near if near else math.nan
-                out["far_end_share"] = far
+            near, far = compression_evenness(x, w, params["arc_spring.radius_m"], params.consistent)
+            out["far_end_compression_ratio"] = far / near if near else math.nan  # NaN / NaN unloaded
+            out["far_end_share"] = far
         if self.scenario.bench is not None:
             run = Result.concatenate(self.bench_rows)
             rows = last_cycle(run, self.scenario.bench.frequency_hz)

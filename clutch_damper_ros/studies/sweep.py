@@ -45,17 +45,12 @@ def _base_parameters(config: str | None):
 
 
 def _scenario(spec: dict, params):
-    from ..model import scenarios
+    """The study's scenario: a built-in name, or a profile's path (validated against this case's gears)."""
+    from ..model.scenarios import named
+    from .study import SCENARIOS
 
-    name, duration = spec["scenario"], spec["duration_s"]
-    if name == "paper_step":
-        return scenarios.paper_step(params, duration)
-    if name == "tip_in_tip_out":
-        return scenarios.tip_in_tip_out(params, duration)
-    if name == "bench_hysteresis":
-        scenario = scenarios.bench_hysteresis(params)
-        return scenario if duration is None else scenarios.Scenario(scenario.name, duration, bench=scenario.bench)
-    return scenarios.from_profile(params, name, duration)  # validated against this case's gears
+    name = spec["scenario"]
+    return named(params, name if name in SCENARIOS else "profile", spec["duration_s"], profile=name)
 
 
 def _last_change_s(scenario) -> float:

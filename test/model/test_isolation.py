@@ -12,6 +12,7 @@ from clutch_damper_ros.cli import main
 from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
 from clutch_damper_ros.model.isolation import continuous_system, order_amplitude, steady_response
 from clutch_damper_ros.model.linear import operating_point, variant_parameters
+from test.model.test_linear import neutral_matrices
 
 
 def test_the_order_amplitude_of_a_known_signal_is_exact():
@@ -33,18 +34,10 @@ def test_the_pulsation_closes_the_energy_ledger_and_leaves_the_mean(params):
 
 def _closed_form_frf(p, omega: float) -> np.ndarray:
     """Speed amplitudes of pump, turbine and gearbox in neutral for a unit engine torque at
-    omega, from M, C, K written out (MODEL.md s4): j w (K - w^2 M + j w C)^-1 e_pump."""
-    inertia = np.diag([p["inertia.pump_kg_m2"], p["inertia.turbine_kg_m2"], p["inertia.gearbox_kg_m2"]])
-    K, C = np.zeros((3, 3)), np.zeros((3, 3))
-    for a, b, k, c in ((0, 1, p["conventional.stiffness_nm_per_rad"], p["conventional.damping_nms_per_rad"]),
-                       (1, 2, p["shaft.turbine_stiffness_nm_per_rad"], p["shaft.turbine_damping_nms_per_rad"])):
-        for M, x in ((K, k), (C, c)):
-            M[a, a] += x
-            M[b, b] += x
-            M[a, b] -= x
-            M[b, a] -= x
-    angles = np.linalg.solve(K - omega ** 2 * inertia + 1j * omega * C, np.array([1.0, 0.0, 0.0]))
-    return np.abs(1j * omega * angles)
+    omega, from M, C, K written out (test_linear.neutral_matrices): j w (K - w^2 M + j w C)^-1 e_pump."""
+    inertia, C, K = neutral_matrices(p)
+    angles = np.linalg.solve(K - omega ** 2 * inertia + 1j * omega * C, np.eye(6)[0])
+    return np.abs(1j * omega * angles[:3])
 
 
 @pytest.mark.parametrize("frequency_hz", [5.0, 16.0, 60.0, 104.0, 200.0])

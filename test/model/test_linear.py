@@ -14,10 +14,10 @@ from clutch_damper_ros.model.linear import (campbell, driveline_modes, modes, op
                                            variant_parameters)
 
 
-def _neutral_closed_form(p) -> np.ndarray:
-    """Continuous eigenvalues of the conventional powertrain in neutral, written out from
-    MODEL.md s4 and the parameter file: pump -k_td- turbine -k_ts- gearbox, and the two wheels
-    each -k_tyre- the vehicle (I_c = M r^2); drive shafts open."""
+def neutral_matrices(p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C, K of the conventional powertrain in neutral, written out from MODEL.md s4 and the
+    parameter file: pump -k_td- turbine -k_ts- gearbox, and the two wheels each -k_tyre- the
+    vehicle (I_c = M r^2); drive shafts open.  Order: pump, turbine, gearbox, wheels, vehicle."""
     inertia = np.diag([p["inertia.pump_kg_m2"], p["inertia.turbine_kg_m2"], p["inertia.gearbox_kg_m2"],
                        p["inertia.wheel_kg_m2"], p["inertia.wheel_kg_m2"],
                        p["vehicle.mass_kg"] * p["vehicle.tyre_radius_m"] ** 2])
@@ -31,6 +31,12 @@ def _neutral_closed_form(p) -> np.ndarray:
             M[b, b] += x
             M[a, b] -= x
             M[b, a] -= x
+    return inertia, C, K
+
+
+def _neutral_closed_form(p) -> np.ndarray:
+    """Continuous eigenvalues of the neutral powertrain (neutral_matrices)."""
+    inertia, C, K = neutral_matrices(p)
     Minv = np.linalg.inv(inertia)
     A = np.block([[np.zeros((6, 6)), np.eye(6)], [-Minv @ K, -Minv @ C]])
     s = np.linalg.eigvals(A)
