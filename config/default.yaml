@@ -11,6 +11,8 @@ clutch_damper:
     # --- the ROS node (damper_node); the command line ignores these ---------------------------
     publish_rate_hz: 1000.0             # outputs per second of simulated time
     real_time_factor: 1.0               # simulated s per wall s; 0 = as fast as possible (publishes /clock)
+    tick_budget_fraction: 1.0           # a tick may compute for this share of its wall period; /diagnostics warns
+                                        # when one takes longer (the error control's substeps cost time)
     command_timeout_s: 0.5              # a command older than this is stale
     stale_command_policy: zero          # zero: ramp a stale command to 0 over command_timeout_s | hold
     scenario: none                      # none | paper_step | tip_in_tip_out | hysteresis | profile: drive the inputs
@@ -110,7 +112,11 @@ clutch_damper:
                                         # a four-cylinder's 2nd-order gas torque is of the order of its mean torque
       phases_rad: [0.0]
     integrator:
-      time_step_s: 0.00025              # fixed step; 4 steps per 1 ms publish tick (README, Integrator)
+      time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
+                                        # substep is longer (README, Integrator); one per 1 ms publish tick
+      error_control: true               # false: fixed steps of time_step_s (the linearisation in `modes` uses them)
+      relative_tolerance: 1.0e-3        # local error per step, relative to the damper torque, ...
+      absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (README, Integrator)
       friction_passes: 2                # solves per step at most: a second, secant pass where a coil reverses
       friction_tolerance: 1.0e-6        # ... unless the first pass already has f within this x mu_s |N|
     paper_step:                         # paper s4.2 / MODEL.md s5 experiment 1

@@ -19,8 +19,9 @@ def params():
 def paper_run(time_step_s: float | None = None, duration_s: float = 0.6, record_interval_s: float | None = None, **overrides):
     p = load_parameters()
     changes = dict(overrides)
-    if time_step_s is not None:
+    if time_step_s is not None:  # the fixed-step scheme at that step (its convergence in h)
         changes["integrator.time_step_s"] = time_step_s
+        changes["integrator.error_control"] = False
     p = p.with_overrides({k.replace("__", "."): v for k, v in changes.items()}) if changes else p
     return run_scenario(p, paper_step(p, duration_s), record_interval_s=record_interval_s)
 

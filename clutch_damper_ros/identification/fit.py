@@ -47,6 +47,18 @@ class FitError(ValueError):
     """A fit that cannot be set up (an unknown or non-numeric key, too few samples)."""
 
 
+FIT_STEP_S = 2.5e-4  # the fit's runs: fixed steps of this
+
+
+def fit_parameters(params: Parameters) -> Parameters:
+    """``params`` stepped as the fit runs them: fixed steps of FIT_STEP_S.  Least squares needs
+    a residual smooth in the parameters; the error control's choice of substeps is not (at
+    1e-4 relative tolerance the fit missed K_s by 2 of its intervals).  Known limit: at
+    6000 rpm this step makes the loop ~8 % wrong (README, Integrator)."""
+    return params.with_overrides({"integrator.error_control": False, "integrator.time_step_s": FIT_STEP_S},
+                                 origin="fit")
+
+
 def bounds_for(key: str) -> tuple[float, float]:
     """From the schema's requirement: > 0 or >= 0 keys are bounded below by 0; friction
     coefficients above by 1; the rest unbounded."""
@@ -128,6 +140,7 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
     keys = list(keys)
     if params["integrator.friction_passes"] < MIN_FRICTION_PASSES:
         params = params.with_overrides({"integrator.friction_passes": MIN_FRICTION_PASSES}, origin="fit")
+    params = fit_parameters(params)
     for key in keys:
         bounds_for(key)
     start = np.array([float(params[k]) for k in keys])

@@ -39,19 +39,21 @@ def friction_force(normal_force_abs, z, v, inv_g, bristle_stiffness, bristle_dam
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
-    """(g, dg/d|v|, E) at sliding velocity v for a step h, E = exp(-|v| h / g).
-
-    A flat Stribeck curve (mu_s == mu_k) needs no exponential for g.
-    """
-    speed = abs(v)
+def stribeck_terms(v, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
+    """(g, dg/d|v|) at sliding velocity v.  A flat Stribeck curve (mu_s == mu_k) needs no
+    exponential."""
     if mu_s == mu_k:
-        g = mu_k / bristle_stiffness
-        dg = 0.0
-    else:
-        decay = math.exp(-speed * inv_stribeck_velocity)
-        g = ((mu_s - mu_k) * decay + mu_k) / bristle_stiffness
-        dg = -(mu_s - mu_k) * decay * inv_stribeck_velocity / bristle_stiffness
+        return mu_k / bristle_stiffness, 0.0
+    decay = math.exp(-abs(v) * inv_stribeck_velocity)
+    g = ((mu_s - mu_k) * decay + mu_k) / bristle_stiffness
+    return g, -(mu_s - mu_k) * decay * inv_stribeck_velocity / bristle_stiffness
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
+    """(g, dg/d|v|, E) at sliding velocity v for a step h, E = exp(-|v| h / g)."""
+    speed = abs(v)
+    g, dg = stribeck_terms(v, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness)
     a = speed * h / g
     return g, dg, (math.exp(-a) if a < 40.0 else 0.0)
 

@@ -26,8 +26,9 @@ from .parameters import Parameters
     P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
+    P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
     P_PULSE_COUNT,
-) = range(42)
+) = range(45)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -67,7 +68,12 @@ S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME
 # consistent formulation (MODEL.md s6): seconds each spring end had a gap to its flange edges,
 # the end next to element 1 (pushed by the pump in drive) and the one next to element J; and the
 # most negative damper torque (coast)
-S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME, N_STATS = range(6, 11)
+S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)
+# error control (kernel/control.py): substeps taken, refused, at the finest level with the
+# estimate still above tolerance; the smallest substep (s); the largest error estimate of an
+# accepted step (1 = the tolerance); the most substeps in one grid step; the controller's level
+(S_SUBSTEPS, S_REFUSED, S_AT_FLOOR, S_MIN_STEP, S_MAX_ERROR, S_MAX_SUBSTEPS_PER_STEP, S_LEVEL,
+ N_STATS) = range(10, 18)
 # a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
 LIFT_GAP_M = 1e-9
 
@@ -119,6 +125,9 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_TYRE_RADIUS] = r
     p[P_FRICTION_PASSES] = v["integrator.friction_passes"]
     p[P_FRICTION_TOL] = v["integrator.friction_tolerance"]
+    p[P_ERROR_CONTROL] = 1.0 if v["integrator.error_control"] else 0.0
+    p[P_RELATIVE_TOLERANCE] = v["integrator.relative_tolerance"]
+    p[P_ABSOLUTE_TOLERANCE_NM] = v["integrator.absolute_tolerance_nm"]
     if v["engine.pulsation"]:
         orders = v["engine.orders"]
         p[P_PULSE_COUNT] = len(orders)

@@ -30,6 +30,7 @@ from .parameters import Parameters
 from .simulation import INERTIA_NAMES, Simulation
 
 SETTLE_S = 3.0
+LINEARISATION_STEP_S = 2.5e-4  # the step whose map is linearised (Tustin: exact for the linear part at any step)
 LIMITS = ("sticking", "sliding")
 
 
@@ -67,9 +68,18 @@ class OperatingPoint:
         return float(self.sim.v[0]) * 30.0 / math.pi
 
 
+def linearisation_parameters(params: Parameters) -> Parameters:
+    """``params`` stepped as the linearisation needs: fixed steps (a step map that is smooth in
+    the state: the error control's choices are not) of at most LINEARISATION_STEP_S."""
+    return params.with_overrides({"integrator.error_control": False,
+                                  "integrator.time_step_s": min(params["integrator.time_step_s"], LINEARISATION_STEP_S)})
+
+
 def operating_point(params: Parameters, gear: int, vehicle_speed_m_per_s: float, mean_torque_nm: float = 0.0,
                     settle_s: float = SETTLE_S) -> OperatingPoint:
-    """Rolling steadily under ``mean_torque_nm``, balanced by a road resistance G T at the wheels."""
+    """Rolling steadily under ``mean_torque_nm``, balanced by a road resistance G T at the wheels
+    (in fixed steps: ``linearisation_parameters``)."""
+    params = linearisation_parameters(params)
     sim = Simulation(params)
     sim.set_rolling(vehicle_speed_m_per_s, gear)
     sim.engine_torque_nm = mean_torque_nm

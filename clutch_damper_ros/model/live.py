@@ -9,6 +9,7 @@ inputs held (1 / publish_rate_hz of simulated time).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,12 @@ class LiveRun:
         self.tick_s = 1.0 / params["publish_rate_hz"]
         self.time_step_ns = int(round(params["integrator.time_step_s"] * 1e9))
         self.divergences = 0
+        # substeps the error control took in the last tick and the most in any tick, with the
+        # compute time of each (s)
+        self.last_tick_substeps = 0
+        self.last_tick_compute_s = 0.0
+        self.worst_tick_substeps = 0
+        self.worst_tick_substeps_compute_s = 0.0
         self.build()
 
     def build(self) -> None:
@@ -114,10 +121,18 @@ class LiveRun:
         sim.extra_resistance_nm = inputs.resistance_torque_nm
         buf = self.buffer
         buf.rows = 0
+        substeps_before = sim.substeps
+        start = time.perf_counter()
         try:
             sim.advance(self.steps_per_tick, buf, record_every=0, record_last=True)  # the end state only
         except DivergenceError as exc:
             return self._reset(f"{exc}")
+        # what the error control spent on this tick (the node compares it with the tick's budget)
+        self.last_tick_compute_s = time.perf_counter() - start
+        self.last_tick_substeps = sim.substeps - substeps_before
+        if self.last_tick_substeps > self.worst_tick_substeps:
+            self.worst_tick_substeps = self.last_tick_substeps
+            self.worst_tick_substeps_compute_s = self.last_tick_compute_s
         # never publish a non-finite number: one sum is non-finite if any term is
         if not math.isfinite(float(buf.q[0].sum() + buf.v[0].sum() + buf.normal[0].sum() + buf.torque[0].sum())):
             return self._reset(f"non-finite output near t = {sim.time_s:.6f} s")

@@ -117,6 +117,9 @@ SCHEMA: dict[str, Spec] = {
     "engine.amplitudes_nm": Spec("floats", lambda v: all(a >= 0 for a in v), "must be a list of amplitudes >= 0"),
     "engine.phases_rad": Spec("floats"),
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
+    "integrator.error_control": Spec("bool"),
+    "integrator.relative_tolerance": Spec("float", lambda v: 0.0 < v < 1.0, "must be in (0, 1)"),
+    "integrator.absolute_tolerance_nm": Spec(*_POS),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
     "paper_step.initial_vehicle_speed_m_per_s": Spec("float"),
@@ -135,6 +138,7 @@ SCHEMA: dict[str, Spec] = {
     "bench.cycles": Spec("int", lambda v: v >= 1, "must be >= 1"),
     # the ROS node's own keys (clutch_damper_ros.ros), validated here with the rest
     "publish_rate_hz": Spec("float", lambda v: 0.0 < v <= 10000.0, "must be in (0, 10000]"),
+    "tick_budget_fraction": Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
     "real_time_factor": Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
     "command_timeout_s": Spec(*_POS),
     "stale_command_policy": Spec("str", choices=("zero", "hold")),

@@ -13,8 +13,9 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ITERATIONS,
-    S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_SECOND_PASSES, S_SOLVES, S_STEPS, pack_parameters,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
+    S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
 )
 from .parameters import Parameters
 from .powertrain import shaft_torques
@@ -115,7 +116,8 @@ def compile_kernel() -> float:
         p = np.zeros(N_PARAMS)
         kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
-                       buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE)
+                       buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
+                       *kernel.new_workspace(J))
         _COMPILED = True
     return time.perf_counter() - start
 
@@ -136,6 +138,7 @@ class Simulation:
         self.time_s = 0.0
         self.step_count = 0
         self.ledger = kernel.new_ledger()
+        self.workspace = kernel.new_workspace(self.elements)  # the kernel's scratch, once per simulation
         self.stats = np.zeros(N_STATS)
         self.stats[S_PEAK_TORQUE] = -np.inf
         self.stats[S_MIN_TORQUE] = np.inf
@@ -272,7 +275,7 @@ class Simulation:
             self.q, self.v, self.z, self.step_count, n_steps, self.time_step_s, self.packed,
             self.inputs, self.bench, record_every, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
-            self.ledger, self.stats, torque, resistance,
+            self.ledger, self.stats, torque, resistance, *self.workspace,
         )
         if torque.size:
             self.inputs[IN_ENGINE_TORQUE] = torque[-1]
@@ -286,10 +289,30 @@ class Simulation:
         self.time_s = self.step_count * self.time_step_s
         return rows
 
+    @property
+    def error_controlled(self) -> bool:
+        return bool(self.params["integrator.error_control"])
+
+    @property
+    def substeps(self) -> int:
+        """Substeps taken so far (every grid step is one when the error control is off)."""
+        return int(self.stats[S_SUBSTEPS])
+
     def statistics(self) -> dict[str, float]:
         steps = max(self.stats[S_STEPS], 1.0)
+        controlled = self.error_controlled
         return {
             "steps": float(self.stats[S_STEPS]),
+            # error control (kernel/control.py): what the tolerance cost and what it allowed
+            "error_control": controlled,
+            "relative_tolerance": float(self.params["integrator.relative_tolerance"]) if controlled else math.nan,
+            "absolute_tolerance_nm": float(self.params["integrator.absolute_tolerance_nm"]) if controlled else math.nan,
+            "substeps": float(self.stats[S_SUBSTEPS]),
+            "substeps_refused": float(self.stats[S_REFUSED]),
+            "substeps_at_finest_level_over_tolerance": float(self.stats[S_AT_FLOOR]),
+            "smallest_step_s": float(self.stats[S_MIN_STEP]) if self.stats[S_SUBSTEPS] else math.nan,
+            "largest_error_estimate": float(self.stats[S_MAX_ERROR]) if controlled else math.nan,
+            "most_substeps_per_grid_step": float(self.stats[S_MAX_SUBSTEPS_PER_STEP]),
             "mean_solves_per_step": float(self.stats[S_SOLVES] / steps),
             "max_solves_per_step": float(self.stats[S_MAX_ITERATIONS]),
             "steps_with_second_pass": float(self.stats[S_SECOND_PASSES]),

@@ -73,6 +73,7 @@ class DamperNode(Node):
         self.finished = threading.Event()
         self.reset_requested = threading.Event()
         self.stats = Counter()
+        self._over_budget_now = 0  # ticks over their compute budget since the last diagnostics
         self.live = LiveRun(self.params)
         self.encoder = TickEncoder(self.live.sim.elements)
         self.tick_ns = int(round(1e9 / self.params["publish_rate_hz"]))
@@ -229,6 +230,10 @@ class DamperNode(Node):
             self._pending_event = None
             trouble = live.tick(inputs)
             self.bag_time_ns += self.tick_ns
+            budget = self._tick_budget_s()
+            if budget is not None and live.last_tick_compute_s > budget:
+                self.stats["ticks over their compute budget"] += 1
+                self._over_budget_now += 1
             if trouble is not None:
                 self.stats["integrator divergences (reset)"] += 1
                 self.get_logger().error(f"{trouble}; reset to the configured initial state")
@@ -240,6 +245,14 @@ class DamperNode(Node):
                 return
             self._publish_outputs(now, record=True)
         self.stats["ticks"] += 1
+
+    def _tick_budget_s(self) -> float | None:
+        """Wall time a tick may compute for when paced (its period over the real-time factor);
+        None when the node runs as fast as it can or in lockstep."""
+        rtf = self.params["real_time_factor"]
+        if self.lockstep or rtf <= 0.0:
+            return None
+        return self.params["tick_budget_fraction"] * self.tick_ns * 1e-9 / rtf
 
     def _publish_outputs(self, now: float, record: bool) -> None:
         """Publish the state after the last tick (caller holds sim_lock); record it if ``record``."""
@@ -480,7 +493,12 @@ class DamperNode(Node):
         with self.sim_lock:
             sim = self.live.sim
             sim_time = sim.time_s
-            solves = sim.statistics()["mean_solves_per_step"]
+            statistics = sim.statistics()
+            solves = statistics["mean_solves_per_step"]
+            substeps = (f"last {self.live.last_tick_substeps}, worst {self.live.worst_tick_substeps} "
+                        f"({1e3 * self.live.worst_tick_substeps_compute_s:.3f} ms)")
+            smallest = statistics["smallest_step_s"]
+            over_budget, self._over_budget_now = self._over_budget_now, 0
             shift = self.live.shift
             gear = sim.gear if not shift.shifting else f"shifting to {shift.target}"
         last_wall, last_sim = self._achieved
@@ -496,6 +514,9 @@ class DamperNode(Node):
             "real-time factor requested": self.params["real_time_factor"],
             "paused": self.paused.is_set(),
             "solves per step": f"{solves:.3f}",
+            "substeps per tick": substeps,
+            "smallest substep [s]": f"{smallest:.3e}",
+            "ticks over budget since the last report": over_budget,
             "gear": gear,
             **{k: v for k, v in self.stats.items()},
             **{f"rejected {reason}": count for reason, count in self.gate.rejected.items()},
@@ -515,10 +536,12 @@ class DamperNode(Node):
             "recording": (f"stopped: {record_error}" if record_error else
                           f"{rec.folder} ({rec.written} messages written)" if rec is not None else "off"),
         }
-        trouble = stale or waiting or self.stats.get("integrator divergences (reset)") or self.gate.rejected
+        trouble = (stale or waiting or self.stats.get("integrator divergences (reset)") or self.gate.rejected
+                   or over_budget)
         level = 2 if record_error else (1 if trouble else 0)
         message = ("recording stopped" if record_error else self._waiting_text(now) if waiting
-                   else "stale: " + ", ".join(stale) if stale else "inputs rejected" if self.gate.rejected else "running")
+                   else "stale: " + ", ".join(stale) if stale else "inputs rejected" if self.gate.rejected
+                   else f"{over_budget} ticks needed more than their compute budget" if over_budget else "running")
         status = cdr.Status(level, "clutch_damper: simulation", message, "clutch_damper_ros",
                             tuple((k, str(v)) for k, v in values.items()))
         data = cdr.encode_diagnostic_array(time.time_ns(), [status])

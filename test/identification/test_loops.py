@@ -50,7 +50,9 @@ def test_the_bench_driven_by_a_series_is_the_sinusoidal_bench(params):
 
 
 def test_a_loop_written_and_read_back_drives_the_same_bench(tmp_path, params):
-    p = params.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    # fixed steps: the error control's choices would move the torque by up to its tolerance
+    p = params.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+                               "integrator.error_control": False, "integrator.time_step_s": 2.5e-4})
     run = run_scenario(p, bench_hysteresis(p), record_interval_s=1e-3)
     loop = read_loop(write_loop(tmp_path / "l.csv", run.time_s, 2000.0, run.windup_rad, run.damper_torque_pump_side_nm))
     again = run_scenario(p, loop_scenario(loop), record_interval_s=1e-3)

@@ -48,7 +48,7 @@ def free_run(formulation, time_step_s, gear=3, speed_rad_per_s=None, duration_s=
 def test_frictionless_undamped_free_run_conserves_energy_to_1e5_shrinking_with_the_step(formulation):
     drifts = []
     for h in (2.5e-4, 1.25e-4):
-        p, r = free_run(formulation, h, **CONSERVATIVE)
+        p, r = free_run(formulation, h, **CONSERVATIVE, **{"integrator.error_control": False})
         lg = r.ledger
         energy = lg["kinetic_energy_j"] + lg["spring_energy_j"]
         drifts.append(np.abs(energy - energy[0]).max() / lg["spring_energy_j"][0])
@@ -134,8 +134,8 @@ def test_pump_side_and_turbine_side_torques_differ_by_the_coils_momentum(params)
     """Summing the coils' equations (s1, s6.3): T_pump - T_turbine = n_s R m sum(a_i), a_i the
     coils' absolute accelerations; the friction's reaction on the turbine cancels its pull on
     the coils.  A wrong sign of that reaction would leave 2 n_s R sum f."""
-    p = params
-    r = run_scenario(p, tip_in_tip_out(p))  # every step: the accelerations by central differences
+    p = params.with_overrides({"integrator.time_step_s": 2.5e-4})
+    r = run_scenario(p, tip_in_tip_out(p))  # every 0.25 ms: the accelerations by central differences
     ns, R = p["arc_spring.count"], p["arc_spring.radius_m"]
     m = p["arc_spring.mass_kg"] / p["arc_spring.elements"]
     acceleration = np.gradient(r.element_velocity_m_per_s + R * r.speeds_rad_per_s[:, 1:2], r.time_s, axis=0)

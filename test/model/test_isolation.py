@@ -23,7 +23,7 @@ def test_the_order_amplitude_of_a_known_signal_is_exact():
 
 
 def test_the_pulsation_closes_the_energy_ledger_and_leaves_the_mean(params):
-    pulsed = params.with_overrides({"engine.pulsation": True})
+    pulsed = params.with_overrides({"engine.pulsation": True, "integrator.time_step_s": 2.5e-4})  # rows of 0.25 ms
     run = run_scenario(pulsed, paper_step(pulsed), record_interval_s=2.5e-4)
     residual = np.abs(run.energy_residual_j()).max() / run.ledger["input_work_j"][-1]
     assert residual < 1e-6  # measured 1.3e-7
@@ -70,7 +70,7 @@ def test_on_the_conventional_model_time_domain_and_linear_agree(params):
     assert _peak_rpm(rpm, time_domain) == pytest.approx(_peak_rpm(rpm, linear), rel=0.01)
     gaps = {}
     for h in (2.5e-4, 1.25e-4):
-        q = p.with_overrides({"integrator.time_step_s": h})
+        q = p.with_overrides({"integrator.time_step_s": h, "integrator.error_control": False})
         gaps[h] = []
         for r in (1000.0, 2000.0, 3000.0, 3500.0):
             row = steady_response(q, 3, r, 50.0, linear=True)

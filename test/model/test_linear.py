@@ -48,7 +48,7 @@ def test_the_conventional_powertrain_in_neutral_has_its_closed_form_eigenvalues(
     point = operating_point(p, 0, 11.1111111, 0.0, settle_s=0.0)
     expected = _neutral_closed_form(p)
     lam = np.linalg.eigvals(step_jacobian(point))
-    s = (2.0 / p["integrator.time_step_s"]) * (lam - 1.0) / (lam + 1.0)
+    s = (2.0 / point.sim.time_step_s) * (lam - 1.0) / (lam + 1.0)  # the linearisation's fixed step
     got = np.sort_complex(s[np.abs(s) > 0.1])
     assert got.size == expected.size == 8  # 2 oscillatory pairs, 4 overdamped (the tyres' 800 N*m*s/rad)
     np.testing.assert_allclose(got, expected, rtol=1e-6)

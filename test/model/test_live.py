@@ -22,7 +22,8 @@ def test_ticks_reproduce_the_offline_run_exactly():
         torques.append(live.damper_torque_pump_side_nm)
     result = run_scenario(params, paper_step(params))
     assert len(torques) == 600 and live.time_ns == 600_000_000
-    assert np.array_equal(np.array(torques), result.damper_torque_pump_side_nm[4::4])  # bit for bit
+    every = live.steps_per_tick
+    assert np.array_equal(np.array(torques), result.damper_torque_pump_side_nm[every::every])  # bit for bit
 
 
 def test_a_diverged_state_resets_to_the_initial_state_and_says_why():

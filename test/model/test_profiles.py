@@ -64,7 +64,8 @@ time_s,engine_torque_nm
     assert np.abs(momentum - momentum[0] - impulse).max() < 1e-9 * 15.0  # impulse reaches 13 N*m*s
     # the recorded engine torque is the ramp's mean over each step
     inside = (t > 0.021) & (t < 0.119)
-    assert np.allclose(r.engine_torque_nm[inside], 1000.0 * (t[inside] + 1.25e-4 - 0.02), atol=1e-9)
+    half_step = 0.5 * params["integrator.time_step_s"]
+    assert np.allclose(r.engine_torque_nm[inside], 1000.0 * (t[inside] + half_step - 0.02), atol=1e-9)
 
 
 def test_held_columns_change_at_their_row_and_resistance_is_applied(tmp_path, params):

@@ -112,6 +112,7 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
 
 
 def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node):
+    from clutch_damper_ros.model.live import steps_per_tick
     from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
     node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0")
@@ -136,7 +137,7 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     for torque in applied:
         sim.engine_torque_nm = torque
         buf.rows = 0
-        sim.advance(4, buf, 0, True)  # the end state only
+        sim.advance(steps_per_tick(params), buf, 0, True)  # the end state only
         offline.append(buf.torque[0, 0])
     live = np.array([m.wrench.torque.z for m in probe.torque[:n]])
     assert np.abs(live - np.array(offline)).max() < 1e-9
@@ -306,3 +307,20 @@ def test_a_parameter_overlay_is_taken_by_the_node_as_a_second_params_file(probe,
     assert np.abs(torque - offline.damper_torque_pump_side_nm[1:601]).max() < 1e-9
     default = run_scenario(load_parameters(), paper_step(load_parameters()), record_interval_s=1e-3)
     assert np.abs(torque - default.damper_torque_pump_side_nm[1:601]).max() > 1.0  # the overlay did change the run
+
+
+def test_the_error_control_reports_substeps_per_tick_and_warns_when_a_tick_overruns(probe, start_node):
+    """Given 1 ns of each 1 ms tick, no tick computes within its budget: the node warns on
+    /diagnostics, says how many substeps its ticks took, and keeps running."""
+    node = start_node("real_time_factor:=1.0", "tick_budget_fraction:=1.0e-6", "command_timeout_s:=30.0")
+    probe.connect()
+    probe.engine.publish(Float64(data=100.0))  # a tip-in: the control subdivides
+    assert spin_until(probe.node, lambda: probe.diagnostics and int(probe.diagnostic_values().get(
+        "ticks over budget since the last report", "0")) > 0, 15.0)
+    status = probe.diagnostics[-1].status[0]
+    assert status.level == b"\x01" and "needed more than their compute budget" in status.message  # WARN
+    values = probe.diagnostic_values()
+    worst = int(values["substeps per tick"].split("worst ")[1].split()[0])
+    assert worst >= 2  # the two halves of a grid step at the least
+    assert 0.0 < float(values["smallest substep [s]"]) <= 5e-4
+    assert node.stop() == 0

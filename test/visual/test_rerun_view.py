@@ -51,7 +51,8 @@ def test_the_values_read_back_are_the_model_outputs(simulated):
     t = table(simulated / "run.rrd")
     times, torque = series(t, "/torque:Scalars:scalars")
     rows = np.rint(times / result.time_step_s).astype(int)
-    assert np.array_equal(rows, np.arange(0, len(result.time_s), 4))  # simulate's output interval: 1 ms
+    every = int(round(1e-3 / result.time_step_s))  # simulate's output interval: 1 ms
+    assert np.array_equal(rows, np.arange(0, len(result.time_s), every))
     np.testing.assert_allclose(torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
     _, turbine = series(t, "/torque:Scalars:scalars", 1)
     np.testing.assert_allclose(turbine, result.damper_torque_turbine_side_nm[rows], rtol=0, atol=1e-9)

@@ -1,0 +1,15 @@
+"""The compiled integrator (numba), in blocks named after what they compute:
+
+``workspace``     the scratch arrays, allocated once per Simulation, with named rows;
+``linear_solve``  the small dense inverse and the bordered tridiagonal solve;
+``driveline``     the driveline block's matrices (MODEL.md s4);
+``chain``         the bench's prescribed motion and the consistent chain's passes (MODEL.md s6);
+``step``          one step: the state's forces, the step's rates, the ledger point, the solve;
+``control``       the step-size control over each grid step, and ``advance``.
+"""
+
+from .control import advance
+from .step import STATUS_DIVERGED, STATUS_OK
+from .workspace import LEDGER_SIZE, new_ledger, new_workspace
+
+__all__ = ["advance", "new_ledger", "new_workspace", "LEDGER_SIZE", "STATUS_OK", "STATUS_DIVERGED"]

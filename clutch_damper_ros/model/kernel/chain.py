@@ -1,0 +1,83 @@
+"""The bench's prescribed motion and the consistent chain's discrete-gradient passes (MODEL.md s6)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..arc_spring import chord_secant_force
+from ..layout import B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_SERIES, B_WINDUP_RATE
+from .workspace import SG_COMP, SG_KAPPA, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL
+
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+
+# consistent formulation: passes of the discrete-gradient step at most, and when they stop
+CHORD_PASSES_MAX = 12
+CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (energy drift 3.9e-7 vs 2.7e-7 at 1e-11, 1.6 vs 2.1 solves a step)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def bench_windup(bench, t):
+    """The bench's prescribed wind-up theta_p - theta_t and its rate at time t (layout.py)."""
+    wf = bench[B_ANGULAR_FREQ]
+    windup = bench[B_MEAN] + bench[B_WINDUP_RATE] * t - bench[B_AMPLITUDE] * math.cos(wf * t)
+    rate = bench[B_WINDUP_RATE] + bench[B_AMPLITUDE] * wf * math.sin(wf * t)
+    for k in range(int(bench[B_HARMONICS])):
+        a, b, kw = bench[B_SERIES + 2 * k], bench[B_SERIES + 2 * k + 1], (k + 1) * wf
+        c, sn = math.cos(kw * t), math.sin(kw * t)
+        windup += a * c + b * sn
+        rate += kw * (b * c - a * sn)
+    return windup, rate
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, seg, inv_2r, two_r, cb, sb, kc):
+    """The next pass's segment forces for the step whose solve gave ``dv``: (again, lam).
+
+    ``again`` is True unless converged.  The step's elastic force of each segment is its
+    discrete gradient (arc_spring.chord_secant_force) between the start and the end the pass
+    predicts: the work then equals the potential's change whatever the kinks inside the step
+    (an end lifting off or landing, the torque changing sign), so energy is conserved to the
+    passes' tolerance; the forces stay pairwise equal and opposite, so momentum is conserved
+    exactly.  Where w changes sign within the step the end forces are split between the flanges
+    as max(w, 0) splits its change (``lam``, the pump's share of the end next to element 1).
+    The matrix stays the start's tangent: SG_T_CMP adds back what it applies, so that a converged
+    pass solves the discrete-gradient step itself.  The damping stays the trapezoid's.
+    """
+    J = seg.shape[1] - 1
+    it = J + 1
+    rate_end = windup_rate + dv[0] - dv[it]
+    if on_bench:  # the update puts the flanges exactly where the bench has them
+        windup_end = bench_windup(bench, t + h)[0]
+    else:
+        windup_end = windup + 0.5 * h * (windup_rate + rate_end)
+    if (windup >= 0.0) == (windup_end >= 0.0):
+        lam = 1.0 if windup >= 0.0 else 0.0
+    else:
+        lam = (max(windup_end, 0.0) - max(windup, 0.0)) / (windup_end - windup)
+    dv_pump, dv_turb = R * dv[0], R * dv[it]
+    x0_start, x0_end = R * max(windup, 0.0), R * max(windup_end, 0.0)
+    dv_before = dv_pump if drive_order else dv_turb
+    scale = 0.0
+    change = 0.0
+    for j in range(J + 1):
+        if j < J:
+            x1_start = q[1 + j]
+            x1_end = q[1 + j] + 0.5 * h * (2.0 * v[1 + j] + dv[1 + j] - dv_turb)
+            dv_after = dv[1 + j]
+        else:
+            x1_start, x1_end = R * min(windup, 0.0), R * min(windup_end, 0.0)
+            dv_after = dv_turb if drive_order else dv_pump
+        force = chord_secant_force(seg[SG_COMP, j], x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc,
+                                   j == 0 or j == J)
+        compensation = seg[SG_TANG, j] - seg[SG_TANG_EL, j] + 0.25 * h * seg[SG_KAPPA, j] * (dv_after - dv_before)
+        total = force + compensation
+        change = max(change, abs(total - seg[SG_T_ELEM, j]))
+        scale = max(scale, abs(total))
+        seg[SG_T_ELEM, j] = total
+        seg[SG_T_BAR, j] = force
+        seg[SG_T_CMP, j] = compensation
+        x0_start, x0_end = x1_start, x1_end
+        dv_before = dv_after
+    return change > CHORD_TOLERANCE * (1.0 + scale), lam

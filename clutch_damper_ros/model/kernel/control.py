@@ -1,0 +1,305 @@
+"""Step-size control: each grid step of the run is covered by substeps the error estimate allows.
+
+The grid step H (``integrator.time_step_s``) is where inputs change and outputs are recorded;
+it is also the longest substep.  A substep of level L has h = H / 2^L and is checked by step
+doubling: the whole step h and two halves h/2 from the same state; their difference, in
+torque-equivalent units (``error_weights``), against ``absolute_tolerance_nm`` +
+``relative_tolerance`` x |damper torque| is the estimate e.  With e <= 1 the two halves are
+kept (the more accurate solution); otherwise the interval is done again at level L + 1, whose
+whole step is the half step just computed.  After a step with e < COARSEN the next one may be
+twice as long where the grid of that level allows.  The difference is not divided by
+2^p - 1: at a stick/slip kink the step is first order, where that division would promise too
+much.  The level is remembered from step to step (and from call to call, in ``stats``), so a
+run is the same however it is cut into calls, and the same inputs give the same substeps,
+bit for bit.
+
+With ``integrator.error_control`` false every grid step is one fixed step (the scheme of
+step.py as it is): what the linearisation in ``linear.py`` needs, and the old behaviour.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..layout import (
+    IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
+    N_LEDGER,
+    B_ON, P_ABSOLUTE_TOLERANCE_NM, P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_ERROR_CONTROL,
+    P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE,
+    P_PULSE_COUNT, P_RADIUS, P_RELATIVE_TOLERANCE, P_SEGMENT_STIFFNESS, P_SPRINGS,
+    S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
+    S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
+    S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
+)
+from ..powertrain import engine_pulsation_torque
+from .driveline import driveline_matrices
+from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
+from .workspace import (
+    DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_TE, LEVELS, MAX_LEVEL,
+    SV_HALF, SV_START, SV_WHOLE,
+)
+
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+
+COARSEN = 0.1  # a step this far inside its tolerance may double (second order: e grows 8-fold)
+N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def save_state(saved, row, q, v, z, ledger):
+    n = q.shape[0]
+    J = z.shape[0]
+    out = saved[row]
+    for i in range(n):
+        out[i] = q[i]
+        out[n + i] = v[i]
+    for i in range(J):
+        out[2 * n + i] = z[i]
+    for i in range(ledger.shape[0]):
+        out[2 * n + J + i] = ledger[i]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def load_state(saved, row, q, v, z, ledger):
+    n = q.shape[0]
+    J = z.shape[0]
+    src = saved[row]
+    for i in range(n):
+        q[i] = src[i]
+        v[i] = src[n + i]
+    for i in range(J):
+        z[i] = src[2 * n + i]
+    for i in range(ledger.shape[0]):
+        ledger[i] = src[2 * n + J + i]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def error_weights(p, ratio, J, weights):
+    """N*m per unit of error of each state component: the torque an error of that size would
+    change.  Element displacement: n_s R k (the segment force k dx at radius R, both springs);
+    element velocity: n_s R sqrt(k m) (the same energy at the coil's frequency sqrt(k / m));
+    a body's angle: the stiffness of the springs attached to it; its speed: sqrt(that x its
+    inertia).  The bristle state z_i is weighed with n_s R K_s |N_i| in ``error_estimate``."""
+    R, ns, k, m = p[P_RADIUS], p[P_SPRINGS], p[P_SEGMENT_STIFFNESS], p[P_ELEMENT_MASS]
+    discrete = p[P_DISCRETE] != 0.0 and J > 0
+    k_damper = ns * R * R * k / (J + 1) if discrete else p[P_CONV_STIFFNESS]
+    weights[0] = ns * R * k if discrete else 0.0
+    weights[1] = ns * R * math.sqrt(k * m) if discrete else 0.0
+    k_ts, k_ds, k_tyre = p[P_K_TURBINE_SHAFT], p[P_K_DRIVE_SHAFT], p[P_K_TYRE]
+    k_ds_geared = 2.0 * k_ds / (ratio * ratio) if ratio != 0.0 else 0.0
+    stiff = (k_damper, k_damper + k_ts, k_ts + k_ds_geared, k_ds + k_tyre, k_ds + k_tyre, 2.0 * k_tyre)
+    inertia = (p[P_I_PUMP], p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL], p[P_I_WHEEL], p[P_I_VEHICLE])
+    for b in range(6):
+        weights[2 + b] = stiff[b]
+        weights[8 + b] = math.sqrt(stiff[b] * inertia[b])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
+    """max over the state of weight x |half-step solution - whole-step solution|, in N*m."""
+    n = q.shape[0]
+    J = z.shape[0]
+    worst = 0.0
+    for b in range(6):
+        i = 0 if b == 0 else J + b
+        worst = max(worst, weights[2 + b] * abs(q[i] - whole[i]), weights[8 + b] * abs(v[i] - whole[n + i]))
+    for i in range(J):
+        worst = max(worst, weights[0] * abs(q[1 + i] - whole[1 + i]), weights[1] * abs(v[1 + i] - whole[n + 1 + i]),
+                    bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - whole[2 * n + i]))
+    return worst
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def note_torque(stats, ev, t):
+    """The run's extreme damper torques, at accepted states only."""
+    if ev[EV_T_PUMP] > stats[S_PEAK_TORQUE]:
+        stats[S_PEAK_TORQUE] = ev[EV_T_PUMP]
+        stats[S_PEAK_TIME] = t
+    if ev[EV_T_PUMP] < stats[S_MIN_TORQUE]:
+        stats[S_MIN_TORQUE] = ev[EV_T_PUMP]
+        stats[S_MIN_TIME] = t
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def note_solves(stats, solves, second):
+    stats[S_SOLVES] += solves
+    stats[S_SECOND_PASSES] += second
+    if solves > stats[S_MAX_ITERATIONS]:
+        stats[S_MAX_ITERATIONS] = solves
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
+            rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
+            ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive):
+    """Integrate ``n_steps`` grid steps of size h from the time step_offset h.
+
+    Inputs are held over a call, except that a non-empty ``torque_per_step`` /
+    ``resistance_per_step`` gives the engine torque T_e / the extra road resistance of grid
+    step s (index s, the last entry past its end): an input profile.
+
+    q, v (J+6) and z (J) are updated in place (layout.py); seg ... drive are the workspace
+    (workspace.py).  The state at the start of every grid step whose global index
+    (step_offset + s) is a multiple of ``record_every`` (0: none) is written to the record
+    arrays from row ``rec_start``; the final state too if ``record_last``.  rec_torque columns:
+    damper torque pump side, turbine side, engine torque (N*m).
+    Returns (rows written, status); on divergence the state is left at the last finite substep.
+    """
+    J = z.shape[0]
+    te = inputs[IN_ENGINE_TORQUE]
+    extra = inputs[IN_EXTRA_RESISTANCE]
+    ratio = inputs[IN_OVERALL_RATIO]
+    offset = inputs[IN_DIFF_OFFSET]
+    t_gear_extra = inputs[IN_GEARBOX_TORQUE]
+    t_wheel_extra = inputs[IN_WHEEL_TORQUE]
+    on_bench = bench[B_ON] != 0.0
+    controlled = p[P_ERROR_CONTROL] != 0.0
+    pulsing = p[P_PULSE_COUNT] > 0.0 and not on_bench
+    rtol, atol = p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM]
+    driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
+    weights = np.empty(N_WEIGHTS)
+    error_weights(p, ratio, J, weights)
+    bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
+    units = 1 << (MAX_LEVEL + 1)  # a grid step in units of the finest half step
+    unit = h / units
+    level = int(stats[S_LEVEL]) if controlled else 0
+    h_last = h  # the substep that led to the grid point
+    mid_pump = mid_first = mid_last = 0.0
+
+    rows = 0
+    status = STATUS_OK
+    until_record = (record_every - step_offset % record_every) % record_every if record_every > 0 else -1
+    n_torque, n_resistance = torque_per_step.shape[0], resistance_per_step.shape[0]
+    for s in range(n_steps + 1):
+        t0 = (step_offset + s) * h  # from the global step index: the same instant however the run is cut
+        if n_torque > 0:
+            te = torque_per_step[min(s, n_torque - 1)]
+        if n_resistance > 0:
+            extra = resistance_per_step[min(s, n_resistance - 1)]
+        # ---------------- the grid point: evaluate, book, record -----------------------------
+        evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+        book_point(ledger, ev, h_last, s > 0, on_bench)
+        note_torque(stats, ev, t0)
+        due = until_record == 0
+        if record_every > 0:
+            until_record = record_every - 1 if due else until_record - 1
+        if (s < n_steps and due) or (s == n_steps and record_last):
+            row = rec_start + rows
+            if row < rec_t.shape[0]:
+                rec_t[row] = t0
+                rec_q[row, :] = q
+                rec_v[row, :] = v
+                rec_z[row, :] = z
+                rec_normal[row, :] = elem[EL_N, :J]
+                rec_friction[row, :] = elem[EL_FR, :J]
+                rec_torque[row, 0] = ev[EV_T_PUMP]
+                rec_torque[row, 1] = ev[EV_T_TURB]
+                rec_torque[row, 2] = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
+                rec_ledger[row, :] = ledger[:N_LEDGER]
+                rows += 1
+        if s == n_steps:
+            break
+
+        # ---------------- the grid step -----------------------------------------------------
+        if not controlled:
+            step_rates(q, v, h, p, bench, elem, ev)
+            stats[S_LIFTED_FIRST_END] += h * ev[EV_LIFTED_FIRST]
+            stats[S_LIFTED_LAST_END] += h * ev[EV_LIFTED_LAST]
+            status, solves, second = solve_and_update(q, v, z, ledger, t0, h, drive[DR_INV], t_gear_extra,
+                                                      t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+            if status != STATUS_OK:
+                break
+            note_solves(stats, solves, second)
+            stats[S_STEPS] += 1
+            stats[S_SUBSTEPS] += 1
+            stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], 1.0)
+            stats[S_MIN_STEP] = h if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], h)
+            continue
+        pos = 0
+        have_whole = False
+        substeps = 0
+        while pos < units:
+            span = units >> level
+            hl = span * unit
+            half = 0.5 * hl
+            t = t0 + pos * unit
+            tol = atol + rtol * max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]))
+            lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
+            save_state(saved, SV_START, q, v, z, ledger)
+            whole_ok = True
+            if not have_whole:  # the whole step, kept aside for the estimate
+                step_rates(q, v, hl, p, bench, elem, ev)
+                st, solves, second = solve_and_update(q, v, z, ledger, t, hl, drive[DR_INV + level], t_gear_extra,
+                                                      t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+                note_solves(stats, solves, second)
+                whole_ok = st == STATUS_OK
+                save_state(saved, SV_WHOLE, q, v, z, ledger)
+                load_state(saved, SV_START, q, v, z, ledger)
+            # the two halves, in place
+            step_rates(q, v, half, p, bench, elem, ev)
+            st1, solves, second = solve_and_update(q, v, z, ledger, t, half, drive[DR_INV + level + 1], t_gear_extra,
+                                                   t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+            note_solves(stats, solves, second)
+            save_state(saved, SV_HALF, q, v, z, ledger)  # the next level's whole step, if this one is refused
+            st2 = st1
+            if st1 == STATUS_OK:
+                evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+                book_point(ledger, ev, half, True, on_bench)
+                mid_pump = ev[EV_T_PUMP]
+                mid_first, mid_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
+                step_rates(q, v, half, p, bench, elem, ev)
+                st2, solves, second = solve_and_update(q, v, z, ledger, t + half, half, drive[DR_INV + level + 1],
+                                                       t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
+                                                       vec, drive, ev)
+                note_solves(stats, solves, second)
+            if st1 == STATUS_OK and st2 == STATUS_OK:
+                err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if whole_ok else math.inf
+            else:
+                err = math.inf
+            if not math.isfinite(err) and level >= MAX_LEVEL and not (st1 == STATUS_OK and st2 == STATUS_OK):
+                load_state(saved, SV_START, q, v, z, ledger)
+                status = STATUS_DIVERGED
+                break
+            if err <= 1.0 or level >= MAX_LEVEL:
+                pos += span
+                substeps += 2
+                stats[S_STEPS] += 2
+                stats[S_SUBSTEPS] += 2
+                stats[S_MIN_STEP] = half if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], half)
+                if err > 1.0:
+                    stats[S_AT_FLOOR] += 1
+                if math.isfinite(err):
+                    stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
+                stats[S_LIFTED_FIRST_END] += half * (lifted_first + mid_first)
+                stats[S_LIFTED_LAST_END] += half * (lifted_last + mid_last)
+                if mid_pump > stats[S_PEAK_TORQUE]:
+                    stats[S_PEAK_TORQUE] = mid_pump
+                    stats[S_PEAK_TIME] = t + half
+                if mid_pump < stats[S_MIN_TORQUE]:
+                    stats[S_MIN_TORQUE] = mid_pump
+                    stats[S_MIN_TIME] = t + half
+                have_whole = False
+                if level > 0 and err < COARSEN and pos % (2 * span) == 0:
+                    level -= 1
+                if pos < units:  # inside the grid step: the next substep's start
+                    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+                    book_point(ledger, ev, half, True, on_bench)
+                    note_torque(stats, ev, t + hl)
+                else:  # the grid point's own evaluation books the last half (above, s + 1)
+                    h_last = half
+            else:
+                stats[S_REFUSED] += 1
+                load_state(saved, SV_START, q, v, z, ledger)
+                for i in range(saved.shape[1]):
+                    saved[SV_WHOLE, i] = saved[SV_HALF, i]
+                have_whole = st1 == STATUS_OK
+                level += 1
+                evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+        if status != STATUS_OK:
+            break
+        stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], substeps)
+    stats[S_LEVEL] = level
+    return rows, status

@@ -1,0 +1,59 @@
+"""The driveline block (MODEL.md s4): turbine, gearbox, both wheels and the vehicle."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..layout import (P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_I_GEARBOX, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
+                      P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE)
+from .linear_solve import invert_small
+from .workspace import DR_C, DR_INV, DR_K
+
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def driveline_matrices(p, ratio, on_bench, drive, h, levels):
+    """Fill ``drive``: the stiffness and damping of (t, g, l, r, c), then for each subdivision
+    level L the inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the
+    step's matrix; identity rows on the bench, where pump and turbine are prescribed)."""
+    kd_mat = drive[DR_K]
+    cd_mat = drive[DR_C]
+    for a in range(5):
+        for b in range(5):
+            kd_mat[a, b] = 0.0
+            cd_mat[a, b] = 0.0
+    links = ((0, 1, p[P_K_TURBINE_SHAFT], p[P_C_TURBINE_SHAFT]), (2, 4, p[P_K_TYRE], p[P_C_TYRE]),
+             (3, 4, p[P_K_TYRE], p[P_C_TYRE]))
+    for a, b, stiff, damp in links:
+        for which, coef in ((DR_K, stiff), (DR_C, damp)):
+            mat = drive[which]
+            mat[a, a] += coef
+            mat[b, b] += coef
+            mat[a, b] -= coef
+            mat[b, a] -= coef
+    if ratio != 0.0:
+        for wheel in (2, 3):
+            for which, coef in ((DR_K, p[P_K_DRIVE_SHAFT]), (DR_C, p[P_C_DRIVE_SHAFT])):
+                mat = drive[which]
+                mat[1, 1] += coef / (ratio * ratio)
+                mat[1, wheel] -= coef / ratio
+                mat[wheel, 1] -= coef / ratio
+                mat[wheel, wheel] += coef
+    masses = (p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL], p[P_I_WHEEL], p[P_I_VEHICLE])
+    scale = 1.0
+    for level in range(levels):
+        hl = h * scale
+        a4 = 0.25 * hl * hl
+        a2 = 0.5 * hl
+        dmat = drive[DR_INV + levels]  # scratch: the slot after the last level
+        for a in range(5):
+            for b in range(5):
+                dmat[a, b] = a4 * kd_mat[a, b] + a2 * cd_mat[a, b]
+            dmat[a, a] += masses[a]
+        if on_bench:
+            for a in range(5):
+                for b in range(5):
+                    dmat[a, b] = 1.0 if a == b else 0.0
+        invert_small(dmat, 5, drive[DR_INV + level])
+        scale *= 0.5

@@ -1,0 +1,610 @@
+"""One integrator step, in the order a reader checks it against MODEL.md.
+
+``evaluate_state``  the forces at a state (s1 chain or s6 consistent chain, s2 friction, s3
+                    damper torques, s4 shafts and road) and the ledger's powers there;
+``step_rates``      what depends on the step size at that state (the friction's decay over the
+                    step, the firing harmonics' mean over it);
+``book_point``      the energy ledger at the state (trapezoid over the step that led there);
+``solve_and_update`` the step itself.
+
+Scheme (README, "Integrator"):
+
+* Mechanics: the trapezoidal rule, linearised once per step (a W-method).  In generalised
+  coordinates with absolute element positions y_i = x_i + R theta_t, so that the frame term
+  m R alpha_t of MODEL.md s1 is exact and the mass matrix diagonal,
+
+      [M + h^2/4 K + h/2 C - h J_f] dv = h [Q(q0, v0) - h/2 K v0 + f(v0)]
+
+  with K, C the tangent stiffness and damping, Q the exact smooth forces at the start of the
+  step and f the friction of the step (below).  Linear springs and dampers are integrated as
+  by the trapezoidal rule: second order, free of numerical damping.
+* Friction (MODEL.md s2): for a velocity held over the step, z' = v (1 - sign(v) z / g) is
+  solved exactly (friction.stepped_friction) and the force taken at the step's end, implicit
+  in the end velocity: L-stable for the stiff bristle (|N| K_s >> k) and for relaxation rates
+  |v| / g ~ 1e5 1/s, exact in steady sliding.  It enters the solve linearised about the
+  velocity at the start of the step.  Where the solved end velocity has the other sign (the
+  coil reverses across the stick/slip kink at v = 0, where no tangent is a good model) a second
+  pass uses the rate-held linear model (``friction_passes`` = 2), unless the first pass was
+  already within ``friction_tolerance`` mu_s |N|.  N_i and cos(gamma_i/2) are taken at the
+  start of the step.
+* The linear system is tridiagonal over pump + elements, bordered by the turbine (spring to
+  element J, friction reactions of all elements), coupled to the constant 5x5 driveline
+  block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
+
+Energy ledger: input and road work are exact for the held inputs (torque times angle step);
+friction work is the impulse the solve applied times the step's mean sliding velocity; viscous
+dissipation, friction heat and the paper's redirection power are integrated by the trapezoidal
+rule from the state, so the ledger's closure is a genuine check of the integration, converging
+as the step shrinks.
+
+Formulations (``arc_spring.formulation``): the paper's chain of MODEL.md s1 (pump at element 1,
+turbine at element J, both ends bilateral) or the consistent one of s6 (the ends on whichever
+flange edges reach further in, unilateral end segments, forces from a chord potential with
+the exact tangent stiffness).  In coast the pump pushes element J, so the tridiagonal order
+becomes elements 1..J, pump.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..arc_spring import chord_segment, half_angle_cos_sin, normal_force, segment_force
+from ..friction import (dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction,
+                        stribeck_terms)
+from ..layout import (
+    B_ON, B_SPEED, B_TURBINE_OFFSET,
+    L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL, L_REDIRECTION_WORK,
+    L_ROAD_WORK, L_VISCOUS_DISSIPATION, LIFT_GAP_M,
+    P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_DISCRETE,
+    P_ELEMENT_MASS, P_FRICTION_PASSES, P_FRICTION_TOL, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
+    P_MU_K, P_MU_S, P_PULSE_COUNT, P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS,
+    P_STRIBECK_VELOCITY,
+)
+from ..powertrain import engine_pulsation_torque, road_resistance_torque, shaft_torques, wind_up_coupling
+from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
+from .linear_solve import solve_bordered
+from .workspace import (
+    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_HELD, EL_HELD_DECAY, EL_HELD_PHI,
+    EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
+    EV_BRISTLE, EV_C_COUPLE, EV_DRIVE, EV_K_COUPLE, EV_KINETIC, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_P_DRIVE,
+    EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_LDS, EV_T_PUMP, EV_T_RDS,
+    EV_T_ROAD, EV_T_TL, EV_T_TR, EV_T_TS, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
+    LG_DRIVE, LG_H, LG_HEAT, LG_READY, LG_REDIR, LG_VISC,
+    SG_C_TAN, SG_COMP, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
+    SG_TANG_EL, SG_TANG_MID, SY_BCOL, SY_BROW, SY_DI, SY_LO, SY_UP, VC_DV, VC_DV_POS, VC_RHS,
+)
+
+FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
+    """The forces at the state (q, v, z) with engine torque ``te`` held (MODEL.md s1-s4).
+
+    Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)) and
+    ``ev`` (the damper torques T_pump and T_turbine of s3, the shafts' torques of s4, the ledger's
+    powers and stored energies).  Independent of the step size.
+    """
+    J = z.shape[0]
+    it = J + 1
+    ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
+    R = p[P_RADIUS]
+    ns = p[P_SPRINGS]
+    k = p[P_SEGMENT_STIFFNESS]
+    c_seg = p[P_SEGMENT_DAMPING]
+    m = p[P_ELEMENT_MASS]
+    beta = p[P_BETA]
+    mu_s, mu_k = p[P_MU_S], p[P_MU_K]
+    ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
+    discrete = p[P_DISCRETE] != 0.0 and J > 0
+    consistent = discrete and p[P_CONSISTENT] != 0.0
+    kc, cc = p[P_CHORD_STIFFNESS], p[P_CHORD_DAMPING]
+    frictional = discrete and mu_s > 0.0
+    on_bench = bench[B_ON] != 0.0
+    cb = math.cos(0.5 * beta)
+    sb = math.sin(0.5 * beta)
+    inv_4r = 0.25 / R
+    inv_2r = 0.5 / R
+    two_r = 2.0 * R
+    inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
+    inv_r = 1.0 / R
+
+    vt = v[it]
+    windup = q[0] - q[it]
+    windup_rate = v[0] - vt
+    t_couple, k_couple, c_couple, e_couple = wind_up_coupling(windup, windup_rate, p)
+    sum_f = 0.0
+    p_heat = 0.0
+    p_redir = 0.0
+    ke_el = 0.0
+    e_bristle = 0.0
+    e_chain = 0.0
+    p_coil = 0.0
+    drive = windup >= 0.0
+    lifted_first = 0.0
+    lifted_last = 0.0
+    x_before = 0.0
+    xd_before = 0.0
+    if consistent:
+        # the ends sit on whichever flange edge reaches further in (MODEL.md s6.1)
+        x_before = R * windup if drive else 0.0
+        xd_before = R * windup_rate if drive else 0.0
+        for j in range(J + 1):
+            if j < J:
+                x_after, xd_after = q[1 + j], v[1 + j]
+            else:
+                x_after = 0.0 if drive else R * windup
+                xd_after = 0.0 if drive else R * windup_rate
+            f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
+                x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == J)
+            seg[SG_KAPPA, j] = kappa
+            seg[SG_C_TAN, j] = c_tan
+            seg[SG_FORCE, j] = f_chord
+            seg[SG_TANG, j] = f_chord * c_half
+            seg[SG_TANG_EL, j] = elastic * c_half
+            seg[SG_RADIAL, j] = f_chord * s_half
+            seg[SG_COMP, j] = compression
+            e_chain += elastic * elastic
+            p_coil += (f_chord - elastic) * rate
+            if j == 0 and compression < -LIFT_GAP_M:
+                lifted_first = 1.0
+            if j == J and compression < -LIFT_GAP_M:
+                lifted_last = 1.0
+            x_before, xd_before = x_after, xd_after
+    if discrete:
+        x_before = R * windup  # the paper's x_0, pump end plate
+        xd_before = R * windup_rate
+        for i in range(J):
+            u = v[1 + i]
+            wabs = u + R * vt
+            if consistent:
+                nf = normal_force(m, inv_r, R * vt, u, 1.0, seg[SG_RADIAL, i], seg[SG_RADIAL, i + 1])
+            else:
+                x_i = q[1 + i]
+                x_after = q[2 + i] if i < J - 1 else 0.0
+                xd_i = v[1 + i]
+                xd_after = v[2 + i] if i < J - 1 else 0.0
+                elastic = k * (x_before - x_i)
+                e_chain += elastic * elastic
+                f_in = segment_force(x_before, x_i, xd_before, xd_i, k, c_seg)
+                seg[SG_FORCE, i] = f_in
+                p_coil += c_seg * (xd_before - xd_i) * (xd_before - xd_i)
+                ch_i, sh_i = half_angle_cos_sin(x_before, x_after, inv_4r, cb, sb)
+                elem[EL_CH, i] = ch_i
+                seg_next = segment_force(x_i, x_after, xd_i, xd_after, k, c_seg)
+                x_before = x_i
+                xd_before = xd_i
+                nf = normal_force(m, inv_r, R * vt, u, sh_i, f_in, seg_next)
+                p_redir += (1.0 - ch_i) * (f_in - seg_next) * wabs
+            elem[EL_N, i] = nf
+            na = abs(nf)
+            if frictional:
+                # g(v) and dg/d|v| at the element's velocity (the decay E over a step: step_rates)
+                g, dg = stribeck_terms(u, mu_s, mu_k, inv_vc, ks)
+                elem[EL_G, i] = g
+                elem[EL_DG, i] = dg
+                inv_g = 1.0 / g
+                f = friction_force(na, z[i], u, inv_g, ks, kd)
+                p_heat += dissipation_rate(na, z[i], u, inv_g, ks, kd)
+            else:
+                f = 0.0
+            elem[EL_FR, i] = f
+            sum_f += f
+            ke_el += wabs * wabs
+            e_bristle += na * z[i] * z[i]
+    if not discrete:
+        t_pump = t_couple
+        t_turb = t_couple
+    elif consistent:  # the flange torques: R times the tangential end forces at its edges (s6.2, s6.4)
+        if drive:
+            t_pump = ns * R * seg[SG_TANG, 0] + t_couple
+            t_turb = ns * R * (seg[SG_TANG, J] - sum_f) + t_couple
+        else:
+            t_pump = -ns * R * seg[SG_TANG, J] + t_couple
+            t_turb = -ns * R * (seg[SG_TANG, 0] + sum_f) + t_couple
+    else:
+        seg[SG_FORCE, J] = segment_force(x_before, 0.0, xd_before, 0.0, k, c_seg)
+        e_chain += k * x_before * k * x_before
+        p_coil += c_seg * xd_before * xd_before
+        t_pump = ns * R * seg[SG_FORCE, 0] + t_couple
+        t_turb = ns * R * (seg[SG_FORCE, J] - sum_f) + t_couple
+    t_ts, t_lds, t_rds, t_tl, t_tr, e_shaft, p_shaft = shaft_torques(
+        q[it], q[ig], q[il], q[ir], q[ic], vt, v[ig], v[il], v[ir], v[ic], ratio, offset, p)
+
+    ev[EV_TE] = te
+    ev[EV_T_PUMP] = t_pump
+    ev[EV_T_TURB] = t_turb
+    ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE] = t_couple, k_couple, c_couple
+    ev[EV_WINDUP], ev[EV_WINDUP_RATE] = windup, windup_rate
+    ev[EV_DRIVE] = 1.0 if drive else 0.0
+    ev[EV_T_TS], ev[EV_T_LDS], ev[EV_T_RDS], ev[EV_T_TL], ev[EV_T_TR] = t_ts, t_lds, t_rds, t_tl, t_tr
+    ev[EV_T_ROAD] = road_resistance_torque(v[ic], extra, p)
+    ev[EV_SUM_F] = sum_f
+    ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST] = lifted_first, lifted_last
+    # the ledger's powers (trapezoid, book_point) and stored energies at this state
+    ev[EV_P_VISC] = c_couple * windup_rate * windup_rate + ns * p_coil + (0.0 if on_bench else p_shaft)
+    ev[EV_P_REDIR] = ns * p_redir
+    ev[EV_P_HEAT] = ns * p_heat
+    if consistent:  # the chain's and friction's shares: booked per step
+        ev[EV_P_DRIVE] = t_couple * windup_rate
+    else:
+        ev[EV_P_DRIVE] = t_pump * v[0] - (t_turb + ns * R * sum_f) * vt  # friction's share: booked per step
+    e_damper = (ns * e_chain / (2.0 * (kc if consistent else k)) if discrete else 0.0) + e_couple
+    if on_bench:  # the drives supply the inertias' energy: keep only the damper's own
+        ev[EV_KINETIC] = 0.5 * ns * m * ke_el
+        ev[EV_POTENTIAL] = e_damper
+    else:
+        ev[EV_KINETIC] = 0.5 * (
+            p[P_I_PUMP] * v[0] * v[0] + ns * m * ke_el + p[P_I_TURBINE] * vt * vt
+            + p[P_I_GEARBOX] * v[ig] * v[ig] + p[P_I_WHEEL] * (v[il] * v[il] + v[ir] * v[ir])
+            + p[P_I_VEHICLE] * v[ic] * v[ic])
+        ev[EV_POTENTIAL] = e_damper + e_shaft
+    ev[EV_BRISTLE] = 0.5 * ns * ks * e_bristle
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def step_rates(q, v, h, p, bench, elem, ev):
+    """What a step of size h needs beyond the state's forces: E_i = exp(-|v_i| h / g_i) for the
+    exact bristle step (friction.sliding_terms) and T_e with the firing harmonics' mean over
+    the step's crank travel (powertrain.engine_pulsation_torque)."""
+    J = q.shape[0] - 6
+    if p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
+        for i in range(J):
+            a = abs(v[1 + i]) * h / elem[EL_G, i]
+            elem[EL_E, i] = math.exp(-a) if a < 40.0 else 0.0
+    te_step = ev[EV_TE]
+    if p[P_PULSE_COUNT] > 0.0 and bench[B_ON] == 0.0:
+        te_step = te_step + engine_pulsation_torque(q[0], v[0], h, p)
+    ev[EV_TE_STEP] = te_step
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def book_point(ledger, ev, h_before, trapezoid, on_bench):
+    """The ledger at the evaluated state: the trapezoid over the step of size ``h_before`` that
+    led here (unless ``trapezoid`` is False: the state was booked before), then this state's
+    powers remembered and its stored energies set."""
+    ledger[LG_H] = h_before
+    if ledger[LG_READY] != 0.0 and trapezoid:
+        a2 = 0.5 * h_before
+        ledger[L_VISCOUS_DISSIPATION] += a2 * (ledger[LG_VISC] + ev[EV_P_VISC])
+        ledger[L_REDIRECTION_WORK] += a2 * (ledger[LG_REDIR] + ev[EV_P_REDIR])
+        ledger[L_FRICTION_HEAT] += a2 * (ledger[LG_HEAT] + ev[EV_P_HEAT])
+        if on_bench:  # the drives' power
+            ledger[L_INPUT_WORK] += a2 * (ledger[LG_DRIVE] + ev[EV_P_DRIVE])
+    ledger[LG_READY] = 1.0
+    ledger[LG_VISC] = ev[EV_P_VISC]
+    ledger[LG_REDIR] = ev[EV_P_REDIR]
+    ledger[LG_HEAT] = ev[EV_P_HEAT]
+    ledger[LG_DRIVE] = ev[EV_P_DRIVE]
+    ledger[L_KINETIC] = ev[EV_KINETIC]
+    ledger[L_POTENTIAL] = ev[EV_POTENTIAL]
+    ledger[L_BRISTLE] = ev[EV_BRISTLE]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
+                     vec, drive, ev):
+    """One step of size h from the evaluated state (q, v, z) at time t, in place: assemble the
+    W-method's system, solve it (a second pass where a coil reverses, the consistent chain's
+    discrete-gradient passes), update the state and book the step's work in ``ledger``.
+
+    ``evaluate_state`` and ``step_rates`` (for this h) must have been called at this state.
+    Returns (status, solves, passes for a reversed coil).
+    """
+    J = z.shape[0]
+    n = J + 6
+    nc = J + 1
+    it = J + 1
+    ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
+    R = p[P_RADIUS]
+    ns = p[P_SPRINGS]
+    k = p[P_SEGMENT_STIFFNESS]
+    c_seg = p[P_SEGMENT_DAMPING]
+    m = p[P_ELEMENT_MASS]
+    beta = p[P_BETA]
+    mu_s, mu_k, vc = p[P_MU_S], p[P_MU_K], p[P_STRIBECK_VELOCITY]
+    ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
+    discrete = p[P_DISCRETE] != 0.0 and J > 0
+    consistent = discrete and p[P_CONSISTENT] != 0.0
+    kc = p[P_CHORD_STIFFNESS]
+    frictional = discrete and mu_s > 0.0
+    passes_max = int(p[P_FRICTION_PASSES])
+    passes_tol = p[P_FRICTION_TOL]
+    on_bench = bench[B_ON] != 0.0
+    a4 = 0.25 * h * h
+    a2 = 0.5 * h
+    k_eff = a4 * k + a2 * c_seg  # a segment's share of h^2/4 K + h/2 C
+    cb = math.cos(0.5 * beta)
+    sb = math.sin(0.5 * beta)
+    inv_2r = 0.5 / R
+    two_r = 2.0 * R
+    inv_vc = 1.0 / vc
+    df_cap = 0.5 * m / h  # cap on df/dv: Stribeck's negative slope must never empty a diagonal
+    kd_mat = drive[DR_K]
+    rhs = vec[VC_RHS]
+    dv = vec[VC_DV]
+
+    vt = v[it]
+    windup, windup_rate = ev[EV_WINDUP], ev[EV_WINDUP_RATE]
+    drive_dir = ev[EV_DRIVE] != 0.0
+    t_couple, k_couple, c_couple = ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE]
+    t_ts, t_lds, t_rds, t_tl, t_tr = ev[EV_T_TS], ev[EV_T_LDS], ev[EV_T_RDS], ev[EV_T_TL], ev[EV_T_TR]
+    t_road = ev[EV_T_ROAD]
+    te_step = ev[EV_TE_STEP]
+    lam = 1.0
+
+    # ---------------- the linear system's fixed parts -----------------------------------
+    # Spring forces extrapolated half a step, F+ = F + h/2 dF/dt: the trapezoid's
+    # Q(q0) - h/2 K v0 for the chain (absolute element velocities w_i = x_i' + R w_t).
+    if consistent:
+        xd_before = R * windup_rate if drive_dir else 0.0
+        for j in range(J + 1):
+            if j < J:
+                xd_after = v[1 + j]
+            else:
+                xd_after = 0.0 if drive_dir else R * windup_rate
+            tang_mid = seg[SG_TANG, j] - a2 * seg[SG_KAPPA, j] * (xd_after - xd_before)
+            seg[SG_TANG_MID, j] = tang_mid
+            seg[SG_K_SEG, j] = ns * (a4 * seg[SG_KAPPA, j] + a2 * seg[SG_C_TAN, j])
+            seg[SG_T_ELEM, j] = tang_mid  # the first pass: the linearised trapezoid
+            seg[SG_T_BAR, j] = tang_mid
+            seg[SG_T_CMP, j] = 0.0
+            xd_before = xd_after
+        lam = 1.0 if drive_dir else 0.0
+    elif discrete:
+        w_before = R * v[0]
+        for i in range(J):
+            w_i = v[1 + i] + R * vt
+            seg[SG_MID, i] = seg[SG_FORCE, i] + a2 * k * (w_before - w_i)
+            w_before = w_i
+        seg[SG_MID, J] = seg[SG_FORCE, J] + a2 * k * (w_before - R * vt)
+    # pump row
+    chain_pump = ns * k_eff * R * R if discrete else 0.0
+    rhs_pump = te_step - t_couple - a2 * (k_couple * windup_rate)
+    if discrete and not consistent:
+        rhs_pump -= ns * R * seg[SG_MID, 0]
+    # driveline rows: h (Q - h/2 K v) over (t, g, l, r, c)
+    q_t = t_couple - t_ts + a2 * k_couple * windup_rate
+    if discrete and not consistent:
+        q_t += ns * R * seg[SG_MID, J]
+    gen_g = t_ts - ((t_lds + t_rds) / ratio if ratio != 0.0 else 0.0)
+    rhs_d0 = 0.0
+    rhs_d1 = 0.0
+    rhs_d2 = 0.0
+    rhs_d3 = 0.0
+    rhs_d4 = 0.0
+    for a in range(5):
+        acc = 0.0
+        for b in range(5):
+            acc += kd_mat[a, b] * v[it + b]
+        if a == 0:
+            rhs_d0 = h * (q_t - a2 * acc)
+        elif a == 1:
+            rhs_d1 = h * (gen_g + t_gear_extra - a2 * acc)
+        elif a == 2:
+            rhs_d2 = h * (t_lds - t_tl + t_wheel_extra - a2 * acc)
+        elif a == 3:
+            rhs_d3 = h * (t_rds - t_tr + t_wheel_extra - a2 * acc)
+        else:
+            rhs_d4 = h * (t_tl + t_tr - t_road - a2 * acc)
+
+    # ---------------- assemble and solve; a second pass where a coil reverses ------------
+    if frictional:
+        for i in range(J):
+            elem[EL_U_LIN, i] = v[1 + i]
+            elem[EL_HELD, i] = 0.0
+            elem[EL_F_LIN, i], elem[EL_DF_LIN, i], elem[EL_Z_NEW, i] = stepped_friction(
+                abs(elem[EL_N, i]), z[i], v[1 + i], h, elem[EL_G, i], elem[EL_DG, i], elem[EL_E, i], ks, kd)
+    iterations = 0
+    second_passes = 0
+    pp = 0
+    while True:
+        iterations += 1
+        # A = M + h^2/4 K + h/2 C - h J_f with the friction as f(v1) = f0 + slope (v1 - v0)
+        # tridiagonal order: pump, elements 1..J; in coast (consistent formulation) the pump
+        # pushes element J: elements 1..J, pump
+        pp = 0 if (drive_dir or not consistent) else J
+        off = 1 if pp == 0 else 0
+        k_turb = 0.0
+        if consistent:
+            k_pump = seg[SG_K_SEG, 0] if drive_dir else seg[SG_K_SEG, J]
+            k_turb = seg[SG_K_SEG, J] if drive_dir else seg[SG_K_SEG, 0]
+            system[SY_DI, pp] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + k_pump * R * R
+            system[SY_LO, pp] = -k_pump * R if pp > 0 else 0.0
+            system[SY_UP, pp] = -k_pump * R if pp == 0 else 0.0
+        else:
+            system[SY_DI, 0] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + chain_pump
+            system[SY_UP, 0] = -ns * k_eff * R if discrete else 0.0
+        system[SY_BCOL, pp] = -a4 * k_couple - a2 * c_couple
+        system[SY_BROW, pp] = system[SY_BCOL, pp]
+        rhs[pp] = h * rhs_pump
+        jf_tt = 0.0
+        qf_t = 0.0
+        for i in range(J):
+            row = 1 + i
+            jf = 0.0
+            f0 = 0.0
+            if frictional:
+                if elem[EL_HELD, i] != 0.0:
+                    na = abs(elem[EL_N, i])
+                    gain = na * (ks + kd / h)
+                    slope = -gain * elem[EL_HELD_PHI, i]
+                    f0 = -gain * (elem[EL_HELD_DECAY, i] * z[i] + elem[EL_HELD_PHI, i] * v[row]) + na * kd * z[i] / h
+                else:
+                    slope = min(elem[EL_DF_LIN, i], df_cap)
+                    f0 = elem[EL_F_LIN, i] + slope * (v[row] - elem[EL_U_LIN, i])
+                jf = ns * slope
+            if consistent:
+                pos = i + off
+                k_here, k_next = seg[SG_K_SEG, i], seg[SG_K_SEG, i + 1]
+                lo_c = -k_here
+                up_c = -k_next
+                border = h * R * jf
+                if drive_dir:
+                    if i == 0:  # after the pump
+                        lo_c *= R
+                    if i == J - 1:  # before the turbine
+                        border -= seg[SG_K_SEG, J] * R
+                        up_c = 0.0
+                else:
+                    if i == 0:  # after the turbine
+                        border -= seg[SG_K_SEG, 0] * R
+                        lo_c = 0.0
+                    if i == J - 1:  # before the pump
+                        up_c *= R
+                system[SY_DI, pos] = ns * m + k_here + k_next - h * jf
+                system[SY_LO, pos] = lo_c
+                system[SY_UP, pos] = up_c
+                system[SY_BCOL, pos] = border
+                system[SY_BROW, pos] = border
+                rhs[pos] = h * ns * (seg[SG_T_ELEM, i] - seg[SG_T_ELEM, i + 1] + f0)
+            else:
+                coef = ns * elem[EL_CH, i] * k_eff
+                system[SY_DI, row] = ns * m + 2.0 * coef - h * jf
+                system[SY_LO, row] = -coef * (R if i == 0 else 1.0)
+                system[SY_UP, row] = -coef if i < J - 1 else 0.0
+                system[SY_BCOL, row] = h * R * jf - (coef * R if i == J - 1 else 0.0)
+                system[SY_BROW, row] = h * R * jf - (ns * R * k_eff if i == J - 1 else 0.0)
+                rhs[row] = h * ns * (elem[EL_CH, i] * (seg[SG_MID, i] - seg[SG_MID, i + 1]) + f0)
+            jf_tt += R * R * jf
+            qf_t -= R * ns * f0
+        if consistent:
+            delta = a4 * k_couple + a2 * c_couple + k_turb * R * R - h * jf_tt
+        else:
+            delta = a4 * k_couple + a2 * c_couple + chain_pump - h * jf_tt
+        rhs[it] = rhs_d0
+        rhs[it + 1] = rhs_d1
+        rhs[it + 2] = rhs_d2
+        rhs[it + 3] = rhs_d3
+        rhs[it + 4] = rhs_d4
+        rhs[it] += h * qf_t
+        if consistent:  # the chain's end forces on the flanges
+            t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, J]
+            ends = -lam * t_bar_0 + (1.0 - lam) * t_bar_j
+            rhs[pp] += h * ns * R * (ends + (-seg[SG_T_CMP, 0] if pp == 0 else seg[SG_T_CMP, J]))
+            ends = -(1.0 - lam) * t_bar_0 + lam * t_bar_j
+            rhs[it] += h * ns * R * (ends + (seg[SG_T_CMP, J] if pp == 0 else -seg[SG_T_CMP, 0]))
+        if on_bench:
+            system[SY_DI, pp] = 1.0
+            system[SY_UP, pp] = 0.0
+            system[SY_LO, pp] = 0.0
+            system[SY_BCOL, pp] = 0.0
+            rhs[pp] = bench[B_SPEED] + bench_windup(bench, t + h)[1] - v[0]
+            for a in range(5):
+                rhs[it + a] = 0.0
+            rhs[it] = bench[B_SPEED] - vt
+            delta = 0.0
+            for i in range(nc):
+                system[SY_BROW, i] = 0.0
+        if pp == 0:
+            solve_bordered(system, dinv, delta, rhs, nc, dv)
+        else:  # back from (elements, pump) order
+            dv_pos = vec[VC_DV_POS]
+            solve_bordered(system, dinv, delta, rhs, nc, dv_pos)
+            dv[0] = dv_pos[J]
+            for i in range(J):
+                dv[1 + i] = dv_pos[i]
+            for a in range(5):
+                dv[nc + a] = dv_pos[nc + a]
+        dvt = R * dv[it]  # turbine speed change as a guide velocity
+        reversed_coil = False
+        for i in range(J if frictional else 0):
+            u1 = v[1 + i] + dv[1 + i] - dvt
+            elem[EL_U_END, i] = u1  # the update uses these very bits: calls of any length agree
+            g1, dg1, e1 = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
+            na = abs(elem[EL_N, i])
+            if elem[EL_HELD, i] != 0.0:  # force and bristle state from the same linear model
+                z1 = elem[EL_HELD_DECAY, i] * z[i] + elem[EL_HELD_PHI, i] * u1
+                elem[EL_Z_NEW, i] = z1
+                elem[EL_F_APPLIED, i] = -na * (ks * z1 + kd * (z1 - z[i]) / h)
+                continue
+            u_lin, f_lin, df_lin = elem[EL_U_LIN, i], elem[EL_F_LIN, i], elem[EL_DF_LIN, i]
+            elem[EL_F_APPLIED, i] = f_lin + min(df_lin, df_cap) * (u1 - u_lin)  # what the solve used
+            f1, df1, z1 = stepped_friction(na, z[i], u1, h, g1, dg1, e1, ks, kd)
+            elem[EL_Z_NEW, i] = z1
+            if u1 * u_lin < 0.0 and iterations < passes_max:
+                # the coil reversed across the stick/slip kink at v = 0, where the exact step
+                # is S-shaped in v and tangents overshoot: next pass, the linear rate-held
+                # model with the rate of the reversed motion
+                err = abs(f1 - (f_lin + min(df_lin, df_cap) * (u1 - u_lin))) / (mu_s * na + 1e-12)
+                if err > passes_tol:
+                    elem[EL_HELD, i] = 1.0
+                    elem[EL_HELD_DECAY, i], elem[EL_HELD_PHI, i] = held_rate_step(abs(u1) / g1, h)
+                    reversed_coil = True
+            elem[EL_U_LIN, i] = u1
+            elem[EL_F_LIN, i] = f1
+            elem[EL_DF_LIN, i] = df1
+        chord_again = False
+        if consistent and iterations < CHORD_PASSES_MAX:
+            chord_again, lam = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, seg,
+                                          inv_2r, two_r, cb, sb, kc)
+        if reversed_coil:
+            second_passes += 1
+        if not (reversed_coil or chord_again):
+            break
+
+    # ---------------- update (trapezoidal positions) -----------------------------------
+    total = 0.0
+    for i in range(n):
+        total += dv[i]
+    if not math.isfinite(total):
+        return STATUS_DIVERGED, iterations, second_passes
+    if frictional:
+        # friction work from the impulse the solve applied and the trapezoid's mean velocity:
+        # the kinetic energy moves by exactly that, so the ledger closes however stiff the
+        # bristle (a trapezoid over the state's force did not on the bench, where the guide
+        # moves at R w_t and the reaction's work is large)
+        work = 0.0
+        impulse = 0.0
+        for i in range(J):
+            work -= elem[EL_F_APPLIED, i] * (v[1 + i] + elem[EL_U_END, i])
+            impulse += elem[EL_F_APPLIED, i]
+        ledger[L_FRICTION_WORK] += a2 * ns * work
+        if on_bench:  # the turbine drive's work through the guide
+            ledger[L_INPUT_WORK] += h * ns * R * impulse * vt
+    if consistent and on_bench:
+        # the drives' work on the chain: the step's end forces (as the passes applied them)
+        # times the flanges' angle steps, so that the bench ledger closes like the free one
+        node_first = R * dv[0] if pp == 0 else R * dv[it]
+        node_last = R * dv[it] if pp == 0 else R * dv[0]
+        damp_first = seg[SG_TANG, 0] - seg[SG_TANG_EL, 0] - 0.5 * seg[SG_C_TAN, 0] * (dv[1] - node_first)
+        damp_last = seg[SG_TANG, J] - seg[SG_TANG_EL, J] - 0.5 * seg[SG_C_TAN, J] * (node_last - dv[J])
+        t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, J]
+        on_pump = -lam * t_bar_0 + (1.0 - lam) * t_bar_j + (-damp_first if pp == 0 else damp_last)
+        on_turb = -(1.0 - lam) * t_bar_0 + lam * t_bar_j + (damp_last if pp == 0 else -damp_first)
+        t1 = t + h
+        turb_step = bench[B_TURBINE_OFFSET] + bench[B_SPEED] * t1 - q[it]
+        pump_step = turb_step + bench_windup(bench, t1)[0] - (q[0] - q[it])
+        ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
+    q0_pump = q[0]
+    q0_vehicle = q[ic]
+    q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]
+    v_pump = v[0] + dv[0]
+    q[0] += a2 * (v[0] + v_pump)
+    v[0] = v_pump
+    for i in range(J):
+        u_new = elem[EL_U_END, i] if frictional else v[1 + i] + dv[1 + i] - R * dv[it]
+        q[1 + i] += a2 * (v[1 + i] + u_new)
+        v[1 + i] = u_new
+        z[i] = elem[EL_Z_NEW, i] if frictional else 0.0
+    for a in range(5):
+        v_a = v[it + a] + dv[it + a]
+        q[it + a] += a2 * (v[it + a] + v_a)
+        v[it + a] = v_a
+    if on_bench:
+        t1 = t + h
+        windup_end, rate_end = bench_windup(bench, t1)
+        q[it] = bench[B_TURBINE_OFFSET] + bench[B_SPEED] * t1
+        v[it] = bench[B_SPEED]
+        q[0] = q[it] + windup_end
+        v[0] = bench[B_SPEED] + rate_end
+    else:
+        ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
+        ledger[L_INPUT_WORK] += t_wheel_extra * (q[il] - q0_left + q[ir] - q0_right)
+        ledger[L_ROAD_WORK] += t_road * (q[ic] - q0_vehicle)
+    return STATUS_OK, iterations, second_passes

@@ -1,0 +1,68 @@
+"""The kernel's scratch arrays, allocated once per Simulation (not per call or per step).
+
+Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a bare index:
+
+* ``seg`` (N_SEG_ROWS, J + 1): per spring segment j (joining chain nodes j and j + 1; node 0
+  is the end next to element 1, node J + 1 the one next to element J).
+* ``elem`` (N_EL_ROWS, J): per coil element.
+* ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + elements.
+* ``vec`` (N_VC_ROWS, J + 6): right-hand side and solutions over the whole state.
+* ``saved`` (N_SV_ROWS, 2 (J + 6) + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
+  step-doubling control (control.py): the step's start, the whole step, and the half step.
+* ``scalars`` (N_EV): the evaluation's scalar results (EV_* below).
+* ``drive`` (2 + LEVELS, 5, 5): the driveline's stiffness and damping, then the inverse of its
+  constant system matrix for each subdivision level (the step size halves per level).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..layout import N_LEDGER
+
+# per segment (consistent formulation: tangential force on the node after it, elastic part,
+# compression at the step's start, outward push on each node, tangent stiffness and damping,
+# their share of the system matrix; the paper's chain: segment force, its half-step value)
+(SG_FORCE, SG_TANG, SG_TANG_MID, SG_TANG_EL, SG_COMP, SG_T_ELEM, SG_T_BAR, SG_T_CMP, SG_RADIAL, SG_KAPPA, SG_C_TAN,
+ SG_K_SEG, SG_MID, N_SEG_ROWS) = range(14)
+# per element: cos(gamma/2), N_i, f_i, g(v) and dg/d|v|, E = exp(-|v| h / g), the friction
+# linearisation (velocity, force, slope), the end velocity, the rate-held model's flag and
+# coefficients, the force the solve applied, the new bristle state
+(EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_HELD, EL_HELD_DECAY, EL_HELD_PHI, EL_F_LIN,
+ EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW, N_EL_ROWS) = range(16)
+SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
+VC_RHS, VC_DV, VC_DV_POS, N_VC_ROWS = range(4)
+SV_START, SV_WHOLE, SV_HALF, N_SV_ROWS = range(4)
+
+# scalars of one evaluation of the state (step.evaluate_state, step.step_rates)
+(EV_T_PUMP, EV_T_TURB, EV_TE, EV_TE_STEP, EV_T_COUPLE, EV_K_COUPLE, EV_C_COUPLE, EV_WINDUP, EV_WINDUP_RATE,
+ EV_DRIVE, EV_T_TS, EV_T_LDS, EV_T_RDS, EV_T_TL, EV_T_TR, EV_T_ROAD, EV_SUM_F,
+ EV_P_VISC, EV_P_REDIR, EV_P_HEAT, EV_P_DRIVE, EV_KINETIC, EV_POTENTIAL, EV_BRISTLE,
+ EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, N_EV) = range(28)
+
+# ledger array: the N_LEDGER values, then the trapezoid's memory of the last point's powers and
+# the step that led there
+LEDGER_SIZE = N_LEDGER + 6
+LG_READY, LG_VISC, LG_REDIR, LG_HEAT, LG_DRIVE, LG_H = range(N_LEDGER, N_LEDGER + 6)
+
+# subdivision levels: level L steps h / 2^L; the control refines to MAX_LEVEL at most
+MAX_LEVEL = 12
+LEVELS = MAX_LEVEL + 2
+DR_K, DR_C, DR_INV = 0, 1, 2
+
+
+def new_ledger() -> np.ndarray:
+    return np.zeros(LEDGER_SIZE)
+
+
+def saved_width(elements: int) -> int:
+    return 2 * (elements + 6) + elements + LEDGER_SIZE
+
+
+def new_workspace(elements: int) -> tuple:
+    """(seg, elem, system, vec, saved, scalars, drive) for J = ``elements``."""
+    J = elements
+    n = J + 6
+    return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
+            np.zeros((N_VC_ROWS, n)), np.zeros((N_SV_ROWS, saved_width(J))), np.zeros(N_EV),
+            np.zeros((DR_INV + LEVELS + 1, 5, 5)))

@@ -1,0 +1,101 @@
+"""The error-controlled step (kernel/control.py) against converged solutions and against itself."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+from clutch_damper_ros.model import load_parameters, run_scenario
+from clutch_damper_ros.model.analysis import last_cycle, loop_figures
+from clutch_damper_ros.model.scenarios import bench_hysteresis, paper_step, rpm_to_rad_per_s
+from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
+
+
+def tolerance(rtol: float) -> dict:
+    """The default's shape at another level: atol (N*m) = 10 x rtol, as rtol 1e-3, atol 0.01."""
+    return {"integrator.relative_tolerance": rtol, "integrator.absolute_tolerance_nm": 10.0 * rtol}
+
+
+@functools.lru_cache(maxsize=None)
+def bench_loop(rpm: float, fixed_step_s: float | None = None, rtol: float | None = None, **changes):
+    p = load_parameters()
+    over = {k.replace("__", "."): v for k, v in changes.items()}
+    if fixed_step_s is not None:
+        over.update({"integrator.error_control": False, "integrator.time_step_s": fixed_step_s})
+    if rtol is not None:
+        over.update(tolerance(rtol))
+    p = p.with_overrides(over) if over else p
+    scenario = bench_hysteresis(p, rpm_to_rad_per_s(rpm))
+    result = run_scenario(p, scenario, record_interval_s=1e-3)
+    rows = last_cycle(result, scenario.bench.frequency_hz)
+    figures = loop_figures(result.windup_rad[rows], result.damper_torque_pump_side_nm[rows], result.time_s[rows],
+                           scenario.bench.frequency_hz)
+    return figures.loop_area_j, float(result.damper_torque_pump_side_nm.max()), result
+
+
+def test_the_default_tolerance_gets_the_6000_rpm_loop_that_the_default_fixed_step_missed():
+    """Issue 19's case: the fixed 0.25 ms step gave the 6000 rpm loop 8 % too large."""
+    reference, reference_peak, _ = bench_loop(6000.0, fixed_step_s=1e-3 / 128)
+    area, peak, result = bench_loop(6000.0)
+    assert abs(area / reference - 1.0) < 0.005  # measured 0.1 %
+    assert abs(peak / reference_peak - 1.0) < 0.005
+    fixed, _, _ = bench_loop(6000.0, fixed_step_s=2.5e-4)
+    assert abs(fixed / reference - 1.0) > 0.05  # the step it replaces: measured 8.1 %
+    stats = result.stats
+    assert stats["error_control"] and stats["relative_tolerance"] == 1e-3
+    assert stats["substeps"] > result.time_s.size  # it had to subdivide
+    assert stats["smallest_step_s"] < 1e-3 / 8
+
+
+def test_error_falls_with_the_tolerance():
+    reference, _, _ = bench_loop(6000.0, fixed_step_s=1e-3 / 128)
+    errors = [abs(bench_loop(6000.0, rtol=rtol)[0] / reference - 1.0) for rtol in (1e-2, 1e-3, 1e-4)]
+    costs = [bench_loop(6000.0, rtol=rtol)[2].stats["substeps"] for rtol in (1e-2, 1e-3, 1e-4)]
+    assert errors[0] > errors[1] > errors[2]  # measured 3.5 %, 0.095 %, 0.026 %
+    assert costs[0] < costs[1] < costs[2]
+
+
+def test_substep_statistics_say_what_the_control_did():
+    _, _, result = bench_loop(4000.0)
+    stats = result.stats
+    assert 0.0 < stats["largest_error_estimate"] <= 1.0  # every accepted step within its tolerance
+    assert stats["substeps_at_finest_level_over_tolerance"] == 0.0
+    assert stats["substeps_refused"] > 0.0
+    assert stats["steps"] == stats["substeps"]
+    grid_steps = round(result.time_s[-1] / 1e-3)
+    assert 2 <= stats["most_substeps_per_grid_step"] <= 2 ** 13
+    assert stats["substeps"] >= 2 * grid_steps
+    fixed = bench_loop(4000.0, fixed_step_s=1e-3)[2].stats
+    assert not fixed["error_control"] and fixed["substeps"] == grid_steps
+    assert np.isnan(fixed["largest_error_estimate"])
+
+
+def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut():
+    p = load_parameters()
+    scenario = paper_step(p, 0.12)
+    whole = run_scenario(p, scenario, record_interval_s=1e-3)
+    again = run_scenario(p, scenario, record_interval_s=1e-3)
+    assert np.array_equal(whole.damper_torque_pump_side_nm, again.damper_torque_pump_side_nm)
+    assert whole.stats == again.stats
+    # the same run a tick at a time, as the node drives it
+    sim = Simulation(p)
+    sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
+    buf = RecordBuffers.allocate(200, sim.elements)
+    sim.advance(0, buf, 0, True)
+    for step in range(120):
+        sim.engine_torque_nm = 100.0 if step >= 50 else 0.0
+        sim.advance(1, buf, 0, True)
+    torque = buf.torque[1:121, 0]
+    assert np.array_equal(torque, whole.damper_torque_pump_side_nm[1:121])
+    assert sim.statistics()["substeps"] == whole.stats["substeps"]
+
+
+@pytest.mark.parametrize("formulation", ["consistent", "paper"])
+def test_a_tiny_change_of_the_stroke_changes_the_torque_tinily(formulation):
+    """Continuity in the inputs: 1e-9 rad more stroke, clear of w = 0, mu_k = mu_s."""
+    base, _, a = bench_loop(2000.0, arc_spring__formulation=formulation, bench__mean_windup_rad=0.2)
+    moved, _, b = bench_loop(2000.0, arc_spring__formulation=formulation, bench__mean_windup_rad=0.2 + 1e-9)
+    change = np.abs(a.damper_torque_pump_side_nm - b.damper_torque_pump_side_nm).max()
+    assert change < 1e-5  # N*m
