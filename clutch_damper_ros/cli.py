@@ -984,7 +984,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a slow run-up at this rate instead of steady points (order-tracked in 0.25 s windows)")
     iso.set_defaults(func=cmd_isolation)
 
-    idn = sub.add_parser("identify", help="fit the damper to measured hysteresis loops, with 95 % intervals")
+    idn = sub.add_parser("identify", help="fit the damper to measured hysteresis loops, with 95 %% intervals")
     _add_common(idn, "out/identify")
     idn.add_argument("measured", type=Path, help="a loop CSV file, or a folder of them (README, Identification)")
     idn.add_argument("--fit", nargs="+", default=None, metavar="KEY",

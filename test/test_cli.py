@@ -96,3 +96,17 @@ def test_an_overlay_on_the_command_line_is_the_same_as_setting_its_keys(tmp_path
     b = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert a["peak_damper_torque_nm"] == b["peak_damper_torque_nm"] != pytest.approx(145.0, abs=0.5)
     assert str(overlay) in a["config"]
+
+
+def test_the_top_level_help_and_every_command_help_print(capsys):
+    """The first thing a new user runs: argparse reads a bare % in a help string as a format code."""
+    with pytest.raises(SystemExit) as done:
+        main(["--help"])
+    assert done.value.code == 0
+    text = capsys.readouterr().out
+    commands = [name for name in ("simulate", "hysteresis", "bench", "identify", "sweep", "fmu") if name in text]
+    assert len(commands) == 6
+    for name in commands:
+        with pytest.raises(SystemExit) as done:
+            main([name, "--help"])
+        assert done.value.code == 0
