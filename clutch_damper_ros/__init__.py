@@ -7,15 +7,17 @@ import pathlib as _pathlib
 __version__ = "0.1.0"
 
 
-def _numba_cache_dir() -> str:
+def _numba_cache_dir(package: "_pathlib.Path | None" = None) -> str:
     """A cache folder per version of the model's sources.
 
     numba caches compiled code next to the source, which is read-only in an installed package,
     and it keys its cache on the compiled function's own file only: constants it imports from
-    another module (layout.py) would go stale.  Hashing every model source avoids both.
+    another module (layout.py, kernel/workspace.py) would go stale.  Hashing every model
+    source, kernel/ included, avoids both.
     """
+    package = package or _pathlib.Path(__file__).parent
     digest = _hashlib.sha1()
-    for path in sorted((_pathlib.Path(__file__).parent / "model").glob("*.py")):
+    for path in sorted((package / "model").rglob("*.py")):
         digest.update(path.read_bytes())
     base = _os.environ.get("XDG_CACHE_HOME", _os.path.expanduser("~/.cache"))
     return _os.path.join(base, "clutch_damper_ros", "numba", digest.hexdigest()[:16])
