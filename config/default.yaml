@@ -117,8 +117,10 @@ clutch_damper:
       error_control: true               # false: fixed steps of time_step_s (the linearisation in `modes` uses them)
       relative_tolerance: 1.0e-3        # local error per step, relative to the damper torque, ...
       absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (README, Integrator)
-      friction_passes: 2                # solves per step at most: a second, secant pass where a coil reverses
-      friction_tolerance: 1.0e-6        # ... unless the first pass already has f within this x mu_s |N|
+      friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the
+                                        # new end velocity, where a coil reverses or breaks away (4: fixed steps of
+                                        # 0.25 ms at 6000 rpm stay within 0.2 %, README Integrator) ...
+      friction_tolerance: 1.0e-6        # ... unless the last pass already has f within this x mu_s |N|
     paper_step:                         # paper s4.2 / MODEL.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
       gear: 3

@@ -8,7 +8,7 @@ v is the element's sliding velocity on the guide (x_i' in the turbine frame), z 
 state in metres, K_s in 1/m and K_d in s/m.  The relaxation rate |v| / g reaches 1e5 1/s, so z
 is never stepped explicitly: `stepped_friction` solves the z equation exactly for a velocity
 held over the step and gives the force at the step's end with its derivative in the end
-velocity, which the integrator linearises (kernel.py).
+velocity, which the integrator linearises (kernel/step.py).
 """
 
 from __future__ import annotations
@@ -62,8 +62,9 @@ def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
 def held_rate_step(rate, h):
     """(E, phi) with z_end = E z0 + phi v: z' = v - r z solved exactly with the rate r held.
 
-    Linear in v for any r (no kink): the model for a coil that reverses within the step, with
-    r = |v| / g taken at the reversed velocity.  E = exp(-r h), phi = (1 - E) / r (-> h at r = 0).
+    Linear in v for any r (no kink), and equal to ``stepped_friction`` at v where r = |v| / g(v):
+    its slope phi there bounds how flat a pass's line may be (kernel/step.py).  E = exp(-r h),
+    phi = (1 - E) / r (-> h at r = 0).
     """
     a = rate * h
     if a < 1e-3:  # series: 1 - E loses digits here

@@ -35,14 +35,15 @@ def bench_loop(rpm: float, fixed_step_s: float | None = None, rtol: float | None
     return figures.loop_area_j, float(result.damper_torque_pump_side_nm.max()), result
 
 
-def test_the_default_tolerance_gets_the_6000_rpm_loop_that_the_default_fixed_step_missed():
-    """Issue 19's case: the fixed 0.25 ms step gave the 6000 rpm loop 8 % too large."""
+def test_the_default_tolerance_gets_the_6000_rpm_loop_that_its_grid_step_misses():
+    """Issue 19's case: the 6000 rpm loop, where the old fixed 0.25 ms step was 8 % off, and
+    where the 1 ms grid step taken alone is 71 % off."""
     reference, reference_peak, _ = bench_loop(6000.0, fixed_step_s=1e-3 / 128)
     area, peak, result = bench_loop(6000.0)
-    assert abs(area / reference - 1.0) < 0.005  # measured 0.1 %
+    assert abs(area / reference - 1.0) < 0.005  # measured 0.04 %
     assert abs(peak / reference_peak - 1.0) < 0.005
-    fixed, _, _ = bench_loop(6000.0, fixed_step_s=2.5e-4)
-    assert abs(fixed / reference - 1.0) > 0.05  # the step it replaces: measured 8.1 %
+    fixed, _, _ = bench_loop(6000.0, fixed_step_s=1e-3)
+    assert abs(fixed / reference - 1.0) > 0.05  # the grid step without control: measured 71 %
     stats = result.stats
     assert stats["error_control"] and stats["relative_tolerance"] == 1e-3
     assert stats["substeps"] > result.time_s.size  # it had to subdivide

@@ -30,17 +30,20 @@ def test_peak_converges_to_the_reference_as_the_step_halves():
     assert errors[2] < 0.005  # default step: within 0.5 % of the tight-tolerance solution (measured 0.02 %)
 
 
-def test_trajectory_error_is_what_second_order_convergence_predicts():
-    """Halving the step must cut the error against the reference by 3x at least (second order
-    gives 4x), and then the triangle inequality bounds the default step's error by 1.5x the
-    change that halving makes: a bound from the kernel's convergence, not from a last result."""
+def test_trajectory_converges_in_the_step_to_the_reference():
+    """Each halving of the fixed step must at least halve the change it makes (first order: the
+    friction's end force is backward Euler, for its L-stability), and the limit those changes
+    point to, 2 T(h/2) - T(h), must lie within 0.03 N*m (2e-4 of the peak) of the independent
+    Radau reference: a bound from the kernel's convergence, not from a last result."""
     reference = paper_reference()
-    torque = {h: paper_run(h, 0.3, 1e-3).damper_torque_pump_side_nm for h in (2.5e-4, 1.25e-4)}
+    steps = (2.5e-4, 1.25e-4, 6.25e-5)
+    torque = {h: paper_run(h, 0.3, 1e-3).damper_torque_pump_side_nm for h in steps}
     n = min(reference.time_s.size, *(t.size for t in torque.values()))
-    error = {h: np.abs(t[:n] - reference.damper_torque_pump_side_nm[:n]).max() for h, t in torque.items()}
-    change = np.abs(torque[2.5e-4][:n] - torque[1.25e-4][:n]).max()
-    assert error[1.25e-4] < error[2.5e-4] / 3.0  # measured 0.76 -> 0.053 N*m
-    assert error[2.5e-4] < 1.5 * change
+    ref = reference.damper_torque_pump_side_nm[:n]
+    changes = [np.abs(torque[a][:n] - torque[b][:n]).max() for a, b in zip(steps, steps[1:])]
+    assert changes[1] < changes[0] / 1.8  # measured 0.067 -> 0.019 N*m
+    assert np.abs(2.0 * torque[steps[2]][:n] - torque[steps[1]][:n] - ref).max() < 0.03  # measured 0.012
+    assert np.abs(torque[2.5e-4][:n] - ref).max() < 0.15  # measured 0.10 (0.76 with the one-shot reversal pass)
     r = paper_run(None, 0.3, 1e-3)
     speeds = reference.states[6:12, :n].T
     assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 5e-4 * speeds[0, 0]  # measured 3.7e-4

@@ -21,12 +21,16 @@ Scheme (README, "Integrator"):
 * Friction (MODEL.md s2): for a velocity held over the step, z' = v (1 - sign(v) z / g) is
   solved exactly (friction.stepped_friction) and the force taken at the step's end, implicit
   in the end velocity: L-stable for the stiff bristle (|N| K_s >> k) and for relaxation rates
-  |v| / g ~ 1e5 1/s, exact in steady sliding.  It enters the solve linearised about the
-  velocity at the start of the step.  Where the solved end velocity has the other sign (the
-  coil reverses across the stick/slip kink at v = 0, where no tangent is a good model) a second
-  pass uses the rate-held linear model (``friction_passes`` = 2), unless the first pass was
-  already within ``friction_tolerance`` mu_s |N|.  N_i and cos(gamma_i/2) are taken at the
-  start of the step.
+  |v| / g ~ 1e5 1/s, exact in steady sliding.  It enters the solve as a line in the end
+  velocity, first the tangent at the start velocity.  Where the exact step at the solved end
+  velocity is further than ``friction_tolerance`` mu_s |N| from that line (a coil reversing
+  across the stick/slip kink at v = 0, a breakaway) the next pass takes the line through the
+  exact value there, with the tangent's slope but no flatter than the rate-held model's
+  (the step is S-shaped in v and a flat tangent overshoots a reversal), up to
+  ``friction_passes`` solves.  One law on both sides of the kink and a decision at a
+  tolerance, not at the sign change: the step moves continuously with the inputs (1e-9 rad
+  of stroke moves the torque by 1e-6 N*m).  The bristle state kept is the one the applied
+  force implies.  N_i and cos(gamma_i/2) are taken at the start of the step.
 * The linear system is tridiagonal over pump + elements, bordered by the turbine (spring to
   element J, friction reactions of all elements), coupled to the constant 5x5 driveline
   block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
@@ -66,8 +70,7 @@ from ..powertrain import engine_pulsation_torque, road_resistance_torque, shaft_
 from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
 from .linear_solve import solve_bordered
 from .workspace import (
-    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_HELD, EL_HELD_DECAY, EL_HELD_PHI,
-    EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
+    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
     EV_BRISTLE, EV_C_COUPLE, EV_DRIVE, EV_K_COUPLE, EV_KINETIC, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_P_DRIVE,
     EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_LDS, EV_T_PUMP, EV_T_RDS,
     EV_T_ROAD, EV_T_TL, EV_T_TR, EV_T_TS, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
@@ -294,7 +297,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     discrete-gradient passes), update the state and book the step's work in ``ledger``.
 
     ``evaluate_state`` and ``step_rates`` (for this h) must have been called at this state.
-    Returns (status, solves, passes for a reversed coil).
+    Returns (status, solves, passes the friction asked for).
     """
     J = z.shape[0]
     n = J + 6
@@ -397,9 +400,9 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     if frictional:
         for i in range(J):
             elem[EL_U_LIN, i] = v[1 + i]
-            elem[EL_HELD, i] = 0.0
-            elem[EL_F_LIN, i], elem[EL_DF_LIN, i], elem[EL_Z_NEW, i] = stepped_friction(
+            elem[EL_F_LIN, i], elem[EL_DF_LIN, i], _ = stepped_friction(
                 abs(elem[EL_N, i]), z[i], v[1 + i], h, elem[EL_G, i], elem[EL_DG, i], elem[EL_E, i], ks, kd)
+            elem[EL_DF_LIN, i] = min(elem[EL_DF_LIN, i], df_cap)
     iterations = 0
     second_passes = 0
     pp = 0
@@ -429,15 +432,9 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             row = 1 + i
             jf = 0.0
             f0 = 0.0
-            if frictional:
-                if elem[EL_HELD, i] != 0.0:
-                    na = abs(elem[EL_N, i])
-                    gain = na * (ks + kd / h)
-                    slope = -gain * elem[EL_HELD_PHI, i]
-                    f0 = -gain * (elem[EL_HELD_DECAY, i] * z[i] + elem[EL_HELD_PHI, i] * v[row]) + na * kd * z[i] / h
-                else:
-                    slope = min(elem[EL_DF_LIN, i], df_cap)
-                    f0 = elem[EL_F_LIN, i] + slope * (v[row] - elem[EL_U_LIN, i])
+            if frictional:  # the pass's line f(v1) = f_lin + slope (v1 - u_lin)
+                slope = elem[EL_DF_LIN, i]
+                f0 = elem[EL_F_LIN, i] + slope * (v[row] - elem[EL_U_LIN, i])
                 jf = ns * slope
             if consistent:
                 pos = i + off
@@ -512,40 +509,37 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             for a in range(5):
                 dv[nc + a] = dv_pos[nc + a]
         dvt = R * dv[it]  # turbine speed change as a guide velocity
-        reversed_coil = False
+        again = False  # the friction asks for another pass
         for i in range(J if frictional else 0):
             u1 = v[1 + i] + dv[1 + i] - dvt
             elem[EL_U_END, i] = u1  # the update uses these very bits: calls of any length agree
             g1, dg1, e1 = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
             na = abs(elem[EL_N, i])
-            if elem[EL_HELD, i] != 0.0:  # force and bristle state from the same linear model
-                z1 = elem[EL_HELD_DECAY, i] * z[i] + elem[EL_HELD_PHI, i] * u1
-                elem[EL_Z_NEW, i] = z1
-                elem[EL_F_APPLIED, i] = -na * (ks * z1 + kd * (z1 - z[i]) / h)
-                continue
+            gain = na * (ks + kd / h)
             u_lin, f_lin, df_lin = elem[EL_U_LIN, i], elem[EL_F_LIN, i], elem[EL_DF_LIN, i]
-            elem[EL_F_APPLIED, i] = f_lin + min(df_lin, df_cap) * (u1 - u_lin)  # what the solve used
+            f_used = f_lin + df_lin * (u1 - u_lin)  # what the solve applied
+            elem[EL_F_APPLIED, i] = f_used
             f1, df1, z1 = stepped_friction(na, z[i], u1, h, g1, dg1, e1, ks, kd)
-            elem[EL_Z_NEW, i] = z1
-            if u1 * u_lin < 0.0 and iterations < passes_max:
-                # the coil reversed across the stick/slip kink at v = 0, where the exact step
-                # is S-shaped in v and tangents overshoot: next pass, the linear rate-held
-                # model with the rate of the reversed motion
-                err = abs(f1 - (f_lin + min(df_lin, df_cap) * (u1 - u_lin))) / (mu_s * na + 1e-12)
-                if err > passes_tol:
-                    elem[EL_HELD, i] = 1.0
-                    elem[EL_HELD_DECAY, i], elem[EL_HELD_PHI, i] = held_rate_step(abs(u1) / g1, h)
-                    reversed_coil = True
-            elem[EL_U_LIN, i] = u1
-            elem[EL_F_LIN, i] = f1
-            elem[EL_DF_LIN, i] = df1
+            # the bristle state the applied force says, f = -|N| (K_s z1 + K_d (z1 - z0) / h):
+            # force and state from one model, so a pass that stops short of the exact step
+            # (a reversal at a long step) still dissipates what it applies
+            elem[EL_Z_NEW, i] = (na * kd * z[i] / h - f_used) / gain if gain > 0.0 else z1
+            if iterations < passes_max and abs(f1 - f_used) > passes_tol * (mu_s * na + 1e-12):
+                # next pass: the line through the exact step's friction at u1, no flatter than
+                # the rate-held model there (friction.held_rate_step): the step is S-shaped in
+                # v, and a tangent on its flat part overshoots a reversal
+                held_phi = held_rate_step(abs(u1) / g1, h)[1]
+                elem[EL_U_LIN, i] = u1
+                elem[EL_F_LIN, i] = f1
+                elem[EL_DF_LIN, i] = min(df1, -gain * held_phi)
+                again = True
         chord_again = False
         if consistent and iterations < CHORD_PASSES_MAX:
             chord_again, lam = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, seg,
                                           inv_2r, two_r, cb, sb, kc)
-        if reversed_coil:
+        if again:
             second_passes += 1
-        if not (reversed_coil or chord_again):
+        if not (again or chord_again):
             break
 
     # ---------------- update (trapezoidal positions) -----------------------------------

@@ -25,11 +25,11 @@ from ..layout import N_LEDGER
 # their share of the system matrix; the paper's chain: segment force, its half-step value)
 (SG_FORCE, SG_TANG, SG_TANG_MID, SG_TANG_EL, SG_COMP, SG_T_ELEM, SG_T_BAR, SG_T_CMP, SG_RADIAL, SG_KAPPA, SG_C_TAN,
  SG_K_SEG, SG_MID, N_SEG_ROWS) = range(14)
-# per element: cos(gamma/2), N_i, f_i, g(v) and dg/d|v|, E = exp(-|v| h / g), the friction
-# linearisation (velocity, force, slope), the end velocity, the rate-held model's flag and
-# coefficients, the force the solve applied, the new bristle state
-(EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_HELD, EL_HELD_DECAY, EL_HELD_PHI, EL_F_LIN,
- EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW, N_EL_ROWS) = range(16)
+# per element: cos(gamma/2), N_i, f_i, g(v) and dg/d|v|, E = exp(-|v| h / g), the pass's line
+# for the friction (velocity, force, slope), the end velocity, the force the solve applied, the
+# new bristle state
+(EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_F_LIN, EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW,
+ N_EL_ROWS) = range(13)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
 VC_RHS, VC_DV, VC_DV_POS, N_VC_ROWS = range(4)
 SV_START, SV_WHOLE, SV_HALF, N_SV_ROWS = range(4)
