@@ -330,3 +330,76 @@ def solve_reference(
     y_all = np.concatenate(out_y, axis=1)
     torques = np.array([damper_torques(y_all[:, i], p, J) for i in range(y_all.shape[1])]).reshape(-1, 2)
     return ReferenceResult(t_all, torques[:, 0], y_all, wall, evaluations, torques[:, 1])
+
+
+def _bench_windup(bench, t: float) -> tuple[float, float]:
+    """The bench's prescribed wind-up and its rate at time t (scenarios.Bench), written here
+    from its definition and not taken from the kernel."""
+    w = 2.0 * math.pi * bench.frequency_hz
+    windup = bench.mean_windup_rad - bench.amplitude_rad * math.cos(w * t)
+    rate = bench.amplitude_rad * w * math.sin(w * t)
+    for k, (a, b) in enumerate(bench.harmonics, start=1):
+        windup += a * math.cos(k * w * t) + b * math.sin(k * w * t)
+        rate += k * w * (b * math.cos(k * w * t) - a * math.sin(k * w * t))
+    return windup, rate
+
+
+def _bench_state(t: float, elements: np.ndarray, bench, J: int) -> np.ndarray:
+    """The full state Y with both flanges where the bench holds them (turbine at its speed from
+    angle 0, no angular acceleration) and the elements' states from ``elements``."""
+    y = np.zeros(12 + 3 * J)
+    windup, rate = _bench_windup(bench, t)
+    y[1] = bench.speed_rad_per_s * t
+    y[0] = y[1] + windup
+    y[7] = bench.speed_rad_per_s
+    y[6] = bench.speed_rad_per_s + rate
+    y[12:] = elements
+    return y
+
+
+def solve_bench_reference(
+    params: Parameters, scenario: Scenario, rtol: float = 1e-8, atol_scale: float = 1e-8,
+    output_interval_s: float = 1e-3, method: str = "Radau", max_wall_s: float | None = None,
+) -> ReferenceResult:
+    """A bench scenario (both flanges prescribed, MODEL.md s5 experiment 2) with ``solve_ivp``:
+    only the coils' states are integrated, Y_e = [x (J), x' (J), z (J)], from the frictionless
+    static equilibrium of the starting wind-up (as ``Simulation.set_bench`` starts).  With the
+    turbine at constant speed the frame term -R alpha_t vanishes.  ``max_wall_s``: give up
+    (TimeoutError) beyond this much wall time.  Damper torques at every output instant."""
+    bench = scenario.bench
+    if bench is None:
+        raise ValueError("solve_bench_reference takes a bench scenario")
+    p = reference_parameters(params)
+    J = params.elements
+    if J == 0:
+        raise ValueError("the bench reference needs the discrete damper (J > 0)")
+    R = params["arc_spring.radius_m"]
+    windup0, _ = _bench_windup(bench, 0.0)
+    x_first, x_last = (max(R * windup0, 0.0), min(R * windup0, 0.0)) if params.consistent else (R * windup0, 0.0)
+    elements = np.zeros(3 * J)
+    elements[:J] = x_first + (x_last - x_first) * np.arange(1, J + 1) / (J + 1)
+    atol = np.concatenate([np.full(J, atol_scale * 1e-2), np.full(J, atol_scale), np.full(J, atol_scale * 1e-5)])
+    # the elements' rows of the full sparsity pattern
+    full = jacobian_sparsity(J)
+    sparsity = full[12:, 12:]
+    deadline = None if max_wall_s is None else time.perf_counter() + max_wall_s
+
+    def element_rhs(t, ye):
+        if deadline is not None and time.perf_counter() > deadline:
+            raise TimeoutError(f"the bench reference took longer than {max_wall_s} s")
+        d = rhs(t, _bench_state(t, ye, bench, J), p, J, 0.0, 0.0, 0.0)
+        d[12 + J:12 + 2 * J] += R * d[7]  # rhs's frame term for a free turbine; the bench's does not turn faster
+        return d[12:]
+
+    element_rhs(0.0, elements)  # compile outside the timing
+    n_out = int(math.floor(scenario.duration_s / output_interval_s + 1e-6)) + 1
+    t_eval = np.minimum(np.arange(n_out) * output_interval_s, scenario.duration_s)
+    start = time.perf_counter()
+    sol = solve_ivp(element_rhs, (0.0, scenario.duration_s), elements, method=method, t_eval=t_eval, rtol=rtol,
+                    atol=atol, jac_sparsity=sparsity if method in ("Radau", "BDF") else None)
+    wall = time.perf_counter() - start
+    if not sol.success:
+        raise RuntimeError(f"solve_ivp failed: {sol.message}")
+    states = np.array([_bench_state(t, sol.y[:, i], bench, J) for i, t in enumerate(sol.t)]).T
+    torques = np.array([damper_torques(states[:, i], p, J) for i in range(states.shape[1])]).reshape(-1, 2)
+    return ReferenceResult(sol.t, torques[:, 0], states, wall, sol.nfev, torques[:, 1])
