@@ -391,13 +391,80 @@ def cmd_bench(args: argparse.Namespace) -> int:
             lo_j, hi_j = min(by_j), max(by_j)
             print(f"cost growth {lo_j} -> {hi_j} elements at {rpm:.0f} rpm: x{by_j[hi_j] / by_j[lo_j]:.2f} "
                   f"for x{hi_j / lo_j:.1f} elements")
+    extra = {}
+    if not args.no_work_precision:
+        extra["work_precision"] = _print_work_precision(base, args.repeats)
+    if args.accuracy_grid:
+        extra["accuracy_grid"] = _print_accuracy_grid(base)
     print(f"bench wall time {time.perf_counter() - started:.1f} s; simulated {args.duration} s per case, "
           f"kernel best of {args.repeats}")
     if args.json:
         _write_json(args.json, {"rows": rows, "compile_time_s": compile_kernel_s, "duration_s": args.duration,
-                                "software_version": __version__})
+                                "software_version": __version__, **extra})
         print(f"wrote {args.json}")
     return 0
+
+
+def _print_work_precision(base: Parameters, repeats: int) -> list[dict]:
+    from dataclasses import asdict
+
+    from .benchmarks.accuracy import TARGET, cheapest_within, work_precision
+
+    print("\nwork-precision (references: the same run in fixed steps of 1 ms / 128; error: loop area on the "
+          "bench, the largest torque difference over the peak on the paper run; within 0.5 % means error and "
+          "peak error both)")
+    print(f"{'case':<34}{'stepping':<24}{'error':>9}{'peak err':>10}{'largest diff N*m':>18}{'substeps':>10}"
+          f"{'wall ms':>9}{'RTF':>7}")
+    rows = work_precision(base, repeats)
+    for r in rows:
+        print(f"{r.case:<34}{r.stepping:<24}{r.error_rel:>+9.2%}{r.peak_error_rel:>+10.2%}"
+              f"{r.largest_difference_nm:>18.3f}{r.substeps:>10d}{r.wall_ms:>9.1f}{r.real_time_factor:>7.0f}")
+    for case in dict.fromkeys(r.case for r in rows):
+        fixed, controlled = cheapest_within(rows, case, False), cheapest_within(rows, case, True)
+        if fixed and controlled:
+            print(f"{case}: within {TARGET:.1%} the cheapest fixed step ({fixed.stepping}) takes {fixed.wall_ms:.1f} ms, "
+                  f"the cheapest tolerance ({controlled.stepping}) {controlled.wall_ms:.1f} ms: "
+                  f"x{controlled.wall_ms / fixed.wall_ms:.2f}")
+        else:
+            print(f"{case}: within {TARGET:.1%}: fixed {fixed.stepping if fixed else 'none'}, "
+                  f"controlled {controlled.stepping if controlled else 'none'}")
+    return [asdict(r) for r in rows]
+
+
+def _print_accuracy_grid(base: Parameters) -> dict:
+    from .benchmarks.accuracy import TARGET, accuracy_grid, radau_check
+
+    print(f"\naccuracy grid: bench loops at the default tolerance against 1/100 of it (within {TARGET:.1%}?) "
+          "and against 1/10 of it")
+    print(f"{'formulation':<12}{'rpm':>6}{'mu_s':>6}{'mu_k/mu_s':>10}{'area J':>9}{'area err':>10}{'peak err':>10}"
+          f"{'diff N*m':>10}{'1/10: area':>12}{'diff N*m':>10}{'substeps':>10}{'RTF':>6}")
+
+    def each(g) -> None:
+        print(f"{g.formulation:<12}{g.engine_speed_rpm:>6.0f}{g.mu_s:>6.2f}{g.mu_k_over_mu_s:>10.1f}{g.area_j:>9.3f}"
+              f"{g.area_error_rel:>+10.3%}{g.peak_error_rel:>+10.3%}{g.largest_difference_nm:>10.3f}"
+              f"{g.tenth_area_rel:>+12.3%}{g.tenth_largest_difference_nm:>10.3f}{g.substeps:>10d}"
+              f"{g.real_time_factor:>6.0f}{'' if g.within else '  outside'}")
+        sys.stdout.flush()
+
+    points = accuracy_grid(base, each=each)
+    print(f"accuracy grid: {sum(g.within for g in points)} of {len(points)} loops within {TARGET:.1%} "
+          "on area and peak")
+    print("\nagainst solve_ivp Radau at two tolerances (consistent formulation, 1000 rpm, default friction level):")
+    checks = []
+    for ratio in (1.0, 0.8):
+        check = radau_check(base, "consistent", 1000.0, ratio)
+        if check is None:
+            print(f"mu_k/mu_s = {ratio:g}: Radau did not finish")
+            continue
+        checks.append(check.as_dict())
+        for rtol, err, diff, wall in zip(check.rtols, check.kernel_area_error_rel, check.kernel_largest_difference_nm,
+                                         check.radau_wall_s):
+            print(f"mu_k/mu_s = {ratio:g}, Radau rtol {rtol:g} ({wall:.0f} s): kernel area {err:+.3%}, "
+                  f"largest difference {diff:.3f} N*m")
+        print(f"mu_k/mu_s = {ratio:g}: Radau against itself ({check.rtols[0]:g} -> {check.rtols[-1]:g}): area "
+              f"{check.radau_area_change_rel:+.3%}, largest difference {check.radau_largest_change_nm:.3f} N*m")
+        sys.stdout.flush()
+    return {"grid": [g.as_dict() for g in points], "radau": checks}
 
 
 # --- calibrate ------------------------------------------------------------------------------------
@@ -659,7 +726,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     out = _out_dir(args.out)
     keys = args.fit or list(DEFAULT_FIT)
     try:
-        result = fit(params.with_overrides({"damper.model": "discrete"}), used, keys)
+        result = fit(params.with_overrides({"damper.model": "discrete"}), used, keys, residual=args.residual)
     except FitError as exc:
         raise ParameterError(str(exc)) from None
     report = {"discrete": result.as_dict(), "loops": [{"path": l.path, "engine_speed_rpm": l.engine_speed_rpm,
@@ -907,6 +974,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-baseline", action="store_true")
     bench.add_argument("--formulations", nargs="+", choices=["consistent", "paper"], default=["consistent", "paper"],
                        help="arc_spring.formulation values, each timed in this run (MODEL.md s6 against s1)")
+    bench.add_argument("--no-work-precision", action="store_true",
+                       help="skip the work-precision table (fixed steps against tolerances, 6000 rpm loop, paper run)")
+    bench.add_argument("--accuracy-grid", action="store_true",
+                       help="also the bench-loop grid: 4 speeds x 2 friction levels x 2 Stribeck drops x 2 formulations, "
+                            "default tolerance against 1/100 and 1/10 of it, and two loops against Radau (about 5 minutes)")
     bench.add_argument("--json", type=Path, default=None)
     bench.set_defaults(func=cmd_bench)
 
@@ -992,6 +1064,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "arc_spring.mass_kg, friction.stiffness_per_m, arc_spring.damping_ns_per_m)")
     idn.add_argument("--hold-out", type=float, nargs="+", default=[], metavar="RPM",
                      help="loops at these speeds are not fitted, only predicted")
+    idn.add_argument("--residual", choices=("binned", "samples"), default="binned",
+                     help="the torque mismatch fitted: cycle-averaged in phase bins, or sample by sample")
     idn.add_argument("--model", choices=("discrete", "both"), default="both",
                      help="both: also fit the conventional model to the same loops, to compare")
     idn.set_defaults(func=cmd_identify)

@@ -1,0 +1,1 @@
+"""Benchmarks the project ships: accuracy against tolerance and cost (accuracy), scale (scale)."""

@@ -1,0 +1,247 @@
+"""What the error control buys: accuracy against tolerance and against cost (issue 19's tables).
+
+Two benchmarks, both printed by ``clutch-damper bench`` (and the README's tables made by
+``docs/measure_error_control.py`` from the same functions):
+
+``work_precision``  error against cost on the 6000 rpm bench loop (its loop area) and on the
+                    paper run (its largest torque difference over its peak: the peak alone is
+                    met by every step), for fixed steps of several sizes and the controlled
+                    step at several tolerances, all in one run; references: the same run in
+                    fixed steps of 1 ms / 128.
+``accuracy_grid``   bench loops over engine speed x friction level x Stribeck drop x
+                    formulation at the default tolerance against the same loop at 1/100 of
+                    it (the converged reference), and at 1/10 of it (convergence): loop area,
+                    peak torque and the largest difference sample by sample.
+``radau_check``     a bench loop against ``solve_ivp`` Radau at two tolerances: whether the
+                    kernel's reference is the ODE's, and whether the ODE itself is sensitive
+                    where the kernel's tolerances disagree (a Stribeck drop).
+
+Costs are the kernel's wall time, best of ``repeats`` (the machines are shared), and the
+substeps taken.  Nothing here is asserted: the functions return rows, the caller prints them
+(the tests check a few grid points themselves).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..model.analysis import last_cycle, loop_figures
+from ..model.parameters import Parameters
+from ..model.reference import solve_bench_reference
+from ..model.runner import run_scenario
+from ..model.scenarios import bench_hysteresis, paper_step, rpm_to_rad_per_s
+from ..model.simulation import Result
+
+FIXED_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+RELATIVE_TOLERANCES = (1e-2, 3e-3, 1e-3, 1e-4)
+REFERENCE_STEP_S = 1e-3 / 128
+TARGET = 0.005  # the issue's 0.5 %: loop area and peak torque
+
+
+def fixed_steps(step_s: float) -> dict:
+    return {"integrator.error_control": False, "integrator.time_step_s": step_s}
+
+
+def tolerance(params: Parameters, scale: float) -> dict:
+    """The controlled step at ``scale`` x the parameter file's tolerances."""
+    return {"integrator.error_control": True,
+            "integrator.relative_tolerance": params["integrator.relative_tolerance"] * scale,
+            "integrator.absolute_tolerance_nm": params["integrator.absolute_tolerance_nm"] * scale}
+
+
+def relative_tolerance(params: Parameters, rtol: float) -> dict:
+    """The controlled step at relative tolerance ``rtol``, the absolute one scaled with it."""
+    return tolerance(params, rtol / params["integrator.relative_tolerance"])
+
+
+def timed_run(params: Parameters, scenario, repeats: int) -> tuple[Result, float]:
+    """(the result, the best wall time of ``repeats`` runs in s)."""
+    best, result = np.inf, None
+    for _ in range(max(repeats, 1)):
+        start = time.perf_counter()
+        result = run_scenario(params, scenario, record_interval_s=1e-3)
+        best = min(best, time.perf_counter() - start)
+    return result, best
+
+
+@dataclass(frozen=True)
+class Loop:
+    """A bench loop's figures: the last cycle's area and largest |torque|, the torque rows."""
+
+    area_j: float
+    peak_nm: float
+    torque_nm: np.ndarray
+    result: Result
+    wall_s: float
+
+
+def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1) -> Loop:
+    """The ``hysteresis`` bench loop (bench.* of the parameter file) at this engine speed."""
+    scenario = bench_hysteresis(params, rpm_to_rad_per_s(engine_speed_rpm))
+    result, wall = timed_run(params, scenario, repeats)
+    rows = last_cycle(result, scenario.bench.frequency_hz)
+    torque = result.damper_torque_pump_side_nm[rows]
+    area = loop_figures(result.windup_rad[rows], torque, result.time_s[rows], scenario.bench.frequency_hz).loop_area_j
+    return Loop(area, float(np.abs(torque).max()), torque, result, wall)
+
+
+@dataclass(frozen=True)
+class WorkPrecisionRow:
+    case: str  # "6000 rpm bench loop, mu = 0.07" | "paper run"
+    stepping: str  # "fixed 0.25 ms" | "controlled rtol 0.001"
+    controlled: bool
+    error_rel: float  # loop area (bench) against the reference; paper run: the largest difference over the peak
+    peak_error_rel: float  # the largest |torque| against the reference's
+    largest_difference_nm: float  # sample by sample, 1 ms rows
+    substeps: int
+    wall_ms: float
+    real_time_factor: float
+
+
+def _wp_settings(params: Parameters, fixed, tolerances):
+    return ([(f"fixed {h * 1e3:g} ms", False, fixed_steps(h)) for h in fixed]
+            + [(f"controlled rtol {rtol:g}", True, relative_tolerance(params, rtol)) for rtol in tolerances])
+
+
+def work_precision(params: Parameters, repeats: int = 3, engine_speed_rpm: float = 6000.0,
+                   friction_levels: tuple[float, ...] = (0.07, 0.2), fixed=FIXED_STEPS_S,
+                   tolerances=RELATIVE_TOLERANCES, paper_run_s: float | None = None) -> list[WorkPrecisionRow]:
+    """Error against cost, fixed step against controlled, on the bench loop at each friction
+    level (mu_s = mu_k) and on the paper run, in one run."""
+    rows = []
+    for mu in friction_levels:
+        case = f"{engine_speed_rpm:.0f} rpm bench loop, mu = {mu:g}"
+        friction = {"friction.static_coefficient": mu, "friction.kinetic_coefficient": mu}
+        ref = bench_loop(params.with_overrides({**friction, **fixed_steps(REFERENCE_STEP_S)}), engine_speed_rpm)
+        for label, controlled, over in _wp_settings(params, fixed, tolerances):
+            loop = bench_loop(params.with_overrides({**friction, **over}), engine_speed_rpm, repeats)
+            simulated = loop.result.time_s[-1] - loop.result.time_s[0]
+            rows.append(WorkPrecisionRow(case, label, controlled, loop.area_j / ref.area_j - 1.0,
+                                         loop.peak_nm / ref.peak_nm - 1.0,
+                                         float(np.abs(loop.torque_nm - ref.torque_nm).max()),
+                                         int(loop.result.stats["substeps"]), 1e3 * loop.wall_s, simulated / loop.wall_s))
+    scenario = paper_step(params, paper_run_s)
+    ref, _ = timed_run(params.with_overrides(fixed_steps(REFERENCE_STEP_S)), scenario, 1)
+    ref_peak = float(ref.damper_torque_pump_side_nm.max())
+    for label, controlled, over in _wp_settings(params, fixed[1:4], tolerances):
+        result, wall = timed_run(params.with_overrides(over), scenario, repeats)
+        largest = float(np.abs(result.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max())
+        rows.append(WorkPrecisionRow("paper run", label, controlled, largest / ref_peak,
+                                     float(result.damper_torque_pump_side_nm.max()) / ref_peak - 1.0, largest,
+                                     int(result.stats["substeps"]), 1e3 * wall, scenario.duration_s / wall))
+    return rows
+
+
+def cheapest_within(rows: list[WorkPrecisionRow], case: str, controlled: bool, target: float = TARGET):
+    """The cheapest row of ``case`` (fixed or controlled) whose error and peak error are within
+    ``target``, or None."""
+    fit = [r for r in rows if r.case == case and r.controlled == controlled and abs(r.error_rel) <= target
+           and abs(r.peak_error_rel) <= target]
+    return min(fit, key=lambda r: r.wall_ms) if fit else None
+
+
+@dataclass(frozen=True)
+class GridPoint:
+    formulation: str
+    engine_speed_rpm: float
+    mu_s: float
+    mu_k_over_mu_s: float
+    area_j: float
+    peak_nm: float
+    area_error_rel: float  # default tolerance against 1/100 of it
+    peak_error_rel: float
+    largest_difference_nm: float  # sample by sample against 1/100 of it
+    tenth_area_rel: float  # default tolerance against 1/10 of it (convergence)
+    tenth_largest_difference_nm: float
+    substeps: int
+    smallest_step_s: float
+    real_time_factor: float
+
+    @property
+    def within(self) -> bool:
+        return abs(self.area_error_rel) <= TARGET and abs(self.peak_error_rel) <= TARGET
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "within": self.within}
+
+
+def grid_point(params: Parameters, formulation: str, engine_speed_rpm: float, mu_s: float,
+               mu_k_over_mu_s: float, repeats: int = 1) -> GridPoint:
+    """One bench loop of the grid at the default tolerance, 1/10 and 1/100 of it."""
+    over = {"arc_spring.formulation": formulation, "friction.static_coefficient": mu_s,
+            "friction.kinetic_coefficient": mu_s * mu_k_over_mu_s}
+    p = params.with_overrides(over)
+    loop = bench_loop(p, engine_speed_rpm, repeats)
+    tenth = bench_loop(p.with_overrides(tolerance(p, 0.1)), engine_speed_rpm)
+    ref = bench_loop(p.with_overrides(tolerance(p, 0.01)), engine_speed_rpm)
+    simulated = loop.result.time_s[-1] - loop.result.time_s[0]
+    return GridPoint(formulation, engine_speed_rpm, mu_s, mu_k_over_mu_s, loop.area_j, loop.peak_nm,
+                     loop.area_j / ref.area_j - 1.0, loop.peak_nm / ref.peak_nm - 1.0,
+                     float(np.abs(loop.torque_nm - ref.torque_nm).max()),
+                     loop.area_j / tenth.area_j - 1.0, float(np.abs(loop.torque_nm - tenth.torque_nm).max()),
+                     int(loop.result.stats["substeps"]), float(loop.result.stats["smallest_step_s"]),
+                     simulated / loop.wall_s)
+
+
+def accuracy_grid(params: Parameters, speeds_rpm=(1000.0, 2000.0, 4000.0, 6000.0), friction_levels=(0.07, 0.2),
+                  stribeck_ratios=(1.0, 0.8), formulations=("consistent", "paper"), repeats: int = 1,
+                  each=None) -> list[GridPoint]:
+    """The grid of bench loops; ``each(point)`` is called as each one is done."""
+    points = []
+    for formulation in formulations:
+        for mu in friction_levels:
+            for ratio in stribeck_ratios:
+                for rpm in speeds_rpm:
+                    point = grid_point(params, formulation, rpm, mu, ratio, repeats)
+                    points.append(point)
+                    if each is not None:
+                        each(point)
+    return points
+
+
+@dataclass(frozen=True)
+class RadauCheck:
+    formulation: str
+    engine_speed_rpm: float
+    mu_k_over_mu_s: float
+    rtols: tuple[float, ...]
+    radau_areas_j: tuple[float, ...]
+    radau_wall_s: tuple[float, ...]
+    kernel_area_error_rel: tuple[float, ...]  # the default tolerance against each Radau run
+    kernel_largest_difference_nm: tuple[float, ...]
+    radau_area_change_rel: float  # Radau against itself, loosest to tightest tolerance
+    radau_largest_change_nm: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def radau_check(params: Parameters, formulation: str, engine_speed_rpm: float, mu_k_over_mu_s: float,
+                rtols=(1e-6, 1e-7), max_wall_s: float = 300.0) -> RadauCheck | None:
+    """The default-tolerance loop against solve_ivp Radau at each of ``rtols`` (None where Radau
+    does not finish within ``max_wall_s``)."""
+    p = params.with_overrides({"arc_spring.formulation": formulation,
+                               "friction.kinetic_coefficient": params["friction.static_coefficient"] * mu_k_over_mu_s})
+    scenario = bench_hysteresis(p, rpm_to_rad_per_s(engine_speed_rpm))
+    loop = bench_loop(p, engine_speed_rpm)
+    areas, walls, errors, diffs, torques = [], [], [], [], []
+    for rtol in rtols:
+        try:
+            ref = solve_bench_reference(p, scenario, rtol=rtol, atol_scale=rtol, max_wall_s=max_wall_s)
+        except TimeoutError:
+            return None
+        rows = last_cycle(ref, scenario.bench.frequency_hz)
+        torque = ref.damper_torque_pump_side_nm[rows]
+        area = loop_figures(ref.states[0, rows] - ref.states[1, rows], torque, ref.time_s[rows],
+                            scenario.bench.frequency_hz).loop_area_j
+        areas.append(area)
+        walls.append(ref.wall_time_s)
+        errors.append(loop.area_j / area - 1.0)
+        diffs.append(float(np.abs(loop.torque_nm - torque).max()))
+        torques.append(torque)
+    return RadauCheck(formulation, engine_speed_rpm, mu_k_over_mu_s, tuple(rtols), tuple(areas), tuple(walls),
+                      tuple(errors), tuple(diffs), areas[-1] / areas[0] - 1.0,
+                      float(np.abs(torques[-1] - torques[0]).max()))

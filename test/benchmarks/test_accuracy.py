@@ -1,0 +1,40 @@
+"""The accuracy benchmark's pieces at a few points (the full grid is `clutch-damper bench --accuracy-grid`)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from clutch_damper_ros.benchmarks.accuracy import TARGET, cheapest_within, grid_point, radau_check, work_precision
+from clutch_damper_ros.model import load_parameters
+
+
+@pytest.mark.parametrize("formulation, rpm, mu", [("consistent", 2000.0, 0.07), ("paper", 6000.0, 0.2)])
+def test_grid_points_at_the_default_tolerance_are_within_half_a_percent_of_a_hundredth_of_it(formulation, rpm, mu):
+    point = grid_point(load_parameters(), formulation, rpm, mu, 1.0)
+    assert point.within  # measured 0.01 % and 0.02 % on area, 0.000 % on peak
+    assert abs(point.tenth_area_rel) < TARGET
+    assert point.substeps > 0 and 0.0 < point.smallest_step_s <= 1e-3 and point.real_time_factor > 0.0
+
+
+def test_a_bench_loop_agrees_with_radau_and_radau_with_itself_where_the_curve_is_flat():
+    params = load_parameters().with_overrides({"bench.cycles": 2})
+    check = radau_check(params, "consistent", 1000.0, 1.0, rtols=(1e-6,), max_wall_s=120.0)
+    assert check is not None  # Radau finishes (measured 4 s)
+    assert abs(check.kernel_area_error_rel[0]) < 0.002  # measured 0.009 %
+    assert check.kernel_largest_difference_nm[0] < 0.5  # measured 0.21 N*m
+
+
+def test_work_precision_rows_carry_error_and_cost_for_both_kinds_of_stepping():
+    rows = work_precision(load_parameters(), repeats=1, friction_levels=(0.07,), fixed=(1e-3, 2.5e-4),
+                          tolerances=(1e-3,), paper_run_s=0.2)
+    cases = {r.case for r in rows}
+    assert cases == {"6000 rpm bench loop, mu = 0.07", "paper run"}
+    bench = [r for r in rows if r.case.startswith("6000")]
+    assert [r.stepping for r in bench] == ["fixed 1 ms", "fixed 0.25 ms", "controlled rtol 0.001"]
+    assert all(math.isfinite(r.error_rel) and r.wall_ms > 0.0 and r.substeps > 0 for r in rows)
+    assert abs(bench[0].error_rel) > 0.05  # the grid step alone misses the loop
+    controlled = cheapest_within(rows, "6000 rpm bench loop, mu = 0.07", True)
+    assert controlled is not None and controlled.stepping == "controlled rtol 0.001"
+    assert bench[-1].substeps > bench[0].substeps  # it subdivided where the fixed grid step could not
