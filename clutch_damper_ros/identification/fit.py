@@ -2,11 +2,11 @@
 
 Each measured loop is re-run on the model's test bench (MODEL.md s5, experiment 2) at its held
 speed, driven by its own measured wind-up (loops.py).  The residual is the model's pump-side
-damper torque minus the measured one, averaged in ``PHASE_BINS`` bins of the cycle over every
-cycle after the first (the first carries the start from rest): the cycle-averaged loop.  The
-sample-by-sample residual would carry the model's steps at stick/slip transitions, single
-samples that jump by newtons when an input moves by 1e-9; in finite differences those swamp
-every gradient (measured: the fit then stops at 4-25 times the noise).
+damper torque minus the measured one over every cycle after the first (the first carries the
+start from rest): averaged in ``PHASE_BINS`` bins of the cycle (``binned``, the cycle-averaged
+loop) or sample by sample (``samples``).  With a flat Stribeck curve both end at the noise
+(README, Identification); with mu_k < mu_s neither does: the model's response to its input is
+itself erratic there (Radau at two tolerances differs by newtons sample by sample).
 
 ``scipy.optimize.least_squares`` (trust region, bounds) moves the logarithms of the chosen
 parameters relative to their start values (positive by construction, well scaled); the model
@@ -30,8 +30,9 @@ from ..model.runner import run_scenario
 from .loops import MeasuredLoop, loop_scenario
 
 # mu_k is not fitted apart by default: with mu_k < mu_s the bench torque is so sensitive to its
-# input (stick-slip) that a 6e-10 rad change of the stroke moves it by 0.7 N*m (median); a flat
-# Stribeck curve (the default, mu_k = mu_s) stays flat: mu_k follows mu_s
+# input (stick-slip) that 1e-9 rad of stroke moves it by 1-2 N*m, as a tenfold change of Radau's
+# tolerance does (the model's own sensitivity); a flat Stribeck curve (the default,
+# mu_k = mu_s) stays flat: mu_k follows mu_s
 DEFAULT_FIT = ("friction.static_coefficient", "arc_spring.rate_n_per_m", "arc_spring.mass_kg",
                "friction.stiffness_per_m", "arc_spring.damping_ns_per_m")
 CONVENTIONAL_FIT = ("conventional.stiffness_nm_per_rad", "conventional.damping_nms_per_rad")
@@ -53,8 +54,8 @@ FIT_STEP_S = 2.5e-4  # the fit's runs: fixed steps of this
 def fit_parameters(params: Parameters) -> Parameters:
     """``params`` stepped as the fit runs them: fixed steps of FIT_STEP_S.  Least squares needs
     a residual smooth in the parameters; the error control's choice of substeps is not (at
-    1e-4 relative tolerance the fit missed K_s by 2 of its intervals).  Known limit: at
-    6000 rpm this step makes the loop ~8 % wrong (README, Integrator)."""
+    1e-4 relative tolerance the fit missed K_s by 2 of its intervals).  With the fit's 4
+    friction passes this step keeps the 6000 rpm loop within 0.2 % (README, Integrator)."""
     return params.with_overrides({"integrator.error_control": False, "integrator.time_step_s": FIT_STEP_S},
                                  origin="fit")
 
@@ -71,9 +72,15 @@ def bounds_for(key: str) -> tuple[float, float]:
     return low, UPPER.get(key, math.inf)
 
 
+def _after_first_cycle(loop: MeasuredLoop) -> np.ndarray:
+    """The samples after the first cycle (all, if there is one only): the first carries the
+    start from rest."""
+    return loop.time_s >= (1.0 / loop.frequency_hz if loop.cycles >= 2.0 else 0.0) - 1e-12
+
+
 def _binned(loop: MeasuredLoop, difference: np.ndarray) -> np.ndarray:
     """``difference`` averaged per phase bin over the cycles after the first (all, if one)."""
-    keep = loop.time_s >= (1.0 / loop.frequency_hz if loop.cycles >= 2.0 else 0.0) - 1e-12
+    keep = _after_first_cycle(loop)
     phase = np.minimum((((loop.time_s[keep] * loop.frequency_hz) % 1.0) * PHASE_BINS).astype(int), PHASE_BINS - 1)
     counts = np.bincount(phase, minlength=PHASE_BINS)
     return np.bincount(phase, weights=difference[keep], minlength=PHASE_BINS) / np.maximum(counts, 1)
@@ -127,16 +134,32 @@ def _with(params: Parameters, keys: list[str], values: np.ndarray) -> Parameters
     return params.with_overrides(changes, origin="fit")
 
 
-def residuals(params: Parameters, loops: list[MeasuredLoop]) -> np.ndarray:
-    """The cycle-averaged torque residual, PHASE_BINS values per loop (module docstring)."""
-    return np.concatenate([_binned(loop, model_torque(params, loop) - loop.torque_nm) for loop in loops])
+RESIDUALS = ("binned", "samples")
+
+
+def _samples(loop: MeasuredLoop, difference: np.ndarray) -> np.ndarray:
+    """``difference`` at every sample after the first cycle (all, if one), scaled so that its
+    sum of squares is the binned one's for the same mismatch (the intervals keep their meaning
+    per loop whatever the sample count)."""
+    keep = _after_first_cycle(loop)
+    return difference[keep] * math.sqrt(PHASE_BINS / max(int(keep.sum()), 1))
+
+
+def residuals(params: Parameters, loops: list[MeasuredLoop], kind: str = "binned") -> np.ndarray:
+    """The torque residual per loop (module docstring): cycle-averaged in PHASE_BINS bins
+    (``binned``) or sample by sample (``samples``)."""
+    pick = _binned if kind == "binned" else _samples
+    return np.concatenate([pick(loop, model_torque(params, loop) - loop.torque_nm) for loop in loops])
 
 
 def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[str, ...] = DEFAULT_FIT,
-        max_evaluations: int = 400) -> FitResult:
-    """Least squares from ``params``'s values as the start (module docstring)."""
+        max_evaluations: int = 400, residual: str = "binned") -> FitResult:
+    """Least squares from ``params``'s values as the start (module docstring); ``residual``:
+    binned (the default) or samples."""
     from scipy.optimize import least_squares
 
+    if residual not in RESIDUALS:
+        raise FitError(f"--residual {residual}: one of {', '.join(RESIDUALS)}")
     keys = list(keys)
     if params["integrator.friction_passes"] < MIN_FRICTION_PASSES:
         params = params.with_overrides({"integrator.friction_passes": MIN_FRICTION_PASSES}, origin="fit")
@@ -150,7 +173,7 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
                            f"(--set a positive start)")
     upper = np.array([math.log(bounds_for(k)[1] / v) if math.isfinite(bounds_for(k)[1]) else math.inf
                       for k, v in zip(keys, start)])
-    m = PHASE_BINS * len(loops)
+    m = sum(PHASE_BINS if residual == "binned" else int(_after_first_cycle(l).sum()) for l in loops)
     if m <= len(keys):
         raise FitError(f"{m} residuals for {len(keys)} parameters")
     count = {"n": 0}
@@ -158,7 +181,7 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
     def f(y: np.ndarray) -> np.ndarray:
         count["n"] += 1
         try:
-            return residuals(_with(params, keys, start * np.exp(y)), loops)
+            return residuals(_with(params, keys, start * np.exp(y)), loops, residual)
         except ParameterError:
             return np.full(m, 1e6)
 

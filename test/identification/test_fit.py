@@ -42,6 +42,17 @@ def test_every_true_value_lies_inside_its_interval(recovered):
     assert max(recovered.rms_per_loop_nm) < 0.5
 
 
+def test_fitted_sample_by_sample_it_ends_at_the_noise_too(measured):
+    # issue 19's friction passes (no switch of model at a reversal) make the samples smooth
+    # enough in the parameters: before, this stopped at 4-18 times the noise
+    result = fit(load_parameters(), read_loops(measured), residual="samples")
+    assert result.unidentifiable == []
+    for key in DEFAULT_FIT:
+        low, high = result.range_95[key]
+        assert low <= TRUTH[key] <= high, (key, low, TRUTH[key], high)
+    assert max(result.rms_per_loop_nm) < 0.5  # measured 0.33-0.45 N*m, the noise put in
+
+
 def test_the_overlay_it_writes_is_taken_by_the_command_line(recovered, tmp_path):
     path = tmp_path / "fitted.yaml"
     path.write_text(overlay_yaml(recovered))
