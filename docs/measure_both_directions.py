@@ -71,7 +71,7 @@ def main() -> None:
         peak = run_scenario(p, paper_step(p), record_interval_s=1e-3).stats["peak_damper_torque_nm"]
         errors = []
         for h in (5e-4, 2.5e-4, 1.25e-4):
-            r = run_scenario(p.with_overrides({"integrator.time_step_s": h}), paper_step(p, 0.3), record_interval_s=1e-3)
+            r = run_scenario(p.with_overrides({"integrator.time_step_s": h, "integrator.error_control": False}), paper_step(p, 0.3), record_interval_s=1e-3)
             n = min(r.time_s.size, ref.time_s.size)
             e = np.abs(r.damper_torque_pump_side_nm[:n] - ref.damper_torque_pump_side_nm[:n])
             errors.append(f"{e.max():.3f} N*m at {r.time_s[np.argmax(e)]:.3f} s (h {h * 1e3:g} ms)")

@@ -1,87 +1,142 @@
-"""The README's error-control figures (Integrator): error against cost, fixed step against the
-controlled one, on the 6000 rpm bench loop and the paper run, in one run.
+"""The README's integrator figures (Integrator): error against cost, the accuracy grid, Radau,
+continuity, fixed-step convergence and the isolation gap, from the current default, in one run.
 
-    .venv/bin/python docs/measure_error_control.py
+    .venv/bin/python docs/measure_error_control.py [--quick]
 
-References: the same run in fixed steps of 1 ms / 128.  Costs: the kernel's wall time, best of
-3 (the machine is shared), and the substeps taken.
+The tables come from clutch_damper_ros.benchmarks.accuracy, the functions `clutch-damper bench`
+prints from (`--accuracy-grid` for the grid and Radau).  Wall times: best of 3, on a shared
+2-core machine.  ``--quick`` skips the grid and the Radau runs (about 5 minutes of the 6).
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
 
+from clutch_damper_ros.benchmarks.accuracy import (
+    TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, radau_check, work_precision,
+)
 from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from clutch_damper_ros.model.analysis import last_cycle, loop_figures
-from clutch_damper_ros.model.scenarios import bench_hysteresis, rpm_to_rad_per_s
-
-FIXED = [1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5]
-TOLERANCES = [1e-2, 3e-3, 1e-3, 1e-4]
+from clutch_damper_ros.model.isolation import isolation_sweep
+from clutch_damper_ros.model.reference import solve_reference
+from clutch_damper_ros.model.simulation import compile_kernel
 
 
-def settings(fixed_step_s=None, rtol=None):
-    if fixed_step_s is not None:
-        return {"integrator.error_control": False, "integrator.time_step_s": fixed_step_s}
-    return {"integrator.relative_tolerance": rtol, "integrator.absolute_tolerance_nm": 10.0 * rtol}
-
-
-def timed(p, scenario, repeats=3):
-    best, result = np.inf, None
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = run_scenario(p, scenario, record_interval_s=1e-3)
-        best = min(best, time.perf_counter() - start)
-    return result, best
-
-
-def bench_case(base, rpm, **over):
-    p = base.with_overrides(over)
-    scenario = bench_hysteresis(p, rpm_to_rad_per_s(rpm))
-    result, wall = timed(p, scenario)
-    rows = last_cycle(result, scenario.bench.frequency_hz)
-    area = loop_figures(result.windup_rad[rows], result.damper_torque_pump_side_nm[rows], result.time_s[rows],
-                        scenario.bench.frequency_hz).loop_area_j
-    return area, result, wall
-
-
-def table(title, rows):
-    print(f"\n{title}\n| stepping | error | largest torque difference [N*m] | substeps | kernel wall [ms] |")
-    print("|---|---|---|---|---|")
+def table(header: list[str], rows: list[list[str]]) -> None:
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
     for row in rows:
         print("| " + " | ".join(row) + " |")
+    print()
+
+
+def work_precision_tables(base) -> None:
+    rows = work_precision(base, repeats=3)
+    for case in dict.fromkeys(r.case for r in rows):
+        mine = [r for r in rows if r.case == case]
+        measure = "loop area" if case.startswith("6000") else "largest difference / peak"
+        print(f"**{case}** (error: {measure} against fixed steps of 1 ms / 128)\n")
+        table(["stepping", "error", "peak error", "largest torque difference [N·m]", "substeps", "kernel wall [ms]",
+               "RTF"],
+              [[r.stepping, f"{100 * r.error_rel:+.2f} %", f"{100 * r.peak_error_rel:+.2f} %",
+                f"{r.largest_difference_nm:.3f}", str(r.substeps),
+                f"{r.wall_ms:.1f}", f"{r.real_time_factor:.0f}"] for r in mine])
+        fixed, controlled = cheapest_within(rows, case, False), cheapest_within(rows, case, True)
+        if fixed and controlled:
+            print(f"Within {100 * TARGET:.1f} %: the cheapest fixed step ({fixed.stepping}) takes {fixed.wall_ms:.1f} ms, "
+                  f"the cheapest tolerance ({controlled.stepping}) {controlled.wall_ms:.1f} ms "
+                  f"(×{controlled.wall_ms / fixed.wall_ms:.2f}).\n")
+
+
+def grid_table(base) -> None:
+    points = accuracy_grid(base)
+    print(f"**Accuracy grid**: {sum(p.within for p in points)} of {len(points)} bench loops within "
+          f"{100 * TARGET:.1f} % of 1/100 of the tolerance on loop area and peak torque.\n")
+    table(["formulation", "rpm", "μ_s", "μ_k/μ_s", "area error", "peak error", "largest diff [N·m]",
+           "vs 1/10: area", "vs 1/10: largest diff [N·m]", "substeps", "RTF"],
+          [[p.formulation, f"{p.engine_speed_rpm:.0f}", f"{p.mu_s:g}", f"{p.mu_k_over_mu_s:g}",
+            f"{100 * p.area_error_rel:+.3f} %", f"{100 * p.peak_error_rel:+.3f} %", f"{p.largest_difference_nm:.3f}",
+            f"{100 * p.tenth_area_rel:+.3f} %", f"{p.tenth_largest_difference_nm:.3f}", str(p.substeps),
+            f"{p.real_time_factor:.0f}"] for p in points])
+    flat = [p for p in points if p.mu_k_over_mu_s == 1.0]
+    drop = [p for p in points if p.mu_k_over_mu_s != 1.0]
+    print(f"Flat curve: largest area error {100 * max(abs(p.area_error_rel) for p in flat):.3f} %, largest sample "
+          f"difference {max(p.largest_difference_nm for p in flat):.3f} N·m. Stribeck drop: "
+          f"{sum(p.within for p in drop)} of {len(drop)} within, sample differences "
+          f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
+          f"against 1/100 and {min(p.tenth_largest_difference_nm for p in drop):.1f}–"
+          f"{max(p.tenth_largest_difference_nm for p in drop):.1f} N·m against 1/10.\n")
+
+
+def radau_lines(base) -> None:
+    for ratio in (1.0, 0.8):
+        c = radau_check(base, "consistent", 1000.0, ratio, rtols=(1e-6, 1e-7), max_wall_s=600.0)
+        if c is None:
+            print(f"- μ_k/μ_s = {ratio:g}: Radau did not finish in 600 s.")
+            continue
+        print(f"- μ_k/μ_s = {ratio:g}, 1000 rpm: the default tolerance against Radau rtol 1e-6 / 1e-7: area "
+              f"{100 * c.kernel_area_error_rel[0]:+.3f} % / {100 * c.kernel_area_error_rel[1]:+.3f} %, largest "
+              f"difference {c.kernel_largest_difference_nm[0]:.2f} / {c.kernel_largest_difference_nm[1]:.2f} N·m. "
+              f"Radau 1e-6 against Radau 1e-7: area {100 * c.radau_area_change_rel:+.3f} %, largest difference "
+              f"{c.radau_largest_change_nm:.2f} N·m ({c.radau_wall_s[0]:.0f} s and {c.radau_wall_s[1]:.0f} s).")
+    print()
+
+
+def continuity_lines(base) -> None:
+    for ratio in (1.0, 0.8):
+        for formulation in ("consistent", "paper"):
+            p = base.with_overrides({"arc_spring.formulation": formulation, "bench.mean_windup_rad": 0.2,
+                                     "friction.kinetic_coefficient": base["friction.static_coefficient"] * ratio})
+            a = bench_loop(p, 2000.0).result.damper_torque_pump_side_nm
+            changes = []
+            for d in (1e-9, 2e-9, -1e-9):
+                b = bench_loop(p.with_overrides({"bench.mean_windup_rad": 0.2 + d}), 2000.0).result
+                changes.append(np.abs(a - b.damper_torque_pump_side_nm).max())
+            print(f"- {formulation}, μ_k/μ_s = {ratio:g}: 1e-9, 2e-9, −1e-9 rad more stroke (2000 rpm, 0.2 ± 0.1 "
+                  f"rad) move the torque by {', '.join(f'{c:.1e}' for c in changes)} N·m at most.")
+    print()
+
+
+def fixed_convergence(base) -> None:
+    rows = []
+    for formulation in ("consistent", "paper"):
+        p = base.with_overrides({"arc_spring.formulation": formulation})
+        ref = solve_reference(p, paper_step(p, 0.3), rtol=1e-8, atol_scale=1e-8, output_interval_s=1e-3)
+        cells = [formulation]
+        for h in (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5):
+            r = run_scenario(p.with_overrides(fixed_steps(h)), paper_step(p, 0.3), record_interval_s=1e-3)
+            n = min(r.time_s.size, ref.time_s.size)
+            cells.append(f"{np.abs(r.damper_torque_pump_side_nm[:n] - ref.damper_torque_pump_side_nm[:n]).max():.3f}")
+        r = run_scenario(p, paper_step(p, 0.3), record_interval_s=1e-3)
+        cells.append(f"{np.abs(r.damper_torque_pump_side_nm[:n] - ref.damper_torque_pump_side_nm[:n]).max():.3f}")
+        rows.append(cells)
+    print("Paper run, 0.3 s: largest torque difference [N·m] from Radau rtol 1e-8, sampled every 1 ms\n")
+    table(["formulation", "fixed 1 ms", "0.5 ms", "0.25 ms", "0.125 ms", "0.0625 ms", "default tolerance"], rows)
+
+
+def isolation_lines(base) -> None:
+    rpm = np.array([1000.0, 2000.0, 3000.0, 3500.0, 4000.0, 5000.0, 6000.0])
+    sweep = isolation_sweep(base, 3, rpm, 50.0, ("conventional",))
+    gaps = [r.transmissibility()[0] / r.transmissibility(linear=True)[0] - 1.0 for r in sweep["conventional"]]
+    print("Isolation, conventional model, order 2, 3rd gear, 50 N·m: time domain against the linear response "
+          + ", ".join(f"{r:.0f} rpm {100 * g:+.2f} %" for r, g in zip(rpm, gaps)) + ".\n")
 
 
 def main() -> None:
+    quick = "--quick" in sys.argv
     base = load_parameters()
-    for label, extra in (("mu = 0.07", {}), ("mu = 0.2", {"friction.static_coefficient": 0.2,
-                                                          "friction.kinetic_coefficient": 0.2})):
-        ref_area, ref, _ = bench_case(base, 6000.0, **extra, **settings(1e-3 / 128))
-        rows = []
-        for h in FIXED:
-            area, r, wall = bench_case(base, 6000.0, **extra, **settings(h))
-            rows.append((f"fixed {h * 1e3:g} ms", f"{100 * (area / ref_area - 1):+.2f} % loop area",
-                         f"{np.abs(r.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max():.3f}",
-                         f"{r.stats['substeps']:.0f}", f"{1e3 * wall:.1f}"))
-        for rtol in TOLERANCES:
-            area, r, wall = bench_case(base, 6000.0, **extra, **settings(rtol=rtol))
-            rows.append((f"controlled rtol {rtol:g}", f"{100 * (area / ref_area - 1):+.2f} % loop area",
-                         f"{np.abs(r.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max():.3f}",
-                         f"{r.stats['substeps']:.0f}", f"{1e3 * wall:.1f}"))
-        table(f"6000 rpm bench loop, {label} (reference area {ref_area:.3f} J)", rows)
-
-    scenario = paper_step(base)
-    ref, _ = timed(base.with_overrides(settings(1e-3 / 128)), scenario, 1)
-    peak = ref.damper_torque_pump_side_nm.max()
-    rows = []
-    for label, over in [*((f"fixed {h * 1e3:g} ms", settings(h)) for h in FIXED[1:4]),
-                        *((f"controlled rtol {rtol:g}", settings(rtol=rtol)) for rtol in TOLERANCES)]:
-        r, wall = timed(base.with_overrides(over), scenario)
-        rows.append((label, f"peak {r.damper_torque_pump_side_nm.max():.3f} N*m ({peak:.3f})",
-                     f"{np.abs(r.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max():.3f}",
-                     f"{r.stats['substeps']:.0f}", f"{1e3 * wall:.1f} (RTF {0.6 / wall:.0f})"))
-    table("Paper run, 0.6 s, consistent formulation", rows)
+    compile_kernel()
+    started = time.perf_counter()
+    work_precision_tables(base)
+    fixed_convergence(base)
+    continuity_lines(base)
+    isolation_lines(base)
+    if not quick:
+        grid_table(base)
+        radau_lines(base)
+    print(f"({time.perf_counter() - started:.0f} s)")
 
 
 if __name__ == "__main__":

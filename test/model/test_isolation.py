@@ -80,6 +80,15 @@ def test_on_the_conventional_model_time_domain_and_linear_agree(params):
     assert max(gaps[1.25e-4]) < 0.4 * max(gaps[2.5e-4])
 
 
+def test_at_the_default_tolerance_time_domain_and_linear_agree_up_to_6000_rpm(params):
+    """Issue 19: within 2 % at the defaults up to 6000 rpm (fixed 0.25 ms steps left 3.6 %)."""
+    p = variant_parameters(params, "conventional")
+    for r in (4000.0, 5000.0, 6000.0):
+        row = steady_response(p, 3, r, 50.0, linear=True)
+        gap = row.transmissibility()[0] / row.transmissibility(linear=True)[0] - 1.0
+        assert abs(gap) < 0.02, (r, gap)  # measured -0.54 %, -0.59 %, -0.75 %
+
+
 def test_a_slow_run_up_gives_the_steady_points(params):
     """Conventional, 200 rpm/s, order-tracked in 0.25 s windows: the steady points' transmissibility
     within 1 % away from the resonance (measured 0.3 %)."""
