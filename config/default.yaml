@@ -70,14 +70,14 @@ clutch_damper:
       stiffness_nm_per_rad: 453.6       # k_td = n_s R^2 k_spring, same small-angle rate as the arc springs
       damping_nms_per_rad: 2.0          # c_td; chosen to give an overshoot comparable to the discrete model
     inner_damper:                       # paper s2.2, second stage; off in the paper scenario
-      enabled: false
+      enabled: false                    # true: the second stage acts beyond engage_angle_rad (paper s2.2)
       engage_angle_rad: 0.2             # wind-up at which the inner springs engage (11.5 deg)
       stiffness_nm_per_rad: 1500.0      # typical second-stage rate
-      damping_nms_per_rad: 0.5
+      damping_nms_per_rad: 0.5          # N*m*s/rad, the stage's own damping; small, assumed
     end_stop:                           # arc spring goes solid; off in the paper scenario
-      enabled: false
+      enabled: false                    # true: a stiff stop beyond angle_rad (the spring goes solid)
       angle_rad: 0.45                   # 25.8 deg
-      stiffness_nm_per_rad: 50000.0
+      stiffness_nm_per_rad: 50000.0     # N*m/rad, about 110 times the springs' 453.6; assumed
     inertia:                            # Fig. 5 inertias; typical 1.6 l petrol car
       pump_kg_m2: 0.20                  # engine + flywheel + damper input side
       turbine_kg_m2: 0.05               # damper output side + input shaft
@@ -96,21 +96,21 @@ clutch_damper:
       damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
     gears:
       ratios: [3.583, 1.947, 1.290, 0.971, 0.795]   # forward, gearbox only
-      reverse_ratio: -3.416
+      reverse_ratio: -3.416             # gearbox only; negative: the output turns the other way
       final_drive_ratio: 5.158          # 3rd overall = 1.290 * 5.158 = 6.654 (paper s4.2)
     road:                               # all zero in the paper scenario
       rolling_resistance_coefficient: 0.0   # typ. 0.010-0.015
       drag_area_m2: 0.0                 # C_d * A, typ. 0.65
-      air_density_kg_per_m3: 1.2
-      grade_rad: 0.0
-      gravity_m_per_s2: 9.81
+      air_density_kg_per_m3: 1.2        # kg/m^3, air at 20 C, sea level
+      grade_rad: 0.0                    # rad, road slope, + uphill
+      gravity_m_per_s2: 9.81            # m/s^2, standard gravity
     engine:                             # firing-order pulsation on top of the commanded torque (README, "Torsional
                                         # vibration"); off in the paper scenario
       pulsation: false                  # true: T_e = command + sum A_k cos(n_k theta_p + phi_k), theta_p the crank angle
       orders: [2.0]                     # per crank revolution; 2 = a four-cylinder four-stroke's firing order
       amplitudes_nm: [60.0]             # plausible, not from a measured engine: part load, 60 % of the paper's 100 N*m;
                                         # a four-cylinder's 2nd-order gas torque is of the order of its mean torque
-      phases_rad: [0.0]
+      phases_rad: [0.0]                 # rad, phi_k of each order at theta_p = 0
     integrator:
       time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
                                         # substep is longer (README, Integrator); one per 1 ms publish tick
@@ -123,18 +123,18 @@ clutch_damper:
       friction_tolerance: 1.0e-6        # ... unless the last pass already has f within this x mu_s |N|
     paper_step:                         # paper s4.2 / MODEL.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
-      gear: 3
-      step_time_s: 0.05
-      engine_torque_before_nm: 0.0
-      engine_torque_after_nm: 100.0
-      duration_s: 0.6
+      gear: 3                           # paper s4.2: 3rd gear
+      step_time_s: 0.05                 # s, when the engine torque steps
+      engine_torque_before_nm: 0.0      # N*m, before the step
+      engine_torque_after_nm: 100.0     # N*m, after the step (paper s4.2)
+      duration_s: 0.6                   # s, the run's length
     tip_out:                            # after paper_step's tip-in, a tip-out into coast (MODEL.md s6)
       time_s: 0.35                      # the tip-in's transient has settled by then
       engine_torque_nm: -50.0           # engine braking, as in issue 14's tip-out
-      duration_s: 0.7
+      duration_s: 0.7                   # s, the run's length, tip-in and tip-out
     bench:                              # MODEL.md s5 experiment 2, test bench
       engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
       amplitude_rad: 0.15               # half stroke of the prescribed wind-up
       mean_windup_rad: 0.15             # stroke from 0 to 0.3 rad, as in the paper's Fig. 9
-      frequency_hz: 2.0
+      frequency_hz: 2.0                 # Hz, of the prescribed wind-up (paper Fig. 9)
       cycles: 3                         # the last one is evaluated

@@ -56,12 +56,39 @@ def _any(v: float) -> bool:
     return True
 
 
+_BOUND = r"(-?\d+(?:\.\d+)?(?:e-?\d+)?|-?pi/2|2 pi|pi)"
+_BOUND_VALUES = {"pi": math.pi, "2 pi": 2.0 * math.pi, "pi/2": 0.5 * math.pi, "-pi/2": -0.5 * math.pi}
+_INTERVAL = re.compile(r"must be (?:a port )?in [\[(]" + _BOUND + ", " + _BOUND + r"[\])]")
+_BELOW_LIMIT = re.compile(r"^(?:J )?must be >=? " + _BOUND + r"(?: \(|$)")
+_ABOVE_LIMIT = re.compile(r"^must be <=? " + _BOUND + r"(?: \(|$)")
+
+
+def _bound(text: str) -> float:
+    return _BOUND_VALUES[text] if text in _BOUND_VALUES else float(text)
+
+
 @dataclass(frozen=True)
 class Spec:
     kind: str  # "float", "int", "bool", "str", "floats"
     check: Callable[[Any], bool] = _any
     requirement: str = ""
     choices: tuple[str, ...] = ()
+
+    def bounds(self) -> tuple[float, float] | None:
+        """The closed range around what ``requirement`` allows (an open end is its limit: the
+        check refuses the limit itself), or None where it is not one interval."""
+        if self.kind not in ("float", "int") or not self.requirement:
+            return None
+        interval = _INTERVAL.search(self.requirement)
+        if interval:
+            return _bound(interval.group(1)), _bound(interval.group(2))
+        below = _BELOW_LIMIT.match(self.requirement)
+        if below:
+            return _bound(below.group(1)), math.inf
+        above = _ABOVE_LIMIT.match(self.requirement)
+        if above:
+            return -math.inf, _bound(above.group(1))
+        return None
 
 
 _POS = ("float", _positive, "must be > 0")
@@ -438,3 +465,41 @@ def load_parameters(path: str | Path | None = None, overrides: list[str] | None 
     document = read_yaml(path, "parameter file")
     params = parse_parameters(document, str(path))
     return params.with_overrides(overrides) if overrides else params
+
+
+_KEY_LINE = re.compile(r"^(\s*)([A-Za-z0-9_]+):(.*)$")
+
+
+def parameter_comments(path: str | Path | None = None) -> dict[str, str]:
+    """What a parameter file says of each key: the comment after its value and the comment
+    lines under it (``config/default.yaml`` gives each value's unit and source), by dotted key.
+    Sections' own comments are left out."""
+    path = Path(path) if path is not None else DEFAULT_CONFIG
+    comments: dict[str, str] = {}
+    stack: list[tuple[int, str]] = []
+    last: tuple[str, int] | None = None  # the key a comment-only line continues, and its indent
+    for line in path.read_text(encoding="utf-8").splitlines():
+        stripped = line.strip()
+        if not stripped:
+            continue
+        indent = len(line) - len(line.lstrip())
+        if stripped.startswith("#"):
+            if last is not None and indent > last[1]:
+                comments[last[0]] = (comments[last[0]] + " " + stripped.lstrip("#").strip()).strip()
+            continue
+        match = _KEY_LINE.match(line)
+        if not match:
+            last = None
+            continue
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        value, _, comment = match.group(3).partition(" #")
+        if not value.strip():  # a section
+            stack.append((indent, match.group(2)))
+            last = None
+            continue
+        names = [name for _, name in stack if name not in ("ros__parameters",)][1:] + [match.group(2)]
+        key = ".".join(names)
+        comments[key] = comment.strip()
+        last = (key, indent)
+    return comments

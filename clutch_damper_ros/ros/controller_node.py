@@ -16,15 +16,16 @@ from __future__ import annotations
 import sys
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32
 
-from ..control.settings import CONTROLLER_NODE_NAME, CONTROLLER_SCHEMA, load_controller_settings
+from ..control.settings import CONTROLLER_NODE_NAME, CONTROLLER_SCHEMA, DEFAULT_CONTROLLER_CONFIG, load_controller_settings
 from ..model.parameters import ParameterError
 from ..recording import cdr
+from .descriptors import descriptors
 from .node import COMMAND_QOS, OUTPUT_QOS, _executor
 
 COMBINED = ["engine_torque_cmd", "gear_cmd"]
@@ -34,9 +35,13 @@ class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__(CONTROLLER_NODE_NAME, **kwargs)
         defaults = load_controller_settings()
-        loose = ParameterDescriptor(dynamic_typing=True)
+        described = descriptors(CONTROLLER_SCHEMA, DEFAULT_CONTROLLER_CONFIG)
         for key in CONTROLLER_SCHEMA:
-            self.declare_parameter(key, defaults[key], loose)
+            try:
+                self.declare_parameter(key, defaults[key], described[key])
+            except InvalidParameterValueException as exc:  # outside the schema's range, at start
+                raise ParameterError(f"ROS parameters of {self.get_fully_qualified_name()}: {key} "
+                                     f"{CONTROLLER_SCHEMA[key].requirement} ({exc})") from None
         self.settings = defaults.with_overrides({k: self.get_parameter(k).value for k in CONTROLLER_SCHEMA},
                                                 f"ROS parameters of {self.get_fully_qualified_name()}")
         plant = self.settings.plant()

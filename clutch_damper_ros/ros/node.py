@@ -32,6 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -42,6 +43,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from ..model.live import LiveRun, TickInputs, steps_per_tick
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
+from .descriptors import descriptors
 from ..recording import cdr
 from ..recording.bag import BagError
 from ..recording.recorder import (DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name,
@@ -120,11 +122,16 @@ class DamperNode(Node):
 
     # --- parameters --------------------------------------------------------------------------
     def _declare_and_validate(self, defaults: Parameters) -> Parameters:
-        loose = ParameterDescriptor(dynamic_typing=True)
+        described = descriptors(SCHEMA, read_only=RESTART_KEYS)
         for key in SCHEMA:
             value = defaults.values[key]
-            self.declare_parameter(key, list(value) if isinstance(value, tuple) else value, loose)
-        self.declare_parameter("start_paused", False)
+            try:
+                self.declare_parameter(key, list(value) if isinstance(value, tuple) else value, described[key])
+            except InvalidParameterValueException as exc:  # outside the schema's range, at start
+                raise ParameterError(f"ROS parameters of {self.get_fully_qualified_name()}: {key} "
+                                     f"{SCHEMA[key].requirement} ({exc})") from None
+        self.declare_parameter("start_paused", False, ParameterDescriptor(
+            description="true: the node starts paused (the pause service resumes it)", read_only=True))
         values = {key: self.get_parameter(key).value for key in SCHEMA}
         origin = f"ROS parameters of {self.get_fully_qualified_name()}"
         checked = defaults.with_overrides(values, origin=origin)

@@ -106,3 +106,26 @@ def test_an_overlay_changes_only_its_keys_and_is_checked_like_a_file(tmp_path):
     overlay.write_text("clutch_damper:\n  ros__parameters:\n    friction:\n      kinetic_coefficient: 0.5\n")
     with pytest.raises(ParameterError, match="must not exceed"):
         apply_overlay(base, overlay)
+
+
+def test_every_key_has_its_comment_from_the_parameter_file_and_the_range_its_check_enforces():
+    from clutch_damper_ros.model.parameters import SCHEMA, parameter_comments
+
+    comments = parameter_comments()
+    assert all(comments.get(key) for key in SCHEMA)  # unit and source, as the file says them
+    assert comments["friction.static_coefficient"].startswith("mu_s, greased steel on steel")
+    assert "README Integrator" in comments["integrator.friction_passes"]  # a continuation line joined
+    for key, spec in SCHEMA.items():
+        bounds = spec.bounds()
+        if bounds is None:
+            continue
+        low, high = bounds
+        assert low < high, key
+        # the check refuses what lies outside the range (a closed range: the check decides the ends)
+        for outside in (low - 1.0, high + 1.0):
+            if math.isfinite(outside) and spec.kind in ("float", "int"):
+                value = int(outside) if spec.kind == "int" else outside
+                assert not spec.check(value), (key, value)
+    assert SCHEMA["road.grade_rad"].bounds() == pytest.approx((-math.pi / 2, math.pi / 2))
+    assert SCHEMA["rerun_grpc_port"].bounds() == (1024.0, 65535.0)
+    assert SCHEMA["record.max_bag_size_bytes"].bounds() is None  # 0 or >= 65536: not one interval

@@ -185,9 +185,39 @@ def test_parameter_changes_are_validated_then_applied_or_refused(probe, start_no
     assert spin_until(probe.node, lambda: probe.powertrain and probe.powertrain[-1].effort[0] == 30.0, 5.0)
     refused = probe.call(client, SetParameters.Request(parameters=[Parameter(
         name="arc_spring.elements", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=20))])).results[0]
-    assert not refused.successful and "restart" in refused.reason
+    assert not refused.successful and "read-only" in refused.reason  # it needs a restart
     bad = set_double("inertia.pump_kg_m2", -1.0)
     assert not bad.successful and "inertia.pump_kg_m2" in bad.reason
+    assert node.stop() == 0
+
+
+def test_an_outside_client_sees_each_parameter_described_with_type_unit_range_and_read_only(probe, start_node):
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, ListParameters
+
+    from clutch_damper_ros.model.parameters import SCHEMA
+
+    node = start_node("real_time_factor:=0.0", "start_paused:=true")
+    probe.connect()
+    lister = probe.node.create_client(ListParameters, "clutch_damper/list_parameters")
+    describer = probe.node.create_client(DescribeParameters, "clutch_damper/describe_parameters")
+    assert lister.wait_for_service(timeout_sec=10.0) and describer.wait_for_service(timeout_sec=10.0)
+    names = list(probe.call(lister, ListParameters.Request()).result.names)
+    assert set(SCHEMA) <= set(names)
+    described = probe.call(describer, DescribeParameters.Request(names=names)).descriptors
+    assert [d.name for d in described] == names  # each its own (one shared object once named them all alike)
+    by_name = {d.name: d for d in described}
+    assert all(by_name[k].description for k in SCHEMA)  # what config/default.yaml says of each
+    mu = by_name["friction.static_coefficient"]
+    assert mu.type == ParameterType.PARAMETER_DOUBLE and "mu_s" in mu.description and not mu.read_only
+    assert mu.floating_point_range[0].from_value == 0.0 and mu.additional_constraints == "must be >= 0"
+    elements = by_name["arc_spring.elements"]
+    assert elements.type == ParameterType.PARAMETER_INTEGER and elements.read_only
+    assert elements.integer_range[0].from_value == 1
+    rate = by_name["publish_rate_hz"]
+    assert rate.read_only and rate.floating_point_range[0].to_value == 10000.0
+    assert by_name["rerun"].type == ParameterType.PARAMETER_STRING and "off" in by_name["rerun"].additional_constraints
+    assert by_name["gears.ratios"].type == ParameterType.PARAMETER_DOUBLE_ARRAY
     assert node.stop() == 0
 
 
