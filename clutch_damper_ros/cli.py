@@ -574,7 +574,8 @@ def _variants(args: argparse.Namespace) -> tuple[str, ...]:
 
 
 def _mode_row(mode) -> dict:
-    return {"frequency_hz": mode.frequency_hz, "damping_ratio": mode.damping_ratio, "inertias": mode.inertias,
+    return {"damped_frequency_hz": mode.damped_frequency_hz, "undamped_frequency_hz": mode.undamped_frequency_hz,
+            "damping_ratio": mode.damping_ratio, "inertias": mode.inertias,
             "coils": [float(c) for c in mode.coils], "moves": mode.main_inertias}
 
 
@@ -593,7 +594,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
     report = {"gear": args.gear, "vehicle_speed_m_per_s": speed, "mean_torque_nm": args.mean_torque, "variants": {}}
     for variant in _variants(args):
         point = operating_point(variant_parameters(params, variant), args.gear, speed, args.mean_torque)
-        found = [m for m in modes(point) if m.frequency_hz <= args.max_frequency_hz]
+        found = [m for m in modes(point) if m.damped_frequency_hz <= args.max_frequency_hz]
         report["engine_speed_rpm"] = point.engine_speed_rpm
         report["variants"][variant] = [_mode_row(m) for m in found]
         print(f"{variant}: gear {args.gear}, {point.engine_speed_rpm:.0f} rpm, {args.mean_torque:g} N*m")

@@ -43,7 +43,9 @@ def loop_figures(windup_rad: np.ndarray, torque_nm: np.ndarray, time_s: np.ndarr
 
     Loading branch: wind-up increasing; unloading: decreasing.  The thickness at angle a is
     T_load(a) - T_unload(a); ``shape_ratio`` averages it at centre +- 0.8 amplitude and divides
-    by the thickness at the centre: an ellipse gives sqrt(1 - 0.8^2) = 0.6, a parallelogram 1.
+    by the thickness at the centre: an ellipse gives sqrt(1 - 0.8^2) = 0.6, a parallelogram 1, a
+    loop pinched at its centre more than 1; NaN where the centre has no thickness or the loop
+    crosses itself.
     """
     theta = np.asarray(windup_rad, dtype=float)
     torque = np.asarray(torque_nm, dtype=float)
@@ -61,7 +63,9 @@ def loop_figures(windup_rad: np.ndarray, torque_nm: np.ndarray, time_s: np.ndarr
 
     middle = thickness(centre)
     edges = 0.5 * (thickness(centre - 0.8 * amplitude) + thickness(centre + 0.8 * amplitude))
-    shape = edges / middle if abs(middle) > 1e-12 else math.nan
+    # no ratio where the loop has no thickness at its centre or crosses itself (a figure eight):
+    # a quotient of thicknesses of either sign is not a shape
+    shape = edges / middle if middle > 1e-12 and edges >= 0.0 else math.nan
     # first harmonic about the centre: theta - centre = -A cos(w t) for the bench motion
     w = 2.0 * math.pi * frequency_hz
     phase = w * (t - t[0])

@@ -36,7 +36,8 @@ LIMITS = ("sticking", "sliding")
 
 @dataclass(frozen=True)
 class Mode:
-    frequency_hz: float
+    damped_frequency_hz: float  # Im(s) / 2 pi: the ringing one sees
+    undamped_frequency_hz: float  # |s| / 2 pi: the natural frequency omega_n of the same mode
     damping_ratio: float
     inertias: dict[str, float]  # |modal speed| per inertia, the largest of all bodies and coils = 1
     coils: np.ndarray  # |modal speed| per coil element (relative to the turbine), same scale
@@ -51,7 +52,8 @@ class Mode:
     def describe(self) -> str:
         coils = float(self.coils.max()) if self.coils.size else 0.0
         where = ", ".join(self.main_inertias) or "coils only"
-        return f"{self.frequency_hz:9.3f} Hz  zeta {self.damping_ratio:6.3f}  moves: {where}" + (
+        return (f"{self.damped_frequency_hz:9.3f} Hz damped, {self.undamped_frequency_hz:9.3f} Hz undamped, "
+                f"zeta {self.damping_ratio:6.3f}  moves: {where}") + (
             f"; coils up to {coils:.2f}" if self.coils.size else "")
 
 
@@ -154,7 +156,8 @@ def modes(point: OperatingPoint, min_frequency_hz: float = 0.05) -> list[Mode]:
         coils = np.abs(speeds[1:J + 1] - sim.params["arc_spring.radius_m"] * speeds[J + 1]) / sim.params[
             "arc_spring.radius_m"] if J else np.zeros(0)  # coil speed along the arc as an angle, relative to the turbine
         top = max(float(bodies.max()), float(coils.max()) if coils.size else 0.0) or 1.0
-        found.append(Mode(frequency_hz=float(s[k].imag / (2.0 * math.pi)), damping_ratio=float(-s[k].real / abs(s[k])),
+        found.append(Mode(damped_frequency_hz=float(s[k].imag / (2.0 * math.pi)),
+                          undamped_frequency_hz=float(abs(s[k]) / (2.0 * math.pi)), damping_ratio=float(-s[k].real / abs(s[k])),
                           inertias={name: float(a / top) for name, a in zip(INERTIA_NAMES, bodies)},
                           coils=coils / top, eigenvalue=complex(s[k])))
     return found
@@ -219,7 +222,7 @@ def campbell(params: Parameters, gear: int, rpm: np.ndarray, orders: list[float]
         for i, r in enumerate(rpm):
             point = operating_point(p, gear, vehicle_speed_for(p, gear, r), mean_torque_nm, settle_s)
             found = driveline_modes(modes(point))[:modes_per_variant]
-            freq[i, :len(found)] = [m.frequency_hz for m in found]
+            freq[i, :len(found)] = [m.damped_frequency_hz for m in found]
         table[variant] = freq
         for k in range(modes_per_variant):
             for order in orders:

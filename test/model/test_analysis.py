@@ -25,6 +25,13 @@ def test_viscoelastic_loop_is_an_ellipse_with_exact_coefficients():
     assert fig.shape_ratio == pytest.approx(0.6, abs=1e-3)
 
 
+def test_a_loop_that_crosses_itself_or_has_no_thickness_has_no_shape_ratio():
+    # a figure eight: the branches swap sides halfway, so thicknesses of both signs
+    eight = 450.0 * THETA + 5.0 * np.sin(2.0 * W * T)
+    assert math.isnan(loop_figures(THETA, eight, T, F).shape_ratio)
+    assert math.isnan(loop_figures(THETA, 450.0 * THETA, T, F).shape_ratio)  # a line: no loop
+
+
 def test_coulomb_loop_is_a_parallelogram():
     k, friction = 450.0, 20.0
     torque = k * THETA + friction * np.sign(np.sin(W * T))

@@ -62,8 +62,8 @@ def test_the_conventional_powertrain_in_neutral_has_its_closed_form_eigenvalues(
 def test_frequencies_do_not_depend_on_the_step(params):
     """The kernel's step is trapezoidal in its linear part: the Tustin inverse is exact."""
     p = variant_parameters(params, "conventional")
-    coarse = [m.frequency_hz for m in modes(operating_point(p, 3, 11.1111111, 100.0))]
-    fine = [m.frequency_hz for m in modes(operating_point(p.with_overrides({"integrator.time_step_s": 1.25e-4}),
+    coarse = [m.damped_frequency_hz for m in modes(operating_point(p, 3, 11.1111111, 100.0))]
+    fine = [m.damped_frequency_hz for m in modes(operating_point(p.with_overrides({"integrator.time_step_s": 1.25e-4}),
                                                           3, 11.1111111, 100.0))]
     np.testing.assert_allclose(coarse[:3], fine[:3], rtol=1e-4)
 
@@ -86,6 +86,16 @@ def _ringing_hz(result) -> float:
     return abs(best[1][2]) / (2 * math.pi)
 
 
+def test_damped_and_undamped_frequencies_are_what_open_torsion_gives_for_the_same_driveline(params):
+    # issue 20: openTorsion's modal analysis of this driveline (conventional damper, 3rd gear,
+    # 40 km/h) gives 4.843 / 16.104 / 104.069 Hz damped and 4.949 / 17.298 / 104.754 Hz undamped
+    found = driveline_modes(modes(operating_point(variant_parameters(params, "conventional"), 3, 11.1111111, 100.0)))
+    assert [m.damped_frequency_hz for m in found[:3]] == pytest.approx([4.843, 16.104, 104.069], abs=2e-3)
+    assert [m.undamped_frequency_hz for m in found[:3]] == pytest.approx([4.949, 17.298, 104.754], abs=2e-3)
+    for m in found:
+        assert m.damped_frequency_hz == pytest.approx(m.undamped_frequency_hz * math.sqrt(1.0 - m.damping_ratio ** 2))
+
+
 def test_the_lowest_mode_is_the_ringing_after_the_paper_tip_in(params):
     """Conventional: the lowest mode at the tip-in's operating point (100 N*m, 40 km/h, 3rd)
     rings in the simulated run within 2 %.  Discrete: its stick-slip ringing lies between the
@@ -93,7 +103,7 @@ def test_the_lowest_mode_is_the_ringing_after_the_paper_tip_in(params):
     lowest = {}
     for variant in ("conventional", "discrete sticking", "discrete sliding"):
         p = variant_parameters(params, variant)
-        lowest[variant] = driveline_modes(modes(operating_point(p, 3, 11.1111111, 100.0)))[0].frequency_hz
+        lowest[variant] = driveline_modes(modes(operating_point(p, 3, 11.1111111, 100.0)))[0].damped_frequency_hz
     conventional = params.with_overrides({"damper.model": "conventional"})
     ring = _ringing_hz(run_scenario(conventional, paper_step(conventional, 1.0), record_interval_s=1e-3))
     assert ring == pytest.approx(lowest["conventional"], rel=0.02)  # measured 0.15 %
