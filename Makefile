@@ -11,7 +11,7 @@ $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py te
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --no-deps -e .
-	$(BIN)/rerun analytics disable >/dev/null  # no internet here: Rerun must not try to report usage
+	$(BIN)/rerun analytics disable >/dev/null 2>&1  # no internet here: Rerun must not try to report usage (its first-run banner goes to stderr)
 	# Foxglove's MCAP reader for the tests; without Node.js those tests skip, saying why
 	-command -v npm >/dev/null && cd test/recording/foxglove && npm install --silent --no-audit --no-fund
 	touch $(STAMP)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -237,6 +238,15 @@ def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node):
     assert np.ptp(speeds) == 0.0  # the turbine side is held at the bench speed
 
 
+def _can_take_sched_fifo(priority: int) -> bool:
+    """Whether a process of this user may run at SCHED_FIFO ``priority`` (tried in a child)."""
+    import subprocess
+    import sys
+
+    code = f"import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({priority}))"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=30).returncode == 0
+
+
 def test_the_node_reports_its_own_timing_and_takes_a_realtime_priority(probe, start_node):
     node = start_node("real_time_factor:=1.0", "realtime_priority:=10")
     probe.connect()
@@ -247,10 +257,20 @@ def test_the_node_reports_its_own_timing_and_takes_a_realtime_priority(probe, st
                       probe.diagnostic_values(), 10.0)
     values = probe.diagnostic_values()
     assert 0.0 < float(values["command latency in node p50 [ms]"]) < 50.0  # one tick + publishing, not seconds
-    assert float(values["tick start lateness max [ms]"]) >= 0.0
+    # the lateness figures are a distribution of real samples: ordered, and not seconds in a 1 ms loop
+    late = [float(values[f"tick start lateness {q} [ms]"]) for q in ("p50", "p99", "max")]
+    assert late[0] <= late[1] <= late[2] < 1000.0
+    # whether the priority could be granted here decides what the node must have done: look at
+    # its threads from outside (/proc/<pid>/task/*/stat: rt_priority and policy, fields 40 and 41)
+    grantable = _can_take_sched_fifo(10)
+    policies = []
+    for stat in Path(f"/proc/{node.proc.pid}/task").glob("*/stat"):
+        fields = stat.read_text().rsplit(")", 1)[1].split()
+        policies.append((int(fields[41 - 3]), int(fields[40 - 3])))  # (policy, rt_priority); fields from 3 on
+    assert ((1, 10) in policies) == grantable, policies  # SCHED_FIFO = 1
     assert node.stop(signal.SIGINT) == 0
     out = node.output()
-    assert "SCHED_FIFO priority 10" in out or "not granted" in out  # granted as root, a warning otherwise
+    assert ("SCHED_FIFO priority 10" in out) == grantable and ("not granted" in out) != grantable
 
 
 def test_a_profile_drives_the_node_through_its_shifts_as_offline(probe, start_node, tmp_path):
