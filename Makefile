@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench calibrate pictures clean
+.PHONY: run test docs bench calibrate pictures clean
 
 $(STAMP): requirements.txt requirements-ros.txt requirements-dev.txt setup.py test/recording/foxglove/package.json
 	$(PYTHON) -m venv $(VENV)
@@ -24,16 +24,20 @@ run: $(STAMP)
 	  -p scenario:=paper_step -p record.enabled:=true -p record.path:=out/run -p rerun:=save
 	$(BIN)/clutch-damper simulate --scenario paper_step --out out/paper_step
 
-test: $(STAMP)
+test: $(STAMP) docs
 	$(BIN)/python -m pytest -q test
+
+# the documentation (doc/, Sphinx + MyST); warnings are errors, so a broken link fails the tests
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -q -b html doc out/doc
 
 bench: $(STAMP)
 	$(BIN)/clutch-damper bench --json out/bench.json
 
-# the README's pictures (docs/images/), from real runs; the Rerun view through Debian's chromium
+# the pictures (doc/images/), from real runs; the Rerun view through Debian's chromium
 pictures: $(STAMP)
 	$(BIN)/python -m pip install --quiet playwright
-	$(BIN)/python docs/make_pictures.py
+	$(BIN)/python doc/scripts/make_pictures.py
 
 calibrate: $(STAMP)
 	$(BIN)/clutch-damper calibrate --write config/default.yaml

@@ -168,7 +168,7 @@ def run_summary(result: Result, stats: dict, first: dict, duration_s: float, res
         "integrator": stats,
         "config": params.source,
         "software_version": __version__,
-        "note": "parameters are plausible passenger-car values calibrated to the paper's 145 N*m (README)",
+        "note": "parameters are plausible passenger-car values calibrated to the paper's 145 N*m (doc/parameters.md)",
     }
 
 
@@ -915,9 +915,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim = sub.add_parser("simulate", help="run a scenario offline; summary.json and figures")
     _add_common(sim, "out/simulate")
     sim.add_argument("--scenario", default="paper_step",
-                     help="paper_step (MODEL.md s5, experiment 1) | tip_in_tip_out (s6) | profile (with --profile)")
+                     help="paper_step (doc/model.md s5, experiment 1) | tip_in_tip_out (s6) | profile (with --profile)")
     sim.add_argument("--profile", default=None, metavar="PATH",
-                     help="an input profile (CSV or YAML; README, Input profiles), or a shipped one by name: "
+                     help="an input profile (CSV or YAML; doc/profiles.md), or a shipped one by name: "
                           "paper_tip_in, tip_in_tip_out, launch_1_2_3")
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
     sim.add_argument("--duration", type=float, default=None,
@@ -974,7 +974,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--baseline-rtol", type=float, default=1e-6)
     bench.add_argument("--no-baseline", action="store_true")
     bench.add_argument("--formulations", nargs="+", choices=["consistent", "paper"], default=["consistent", "paper"],
-                       help="arc_spring.formulation values, each timed in this run (MODEL.md s6 against s1)")
+                       help="arc_spring.formulation values, each timed in this run (doc/model.md s6 against s1)")
     bench.add_argument("--no-work-precision", action="store_true",
                        help="skip the work-precision table (fixed steps against tolerances, 6000 rpm loop, paper run)")
     bench.add_argument("--accuracy-grid", action="store_true",
@@ -1059,7 +1059,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     idn = sub.add_parser("identify", help="fit the damper to measured hysteresis loops, with 95 %% intervals")
     _add_common(idn, "out/identify")
-    idn.add_argument("measured", type=Path, help="a loop CSV file, or a folder of them (README, Identification)")
+    idn.add_argument("measured", type=Path, help="a loop CSV file, or a folder of them (doc/identification.md)")
     idn.add_argument("--fit", nargs="+", default=None, metavar="KEY",
                      help="parameters to fit (default: friction.static_coefficient, arc_spring.rate_n_per_m, "
                           "arc_spring.mass_kg, friction.stiffness_per_m, arc_spring.damping_ns_per_m)")

@@ -1,4 +1,4 @@
-"""Benchmarks of long runs and of studies (README, "Long runs" and "Design studies").
+"""Benchmarks of long runs and of studies (doc/long-runs.md, doc/studies.md).
 
 ``long_runs``: `clutch-damper simulate` of the shipped drive cycle for each duration, each in its
 own process (its peak memory from the kernel, ``wait4``), against a 1 s run measured the same

@@ -1,5 +1,5 @@
 # driveline_controller: the anti-jerk controller that closes the loop around damper_node
-# (README, "Closed loop").  Its gains are not here: they are derived from the plant's parameter
+# (doc/closed-loop.md).  Its gains are not here: they are derived from the plant's parameter
 # set (plant_parameters_file) and the design damping ratio, in clutch_damper_ros/control/.
 driveline_controller:
   ros__parameters:

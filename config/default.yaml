@@ -1,7 +1,7 @@
 # clutch_damper_ros: the one parameter set, read by the node (--ros-args --params-file) and by
 # the `clutch-damper` command alike. SI units throughout; every key carries its unit.
 #
-# The paper (../shared/seed) gives almost no values: only J = 10, the 3rd-gear overall ratio
+# The paper (Analysis of a Clutch Damper Using a Discrete Model) gives almost no values: only J = 10, the 3rd-gear overall ratio
 # 6.654, 40 km/h and the 0 -> 100 N*m step at 0.05 s. Everything else is a plausible
 # passenger-car value (source in the comment beside it); the drive-shaft damping
 # (shaft.drive_damping_nms_per_rad) is then calibrated with `clutch-damper calibrate` so that
@@ -18,55 +18,55 @@ clutch_damper:
     scenario: none                      # none | paper_step | tip_in_tip_out | hysteresis | profile: drive the inputs
                                         # from inside (profile: from the file profile.path)
     profile:
-      path: ""                          # a profile file (CSV or YAML; README, "Input profiles") or the name of one in
+      path: ""                          # a profile file (CSV or YAML; doc/profiles.md) or the name of one in
                                         # config/profiles: paper_tip_in | tip_in_tip_out | launch_1_2_3
     max_engine_torque_nm: 400.0         # |engine_torque_cmd| beyond this is clamped and counted
     max_resistance_torque_nm: 5000.0    # |resistance_torque_cmd| beyond this is clamped and counted
     max_command_rate_hz: 2000.0         # messages per second and topic beyond this are a flood: dropped, counted
-    shift_time_s: 0.3                   # gear_cmd: torque cut + synchroniser for at least this long (README)
+    shift_time_s: 0.3                   # gear_cmd: torque cut + synchroniser for at least this long (doc/node.md)
     realtime_priority: 50               # > 0: in real time (real_time_factor > 0) the simulation thread runs SCHED_FIFO
                                         # at this priority, as ros2_control's controller manager does by default
                                         # (needs root or CAP_SYS_NICE; refused -> a warning, normal scheduling); 0: off
-    lockstep: false                     # true: after each period the node waits for one command (README, Lockstep)
+    lockstep: false                     # true: after each period the node waits for one command (doc/closed-loop.md)
     lockstep_period_ticks: 1            # ticks per released period: 1 = a 1 ms controller task, 10 = 10 ms
     lockstep_timeout_s: 1.0             # wall time without a command before /diagnostics says WARN (it keeps waiting)
     stop_after_s: 0.0                   # end the run at this simulated time; 0 = run until stopped
-    # --- the recorder (node and `clutch-damper simulate --record`; README, Recording) ----------
+    # --- the recorder (node and `clutch-damper simulate --record`; doc/recording.md) ----------
     record:
       enabled: false                    # the node records every run when true (`make run` turns it on)
       path: bags                        # each run: a new bag folder <path>/clutch_damper_<UTC date-time>
       max_bag_size_bytes: 0             # start a new .mcap file beyond this size; 0 = never (rosbag2 max_bag_size)
       max_bag_duration_s: 0.0           # ... or beyond this much bag time; 0 = never (rosbag2 max_bag_duration)
       flush_interval_s: 1.0             # a chunk reaches the disk at least this often: a crash loses at most this
-    # --- the Rerun view (README, Rerun) ---------------------------------------------------------
+    # --- the Rerun view (doc/rerun.md) ---------------------------------------------------------
     rerun: "off"                        # off | spawn (a viewer window) | save (.rrd beside the bag) | serve (gRPC on
                                         # loopback) | save+spawn | save+serve;  `make run` uses save
     rerun_grpc_port: 9876               # serve / spawn: the viewer connects to rerun+http://127.0.0.1:<port>/proxy
     rerun_live_rate_hz: 100.0           # serve: rows per simulated second sent to viewers (the bag and a saved .rrd
-                                        # keep every tick); a software-rendered web viewer ingests ~250 rows/s (README)
+                                        # keep every tick); a software-rendered web viewer ingests ~250 rows/s (doc/rerun.md)
     rerun_server_memory_limit: 64MiB    # serve: what the gRPC server keeps for viewers that connect late; beyond it
                                         # the oldest data goes (at 100 Hz about 20 min of history; Rerun's own default 1GiB)
     # --- the model -------------------------------------------------------------------------------
     damper:
-      model: discrete                   # discrete (MODEL.md s1-3) | conventional (s4)
+      model: discrete                   # discrete (doc/model.md s1-3) | conventional (s4)
     arc_spring:
       count: 2                          # n_s, springs in parallel; paper Eq. 8 factor 2
-      formulation: consistent           # consistent (MODEL.md s6: both directions, unilateral ends, chord potential)
-                                        # | paper (s1-3, drive only, as published); README, "Both directions"
+      formulation: consistent           # consistent (doc/model.md s6: both directions, unilateral ends, chord potential)
+                                        # | paper (s1-3, drive only, as published); doc/model-implementation.md
       elements: 10                      # J, coil elements per spring; paper s4.2
       radius_m: 0.09                    # R, mean arc radius; typical 240 mm clutch disc / DMF
       arc_angle_rad: 2.4435             # 140 deg per spring, two springs around the disc
       mass_kg: 0.12                     # per spring; steel coil, 4 mm wire, ~26 turns of 30 mm
       rate_n_per_m: 28000.0             # k_spring, straight rate; gives k_td = n_s R^2 k = 453.6 N*m/rad (7.9 N*m/deg)
       damping_ns_per_m: 2.0             # c_spring, coil material + grease damping, not in the paper: 5 % of
-                                        # critical at the first coil mode (229 Hz); makes the model well-posed (README)
-    friction:                           # extended Dahl model, MODEL.md s2 / paper Eq. 5
+                                        # critical at the first coil mode (229 Hz); makes the model well-posed (doc/model-implementation.md)
+    friction:                           # extended Dahl model, doc/model.md s2 / paper Eq. 5
       static_coefficient: 0.07          # mu_s, greased steel on steel 0.05-0.10 (Bhushan, Tribology)
-      kinetic_coefficient: 0.07         # mu_k = mu_s: flat Stribeck curve by default (README, Friction)
+      kinetic_coefficient: 0.07         # mu_k = mu_s: flat Stribeck curve by default (doc/model-implementation.md)
       stribeck_velocity_m_per_s: 0.01   # V_c; typical lubricated Stribeck velocity (Armstrong-Helouvry 1994)
       stiffness_per_m: 100000.0         # K_s; bristle deflection mu_s/K_s ~ 1 um
       damping_s_per_m: 0.01             # K_d; small, so that K_d*|v| << mu at sliding speeds
-    conventional:                       # MODEL.md s4, the paper's Fig. 10 comparison
+    conventional:                       # doc/model.md s4, the paper's Fig. 10 comparison
       stiffness_nm_per_rad: 453.6       # k_td = n_s R^2 k_spring, same small-angle rate as the arc springs
       damping_nms_per_rad: 2.0          # c_td; chosen to give an overshoot comparable to the discrete model
     inner_damper:                       # paper s2.2, second stage; off in the paper scenario
@@ -90,7 +90,7 @@ clutch_damper:
       turbine_stiffness_nm_per_rad: 8000.0   # k_ts, input shaft
       turbine_damping_nms_per_rad: 1.0       # c_ts
       drive_stiffness_nm_per_rad: 10000.0    # k_ds, each half shaft
-      drive_damping_nms_per_rad: 91.4663       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (README)
+      drive_damping_nms_per_rad: 91.4663       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (doc/parameters.md)
     tyre:
       stiffness_nm_per_rad: 10000.0     # k_tyre, torsional/longitudinal compliance, each
       damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
@@ -104,8 +104,8 @@ clutch_damper:
       air_density_kg_per_m3: 1.2        # kg/m^3, air at 20 C, sea level
       grade_rad: 0.0                    # rad, road slope, + uphill
       gravity_m_per_s2: 9.81            # m/s^2, standard gravity
-    engine:                             # firing-order pulsation on top of the commanded torque (README, "Torsional
-                                        # vibration"); off in the paper scenario
+    engine:                             # firing-order pulsation on top of the commanded torque (doc/vibration.md)
+                                        #; off in the paper scenario
       pulsation: false                  # true: T_e = command + sum A_k cos(n_k theta_p + phi_k), theta_p the crank angle
       orders: [2.0]                     # per crank revolution; 2 = a four-cylinder four-stroke's firing order
       amplitudes_nm: [60.0]             # plausible, not from a measured engine: part load, 60 % of the paper's 100 N*m;
@@ -113,26 +113,26 @@ clutch_damper:
       phases_rad: [0.0]                 # rad, phi_k of each order at theta_p = 0
     integrator:
       time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
-                                        # substep is longer (README, Integrator); one per 1 ms publish tick
+                                        # substep is longer (doc/integrator.md); one per 1 ms publish tick
       error_control: true               # false: fixed steps of time_step_s (the linearisation in `modes` uses them)
       relative_tolerance: 1.0e-3        # local error per step, relative to the damper torque, ...
-      absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (README, Integrator)
+      absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (doc/integrator.md)
       friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
-                                        # 0.25 ms at 6000 rpm stay within 0.2 %, README Integrator) ...
+                                        # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
       friction_tolerance: 1.0e-6        # ... unless the last pass already has f within this x mu_s |N|
-    paper_step:                         # paper s4.2 / MODEL.md s5 experiment 1
+    paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
       gear: 3                           # paper s4.2: 3rd gear
       step_time_s: 0.05                 # s, when the engine torque steps
       engine_torque_before_nm: 0.0      # N*m, before the step
       engine_torque_after_nm: 100.0     # N*m, after the step (paper s4.2)
       duration_s: 0.6                   # s, the run's length
-    tip_out:                            # after paper_step's tip-in, a tip-out into coast (MODEL.md s6)
+    tip_out:                            # after paper_step's tip-in, a tip-out into coast (doc/model.md s6)
       time_s: 0.35                      # the tip-in's transient has settled by then
       engine_torque_nm: -50.0           # engine braking, as in issue 14's tip-out
       duration_s: 0.7                   # s, the run's length, tip-in and tip-out
-    bench:                              # MODEL.md s5 experiment 2, test bench
+    bench:                              # doc/model.md s5 experiment 2, test bench
       engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
       amplitude_rad: 0.15               # half stroke of the prescribed wind-up
       mean_windup_rad: 0.15             # stroke from 0 to 0.3 rad, as in the paper's Fig. 9

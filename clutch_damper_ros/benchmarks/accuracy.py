@@ -1,7 +1,7 @@
 """What the error control buys: accuracy against tolerance and against cost (issue 19's tables).
 
-Two benchmarks, both printed by ``clutch-damper bench`` (and the README's tables made by
-``docs/measure_error_control.py`` from the same functions):
+Two benchmarks, both printed by ``clutch-damper bench`` (and the docs' tables made by
+``doc/scripts/measure_error_control.py`` from the same functions):
 
 ``work_precision``  error against cost on the 6000 rpm bench loop (its loop area) and on the
                     paper run (its largest torque difference over its peak: the peak alone is

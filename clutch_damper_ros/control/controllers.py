@@ -10,10 +10,10 @@ A controller is called once per control period with what `powertrain/joint_state
 - ``shaping``: the demand low-pass filtered and scaled by the feedforward, no feedback;
 - ``anti_jerk``: feedforward + the twist-speed feedback (Pettersson and Nielsen's structure:
   the engine delivers the reference and damps the driveline's twist).  Shaping on top of the
-  feedback only slowed the response here (README, "Closed loop", measured), so it is left out.
+  feedback only slowed the response here (doc/closed-loop.md, measured), so it is left out.
 
 Every gain comes from `control.driveline.two_inertia_driveline` of the plant's parameter set
-and a design damping ratio (README, "Closed loop"):
+and a design damping ratio (doc/closed-loop.md):
 
 - K = 2 zeta sqrt(k mu) (J_1 + J_2) / (G J_2): the shuffle mode at damping ratio zeta;
 - feedforward: demand x (J_1 + J_2) / (J_1 + J_2 - G^2 I_p), so that the damper, not the engine,
@@ -124,7 +124,7 @@ class DrivelineController:
         self.shaped_nm = self.profile.at(0.0).engine_torque_nm
 
     def gains(self, gear: int) -> dict[str, float]:
-        """The gains this controller uses in ``gear`` (for the README and summary.json)."""
+        """The gains this controller uses in ``gear`` (for the docs and summary.json)."""
         m, law = self.models[gear], self._laws[gear]
         return {"overall_ratio": m.overall_ratio, "shuffle_hz": m.shuffle_hz,
                 "twist_feedback_gain_nm_per_rad_per_s": law.feedback_gain, "feedforward_factor": law.feedforward,

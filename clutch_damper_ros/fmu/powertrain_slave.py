@@ -4,7 +4,7 @@ build.py swaps the import line) as FMI 3.0.
 
 Copied into the FMU's resources with ``fmu_config.json`` (J, the exposed parameters and their
 start values, written by `clutch-damper fmu`); the importing machine runs it in its Python,
-which must have clutch_damper_ros installed (README, "FMU").
+which must have clutch_damper_ros installed (doc/fmu.md).
 
 Each communication step runs the model's own `LiveRun` a 1 ms tick at a time (the node's
 tick: gear requests shift as in the node), or an integrator step at a time when the

@@ -1,11 +1,11 @@
 """Fitting the damper to measured loops, with confidence intervals that say what the data cannot.
 
-Each measured loop is re-run on the model's test bench (MODEL.md s5, experiment 2) at its held
+Each measured loop is re-run on the model's test bench (doc/model.md s5, experiment 2) at its held
 speed, driven by its own measured wind-up (loops.py).  The residual is the model's pump-side
 damper torque minus the measured one over every cycle after the first (the first carries the
 start from rest): averaged in ``PHASE_BINS`` bins of the cycle (``binned``, the cycle-averaged
 loop) or sample by sample (``samples``).  With a flat Stribeck curve both end at the noise
-(README, Identification); with mu_k < mu_s neither does: the model's response to its input is
+(doc/identification.md); with mu_k < mu_s neither does: the model's response to its input is
 itself erratic there (Radau at two tolerances differs by newtons sample by sample).
 
 ``scipy.optimize.least_squares`` (trust region, bounds) moves the logarithms of the chosen
@@ -55,7 +55,7 @@ def fit_parameters(params: Parameters) -> Parameters:
     """``params`` stepped as the fit runs them: fixed steps of FIT_STEP_S.  Least squares needs
     a residual smooth in the parameters; the error control's choice of substeps is not (at
     1e-4 relative tolerance the fit missed K_s by 2 of its intervals).  With the fit's 4
-    friction passes this step keeps the 6000 rpm loop within 0.2 % (README, Integrator)."""
+    friction passes this step keeps the 6000 rpm loop within 0.2 % (doc/integrator.md)."""
     return params.with_overrides({"integrator.error_control": False, "integrator.time_step_s": FIT_STEP_S},
                                  origin="fit")
 

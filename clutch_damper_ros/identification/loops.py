@@ -12,10 +12,10 @@ Columns (names without case or spaces/underscores mattering) and the units each 
 - ``time``: s, ms;
 - ``engine speed``: rpm, rad/s;
 - ``windup`` (theta_p - theta_t): rad, deg;
-- ``damper torque`` (the pump side's, MODEL.md Eq. 8): N*m, N·m, Nm, kN*m.
+- ``damper torque`` (the pump side's, doc/model.md Eq. 8): N*m, N·m, Nm, kN*m.
 
 One file holds one test at one held speed (several cycles).  The bench of the model
-(MODEL.md s5, experiment 2) is driven by the measured wind-up itself, represented as a Fourier
+(doc/model.md s5, experiment 2) is driven by the measured wind-up itself, represented as a Fourier
 series of the loop's cycle frequency (up to 16 harmonics), fitted to the record; the fit's
 error is reported and a loop whose wind-up the series cannot follow within 1 % of its stroke
 is refused.  No ROS import.
@@ -191,7 +191,7 @@ def read_loops(path: str | Path) -> list[MeasuredLoop]:
 
 
 def loop_scenario(loop: MeasuredLoop):
-    """The bench the loop was measured on (MODEL.md s5, experiment 2): its held speed, its
+    """The bench the loop was measured on (doc/model.md s5, experiment 2): its held speed, its
     wind-up as the Fourier series, its length."""
     from ..model.scenarios import Bench, Scenario
 
@@ -203,7 +203,7 @@ def loop_scenario(loop: MeasuredLoop):
 
 def write_loop(path: Path, time_s: np.ndarray, engine_speed_rpm: float, windup_rad: np.ndarray, torque_nm: np.ndarray,
                comment: str = "") -> Path:
-    """A loop file in this format (used for synthetic loops: tests, README figures)."""
+    """A loop file in this format (used for synthetic loops: tests, the docs' figures)."""
     with open(path, "w", encoding="utf-8") as f:
         if comment:
             f.write(f"# {comment}\n")

@@ -85,7 +85,7 @@ def peak(result: Result) -> tuple[float, float]:
 
 
 def segment_compressions(displacement_m: np.ndarray, windup_rad: float, radius_m: float, consistent: bool) -> np.ndarray:
-    """d_j = x_j - x_{j+1}, j = 0..J, along one spring at one instant (MODEL.md s1; s6.1 for the
+    """d_j = x_j - x_{j+1}, j = 0..J, along one spring at one instant (doc/model.md s1; s6.1 for the
     ends): x_0 = R w and x_{J+1} = 0 in the paper formulation; x_0 = R max(w, 0) and
     x_{J+1} = R min(w, 0) in the consistent one.  Positive = compressed, in drive and coast."""
     x_wind = radius_m * windup_rad

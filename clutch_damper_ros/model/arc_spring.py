@@ -1,11 +1,11 @@
-"""The arc spring as a chain of J coil elements (paper s2.3, s3.1; MODEL.md s1 and s3).
+"""The arc spring as a chain of J coil elements (paper s2.3, s3.1; doc/model.md s1 and s3).
 
 Element i (1..J) has displacement x_i along the arc in the turbine frame; boundary values
 x_0 = R (theta_p - theta_t) (pump end plate, next to element 1) and x_{J+1} = 0 (turbine end
 plate).  Segment i joins element i-1 and i and carries the compression force
 F_i = k (x_{i-1} - x_i) + c (x_{i-1}' - x_i'), i = 1..J+1, with k = (J+1) k_spring.  The
 damping c = (J+1) c_spring is the coil's material/grease damping, which the paper leaves out;
-without it the chain's modes ring undamped and the model is chaotic (README, "Model").
+without it the chain's modes ring undamped and the model is chaotic (doc/model-implementation.md).
 
 The functions are scalar and inlined into the kernel's element loop.
 """
@@ -79,7 +79,7 @@ def chord_compression(x_before, x_after, inv_2r, two_r, cos_half_beta, sin_half_
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def chord_segment(x_before, x_after, xd_before, xd_after, inv_2r, two_r, cos_half_beta, sin_half_beta,
                   stiffness, damping, unilateral):
-    """One segment of the consistent formulation (MODEL.md s6.3) between two chain nodes.
+    """One segment of the consistent formulation (doc/model.md s6.3) between two chain nodes.
 
     The segment stores 1/2 k_c e^2 (``chord_compression``) and pushes both nodes along the
     chord with F = k_c e + c_c e' (``stiffness``, ``damping`` are k_c, c_c).  An end segment

@@ -1,4 +1,4 @@
-"""Extended Dahl friction between a coil element and its guide (paper Eq. 5, MODEL.md s2).
+"""Extended Dahl friction between a coil element and its guide (paper Eq. 5, doc/model.md s2).
 
     z'   = v (1 - sign(v) z / g(v))
     g(v) = ((mu_s - mu_k) exp(-|v| / V_c) + mu_k) / K_s
@@ -98,7 +98,7 @@ def stepped_friction(normal_force_abs, z0, v, h, g, dg, decay, bristle_stiffness
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def dissipation_rate(normal_force_abs, z, v, inv_g, bristle_stiffness, bristle_damping):
-    """Heat from one element's friction at constant |N|, in W (MODEL.md s2):
+    """Heat from one element's friction at constant |N|, in W (doc/model.md s2):
 
     -f v - d/dt(1/2 |N| K_s z^2) = |N| K_s z^2 |v| / g + |N| K_d z' v.
     """

@@ -1,6 +1,6 @@
 """A gear shift without numerical jumps: torque cut, synchroniser, re-engagement.
 
-Simplified from how a synchronised manual gearbox shifts (README, "Gear shifts"):
+Simplified from how a synchronised manual gearbox shifts (doc/node.md, "Gear shifts"):
 
 1. unload: the engine torque is cut and the driveline swings back (its shuffle mode); the old
    gear stays engaged until the drive-shaft torque crosses zero or falls below

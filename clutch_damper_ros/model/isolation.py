@@ -1,7 +1,7 @@
 """Engine-order isolation: how much of the firing pulsation reaches the gearbox (no ROS import).
 
 Time domain, at steady points: the operating point of `linear.operating_point` (a mean torque
-balanced at the wheels), then the firing harmonics switched on (``engine.*``, MODEL.md s5),
+balanced at the wheels), then the firing harmonics switched on (``engine.*``, doc/model.md s5),
 a settling time, and a measuring window.  Each quantity's order-n amplitude is its
 least-squares projection on cos(n theta_p) and sin(n theta_p), theta_p the crank angle itself
 (with a constant and a drift), so the window need not hold whole periods.

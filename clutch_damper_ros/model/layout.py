@@ -1,7 +1,7 @@
 """Index layout of the compiled kernel's arrays: parameter vector, state, inputs, ledger.
 
 State vectors q (angles, displacements) and v (their rates) have J + 6 entries:
-0 pump theta_p, 1..J element x_i (relative, turbine frame, MODEL.md s1), J+1 turbine theta_t,
+0 pump theta_p, 1..J element x_i (relative, turbine frame, doc/model.md s1), J+1 turbine theta_t,
 J+2 gearbox theta_g, J+3 left wheel theta_l, J+4 right wheel theta_r, J+5 vehicle theta_c.
 The friction states z_i are a separate vector of length J.
 """
@@ -41,7 +41,7 @@ IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEAR
 # IN_GEARBOX_TORQUE acts on the gearbox, IN_WHEEL_TORQUE on each wheel: the synchroniser of a
 # gear shift (gearshift.py); their work counts as input work.
 
-# prescribed test-bench motion (MODEL.md s1: turbine driven, alpha_t prescribed) ---------------
+# prescribed test-bench motion (doc/model.md s1: turbine driven, alpha_t prescribed) ---------------
 # theta_t = offset + w0 t, theta_p = theta_t + mean + rate t - amp cos(wf t) + sum_k (a_k cos(k wf t)
 # + b_k sin(k wf t)): a measured stroke as a Fourier series (identification/loops.py), up to
 # BENCH_HARMONICS_MAX terms; offset and rate hold both flange speeds from a given state (the
@@ -65,7 +65,7 @@ LEDGER_NAMES = (
 
 # step statistics -------------------------------------------------------------------------------
 S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME = range(6)
-# consistent formulation (MODEL.md s6): seconds each spring end had a gap to its flange edges,
+# consistent formulation (doc/model.md s6): seconds each spring end had a gap to its flange edges,
 # the end next to element 1 (pushed by the pump in drive) and the one next to element J; and the
 # most negative damper torque (coast)
 S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)

@@ -9,7 +9,7 @@ linear part, whatever h: frequency f = |Im s| / 2 pi, damping ratio zeta = -Re s
 
 The operating point: rolling in ``gear`` at ``vehicle_speed`` under a mean engine torque that
 a road resistance balances at the wheels (as on a chassis dynamometer), held until the
-transient has died away.  The discrete model has two limits there (MODEL.md s2):
+transient has died away.  The discrete model has two limits there (doc/model.md s2):
 
 - ``sticking``: the coils rest on their guides; a small motion only deflects the Dahl bristles,
   whose stiffness (about K_s |N_i|) is in the loop.  Central differences across v = 0 average
@@ -176,7 +176,7 @@ VARIANTS = ("conventional", "discrete sticking", "discrete sliding")
 
 
 def variant_parameters(params: Parameters, variant: str) -> Parameters:
-    """``conventional`` (MODEL.md s4), or the discrete model in one of its two limits."""
+    """``conventional`` (doc/model.md s4), or the discrete model in one of its two limits."""
     if variant == "conventional":
         return params.with_overrides({"damper.model": "conventional"})
     model, _, limit = variant.partition(" ")

@@ -276,28 +276,28 @@ class Parameters:
 
     @property
     def element_mass_kg(self) -> float:
-        """m = m_spring / J (MODEL.md s1)."""
+        """m = m_spring / J (doc/model.md s1)."""
         return self.values["arc_spring.mass_kg"] / self.values["arc_spring.elements"]
 
     @property
     def segment_stiffness_n_per_m(self) -> float:
-        """k = (J + 1) k_spring: J + 1 segments in series make the spring's rate (MODEL.md s1)."""
+        """k = (J + 1) k_spring: J + 1 segments in series make the spring's rate (doc/model.md s1)."""
         return (self.values["arc_spring.elements"] + 1) * self.values["arc_spring.rate_n_per_m"]
 
     @property
     def segment_damping_ns_per_m(self) -> float:
-        """c = (J + 1) c_spring: the coil's material damping, scaled like k (README, Model)."""
+        """c = (J + 1) c_spring: the coil's material damping, scaled like k (doc/model-implementation.md)."""
         return (self.values["arc_spring.elements"] + 1) * self.values["arc_spring.damping_ns_per_m"]
 
     @property
     def consistent(self) -> bool:
-        """True for MODEL.md s6 (windows, unilateral ends, chord potential), False for the paper's s1."""
+        """True for doc/model.md s6 (windows, unilateral ends, chord potential), False for the paper's s1."""
         return self.values["arc_spring.formulation"] == "consistent"
 
     @property
     def chord_stiffness_n_per_m(self) -> float:
         """k_c = k / cos^2(beta/2): a chord segment's rate such that the small-angle torsional rate
-        stays k_td = n_s R^2 k_spring (MODEL.md s6.3: the chord is cos(beta/2) of the arc, and
+        stays k_td = n_s R^2 k_spring (doc/model.md s6.3: the chord is cos(beta/2) of the arc, and
         the flange takes the chord force's tangential part, cos(beta/2) again)."""
         return self.segment_stiffness_n_per_m / math.cos(0.5 * self.element_arc_angle_rad) ** 2
 
@@ -308,7 +308,7 @@ class Parameters:
 
     @property
     def element_arc_angle_rad(self) -> float:
-        """beta = spring arc angle / J (MODEL.md s1)."""
+        """beta = spring arc angle / J (doc/model.md s1)."""
         return self.values["arc_spring.arc_angle_rad"] / self.values["arc_spring.elements"]
 
     @property
@@ -319,7 +319,7 @@ class Parameters:
 
     @property
     def vehicle_inertia_kg_m2(self) -> float:
-        """I_c = M r_tyre^2, vehicle mass as an inertia at the wheels (MODEL.md s4)."""
+        """I_c = M r_tyre^2, vehicle mass as an inertia at the wheels (doc/model.md s4)."""
         return self.values["vehicle.mass_kg"] * self.values["vehicle.tyre_radius_m"] ** 2
 
     def overall_ratio(self, gear: int) -> float:

@@ -1,4 +1,4 @@
-"""The 6-DOF powertrain around the damper (paper s4.1, Eqs. 6-7; MODEL.md s4, signs fixed).
+"""The 6-DOF powertrain around the damper (paper s4.1, Eqs. 6-7; doc/model.md s4, signs fixed).
 
     I_p th_p'' = T_e - T_pump             I_l th_l'' = T_lds - T_tl
     I_t th_t'' = T_turbine - T_ts         I_r th_r'' = T_rds - T_tr
@@ -39,7 +39,7 @@ def wind_up_coupling(windup, windup_rate, p):
     """Torque of the stages acting on the wind-up angle th_p - th_t directly, in N*m.
 
     Returns (torque, tangent stiffness, tangent damping, potential energy): the conventional
-    damper k_td, c_td (MODEL.md s4) when the discrete model is off, plus the inner damper
+    damper k_td, c_td (doc/model.md s4) when the discrete model is off, plus the inner damper
     beyond its engage angle and the end stop beyond its angle (paper s2.2).  The torque acts
     against the pump and drives the turbine.
     """
@@ -84,7 +84,7 @@ def road_resistance_torque(vehicle_speed_rad_s, extra_torque, p):
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def engine_pulsation_torque(theta_p, w_p, h, p):
     """The firing harmonics' torque over one step, N*m: sum of A_k cos(n_k theta_p + phi_k)
-    averaged over the step's crank travel, taken as uniform at the start speed w_p (MODEL.md s5;
+    averaged over the step's crank travel, taken as uniform at the start speed w_p (doc/model.md s5;
     engine.* parameters): A_k cos(n_k theta_mid + phi_k) sinc(n_k w_p h / 2)."""
     torque = 0.0
     theta_mid = theta_p + 0.5 * h * w_p

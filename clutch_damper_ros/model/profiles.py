@@ -20,7 +20,7 @@ A profile is a CSV file, or a YAML file with the same content::
         - [0.0, 0.0, 3]
         - [0.05, 100.0, 3]
 
-Columns: ``time_s`` and ``engine_torque_nm`` (T_e, MODEL.md s5) are required; ``gear`` (held)
+Columns: ``time_s`` and ``engine_torque_nm`` (T_e, doc/model.md s5) are required; ``gear`` (held)
 and ``extra_resistance_nm`` (a torque against the vehicle, at the wheels, like the node's
 resistance command) are optional.  Interpolation: ``linear`` (between rows; the kernel gets the
 value at each step's midpoint, exact for the step's mean) or ``held`` (a row's value from its

@@ -1,6 +1,6 @@
 """An independent continuous right-hand side of the model, for scipy's stiff solvers.
 
-Written from MODEL.md directly, in the paper's own relative coordinates (x_i in the turbine
+Written from doc/model.md directly, in the paper's own relative coordinates (x_i in the turbine
 frame, with the frame term -R alpha_t), sharing no code with the fixed-step kernel.  It serves
 two purposes: the tight-tolerance reference solution that the kernel's accuracy is measured
 against, and the ``solve_ivp`` (Radau) baseline of the benchmark.
@@ -36,7 +36,7 @@ from scipy.sparse import lil_matrix
 
 
 def reference_parameters(params: Parameters) -> np.ndarray:
-    """MODEL.md's symbols from the parameter file's values (SI), for the functions below."""
+    """doc/model.md's symbols from the parameter file's values (SI), for the functions below."""
     v = params.values
     J = v["arc_spring.elements"]
     p = np.zeros(_N)
@@ -88,7 +88,7 @@ from .scenarios import Scenario
 
 @njit(cache=True, error_model="numpy")
 def _dahl_friction(N, xd, z, p):
-    """(f, z') of MODEL.md s2 for every element, given the normal forces N."""
+    """(f, z') of doc/model.md s2 for every element, given the normal forces N."""
     if p[P_MU_S] == 0.0:
         return np.zeros(xd.size), np.zeros(xd.size)
     g = ((p[P_MU_S] - p[P_MU_K]) * np.exp(-np.abs(xd) / p[P_STRIBECK_VELOCITY]) + p[P_MU_K]) / p[P_BRISTLE_STIFFNESS]
@@ -125,7 +125,7 @@ def _damper_forces(y, p, J):
 
 @njit(cache=True, error_model="numpy")
 def _consistent_damper_forces(y, p, J):
-    """MODEL.md s6 from the nodes' places on the guide: the spring's ends on the flange edges
+    """doc/model.md s6 from the nodes' places on the guide: the spring's ends on the flange edges
     that reach further in, chord segments, unilateral ends.  Same returns as _damper_forces."""
     R = p[P_RADIUS]
     beta = p[P_BETA]
@@ -183,7 +183,7 @@ def _stage_torque(windup, rate, p):
 
 @njit(cache=True, error_model="numpy")
 def rhs(t, y, p, J, engine_torque, ratio, extra_resistance):
-    """dY/dt of MODEL.md s1-4 (conventional model when J == 0)."""
+    """dY/dt of doc/model.md s1-4 (conventional model when J == 0)."""
     th = y[0:6]
     w = y[6:12]
     out = np.zeros_like(y)
@@ -223,7 +223,7 @@ def rhs(t, y, p, J, engine_torque, ratio, extra_resistance):
 
 @njit(cache=True, error_model="numpy")
 def damper_torques(y, p, J):
-    """(T_pump, T_turbine) at the state y, in N*m (MODEL.md s3; s6.4)."""
+    """(T_pump, T_turbine) at the state y, in N*m (doc/model.md s3; s6.4)."""
     t = _stage_torque(y[0] - y[1], y[6] - y[7], p)
     if J == 0:
         return t, t
@@ -361,7 +361,7 @@ def solve_bench_reference(
     params: Parameters, scenario: Scenario, rtol: float = 1e-8, atol_scale: float = 1e-8,
     output_interval_s: float = 1e-3, method: str = "Radau", max_wall_s: float | None = None,
 ) -> ReferenceResult:
-    """A bench scenario (both flanges prescribed, MODEL.md s5 experiment 2) with ``solve_ivp``:
+    """A bench scenario (both flanges prescribed, doc/model.md s5 experiment 2) with ``solve_ivp``:
     only the coils' states are integrated, Y_e = [x (J), x' (J), z (J)], from the frictionless
     static equilibrium of the starting wind-up (as ``Simulation.set_bench`` starts).  With the
     turbine at constant speed the frame term -R alpha_t vanishes.  ``max_wall_s``: give up

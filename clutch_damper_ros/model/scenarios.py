@@ -1,4 +1,4 @@
-"""The input scenarios: what drives the model over time (MODEL.md s5)."""
+"""The input scenarios: what drives the model over time (doc/model.md s5)."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def step_at(steps: tuple[TorqueStep, ...], time_s: float) -> TorqueStep | None:
 
 @dataclass(frozen=True)
 class Bench:
-    """Test bench: both damper sides driven (MODEL.md s1, s5 exp. 2).
+    """Test bench: both damper sides driven (doc/model.md s1, s5 exp. 2).
 
     theta_t = w t and theta_p = theta_t + mean - amplitude cos(2 pi f t): a sinusoidal wind-up
     starting at rest, at a held mean speed w.
@@ -85,7 +85,7 @@ def paper_step(params: Parameters, duration_s: float | None = None) -> Scenario:
 
 def tip_in_tip_out(params: Parameters, duration_s: float | None = None) -> Scenario:
     """The paper's run, then a tip-out to a negative (coast) torque: both directions of the spring
-    (MODEL.md s6).  Same start and tip-in as ``paper_step``; ``tip_out.*`` gives the rest."""
+    (doc/model.md s6).  Same start and tip-in as ``paper_step``; ``tip_out.*`` gives the rest."""
     base = paper_step(params)
     v = params.values
     tip_out = TorqueStep(v["tip_out.time_s"], v["tip_out.engine_torque_nm"], base.initial_gear)

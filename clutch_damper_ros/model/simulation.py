@@ -29,7 +29,7 @@ class DivergenceError(RuntimeError):
 
 @dataclass
 class Result:
-    """Outputs at every recorded instant (SI units; see README for each quantity's meaning)."""
+    """Outputs at every recorded instant (SI units; see doc/recording.md for each quantity's meaning)."""
 
     params: Parameters
     scenario: str
@@ -70,7 +70,7 @@ class Result:
 
     @property
     def element_contact_side(self) -> np.ndarray:
-        """+1 on the outer (upper) guide, -1 on the inner (lower) one (MODEL.md s1)."""
+        """+1 on the outer (upper) guide, -1 on the inner (lower) one (doc/model.md s1)."""
         return np.where(self.element_normal_force_n >= 0.0, 1, -1)
 
     @property
@@ -223,7 +223,7 @@ class Simulation:
         self.q[0] = mean_windup_rad - amplitude_rad + float(series[:, 0].sum())
         rate0 = float(sum((k + 1) * 2.0 * math.pi * frequency_hz * b for k, (_, b) in enumerate(series)))
         # coils at their frictionless static equilibrium for that wind-up: equal segment forces,
-        # the spring's ends where the flanges hold them (MODEL.md s1; s6.1 in both directions)
+        # the spring's ends where the flanges hold them (doc/model.md s1; s6.1 in both directions)
         x_wind = self.params["arc_spring.radius_m"] * self.q[0]
         if self.params.consistent:
             x_first, x_last = max(x_wind, 0.0), min(x_wind, 0.0)
@@ -237,7 +237,7 @@ class Simulation:
 
     def hold_flange_speeds(self, pump_speed_rad_per_s: float, turbine_speed_rad_per_s: float) -> None:
         """Both flanges prescribed from here on at these speeds, continuing from the present
-        angles (the bench mode, MODEL.md s5; the damper-only FMU's inputs held over a step)."""
+        angles (the bench mode, doc/model.md s5; the damper-only FMU's inputs held over a step)."""
         J = self.elements
         t0 = self.step_count * self.time_step_s
         windup = self.q[0] - self.q[J + 1]

@@ -56,7 +56,7 @@ COMMAND_TOPICS = (
     ("engine_torque_cmd", "/engine_torque_cmd", "std_msgs/msg/Float64"),
     ("resistance_torque_cmd", "/resistance_torque_cmd", "std_msgs/msg/Float64"),
     ("gear_cmd", "/gear_cmd", "std_msgs/msg/Int32"),
-    ("powertrain_cmd", "/powertrain_cmd", JOINTS),  # several inputs at once, stamped (lockstep, README)
+    ("powertrain_cmd", "/powertrain_cmd", JOINTS),  # several inputs at once, stamped (lockstep, doc/closed-loop.md)
 )
 RECORD_TOPICS = (
     ("rejected", f"{NODE_NAMESPACE}/rejected_commands", "diagnostic_msgs/msg/DiagnosticStatus"),

@@ -1,4 +1,4 @@
-"""The driveline controller node: closes the loop around damper_node (README, "Closed loop").
+"""The driveline controller node: closes the loop around damper_node (doc/closed-loop.md).
 
 Wiring only; the control law is `control.controllers.DrivelineController`, the same object the
 in-process loop runs.  It answers each ``powertrain/joint_states`` whose stamp falls on its

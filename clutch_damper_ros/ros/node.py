@@ -12,7 +12,7 @@ Topics (relative, so namespaces and remapping work):
        (WrenchStamped, torque.z = turbine side), damper/elements and powertrain/joint_states
        (JointState), /clock (when real_time_factor is 0 or in lockstep), /diagnostics (1 Hz)
 Services: ~/reset (std_srvs/Trigger), ~/pause (std_srvs/SetBool).
-Lockstep (README, "Closed loop and lockstep"): after each period of lockstep_period_ticks the
+Lockstep (doc/closed-loop.md): after each period of lockstep_period_ticks the
 simulation thread waits for one command, which releases the next period.
 """
 
@@ -82,7 +82,7 @@ class DamperNode(Node):
         self.bag_time_ns = 0  # simulated time since start, across resets: the recording's clock
         self._pending_event: str | None = None
         self._achieved = (time.monotonic(), 0.0)
-        # lockstep (README, "Lockstep"): each accepted command releases one period of ticks
+        # lockstep (doc/closed-loop.md): each accepted command releases one period of ticks
         self.lockstep = self.params["lockstep"]
         self.releases = LockstepQueue()
         self._awaited_ns = 0  # stamp of the state the node waits at

@@ -11,7 +11,7 @@ Every metric is in SI units with the unit in its name:
   scenarios only, NaN otherwise);
 - ``settling_time_s``: after the last input change, the time until the damper torque stays
   within 2 % of the change it made (at least 1 N*m) of its final value; NaN if it never does;
-- ``max_normal_force_n``: the largest |N_i| of any coil (MODEL.md s3, Eq. 6);
+- ``max_normal_force_n``: the largest |N_i| of any coil (doc/model.md s3, Eq. 6);
 - ``friction_heat_j``: the heat the coils' friction made over the run;
 - ``far_end_compression_ratio``: at the peak, the compression of the segment at the unloaded
   end over the one at the loaded end (1: even; the paper's "end coil partly inactive" is < 1);

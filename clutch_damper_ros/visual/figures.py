@@ -13,7 +13,7 @@ import numpy as np  # noqa: E402
 from ..model.simulation import INERTIA_NAMES, Result  # noqa: E402
 
 RAD_S_TO_RPM = 30.0 / np.pi
-_NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (README)"
+_NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (doc/parameters.md)"
 
 
 def _finish(fig, path: Path) -> Path:

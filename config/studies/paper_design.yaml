@@ -1,13 +1,13 @@
 # The paper's design question (s1): "deliver the maximum torque within the limited range of
 # angular displacement and have a stiffness as low as possible". 10 damper rates x 10 friction
-# coefficients x 10 engine torque steps = 1000 runs of the paper's tip-in (MODEL.md s5).
+# coefficients x 10 engine torque steps = 1000 runs of the paper's tip-in (doc/model.md s5).
 # Feasible: the peak damper torque within a 300 N*m capacity and the wind-up within the end
 # stop (end_stop.angle_rad, 0.45 rad). Per torque step: the lowest feasible damper rate.
 #   clutch-damper sweep paper_design --out out/paper_design
 study:
   name: paper_design
   scenario: paper_step
-  duration_s: 0.4                     # the overshoot is over by 0.25 s (README, paper run)
+  duration_s: 0.4                     # the overshoot is over by 0.25 s (doc/showcase.md)
   axes:
     arc_spring.rate_n_per_m: {start: 12000.0, stop: 39000.0, num: 10}   # k_td 194 .. 1680 N*m/rad
     friction.static_coefficient: {start: 0.0, stop: 0.18, num: 10}

@@ -1,5 +1,5 @@
 # Where the spring compresses unevenly (paper s4.3: displacements "not linear because of the
-# friction", the terminal coil "partly inactive"). On the test bench (MODEL.md s5, experiment 2;
+# friction", the terminal coil "partly inactive"). On the test bench (doc/model.md s5, experiment 2;
 # the stroke 0 -> 0.3 rad at 2 Hz), friction coefficient x engine speed; the metrics
 # far_end_compression_ratio and far_end_share say, at the peak torque, how much the segment at
 # the unloaded end is compressed against the loaded end's and against the mean (1: linear).

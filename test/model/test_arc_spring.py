@@ -1,4 +1,4 @@
-"""The coil chain without friction against closed forms (MODEL.md s1, s6.3), and its scalar pieces."""
+"""The coil chain without friction against closed forms (doc/model.md s1, s6.3), and its scalar pieces."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from clutch_damper_ros.model.arc_spring import half_angle_cos_sin, normal_force,
 def _static_torque(p, windup):
     """Closed form: a frictionless chain at rest carries equal forces in equal segments.
 
-    Paper (MODEL.md s1): T = n_s R k_spring R w.  Consistent (s6): each of the J + 1 chords spans
+    Paper (doc/model.md s1): T = n_s R k_spring R w.  Consistent (s6): each of the J + 1 chords spans
     beta - |w| / (J + 1) and presses with k_c (l0 - l), the flange takes R cos(delta/2) of it.
     """
     ns, R = p["arc_spring.count"], p["arc_spring.radius_m"]

@@ -1,4 +1,4 @@
-"""The spring in both directions (MODEL.md s6): conservation, coast, lift-off, symmetric loops.
+"""The spring in both directions (doc/model.md s6): conservation, coast, lift-off, symmetric loops.
 
 Each check runs the consistent formulation, and where the paper's formulation fails it (it is
 drive-only and not conservative), also the paper's, so that the check can be seen to fail.
@@ -53,7 +53,7 @@ def test_frictionless_undamped_free_run_conserves_energy_to_1e5_shrinking_with_t
         energy = lg["kinetic_energy_j"] + lg["spring_energy_j"]
         drifts.append(np.abs(energy - energy[0]).max() / lg["spring_energy_j"][0])
         assert np.all(np.isfinite(energy))
-    if formulation == "paper":  # its projection makes a net internal torque (MODEL.md s6)
+    if formulation == "paper":  # its projection makes a net internal torque (doc/model.md s6)
         assert min(drifts) > 1e-3
         return
     assert drifts[0] < 1e-5  # measured 3.9e-7 at the default step
@@ -85,7 +85,7 @@ def test_angular_momentum_in_neutral_is_conserved_with_friction_on(formulation):
 
 def _segment_compressions(p, r):
     """x_before - x_after for every segment and tick (> 0: compressed), ends on the flange edges
-    that reach further in (MODEL.md s6.1) or, in the paper, at x_0 = R w and x_{J+1} = 0."""
+    that reach further in (doc/model.md s6.1) or, in the paper, at x_0 = R w and x_{J+1} = 0."""
     R = p["arc_spring.radius_m"]
     w = r.windup_rad[:, None]
     x = r.element_displacement_m
@@ -193,7 +193,7 @@ def test_the_paper_run_in_both_formulations():
         from clutch_damper_ros.model import paper_step
 
         results[formulation] = run_scenario(p, paper_step(p), record_interval_s=1e-3).stats
-    # calibrated to 145.000 in the default formulation; the two agree to first order (MODEL.md s6)
+    # calibrated to 145.000 in the default formulation; the two agree to first order (doc/model.md s6)
     assert results["consistent"]["peak_damper_torque_nm"] == pytest.approx(145.0, abs=0.01)
     assert abs(results["paper"]["peak_damper_torque_nm"] - 145.0) < 0.2
     assert results["consistent"]["element_1_end_lifted_s"] == 0.0  # drive throughout: no lift-off

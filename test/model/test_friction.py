@@ -1,4 +1,4 @@
-"""The extended Dahl model's discrete step against independent integration (MODEL.md s2)."""
+"""The extended Dahl model's discrete step against independent integration (doc/model.md s2)."""
 
 from __future__ import annotations
 

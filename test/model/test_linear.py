@@ -15,7 +15,7 @@ from clutch_damper_ros.model.linear import (campbell, driveline_modes, modes, op
 
 
 def neutral_matrices(p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """M, C, K of the conventional powertrain in neutral, written out from MODEL.md s4 and the
+    """M, C, K of the conventional powertrain in neutral, written out from doc/model.md s4 and the
     parameter file: pump -k_td- turbine -k_ts- gearbox, and the two wheels each -k_tyre- the
     vehicle (I_c = M r^2); drive shafts open.  Order: pump, turbine, gearbox, wheels, vehicle."""
     inertia = np.diag([p["inertia.pump_kg_m2"], p["inertia.turbine_kg_m2"], p["inertia.gearbox_kg_m2"],

@@ -1,4 +1,4 @@
-"""The paper's two experiments (MODEL.md s5), checked for what the paper reports."""
+"""The paper's two experiments (doc/model.md s5), checked for what the paper reports."""
 
 from __future__ import annotations
 

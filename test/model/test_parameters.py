@@ -114,7 +114,7 @@ def test_every_key_has_its_comment_from_the_parameter_file_and_the_range_its_che
     comments = parameter_comments()
     assert all(comments.get(key) for key in SCHEMA)  # unit and source, as the file says them
     assert comments["friction.static_coefficient"].startswith("mu_s, greased steel on steel")
-    assert "README Integrator" in comments["integrator.friction_passes"]  # a continuation line joined
+    assert "doc/integrator.md" in comments["integrator.friction_passes"]  # a continuation line joined
     for key, spec in SCHEMA.items():
         bounds = spec.bounds()
         if bounds is None:

@@ -1,4 +1,4 @@
-"""The 6-DOF powertrain against closed-form answers (MODEL.md s4)."""
+"""The 6-DOF powertrain against closed-form answers (doc/model.md s4)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from clutch_damper_ros.model.simulation import Simulation
 
 
 def linear_driveline(p, ratio):
-    """M, K, C of the conventional-damper powertrain, written from MODEL.md s4 by hand."""
+    """M, K, C of the conventional-damper powertrain, written from doc/model.md s4 by hand."""
     v = p.values
     inertia = np.diag([v["inertia.pump_kg_m2"], v["inertia.turbine_kg_m2"], v["inertia.gearbox_kg_m2"],
                        v["inertia.wheel_kg_m2"], v["inertia.wheel_kg_m2"], p.vehicle_inertia_kg_m2])

@@ -134,7 +134,7 @@ def test_the_metrics_of_a_case_are_those_of_the_run(params):
 
 def test_without_friction_the_spring_compresses_evenly_and_at_its_rate(params):
     """Frictionless, on the bench at 2000 rpm: every segment compressed alike (ratio 1), and the
-    loop's equivalent stiffness the closed form n_s R^2 k (MODEL.md s4) within the coils' inertia."""
+    loop's equivalent stiffness the closed form n_s R^2 k (doc/model.md s4) within the coils' inertia."""
     spec = {"scenario": "bench_hysteresis", "duration_s": None, "config": None, "metrics": list(METRICS),
             "fixed": {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0}}
     row = run_case(spec, {"case_id": "x", "values": {}, "sample": -1})

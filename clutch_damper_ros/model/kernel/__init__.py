@@ -2,8 +2,8 @@
 
 ``workspace``     the scratch arrays, allocated once per Simulation, with named rows;
 ``linear_solve``  the small dense inverse and the bordered tridiagonal solve;
-``driveline``     the driveline block's matrices (MODEL.md s4);
-``chain``         the bench's prescribed motion and the consistent chain's passes (MODEL.md s6);
+``driveline``     the driveline block's matrices (doc/model.md s4);
+``chain``         the bench's prescribed motion and the consistent chain's passes (doc/model.md s6);
 ``step``          one step: the state's forces, the step's rates, the ledger point, the solve;
 ``control``       the step-size control over each grid step, and ``advance``.
 """

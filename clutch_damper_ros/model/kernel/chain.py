@@ -1,4 +1,4 @@
-"""The bench's prescribed motion and the consistent chain's discrete-gradient passes (MODEL.md s6)."""
+"""The bench's prescribed motion and the consistent chain's discrete-gradient passes (doc/model.md s6)."""
 
 from __future__ import annotations
 

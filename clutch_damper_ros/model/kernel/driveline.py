@@ -1,4 +1,4 @@
-"""The driveline block (MODEL.md s4): turbine, gearbox, both wheels and the vehicle."""
+"""The driveline block (doc/model.md s4): turbine, gearbox, both wheels and the vehicle."""
 
 from __future__ import annotations
 

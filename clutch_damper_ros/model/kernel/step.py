@@ -1,4 +1,4 @@
-"""One integrator step, in the order a reader checks it against MODEL.md.
+"""One integrator step, in the order a reader checks it against doc/model.md.
 
 ``evaluate_state``  the forces at a state (s1 chain or s6 consistent chain, s2 friction, s3
                     damper torques, s4 shafts and road) and the ledger's powers there;
@@ -7,18 +7,18 @@
 ``book_point``      the energy ledger at the state (trapezoid over the step that led there);
 ``solve_and_update`` the step itself.
 
-Scheme (README, "Integrator"):
+Scheme (doc/integrator.md):
 
 * Mechanics: the trapezoidal rule, linearised once per step (a W-method).  In generalised
   coordinates with absolute element positions y_i = x_i + R theta_t, so that the frame term
-  m R alpha_t of MODEL.md s1 is exact and the mass matrix diagonal,
+  m R alpha_t of doc/model.md s1 is exact and the mass matrix diagonal,
 
       [M + h^2/4 K + h/2 C - h J_f] dv = h [Q(q0, v0) - h/2 K v0 + f(v0)]
 
   with K, C the tangent stiffness and damping, Q the exact smooth forces at the start of the
   step and f the friction of the step (below).  Linear springs and dampers are integrated as
   by the trapezoidal rule: second order, free of numerical damping.
-* Friction (MODEL.md s2): for a velocity held over the step, z' = v (1 - sign(v) z / g) is
+* Friction (doc/model.md s2): for a velocity held over the step, z' = v (1 - sign(v) z / g) is
   solved exactly (friction.stepped_friction) and the force taken at the step's end, implicit
   in the end velocity: L-stable for the stiff bristle (|N| K_s >> k) and for relaxation rates
   |v| / g ~ 1e5 1/s, exact in steady sliding.  It enters the solve as a line in the end
@@ -41,7 +41,7 @@ dissipation, friction heat and the paper's redirection power are integrated by t
 rule from the state, so the ledger's closure is a genuine check of the integration, converging
 as the step shrinks.
 
-Formulations (``arc_spring.formulation``): the paper's chain of MODEL.md s1 (pump at element 1,
+Formulations (``arc_spring.formulation``): the paper's chain of doc/model.md s1 (pump at element 1,
 turbine at element J, both ends bilateral) or the consistent one of s6 (the ends on whichever
 flange edges reach further in, unilateral end segments, forces from a chord potential with
 the exact tangent stiffness).  In coast the pump pushes element J, so the tridiagonal order
@@ -87,7 +87,7 @@ STATUS_DIVERGED = 1
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
-    """The forces at the state (q, v, z) with engine torque ``te`` held (MODEL.md s1-s4).
+    """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
 
     Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)) and
     ``ev`` (the damper torques T_pump and T_turbine of s3, the shafts' torques of s4, the ledger's
@@ -134,7 +134,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     x_before = 0.0
     xd_before = 0.0
     if consistent:
-        # the ends sit on whichever flange edge reaches further in (MODEL.md s6.1)
+        # the ends sit on whichever flange edge reaches further in (doc/model.md s6.1)
         x_before = R * windup if drive else 0.0
         xd_before = R * windup_rate if drive else 0.0
         for j in range(J + 1):

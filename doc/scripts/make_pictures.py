@@ -1,4 +1,4 @@
-"""The README's pictures, made from real runs: `make pictures` (or `python docs/make_pictures.py`).
+"""The documentation's pictures (doc/images/), made from real runs: `make pictures` (or `python doc/scripts/make_pictures.py`).
 
 - the offline figures of the paper run and the hysteresis loops (`clutch-damper simulate`,
   `clutch-damper hysteresis`);
@@ -6,7 +6,7 @@
 - the Rerun view of the paper run, opened in Rerun's web viewer in headless Chromium
   (Debian's `chromium`, driven by `playwright`; no browser is downloaded).
 
-Everything lands in docs/images/.  The browser screenshot needs `chromium` and `playwright`
+Everything lands in doc/images/.  The browser screenshot needs `chromium` and `playwright`
 (`make pictures` installs playwright into the venv; chromium comes from `apt-get install chromium`).
 """
 
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-IMAGES = HERE / "images"
+IMAGES = HERE.parent / "images"
 CHROMIUM = "/usr/bin/chromium"
 
 
@@ -73,7 +73,7 @@ def rerun_screenshot(rrd: Path, png: Path, width: int = 1600, height: int = 1000
 
 
 def identify_pictures(out: Path) -> None:
-    """The README's identification example: synthetic loops of a known truth, fitted."""
+    """The identification example's picture: synthetic loops of a known truth, fitted."""
     from clutch_damper_ros.identification.loops import synthetic_loops
     from clutch_damper_ros.model import load_parameters
 

@@ -1,7 +1,7 @@
-"""The README's integrator figures (Integrator): error against cost, the accuracy grid, Radau,
+"""The integrator figures of doc/integrator.md: error against cost, the accuracy grid, Radau,
 continuity, fixed-step convergence and the isolation gap, from the current default, in one run.
 
-    .venv/bin/python docs/measure_error_control.py [--quick]
+    .venv/bin/python doc/scripts/measure_error_control.py [--quick]
 
 The tables come from clutch_damper_ros.benchmarks.accuracy, the functions `clutch-damper bench`
 prints from (`--accuracy-grid` for the grid and Radau).  Wall times: best of 3, on a shared

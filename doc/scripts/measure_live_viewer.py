@@ -1,8 +1,8 @@
 """What the live Rerun view costs a viewer: the node serving at two live rates, Rerun's web viewer
 in headless Chromium connected to it, the browser's CPU measured and a screenshot taken after
-``--seconds`` (its time panel shows how far the viewer got).  `python docs/measure_live_viewer.py`.
+``--seconds`` (its time panel shows how far the viewer got).  `python doc/scripts/measure_live_viewer.py`.
 
-Needs Debian's `chromium` and `playwright` (as docs/make_pictures.py).  Loopback only.
+Needs Debian's `chromium` and `playwright` (as doc/scripts/make_pictures.py).  Loopback only.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ torque noise, fitted from the defaults with the cycle-averaged residual and samp
 with mu_k tied to mu_s and free (started at 0.9 mu_s: at mu_k = mu_s the fit's clamp
 mu_k <= mu_s leaves it no slope upwards).
 
-    .venv/bin/python docs/measure_identification.py
+    .venv/bin/python doc/scripts/measure_identification.py
 
 Prints, per fit: the evaluations, each fitted value against the truth with its 95 % interval,
 and each loop's RMS residual against the noise put in.

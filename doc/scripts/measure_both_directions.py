@@ -1,6 +1,6 @@
-"""The README's figures for the spring in both directions (MODEL.md s6), measured.
+"""The figures of doc/model-implementation.md (both directions, doc/model.md s6), measured.
 
-    python docs/measure_both_directions.py
+    python doc/scripts/measure_both_directions.py
 
 Prints, for the consistent and the paper formulation: energy drift of a frictionless, undamped
 free run, angular momentum in neutral, the tip-in / tip-out, the symmetric bench loop, the
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from clutch_damper_ros.model import load_parameters, paper_step, run_scenario  # noqa: E402
 from clutch_damper_ros.model.reference import solve_reference  # noqa: E402

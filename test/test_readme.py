@@ -1,0 +1,59 @@
+"""The numbers the README quotes, against runs of the current default: a figure that is no
+longer true fails here."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from clutch_damper_ros.benchmarks.accuracy import REFERENCE_STEP_S, bench_loop, fixed_steps
+from clutch_damper_ros.control import DrivelineController, run_closed_loop, tip_in_metrics
+from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+
+
+def quoted(pattern: str) -> tuple[str, ...]:
+    match = re.search(pattern, re.sub(r"\s+", " ", README))
+    assert match, f"the README no longer says {pattern!r}"
+    return match.groups()
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_parameters()
+
+
+def test_the_paper_run_peak(params):
+    peak = run_scenario(params, paper_step(params)).stats["peak_damper_torque_nm"]
+    assert quoted(r"The paper run\*\* peaks at (\d+\.\d) N·m") == (f"{peak:.1f}",)
+    assert quoted(r"the damper torque peaks at (\d+\.\d) N·m") == (f"{peak:.1f}",)
+
+
+def test_the_three_loop_areas_and_the_ellipse(params):
+    areas = [bench_loop(params, rpm).area_j for rpm in (1000.0, 2000.0, 4000.0)]
+    assert quoted(r"(\d\.\d\d), (\d\.\d\d) and (\d\.\d\d) J at 1000, 2000 and 4000 rpm") == \
+        tuple(f"{a:.2f}" for a in areas)
+    ellipse = bench_loop(params.with_overrides({"damper.model": "conventional"}), 2000.0).area_j
+    assert quoted(r"ellipse is (\d\.\d\d) J at every speed") == (f"{ellipse:.2f}",)
+
+
+def test_the_closed_loop_row(params):
+    def metrics(law):
+        return tip_in_metrics(run_closed_loop(params, DrivelineController(params, law, 1e-3), 1, 0.6), 0.05, 100.0)
+
+    open_loop, anti_jerk = metrics("open_loop"), metrics("anti_jerk")
+    assert quoted(r"the peak falls from (\d+\.\d) to (\d+\.\d) N·m, 90 % of the demand in (\d\.\d{3}) s, the "
+                  r"residual oscillation from (\d+\.\d\d) to (\d\.\d\d) N·m") == (
+        f"{open_loop['peak_damper_torque_nm']:.1f}", f"{anti_jerk['peak_damper_torque_nm']:.1f}",
+        f"{anti_jerk['time_to_90_percent_s']:.3f}", f"{open_loop['residual_peak_to_peak_nm']:.2f}",
+        f"{anti_jerk['residual_peak_to_peak_nm']:.2f}")
+
+
+def test_the_6000_rpm_loop_at_the_default_tolerance(params):
+    reference = bench_loop(params.with_overrides(fixed_steps(REFERENCE_STEP_S)), 6000.0).area_j
+    error = bench_loop(params, 6000.0).area_j / reference - 1.0
+    (percent,) = quoted(r"bench loop is within (\d\.\d\d) % of a converged reference")
+    assert abs(error) <= float(percent) / 100.0
