@@ -10,7 +10,8 @@ import sys
 import pytest
 import yaml
 
-from clutch_damper_ros.cli import main, write_yaml_value
+from clutch_damper_ros.analyses.calibration import write_yaml_value
+from clutch_damper_ros.cli import main
 from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, load_parameters
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -61,7 +62,7 @@ def test_calibration_writes_back_the_value_it_found(tmp_path):
     assert found["shaft.drive_damping_nms_per_rad"] != load_parameters()["shaft.drive_damping_nms_per_rad"]
     assert "CALIBRATED" in config.read_text()  # the comment survived
     again = found.with_overrides({"integrator.time_step_s": found["integrator.time_step_s"]})
-    from clutch_damper_ros.cli import peak_for
+    from clutch_damper_ros.analyses.calibration import peak_for
     assert peak_for(again, "shaft.drive_damping_nms_per_rad", again["shaft.drive_damping_nms_per_rad"], 0.3) == pytest.approx(150.0, abs=0.05)
 
 
@@ -110,3 +111,4 @@ def test_the_top_level_help_and_every_command_help_print(capsys):
         with pytest.raises(SystemExit) as done:
             main([name, "--help"])
         assert done.value.code == 0
+

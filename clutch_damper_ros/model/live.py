@@ -77,11 +77,8 @@ class LiveRun:
         p = self.params
         self.sim = Simulation(p)
         self.scenario = self._scenario if self._scenario is not None else built_in_scenario(p)
-        if self.scenario is not None and self.scenario.bench is not None:
-            b = self.scenario.bench
-            self.sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz)
-        elif self.scenario is not None:
-            self.sim.set_rolling(self.scenario.initial_vehicle_speed_m_per_s, self.scenario.initial_gear)
+        if self.scenario is not None:
+            self.sim.start(self.scenario)  # as the offline run starts it (a bench keeps its harmonics)
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = RecordBuffers.allocate(1, self.sim.elements)

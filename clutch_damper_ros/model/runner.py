@@ -13,7 +13,6 @@ from __future__ import annotations
 import time
 from typing import Callable, Iterator
 
-import numpy as np
 
 from .gearshift import GearShift
 from .live import steps_per_tick
@@ -40,12 +39,7 @@ class ScenarioRun:
         self.steps_per_tick = steps_per_tick(params)
         self.wall_time_s = 0.0
         sim = self.sim
-        if scenario.bench is not None:
-            b = scenario.bench
-            sim.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz,
-                          np.array(b.harmonics) if b.harmonics else None)
-        else:
-            sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
+        sim.start(scenario)
         self.shift = GearShift(sim, self.steps_per_tick * h, shift_time_s=params["shift_time_s"])
         # input changes, as step indices: torque steps, and the profile's gear changes
         if scenario.profile is not None:

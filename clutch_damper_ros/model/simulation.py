@@ -235,6 +235,17 @@ class Simulation:
         self.v[0] += rate0
         self.ledger[:] = 0.0
 
+    def start(self, scenario) -> None:
+        """The scenario's initial state (scenarios.Scenario): on its bench, with the bench's
+        stroke harmonics, or rolling at its initial speed in its initial gear.  The one set-up
+        of the offline run (runner) and the live one (live)."""
+        if scenario.bench is not None:
+            b = scenario.bench
+            self.set_bench(b.speed_rad_per_s, b.amplitude_rad, b.mean_windup_rad, b.frequency_hz,
+                           np.array(b.harmonics) if b.harmonics else None)
+        else:
+            self.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
+
     def hold_flange_speeds(self, pump_speed_rad_per_s: float, turbine_speed_rad_per_s: float) -> None:
         """Both flanges prescribed from here on at these speeds, continuing from the present
         angles (the bench mode, doc/model.md s5; the damper-only FMU's inputs held over a step)."""

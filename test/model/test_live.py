@@ -46,3 +46,23 @@ def test_the_tick_must_be_a_whole_number_of_steps():
     params = load_parameters().with_overrides({"publish_rate_hz": 3000.0})
     with pytest.raises(ParameterError, match="whole number"):
         steps_per_tick(params)
+
+
+def test_a_bench_with_stroke_harmonics_starts_and_runs_live_as_offline():
+    # one set-up for both runs (Simulation.start): the live run once dropped the harmonics
+    import dataclasses
+
+    from clutch_damper_ros.model.scenarios import bench_hysteresis
+
+    p = load_parameters().with_overrides({"bench.cycles": 1})
+    plain = bench_hysteresis(p)
+    scenario = dataclasses.replace(plain, bench=dataclasses.replace(plain.bench, harmonics=((0.02, 0.01),)))
+    offline = run_scenario(p, scenario, record_interval_s=1e-3)
+    live = LiveRun(p, scenario)
+    torque = [live.damper_torque_pump_side_nm]
+    while not live.scenario_done:
+        assert live.tick(live.scenario_inputs()) is None
+        torque.append(live.damper_torque_pump_side_nm)
+    assert np.array_equal(np.array(torque), offline.damper_torque_pump_side_nm)
+    assert not np.array_equal(offline.damper_torque_pump_side_nm,
+                              run_scenario(p, plain, record_interval_s=1e-3).damper_torque_pump_side_nm)

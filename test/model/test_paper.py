@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_damper_ros.cli import run_loops
+from clutch_damper_ros.analyses.loops import run_loops
 from test.conftest import paper_run
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from clutch_damper_ros.cli import simulate_streamed
+from clutch_damper_ros.analyses.run import simulate_streamed
 from clutch_damper_ros.model import load_parameters, run_scenario
 from clutch_damper_ros.model.scenarios import from_profile, tip_in_tip_out
 from clutch_damper_ros.recording.table import TableError, TableWriter, read_table

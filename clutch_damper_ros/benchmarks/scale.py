@@ -96,7 +96,7 @@ def long_runs(out: Path, durations: list[float], keep_tables: bool = False, base
 
 
 def _cases_in_a_process(spec: dict, cases: list[dict]) -> float:
-    from .studies.sweep import run_cases, warm_up
+    from ..studies.sweep import run_cases, warm_up
 
     warm_up()
     started = time.perf_counter()
@@ -129,8 +129,8 @@ def plain_process_scaling(study, processes: int = 2) -> float:
 def studies(out: Path, study_name: str, worker_counts: list[int]) -> list[dict]:
     import shutil
 
-    from .studies.study import load_study, resolve_study_path
-    from .studies.sweep import run_study
+    from ..studies.study import load_study, resolve_study_path
+    from ..studies.sweep import run_study
 
     study = load_study(resolve_study_path(study_name))
     rows = []
