@@ -6,7 +6,9 @@ import functools
 
 import pytest
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.model.reference import solve_reference
 
 

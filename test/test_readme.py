@@ -10,7 +10,9 @@ import pytest
 
 from clutch_damper_ros.benchmarks.accuracy import REFERENCE_STEP_S, bench_loop, fixed_steps
 from clutch_damper_ros.control import DrivelineController, run_closed_loop, tip_in_metrics
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 
 README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
 

@@ -1,1 +1,3 @@
-"""Analyses on top of the model: runs with their outputs, bench loops, calibration (no ROS import)."""
+"""Analyses on top of the model and its runs: linearisation and modes (linear), engine-order
+isolation, loop figures (measures), runs with their outputs (run), bench loops, calibration.
+No ROS import."""

@@ -7,8 +7,8 @@ import re
 from pathlib import Path
 
 from ..model.parameters import ParameterError, Parameters
-from ..model.runner import run_scenario
-from ..model.scenarios import paper_step
+from ..runs.runner import run_scenario
+from ..inputs.scenarios import paper_step
 
 
 CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"

@@ -6,8 +6,8 @@ from __future__ import annotations
 from typing import Callable
 
 from ..model.parameters import Parameters
-from ..model.runner import run_scenario
-from ..model.scenarios import bench_hysteresis, rpm_to_rad_per_s
+from ..runs.runner import run_scenario
+from ..inputs.scenarios import bench_hysteresis, rpm_to_rad_per_s
 from ..model.simulation import Result
 
 
@@ -18,7 +18,7 @@ def run_loops(params: Parameters, models: list[str], speeds_rpm: list[float], am
     """The last cycle of each loop: its figures (analysis.loop_figures) and its rows.
     ``each(model, rpm, result)`` sees every run; ``progress(label)`` makes a run's progress
     callback."""
-    from ..model.analysis import last_cycle, loop_figures
+    from .measures import last_cycle, loop_figures
 
     loops = []
     for model in models:

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..model.parameters import Parameters
-from ..model.scenarios import rad_per_s_to_rpm
+from ..inputs.scenarios import rad_per_s_to_rpm
 from ..model.simulation import Result
 
 
@@ -51,9 +51,9 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
     """Run ``scenario`` chunk by chunk: each chunk goes to OUT/run.parquet (and to ``each``) and
     is let go; returns summary.json's content, the figures' series (decimation.py) and the
     snapshots along the spring.  Memory stays flat however long the run."""
-    from ..model.runner import ScenarioRun
+    from ..runs.runner import ScenarioRun
     from ..recording.table import TableWriter
-    from ..visual.decimation import Decimator
+    from .decimation import Decimator
 
     run = ScenarioRun(params, scenario, record_interval_s, chunk_s=chunk_s)
     started = time.perf_counter()

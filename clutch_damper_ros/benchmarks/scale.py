@@ -40,8 +40,9 @@ def _simulate(out: Path, duration: float) -> dict:
 
 _IN_MEMORY = """
 import sys
-from clutch_damper_ros.model import load_parameters, run_scenario
-from clutch_damper_ros.model.scenarios import from_profile
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.inputs.scenarios import from_profile
 p = load_parameters(overrides=list(sys.argv[2:]))
 run_scenario(p, from_profile(p, "drive_cycle_3rd", float(sys.argv[1])))
 """

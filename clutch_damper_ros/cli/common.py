@@ -113,8 +113,8 @@ SCENARIOS = ("paper_step", "tip_in_tip_out", "profile")
 
 def scenario_from_args(args: argparse.Namespace, params: Parameters):
     """--scenario NAME / --profile PATH (which implies --scenario profile)."""
-    from ..model.profiles import ProfileError
-    from ..model.scenarios import named
+    from ..inputs.profiles import ProfileError
+    from ..inputs.scenarios import named
 
     name = "profile" if getattr(args, "profile", None) else args.scenario
     if name not in SCENARIOS:

@@ -50,7 +50,7 @@ def cmd_hysteresis(args: argparse.Namespace) -> int:
 def cmd_identify(args: argparse.Namespace) -> int:
     from ..identification.fit import CONVENTIONAL_FIT, DEFAULT_FIT, FitError, fit, model_torque, overlay_yaml
     from ..identification.loops import LoopError, read_loops
-    from ..model.analysis import loop_figures
+    from ..analyses.measures import loop_figures
     from ..visual.figures import fit_figures
 
     params = parameters_from(args)

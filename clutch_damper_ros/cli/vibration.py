@@ -12,7 +12,7 @@ from .common import add_model_options, out_dir, parameters_from, write_json
 
 
 def _variants(args: argparse.Namespace) -> tuple[str, ...]:
-    from ..model.linear import VARIANTS
+    from ..analyses.linear import VARIANTS
 
     return VARIANTS if args.model == "both" else (("conventional",) if args.model == "conventional"
                                                   else VARIANTS[1:])
@@ -25,7 +25,7 @@ def _mode_row(mode) -> dict:
 
 
 def cmd_modes(args: argparse.Namespace) -> int:
-    from ..model.linear import modes, operating_point, variant_parameters, vehicle_speed_for
+    from ..analyses.linear import modes, operating_point, variant_parameters, vehicle_speed_for
 
     params = parameters_from(args)
     params.overall_ratio(args.gear)
@@ -51,7 +51,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 
 def cmd_campbell(args: argparse.Namespace) -> int:
-    from ..model.linear import campbell
+    from ..analyses.linear import campbell
     from ..visual.figures import campbell_figure
 
     params = parameters_from(args)
@@ -81,7 +81,7 @@ def cmd_campbell(args: argparse.Namespace) -> int:
 
 
 def cmd_isolation(args: argparse.Namespace) -> int:
-    from ..model.isolation import isolation_sweep
+    from ..analyses.isolation import isolation_sweep
     from ..visual.figures import isolation_figures
 
     params = parameters_from(args)
@@ -113,8 +113,8 @@ def cmd_isolation(args: argparse.Namespace) -> int:
     variants = ("discrete", "conventional") if args.model == "both" else (args.model,)
     started = time.perf_counter()
     if args.run_up is not None:
-        from ..model.isolation import run_up
-        from ..model.linear import variant_parameters
+        from ..analyses.isolation import run_up
+        from ..analyses.linear import variant_parameters
 
         if args.run_up <= 0:
             raise ParameterError(f"--run-up {args.run_up:g}: the rate must be > 0 rpm/s")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.live import LiveRun, TickInputs
+from ..runs.live import LiveRun, TickInputs
 from ..model.parameters import Parameters
 from .controllers import DrivelineController
 

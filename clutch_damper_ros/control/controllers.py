@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.parameters import Parameters
-from ..model.scenarios import TorqueStep, paper_step, step_at
+from ..inputs.scenarios import TorqueStep, paper_step, step_at
 from .driveline import TwoInertiaDriveline, two_inertia_driveline
 
 DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.live import LiveRun, TickInputs
+from ..runs.live import LiveRun, TickInputs
 from ..model.parameters import Parameters
 
 
@@ -65,7 +65,8 @@ def real_time_factors(path: Path, params: Parameters) -> list[str]:
 def flange_speeds_of_a_run(params: Parameters, communication_step_s: float):
     """The paper run's flange speeds as a damper-only FMU gets them, held over each step: the
     mean over the step, from the angles (n, 2), and the run's damper torque at the points."""
-    from ..model import paper_step, run_scenario
+    from ..inputs import paper_step
+    from ..runs import run_scenario
 
     h = params["integrator.time_step_s"]
     run = run_scenario(params, paper_step(params), record_interval_s=communication_step_s)

@@ -104,7 +104,7 @@ class ClutchDamper(Slave):
 
     # --- FMI ---------------------------------------------------------------------------------------
     def exit_initialization_mode(self):
-        from clutch_damper_ros.model.live import LiveRun
+        from clutch_damper_ros.runs.live import LiveRun
         from clutch_damper_ros.model.parameters import load_parameters
 
         changes = dict(self.parameter_values)
@@ -135,7 +135,7 @@ class ClutchDamper(Slave):
         self._publish()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        from clutch_damper_ros.model.live import TickInputs
+        from clutch_damper_ros.runs.live import TickInputs
 
         self.time = current_time + step_size
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.parameters import SCHEMA, ParameterError, Parameters
-from ..model.runner import run_scenario
+from ..runs.runner import run_scenario
 from .loops import MeasuredLoop, loop_scenario
 
 # mu_k is not fitted apart by default: with mu_k < mu_s the bench torque is so sensitive to its

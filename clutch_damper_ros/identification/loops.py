@@ -193,7 +193,7 @@ def read_loops(path: str | Path) -> list[MeasuredLoop]:
 def loop_scenario(loop: MeasuredLoop):
     """The bench the loop was measured on (doc/model.md s5, experiment 2): its held speed, its
     wind-up as the Fourier series, its length."""
-    from ..model.scenarios import Bench, Scenario
+    from ..inputs.scenarios import Bench, Scenario
 
     bench = Bench(speed_rad_per_s=loop.engine_speed_rad_per_s, amplitude_rad=0.0, mean_windup_rad=loop.mean_windup_rad,
                   frequency_hz=loop.frequency_hz, cycles=max(1, int(round(loop.cycles))),
@@ -218,8 +218,8 @@ def synthetic_loops(params, speeds_rpm, folder: Path, noise: float = 0.01, seed:
     """Loop files the model makes with ``params`` (a known truth): the bench at each speed, a
     stroke mean +- amplitude (clear of w = 0, where the consistent formulation's torque steps),
     Gaussian torque noise of ``noise`` times the torque's standard deviation, 1 ms samples."""
-    from ..model.runner import run_scenario
-    from ..model.scenarios import bench_hysteresis
+    from ..runs.runner import run_scenario
+    from ..inputs.scenarios import bench_hysteresis
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

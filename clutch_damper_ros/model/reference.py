@@ -82,8 +82,12 @@ def reference_parameters(params: Parameters) -> np.ndarray:
     return p
 
 
+from typing import TYPE_CHECKING
+
 from .parameters import Parameters
-from .scenarios import Scenario
+
+if TYPE_CHECKING:  # the scenarios live above the model: a type only
+    from ..inputs.scenarios import Scenario
 
 
 @njit(cache=True, error_model="numpy")

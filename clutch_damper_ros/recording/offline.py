@@ -9,9 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
-from ..model.live import LiveRun
+from ..runs.live import LiveRun
 from ..model.parameters import Parameters
-from ..model.scenarios import Scenario
+from ..inputs.scenarios import Scenario
 from . import cdr
 from .recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder
 

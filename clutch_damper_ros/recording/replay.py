@@ -16,7 +16,7 @@ import numpy as np
 import yaml
 
 from .. import __version__
-from ..model.live import LiveRun, TickInputs
+from ..runs.live import LiveRun, TickInputs
 from ..model.parameters import parse_parameters
 from . import cdr
 from .bag import BagError, read_bag

@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
-from ..model.live import LiveRun, TickInputs, steps_per_tick
+from ..runs.live import LiveRun, TickInputs, steps_per_tick
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
 from .descriptors import descriptors
 from ..recording import cdr

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ..model.analysis import compression_evenness, last_cycle, loop_figures
+from ..analyses.measures import compression_evenness, last_cycle, loop_figures
 from ..model.simulation import Result
 
 METRICS = (

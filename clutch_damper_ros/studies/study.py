@@ -234,7 +234,7 @@ def load_study(path: str | Path) -> Study:
     if not isinstance(scenario, str):
         raise StudyError(f"{source}: 'study.scenario' must be a name or a profile path")
     if scenario not in SCENARIOS:
-        from ..model.profiles import ProfileError, resolve_profile_path
+        from ..inputs.profiles import ProfileError, resolve_profile_path
 
         candidate = Path(scenario) if Path(scenario).is_absolute() else path.parent / scenario
         try:

@@ -46,7 +46,7 @@ def _base_parameters(config: str | None):
 
 def _scenario(spec: dict, params):
     """The study's scenario: a built-in name, or a profile's path (validated against this case's gears)."""
-    from ..model.scenarios import named
+    from ..inputs.scenarios import named
     from .study import SCENARIOS
 
     name = spec["scenario"]
@@ -65,7 +65,7 @@ def run_case(spec: dict, case: dict) -> dict:
     started = time.perf_counter()
     row: dict[str, Any] = {"case_id": case["case_id"], "status": "ok", "reason": "", "worker_pid": os.getpid()}
     try:
-        from ..model.runner import ScenarioRun
+        from ..runs.runner import ScenarioRun
 
         params = _base_parameters(spec["config"]).with_overrides({**spec["fixed"], **case["values"]},
                                                                   origin=f"case {case['case_id']}")

@@ -67,7 +67,7 @@ def elements_figure(result: Result, path: Path, snapshots: list | None = None) -
     ``snapshots`` (decimation.Snapshot) for a decimated long run; else half-way to the peak, the
     peak and the end, from the rows.  The title states the run's own compression evenness at
     the peak (analysis.compression_evenness)."""
-    from ..model.analysis import compression_evenness
+    from ..analyses.measures import compression_evenness
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
     x_mm = result.element_displacement_m * 1e3
@@ -81,7 +81,7 @@ def elements_figure(result: Result, path: Path, snapshots: list | None = None) -
     left.grid(alpha=0.3)
     R = result.params["arc_spring.radius_m"]
     if snapshots is None:
-        from .decimation import Snapshot
+        from ..analyses.decimation import Snapshot
 
         i_peak = int(np.argmax(result.damper_torque_pump_side_nm))
         snapshots = [Snapshot(label, float(result.time_s[row]), float(result.windup_rad[row]),

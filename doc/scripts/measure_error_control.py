@@ -18,8 +18,10 @@ import numpy as np
 from clutch_damper_ros.benchmarks.accuracy import (
     TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, radau_check, work_precision,
 )
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from clutch_damper_ros.model.isolation import isolation_sweep
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.isolation import isolation_sweep
 from clutch_damper_ros.model.reference import solve_reference
 from clutch_damper_ros.model.simulation import compile_kernel
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.identification.loops import LoopError, loop_scenario, read_loop, read_loops, write_loop
-from clutch_damper_ros.model import run_scenario
-from clutch_damper_ros.model.scenarios import Bench, Scenario, bench_hysteresis
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.inputs.scenarios import Bench, Scenario, bench_hysteresis
 
 GOOD_HEADER = "time [ms],Engine speed [rad/s],windup [deg],damper_torque [N·m]\n"
 

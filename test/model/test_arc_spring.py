@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import bench_hysteresis, run_scenario
-from clutch_damper_ros.model.analysis import last_cycle, loop_figures
+from clutch_damper_ros.inputs import bench_hysteresis
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
 from clutch_damper_ros.model.arc_spring import half_angle_cos_sin, normal_force, segment_force
 
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import load_parameters, run_scenario
-from clutch_damper_ros.model.analysis import last_cycle
-from clutch_damper_ros.model.scenarios import bench_hysteresis, rpm_to_rad_per_s, tip_in_tip_out
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.measures import last_cycle
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, rpm_to_rad_per_s, tip_in_tip_out
 from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
 
 CONSERVATIVE = {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
@@ -190,7 +191,7 @@ def test_the_paper_run_in_both_formulations():
     results = {}
     for formulation in ("consistent", "paper"):
         p = load_parameters().with_overrides({"arc_spring.formulation": formulation})
-        from clutch_damper_ros.model import paper_step
+        from clutch_damper_ros.inputs import paper_step
 
         results[formulation] = run_scenario(p, paper_step(p), record_interval_s=1e-3).stats
     # calibrated to 145.000 in the default formulation; the two agree to first order (doc/model.md s6)

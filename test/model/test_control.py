@@ -7,9 +7,10 @@ import functools
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import load_parameters, run_scenario
-from clutch_damper_ros.model.analysis import last_cycle, loop_figures
-from clutch_damper_ros.model.scenarios import bench_hysteresis, paper_step, rpm_to_rad_per_s
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, paper_step, rpm_to_rad_per_s
 from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
 
 

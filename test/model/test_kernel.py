@@ -61,8 +61,9 @@ def test_outputs_are_finite_and_contact_side_is_reported():
         assert np.all(np.isfinite(values))
     assert np.all(r.element_contact_side == 1)  # compressed and spinning: the outer guide throughout
     # the paper's chain in coast is in tension and pulled onto the inner guide: side -1 is reached
-    from clutch_damper_ros.model import load_parameters, run_scenario
-    from clutch_damper_ros.model.scenarios import tip_in_tip_out
+    from clutch_damper_ros.model import load_parameters
+    from clutch_damper_ros.runs import run_scenario
+    from clutch_damper_ros.inputs.scenarios import tip_in_tip_out
 
     p = load_parameters().with_overrides({"arc_spring.formulation": "paper"})
     coast = run_scenario(p, tip_in_tip_out(p), record_interval_s=1e-3)
@@ -72,7 +73,8 @@ def test_outputs_are_finite_and_contact_side_is_reported():
 
 def test_calls_of_any_length_give_the_same_trajectory(params):
     """The node steps 1 ms at a time, offline runs step 50 ms: both must agree (re-simulation)."""
-    from clutch_damper_ros.model import paper_step, run_scenario
+    from clutch_damper_ros.inputs import paper_step
+    from clutch_damper_ros.runs import run_scenario
     from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
     offline = run_scenario(params, paper_step(params, 0.3), record_interval_s=1e-3)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from clutch_damper_ros.model import paper_step, run_scenario
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.model.simulation import Simulation
 
 
@@ -134,7 +135,7 @@ def test_gear_change_keeps_the_drive_shaft_wind_up(params):
 
 def _quasi_static_rates(p, mean, amplitude):
     """Local torque/wind-up slopes of a slow bench cycle, frictionless: (angles, slopes)."""
-    from clutch_damper_ros.model import bench_hysteresis
+    from clutch_damper_ros.inputs import bench_hysteresis
 
     scenario = bench_hysteresis(p, engine_speed_rad_per_s=100.0, amplitude_rad=amplitude, frequency_hz=0.2,
                                 mean_windup_rad=mean, cycles=1)

@@ -7,7 +7,9 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.recording.bag import read_run_metadata
 from clutch_damper_ros.recording.offline import record_scenario
 from clutch_damper_ros.recording.recorder import ALL_TOPICS

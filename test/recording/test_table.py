@@ -13,8 +13,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from clutch_damper_ros.analyses.run import simulate_streamed
-from clutch_damper_ros.model import load_parameters, run_scenario
-from clutch_damper_ros.model.scenarios import from_profile, tip_in_tip_out
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.inputs.scenarios import from_profile, tip_in_tip_out
 from clutch_damper_ros.recording.table import TableError, TableWriter, read_table
 
 ROAD = ["road.rolling_resistance_coefficient=0.012", "road.drag_area_m2=0.65"]

@@ -12,7 +12,9 @@ import pytest
 from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 from test.ros.conftest import _t, spin_until
 
 def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
@@ -113,7 +115,7 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
 
 
 def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node):
-    from clutch_damper_ros.model.live import steps_per_tick
+    from clutch_damper_ros.runs.live import steps_per_tick
     from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
     node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0")
@@ -276,7 +278,7 @@ def test_the_node_reports_its_own_timing_and_takes_a_realtime_priority(probe, st
 def test_a_profile_drives_the_node_through_its_shifts_as_offline(probe, start_node, tmp_path):
     """scenario: profile over DDS: the node runs the file's torque and gear rows (shifts
     included) tick for tick as LiveRun does offline."""
-    from clutch_damper_ros.model.live import LiveRun
+    from clutch_damper_ros.runs.live import LiveRun
 
     profile = tmp_path / "shift.csv"
     profile.write_text("# initial_vehicle_speed_m_per_s: 11.1111111\n# initial_gear: 3\n# duration_s: 0.8\n"
@@ -316,7 +318,7 @@ def test_a_bad_profile_stops_the_node_at_start_naming_file_line_and_column(tmp_p
 def test_the_firing_harmonics_reach_the_node_and_its_engine_effort(probe, start_node):
     """engine.pulsation on the node: the published engine effort is the command plus the 2nd
     order's 60 N*m, tick for tick as LiveRun computes it offline."""
-    from clutch_damper_ros.model.live import LiveRun
+    from clutch_damper_ros.runs.live import LiveRun
 
     node = start_node("scenario:=paper_step", "engine.pulsation:=true", "real_time_factor:=0.0", "start_paused:=true")
     probe.connect()

@@ -115,7 +115,8 @@ def test_a_refused_value_makes_a_failed_case_with_the_reason(tmp_path):
 
 def test_the_metrics_of_a_case_are_those_of_the_run(params):
     """Peak and settling against the run itself, by a different route (every row kept)."""
-    from clutch_damper_ros.model import paper_step, run_scenario
+    from clutch_damper_ros.inputs import paper_step
+    from clutch_damper_ros.runs import run_scenario
 
     case = {"case_id": "x", "values": {}, "sample": -1}
     row = run_case({"scenario": "paper_step", "duration_s": 0.6, "config": None, "fixed": {}, "metrics": list(METRICS)},

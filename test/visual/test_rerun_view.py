@@ -8,7 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.visual.rerun_view import RerunError, RerunView, parse_mode
 from test.visual.rrd import entities, series, table, verify
 

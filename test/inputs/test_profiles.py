@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import paper_step, run_scenario
-from clutch_damper_ros.model.profiles import ProfileError, load_profile, packaged_profiles_dir
-from clutch_damper_ros.model.scenarios import from_profile, tip_in_tip_out
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.inputs.profiles import ProfileError, load_profile, packaged_profiles_dir
+from clutch_damper_ros.inputs.scenarios import from_profile, tip_in_tip_out
 from test.model.test_both_directions import _engine_side_momentum
 
 

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE
-from .parameters import Parameters
-from .simulation import INERTIA_NAMES, Simulation
+from ..model.layout import IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE
+from ..model.parameters import Parameters
+from ..model.simulation import INERTIA_NAMES, Simulation
 
 SETTLE_S = 3.0
 LINEARISATION_STEP_S = 2.5e-4  # the step whose map is linearised (Tustin: exact for the linear part at any step)

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .parameters import Parameters
+from ..model.parameters import Parameters
 
 COLUMNS = ("time_s", "engine_torque_nm", "gear", "extra_resistance_nm")
 REQUIRED_COLUMNS = ("time_s", "engine_torque_nm")
@@ -59,7 +59,7 @@ _META_LINE = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_.]*)\s*:\s*(.*?)\s*$")
 
 def packaged_profiles_dir() -> Path:
     """config/profiles beside the default parameter file (source tree or installed share/)."""
-    from .parameters import DEFAULT_CONFIG
+    from ..model.parameters import DEFAULT_CONFIG
 
     return DEFAULT_CONFIG.parent / "profiles"
 

@@ -9,9 +9,11 @@ import pytest
 from scipy.optimize import curve_fit
 
 from clutch_damper_ros.cli import main
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from clutch_damper_ros.model.linear import (campbell, driveline_modes, modes, operating_point, step_jacobian,
-                                           variant_parameters)
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.linear import (campbell, driveline_modes, modes, operating_point, step_jacobian,
+                                               variant_parameters)
 
 
 def neutral_matrices(p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

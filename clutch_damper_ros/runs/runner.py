@@ -14,11 +14,11 @@ import time
 from typing import Callable, Iterator
 
 
-from .gearshift import GearShift
+from ..model.gearshift import GearShift
 from .live import steps_per_tick
-from .parameters import Parameters
-from .scenarios import Scenario
-from .simulation import RecordBuffers, Result, Simulation
+from ..model.parameters import Parameters
+from ..inputs.scenarios import Scenario
+from ..model.simulation import RecordBuffers, Result, Simulation
 
 DEFAULT_CHUNK_S = 1.0
 

@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from clutch_damper_ros.model.live import LiveRun, TickInputs, steps_per_tick
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.runs.live import LiveRun, TickInputs, steps_per_tick
 from clutch_damper_ros.model.parameters import ParameterError
 
 
@@ -52,7 +54,7 @@ def test_a_bench_with_stroke_harmonics_starts_and_runs_live_as_offline():
     # one set-up for both runs (Simulation.start): the live run once dropped the harmonics
     import dataclasses
 
-    from clutch_damper_ros.model.scenarios import bench_hysteresis
+    from clutch_damper_ros.inputs.scenarios import bench_hysteresis
 
     p = load_parameters().with_overrides({"bench.cycles": 1})
     plain = bench_hysteresis(p)

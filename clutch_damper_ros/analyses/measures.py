@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .simulation import Result
+from ..model.simulation import Result
 
 
 @dataclass(frozen=True)

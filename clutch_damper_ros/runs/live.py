@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .gearshift import GearShift
-from .layout import IN_OVERALL_RATIO, pack_parameters
-from .parameters import ParameterError, Parameters
-from .profiles import ProfileError
-from .scenarios import Scenario, named, step_at
-from .simulation import DivergenceError, RecordBuffers, Simulation
+from ..model.gearshift import GearShift
+from ..model.layout import IN_OVERALL_RATIO, pack_parameters
+from ..model.parameters import ParameterError, Parameters
+from ..inputs.profiles import ProfileError
+from ..inputs.scenarios import Scenario, named, step_at
+from ..model.simulation import DivergenceError, RecordBuffers, Simulation
 
 
 def steps_per_tick(params: Parameters) -> int:

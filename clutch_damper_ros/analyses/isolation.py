@@ -20,10 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
+from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
 from .linear import one_step, operating_point, step_jacobian, variant_parameters, vehicle_speed_for
-from .parameters import Parameters
-from .simulation import RecordBuffers
+from ..model.parameters import Parameters
+from ..model.simulation import RecordBuffers
 
 POINTS = ("engine", "turbine", "gearbox", "wheels")  # whose speed amplitudes are reported
 SETTLE_S = 2.0
@@ -46,7 +46,7 @@ class SteadyResponse:
 
 def _window_response(sim, buf, orders: list[float]) -> SteadyResponse:
     """The order amplitudes of the rows in ``buf`` (one window at one gear)."""
-    from .powertrain import shaft_torques
+    from ..model.powertrain import shaft_torques
 
     J, r = sim.elements, buf.rows
     q, v = buf.q[:r], buf.v[:r]
@@ -162,7 +162,7 @@ def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_
     engine_side = params["inertia.pump_kg_m2"] + params["inertia.turbine_kg_m2"] + params["inertia.gearbox_kg_m2"] + coils
     inertia = engine_side + (2.0 * params["inertia.wheel_kg_m2"] + params.vehicle_inertia_kg_m2) / ratio ** 2
     net = inertia * rate_rpm_per_s * math.pi / 30.0
-    from .layout import IN_EXTRA_RESISTANCE
+    from ..model.layout import IN_EXTRA_RESISTANCE
 
     sim.inputs[IN_EXTRA_RESISTANCE] = ratio * (mean_torque_nm - net)
     pulsed = _pulsed(params)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from clutch_damper_ros.model.analysis import loop_figures
+from clutch_damper_ros.analyses.measures import loop_figures
 
 F, A, CENTRE = 2.0, 0.15, 0.15
 T = np.linspace(0.0, 1.0 / F, 4001)

@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.cli import main
-from clutch_damper_ros.model import load_parameters, paper_step, run_scenario
-from clutch_damper_ros.model.isolation import continuous_system, order_amplitude, steady_response
-from clutch_damper_ros.model.linear import operating_point, variant_parameters
-from test.model.test_linear import neutral_matrices
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.analyses.isolation import continuous_system, order_amplitude, steady_response
+from clutch_damper_ros.analyses.linear import operating_point, variant_parameters
+from test.analyses.test_linear import neutral_matrices
 
 
 def test_the_order_amplitude_of_a_known_signal_is_exact():
@@ -92,7 +94,7 @@ def test_at_the_default_tolerance_time_domain_and_linear_agree_up_to_6000_rpm(pa
 def test_a_slow_run_up_gives_the_steady_points(params):
     """Conventional, 200 rpm/s, order-tracked in 0.25 s windows: the steady points' transmissibility
     within 1 % away from the resonance (measured 0.3 %)."""
-    from clutch_damper_ros.model.isolation import run_up
+    from clutch_damper_ros.analyses.isolation import run_up
 
     p = variant_parameters(params, "conventional")
     rows = run_up(p, 3, 1500.0, 5200.0, 50.0, 200.0)

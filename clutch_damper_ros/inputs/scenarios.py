@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from .parameters import Parameters
+from ..model.parameters import Parameters
 from .profiles import Profile, load_profile
 
 
