@@ -24,6 +24,7 @@ from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
 from .linear import one_step, operating_point, step_jacobian, variant_parameters, vehicle_speed_for
 from ..model.parameters import Parameters
 from ..model.simulation import RecordBuffers
+from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 POINTS = ("engine", "turbine", "gearbox", "wheels")  # whose speed amplitudes are reported
 SETTLE_S = 2.0
@@ -59,7 +60,7 @@ def _window_response(sim, buf, orders: list[float]) -> SteadyResponse:
     torques = {"engine": buf.torque[:r, 2], "damper": buf.torque[:r, 0], "gearbox input": shafts[:, 0],
                "wheels": shafts[:, 1] + shafts[:, 2]}
     return SteadyResponse(
-        engine_speed_rpm=float(np.mean(v[:, 0])) * 30.0 / math.pi, orders=orders,
+        engine_speed_rpm=rad_per_s_to_rpm(float(np.mean(v[:, 0]))), orders=orders,
         speed_amplitude_rad_per_s={k: [order_amplitude(theta, t, y, n) for n in orders] for k, y in speeds.items()},
         torque_amplitude_nm={k: [order_amplitude(theta, t, y, n) for n in orders] for k, y in torques.items()})
 
@@ -161,7 +162,7 @@ def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_
         if params["damper.model"] == "discrete" else 0.0
     engine_side = params["inertia.pump_kg_m2"] + params["inertia.turbine_kg_m2"] + params["inertia.gearbox_kg_m2"] + coils
     inertia = engine_side + (2.0 * params["inertia.wheel_kg_m2"] + params.vehicle_inertia_kg_m2) / ratio ** 2
-    net = inertia * rate_rpm_per_s * math.pi / 30.0
+    net = inertia * rpm_to_rad_per_s(rate_rpm_per_s)
     from ..model.layout import IN_EXTRA_RESISTANCE
 
     sim.inputs[IN_EXTRA_RESISTANCE] = ratio * (mean_torque_nm - net)

@@ -28,6 +28,7 @@ import numpy as np
 from ..model.layout import IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE
 from ..model.parameters import Parameters
 from ..model.simulation import INERTIA_NAMES, Simulation
+from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 SETTLE_S = 3.0
 LINEARISATION_STEP_S = 2.5e-4  # the step whose map is linearised (Tustin: exact for the linear part at any step)
@@ -67,7 +68,7 @@ class OperatingPoint:
 
     @property
     def engine_speed_rpm(self) -> float:
-        return float(self.sim.v[0]) * 30.0 / math.pi
+        return rad_per_s_to_rpm(float(self.sim.v[0]))
 
 
 def linearisation_parameters(params: Parameters) -> Parameters:
@@ -190,7 +191,7 @@ def vehicle_speed_for(params: Parameters, gear: int, engine_speed_rpm: float) ->
     ratio = params.overall_ratio(gear)
     if ratio == 0.0:
         raise ValueError("neutral (gear 0) ties no engine speed to a vehicle speed: choose a gear")
-    return engine_speed_rpm * math.pi / 30.0 / ratio * params["vehicle.tyre_radius_m"]
+    return rpm_to_rad_per_s(engine_speed_rpm) / ratio * params["vehicle.tyre_radius_m"]
 
 
 def driveline_modes(found: list[Mode]) -> list[Mode]:

@@ -7,7 +7,8 @@ from typing import Callable
 
 from ..model.parameters import Parameters
 from ..runs.runner import run_scenario
-from ..inputs.scenarios import bench_hysteresis, rpm_to_rad_per_s
+from ..inputs.scenarios import bench_hysteresis
+from ..units import rpm_to_rad_per_s
 from ..model.simulation import Result
 
 

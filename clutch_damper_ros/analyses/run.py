@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..model.parameters import Parameters
-from ..inputs.scenarios import rad_per_s_to_rpm
+from ..units import m_per_s_to_kmh, rad_per_s_to_rpm
 from ..model.simulation import Result
 
 
@@ -34,8 +34,8 @@ def run_summary(result: Result, stats: dict, first: dict, duration_s: float, res
         "final_damper_torque_turbine_side_nm": float(result.damper_torque_turbine_side_nm[-1]),
         "engine_speed_rpm_initial": rad_per_s_to_rpm(first["engine_speed_rad_per_s"]),
         "engine_speed_rpm_final": rad_per_s_to_rpm(float(result.speeds_rad_per_s[-1, 0])),
-        "vehicle_speed_kmh_initial": first["vehicle_speed_rad_per_s"] * params["vehicle.tyre_radius_m"] * 3.6,
-        "vehicle_speed_kmh_final": float(result.speeds_rad_per_s[-1, 5]) * params["vehicle.tyre_radius_m"] * 3.6,
+        "vehicle_speed_kmh_initial": m_per_s_to_kmh(first["vehicle_speed_rad_per_s"] * params["vehicle.tyre_radius_m"]),
+        "vehicle_speed_kmh_final": m_per_s_to_kmh(float(result.speeds_rad_per_s[-1, 5]) * params["vehicle.tyre_radius_m"]),
         "real_time_factor": duration_s / wall_s if wall_s > 0 else float("inf"),
         "energy": {name: float(values[-1]) for name, values in result.ledger.items()},
         "energy_residual_relative": residual_max_j / input_work if input_work else 0.0,

@@ -32,7 +32,8 @@ from ..analyses.measures import last_cycle, loop_figures
 from ..model.parameters import Parameters
 from ..model.reference import solve_bench_reference
 from ..runs.runner import run_scenario
-from ..inputs.scenarios import bench_hysteresis, paper_step, rpm_to_rad_per_s
+from ..inputs.scenarios import bench_hysteresis, paper_step
+from ..units import rpm_to_rad_per_s
 from ..model.simulation import Result
 
 FIXED_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)

@@ -10,7 +10,8 @@ from pathlib import Path
 from .. import __version__
 from ..model.parameters import Parameters
 from ..runs.runner import run_scenario
-from ..inputs.scenarios import paper_step, rpm_to_rad_per_s
+from ..inputs.scenarios import paper_step
+from ..units import rpm_to_rad_per_s
 from ..model.simulation import Result, compile_kernel
 from .common import add_model_options, out_dir, parameters_from, write_json
 

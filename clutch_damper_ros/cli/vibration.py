@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from ..model.parameters import ParameterError
+from ..units import kmh_to_m_per_s
 from .common import add_model_options, out_dir, parameters_from, write_json
 
 
@@ -34,7 +35,7 @@ def cmd_modes(args: argparse.Namespace) -> int:
             raise ParameterError(f"--engine-rpm {args.engine_rpm:g}: must be > 0")
         speed = vehicle_speed_for(params, args.gear, args.engine_rpm)
     else:
-        speed = args.vehicle_speed_kmh / 3.6
+        speed = kmh_to_m_per_s(args.vehicle_speed_kmh)
     out = out_dir(args.out)
     report = {"gear": args.gear, "vehicle_speed_m_per_s": speed, "mean_torque_nm": args.mean_torque, "variants": {}}
     for variant in _variants(args):

@@ -30,10 +30,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 UNITS = {
     "time": {"s": 1.0, "ms": 1e-3},
-    "engine_speed": {"rpm": math.pi / 30.0, "rad/s": 1.0},
+    "engine_speed": {"rpm": rpm_to_rad_per_s(1.0), "rad/s": 1.0},
     "windup": {"rad": 1.0, "deg": math.pi / 180.0},
     "damper_torque": {"n*m": 1.0, "n·m": 1.0, "nm": 1.0, "n.m": 1.0, "kn*m": 1e3},
 }
@@ -59,7 +60,7 @@ class MeasuredLoop:
 
     @property
     def engine_speed_rpm(self) -> float:
-        return self.engine_speed_rad_per_s * 30.0 / math.pi
+        return rad_per_s_to_rpm(self.engine_speed_rad_per_s)
 
     @property
     def cycles(self) -> float:
@@ -226,7 +227,7 @@ def synthetic_loops(params, speeds_rpm, folder: Path, noise: float = 0.01, seed:
     rng = np.random.default_rng(seed)
     paths = []
     for rpm in speeds_rpm:
-        run = run_scenario(params, bench_hysteresis(params, rpm * math.pi / 30.0, amplitude_rad=amplitude_rad,
+        run = run_scenario(params, bench_hysteresis(params, rpm_to_rad_per_s(rpm), amplitude_rad=amplitude_rad,
                                                     mean_windup_rad=mean_windup_rad), record_interval_s=1e-3)
         torque = run.damper_torque_pump_side_nm
         noisy = torque + noise * float(np.std(torque)) * rng.standard_normal(torque.size)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 from ..model.parameters import Parameters
@@ -134,9 +133,4 @@ def named(params: Parameters, name: str, duration_s: float | None = None, profil
     raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis or profile")
 
 
-def rpm_to_rad_per_s(rpm: float) -> float:
-    return rpm * math.pi / 30.0
 
-
-def rad_per_s_to_rpm(w: float) -> float:
-    return w * 30.0 / math.pi

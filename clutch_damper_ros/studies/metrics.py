@@ -27,6 +27,7 @@ import numpy as np
 
 from ..analyses.measures import compression_evenness, last_cycle, loop_figures
 from ..model.simulation import Result
+from ..units import rad_per_s_to_rpm
 
 METRICS = (
     "peak_damper_torque_nm", "peak_time_s", "lowest_damper_torque_nm", "max_windup_rad", "end_stop_margin_rad",
@@ -64,7 +65,7 @@ class MetricsAccumulator:
             return
         if self.first_ledger is None:
             self.first_ledger = {k: float(v[0]) for k, v in chunk.ledger.items()}
-            self.engine_speed0 = float(chunk.speeds_rad_per_s[0, 0]) * 30.0 / math.pi
+            self.engine_speed0 = rad_per_s_to_rpm(float(chunk.speeds_rad_per_s[0, 0]))
         torque = chunk.damper_torque_pump_side_nm
         self.max_windup = max(self.max_windup, float(np.abs(chunk.windup_rad).max()))
         if chunk.element_normal_force_n.size:

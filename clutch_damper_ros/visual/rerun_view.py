@@ -29,9 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..units import RPM_PER_RAD_PER_S, m_per_s_to_kmh
+
 MODES = ("off", "spawn", "save", "serve", "save+spawn", "save+serve")
 BODY_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
-RPM_PER_RAD_S = 30.0 / math.pi
+RPM_PER_RAD_S = RPM_PER_RAD_PER_S
 _SPEED_COLOURS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75))
 OUTER, INNER = (214, 39, 40), (31, 119, 180)
 
@@ -336,7 +338,7 @@ class RerunView:
         rec.send_columns(p("speeds"), indexes=idx,
                          columns=rr.Scalars.columns(scalars=engine_side_rpm(frames.speeds_rad_per_s, frames.overall_ratio)))
         rec.send_columns(p("vehicle/speed"), indexes=idx, columns=rr.Scalars.columns(
-            scalars=frames.speeds_rad_per_s[:, 5] * frames.scales.tyre_radius_m * 3.6))
+            scalars=m_per_s_to_kmh(frames.speeds_rad_per_s[:, 5] * frames.scales.tyre_radius_m)))
         rec.send_columns(p("hysteresis/loop"), indexes=idx, columns=rr.Points2D.columns(
             positions=np.column_stack([frames.windup_rad * frames.scales.torsional_rate_nm_per_rad,
                                        frames.torque_pump_nm]), radii=np.full(n, 0.5)))

@@ -20,7 +20,8 @@ from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.runs import run_scenario  # noqa: E402
 from clutch_damper_ros.model.reference import solve_reference  # noqa: E402
-from clutch_damper_ros.inputs.scenarios import bench_hysteresis, rpm_to_rad_per_s, tip_in_tip_out  # noqa: E402
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, tip_in_tip_out  # noqa: E402
+from clutch_damper_ros.units import rpm_to_rad_per_s  # noqa: E402
 from test.model.test_both_directions import (  # noqa: E402
     CONSERVATIVE, _engine_side_momentum, _half_loops, _segment_compressions, free_run,
 )

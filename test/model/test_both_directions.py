@@ -12,7 +12,8 @@ import pytest
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.analyses.measures import last_cycle
-from clutch_damper_ros.inputs.scenarios import bench_hysteresis, rpm_to_rad_per_s, tip_in_tip_out
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, tip_in_tip_out
+from clutch_damper_ros.units import rpm_to_rad_per_s
 from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
 
 CONSERVATIVE = {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
