@@ -9,21 +9,16 @@ paper run, the trajectory error against the Radau reference, and 2 against 3 fri
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
-from clutch_damper_ros.runs import run_scenario  # noqa: E402
-from clutch_damper_ros.model.reference import solve_reference  # noqa: E402
-from clutch_damper_ros.inputs.scenarios import bench_hysteresis, tip_in_tip_out  # noqa: E402
-from clutch_damper_ros.units import rpm_to_rad_per_s  # noqa: E402
-from test.model.test_both_directions import (  # noqa: E402
-    CONSERVATIVE, _engine_side_momentum, _half_loops, _segment_compressions, free_run,
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.model.reference import solve_reference
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, tip_in_tip_out
+from clutch_damper_ros.units import rpm_to_rad_per_s
+from clutch_damper_ros.analyses.conservation import (
+    CONSERVATIVE, engine_side_momentum, free_run, loop_branches, run_segment_compressions,
 )
 
 
@@ -31,17 +26,17 @@ def main() -> None:
     for form in ("consistent", "paper"):
         drifts = []
         for h in (2.5e-4, 1.25e-4):
-            _, r = free_run(form, h, **CONSERVATIVE)
+            _, r = free_run(form, h, **CONSERVATIVE, **{"integrator.error_control": False})
             e = r.ledger["kinetic_energy_j"] + r.ledger["spring_energy_j"]
             drifts.append(np.abs(e - e[0]).max() / r.ledger["spring_energy_j"][0])
         p, r = free_run(form, 2.5e-4, gear=0, speed_rad_per_s=300.0)
-        mom = _engine_side_momentum(p, r)
+        mom = engine_side_momentum(p, r)
         print(f"{form}: free-run energy drift {drifts[0]:.2g} (h 0.25 ms), {drifts[1]:.2g} (0.125 ms); "
               f"momentum in neutral {np.abs(mom - mom[0]).max() / abs(mom[0]):.2g}")
     for form in ("consistent", "paper"):
         p = load_parameters().with_overrides({"arc_spring.formulation": form})
         r = run_scenario(p, tip_in_tip_out(p), record_interval_s=1e-3)
-        c = _segment_compressions(p, r)
+        c = run_segment_compressions(p, r)
         loaded = np.abs(r.damper_torque_pump_side_nm) > 5.0
         coast = np.searchsorted(r.time_s, 0.65)
         print(f"{form} tip-in/out: peak {r.stats['peak_damper_torque_nm']:.2f}, coast {r.stats['lowest_damper_torque_nm']:.2f} N*m "
@@ -53,7 +48,7 @@ def main() -> None:
     p = load_parameters()
     for rpm in (1000.0, 2000.0, 4000.0):
         r = run_scenario(p, bench_hysteresis(p, rpm_to_rad_per_s(rpm), 0.15, 2.0, 0.0, 3))
-        w, torque, up, down = _half_loops(r, 2.0)
+        w, torque, up, down = loop_branches(r, 2.0)
         mid = 0.5 * (w[1:] + w[:-1])
         work = 0.5 * (torque[1:] + torque[:-1]) * np.diff(w)
         drive, coast = work[mid > 0].sum(), work[mid < 0].sum()

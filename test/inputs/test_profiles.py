@@ -10,7 +10,7 @@ from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.inputs.profiles import ProfileError, load_profile, packaged_profiles_dir
 from clutch_damper_ros.inputs.scenarios import from_profile, tip_in_tip_out
-from test.model.test_both_directions import _engine_side_momentum
+from clutch_damper_ros.analyses.conservation import engine_side_momentum
 
 
 def write(tmp_path, text: str, name: str = "profile.csv"):
@@ -60,7 +60,7 @@ time_s,engine_torque_nm
     r = run_scenario(params, from_profile(params, path), record_interval_s=1e-3)
     t = r.time_s
     impulse = np.where(t < 0.02, 0.0, np.where(t < 0.12, 0.5 * 100.0 * (t - 0.02) ** 2 / 0.1, 5.0 + 100.0 * (t - 0.12)))
-    momentum = _engine_side_momentum(params, r)
+    momentum = engine_side_momentum(params, r)
     assert r.ledger["friction_heat_j"][-1] > 0.0
     assert np.abs(momentum - momentum[0] - impulse).max() < 1e-9 * 15.0  # impulse reaches 13 N*m*s
     # the recorded engine torque is the ramp's mean over each step

@@ -11,40 +11,10 @@ import pytest
 
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.runs import run_scenario
-from clutch_damper_ros.analyses.measures import last_cycle
 from clutch_damper_ros.inputs.scenarios import bench_hysteresis, tip_in_tip_out
 from clutch_damper_ros.units import rpm_to_rad_per_s
-from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
-
-CONSERVATIVE = {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
-                "arc_spring.damping_ns_per_m": 0.0, "shaft.turbine_damping_nms_per_rad": 0.0,
-                "shaft.drive_damping_nms_per_rad": 0.0, "tyre.damping_nms_per_rad": 0.0}
-
-
-def wound_up_start(p, gear, windup_rad, speed_rad_per_s=None):
-    """A Simulation rolling at 40 km/h (or with the engine side at ``speed_rad_per_s`` in
-    neutral), the pump ``windup_rad`` ahead, the coils at rest in their static equilibrium."""
-    sim = Simulation(p)
-    sim.set_rolling(40 / 3.6, gear)
-    J, R = sim.elements, p["arc_spring.radius_m"]
-    if speed_rad_per_s is not None:
-        sim.v[[0, J + 1, J + 2]] = speed_rad_per_s
-    sim.q[0] = windup_rad
-    x = R * windup_rad
-    first, last = (max(x, 0.0), min(x, 0.0)) if p.consistent else (x, 0.0)
-    sim.q[1:J + 1] = first + (last - first) * np.arange(1, J + 1) / (J + 1)
-    return sim
-
-
-def free_run(formulation, time_step_s, gear=3, speed_rad_per_s=None, duration_s=0.5, **changes):
-    p = load_parameters().with_overrides({"arc_spring.formulation": formulation,
-                                          "integrator.time_step_s": time_step_s, **changes})
-    sim = wound_up_start(p, gear, 0.1, speed_rad_per_s)
-    steps = int(round(duration_s / time_step_s))
-    buf = RecordBuffers.allocate(steps + 2, sim.elements)
-    sim.advance(steps, buf, 1, record_last=True)
-    return p, buf.to_result(sim, "free run", 0.0)
-
+from clutch_damper_ros.analyses.conservation import (CONSERVATIVE, engine_side_momentum, free_run, loop_branches,
+                                                     run_segment_compressions)
 
 @pytest.mark.parametrize("formulation", ["consistent", "paper"])
 def test_frictionless_undamped_free_run_conserves_energy_to_1e5_shrinking_with_the_step(formulation):
@@ -65,36 +35,16 @@ def test_frictionless_undamped_free_run_conserves_energy_to_1e5_shrinking_with_t
     assert r.stats["element_1_end_lifted_s"] > 0.005 and r.stats["element_J_end_lifted_s"] > 0.005
 
 
-def _engine_side_momentum(p, r):
-    """Pump, coils, turbine and gearbox: in neutral nothing outside acts on them."""
-    ns, R, m = p["arc_spring.count"], p["arc_spring.radius_m"], p["arc_spring.mass_kg"] / p["arc_spring.elements"]
-    w = r.speeds_rad_per_s
-    coils = ns * m * R * (r.element_velocity_m_per_s + R * w[:, 1:2]).sum(axis=1)
-    return p["inertia.pump_kg_m2"] * w[:, 0] + p["inertia.turbine_kg_m2"] * w[:, 1] + p["inertia.gearbox_kg_m2"] * w[:, 2] + coils
-
-
 @pytest.mark.parametrize("formulation", ["consistent", "paper"])
 def test_angular_momentum_in_neutral_is_conserved_with_friction_on(formulation):
     p, r = free_run(formulation, 2.5e-4, gear=0, speed_rad_per_s=300.0)
-    momentum = _engine_side_momentum(p, r)
+    momentum = engine_side_momentum(p, r)
     drift = np.abs(momentum - momentum[0]).max() / abs(momentum[0])
     assert r.ledger["friction_heat_j"][-1] > 0.1  # friction worked: its reaction is internal too
     if formulation == "paper":
         assert drift > 1e-6
     else:
         assert drift < 1e-9  # measured at rounding level
-
-
-def _segment_compressions(p, r):
-    """x_before - x_after for every segment and tick (> 0: compressed), ends on the flange edges
-    that reach further in (doc/model.md s6.1) or, in the paper, at x_0 = R w and x_{J+1} = 0."""
-    R = p["arc_spring.radius_m"]
-    w = r.windup_rad[:, None]
-    x = r.element_displacement_m
-    first = R * np.maximum(w, 0.0) if p.consistent else R * w
-    last = R * np.minimum(w, 0.0) if p.consistent else np.zeros_like(w)
-    nodes = np.hstack([first, x, last])
-    return nodes[:, :-1] - nodes[:, 1:]
 
 
 @pytest.fixture(scope="module")
@@ -110,7 +60,7 @@ def test_tip_in_tip_out_compresses_every_segment_and_presses_outward_in_both_dir
     p, r = tip_runs["consistent"]
     torque = r.damper_torque_pump_side_nm
     loaded = np.abs(torque) > 5.0  # away from the instants the torque passes zero
-    compression = _segment_compressions(p, r)
+    compression = run_segment_compressions(p, r)
     assert np.all(compression[loaded][:, 1:-1] > 0.0)  # the coil's turns: never in tension
     # an end segment is slack (its coil off the plate) only just after the torque reverses:
     # the far end is not reached yet (measured: 5 of 644 loaded ticks, at 0.054 s and 0.386 s)
@@ -128,7 +78,7 @@ def test_tip_in_tip_out_compresses_every_segment_and_presses_outward_in_both_dir
     assert r.stats["lowest_damper_torque_nm"] < -100.0  # the tip-out overshoots (measured -127.0)
     # the paper's chain goes into tension in coast and is pulled onto the inner guide
     pp, rp = tip_runs["paper"]
-    assert _segment_compressions(pp, rp)[coast].max() < 0.0
+    assert run_segment_compressions(pp, rp)[coast].max() < 0.0
     assert rp.element_normal_force_n[coast].max() < 0.0
 
 
@@ -148,25 +98,12 @@ def test_pump_side_and_turbine_side_torques_differ_by_the_coils_momentum(params)
     assert np.abs(gap - ns * R * m * acceleration.sum(axis=1)).max() < 0.1 * friction_torque
 
 
-def _half_loops(r, frequency_hz):
-    rows = last_cycle(r, frequency_hz)
-    w, torque = r.windup_rad[rows], r.damper_torque_pump_side_nm[rows]
-    rate = np.gradient(w, r.time_s[rows])
-    up, down = rate > 0, rate < 0
-
-    def branch(mask, at):
-        order = np.argsort(w[mask])
-        return np.interp(at, w[mask][order], torque[mask][order])
-
-    return w, torque, lambda at: branch(up, at), lambda at: branch(down, at)
-
-
 @pytest.mark.parametrize("rpm", [1000.0, 2000.0, 4000.0])
 def test_symmetric_bench_loop_is_point_symmetric_and_each_half_a_parallelogram(params, rpm):
     amplitude = 0.15
     scenario = bench_hysteresis(params, rpm_to_rad_per_s(rpm), amplitude, 2.0, 0.0, 3)
     r = run_scenario(params, scenario)
-    w, torque, loading, unloading = _half_loops(r, 2.0)
+    w, torque, loading, unloading = loop_branches(r, 2.0)
     peak = np.abs(torque).max()
     # the halves dissipate alike (measured 0.007 %, 0.11 %, 0.78 % apart)
     middle = 0.5 * (w[1:] + w[:-1])
