@@ -85,6 +85,21 @@ STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def chain_constants(p, J):
+    """What both the state's forces and the step read of the parameters (doc/model.md s1, s2,
+    s6): (R, n_s, k, c, m, mu_s, mu_k, K_s, K_d, discrete, consistent, frictional, k_chord,
+    cos(beta/2), sin(beta/2), 1/(2R), 2R, 1/V_c)."""
+    R = p[P_RADIUS]
+    mu_s = p[P_MU_S]
+    discrete = p[P_DISCRETE] != 0.0 and J > 0
+    half_beta = 0.5 * p[P_BETA]
+    return (R, p[P_SPRINGS], p[P_SEGMENT_STIFFNESS], p[P_SEGMENT_DAMPING], p[P_ELEMENT_MASS], mu_s, p[P_MU_K],
+            p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING], discrete, discrete and p[P_CONSISTENT] != 0.0,
+            discrete and mu_s > 0.0, p[P_CHORD_STIFFNESS], math.cos(half_beta), math.sin(half_beta), 0.5 / R,
+            2.0 * R, 1.0 / p[P_STRIBECK_VELOCITY])
+
+
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
@@ -96,25 +111,11 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     J = z.shape[0]
     it = J + 1
     ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
-    R = p[P_RADIUS]
-    ns = p[P_SPRINGS]
-    k = p[P_SEGMENT_STIFFNESS]
-    c_seg = p[P_SEGMENT_DAMPING]
-    m = p[P_ELEMENT_MASS]
-    beta = p[P_BETA]
-    mu_s, mu_k = p[P_MU_S], p[P_MU_K]
-    ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
-    discrete = p[P_DISCRETE] != 0.0 and J > 0
-    consistent = discrete and p[P_CONSISTENT] != 0.0
-    kc, cc = p[P_CHORD_STIFFNESS], p[P_CHORD_DAMPING]
-    frictional = discrete and mu_s > 0.0
+    (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
+     inv_vc) = chain_constants(p, J)
+    cc = p[P_CHORD_DAMPING]
     on_bench = bench[B_ON] != 0.0
-    cb = math.cos(0.5 * beta)
-    sb = math.sin(0.5 * beta)
     inv_4r = 0.25 / R
-    inv_2r = 0.5 / R
-    two_r = 2.0 * R
-    inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
     inv_r = 1.0 / R
 
     vt = v[it]
@@ -304,29 +305,14 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     nc = J + 1
     it = J + 1
     ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
-    R = p[P_RADIUS]
-    ns = p[P_SPRINGS]
-    k = p[P_SEGMENT_STIFFNESS]
-    c_seg = p[P_SEGMENT_DAMPING]
-    m = p[P_ELEMENT_MASS]
-    beta = p[P_BETA]
-    mu_s, mu_k, vc = p[P_MU_S], p[P_MU_K], p[P_STRIBECK_VELOCITY]
-    ks, kd = p[P_BRISTLE_STIFFNESS], p[P_BRISTLE_DAMPING]
-    discrete = p[P_DISCRETE] != 0.0 and J > 0
-    consistent = discrete and p[P_CONSISTENT] != 0.0
-    kc = p[P_CHORD_STIFFNESS]
-    frictional = discrete and mu_s > 0.0
+    (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
+     inv_vc) = chain_constants(p, J)
     passes_max = int(p[P_FRICTION_PASSES])
     passes_tol = p[P_FRICTION_TOL]
     on_bench = bench[B_ON] != 0.0
     a4 = 0.25 * h * h
     a2 = 0.5 * h
     k_eff = a4 * k + a2 * c_seg  # a segment's share of h^2/4 K + h/2 C
-    cb = math.cos(0.5 * beta)
-    sb = math.sin(0.5 * beta)
-    inv_2r = 0.5 / R
-    two_r = 2.0 * R
-    inv_vc = 1.0 / vc
     df_cap = 0.5 * m / h  # cap on df/dv: Stribeck's negative slope must never empty a diagonal
     kd_mat = drive[DR_K]
     rhs = vec[VC_RHS]
