@@ -115,6 +115,8 @@ clutch_damper:
       time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
                                         # substep is longer (doc/integrator.md); one per 1 ms publish tick
       error_control: true               # false: fixed steps of time_step_s (the linearisation in `modes` uses them)
+      error_estimate: divided_differences  # of each substep's local error: divided_differences (of the last
+                                        # substeps' velocities, no extra solve) or step_doubling (doc/integrator.md)
       relative_tolerance: 1.0e-3        # local error per step, relative to the damper torque, ...
       absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (doc/integrator.md)
       friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the

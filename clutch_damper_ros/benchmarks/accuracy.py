@@ -37,7 +37,8 @@ from ..units import rpm_to_rad_per_s
 from ..model.simulation import Result
 
 FIXED_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
-RELATIVE_TOLERANCES = (1e-2, 3e-3, 1e-3, 1e-4)
+RELATIVE_TOLERANCES = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)
+OTHER_ESTIMATE_TOLERANCES = (3e-3, 1e-3)  # the estimate the parameter file does not choose, for comparison
 REFERENCE_STEP_S = 1e-3 / 128
 TARGET = 0.005  # the issue's 0.5 %: loop area and peak torque
 
@@ -93,7 +94,8 @@ def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1) ->
 class WorkPrecisionRow:
     case: str  # "6000 rpm bench loop, mu = 0.07" | "paper run"
     stepping: str  # "fixed 0.25 ms" | "controlled rtol 0.001"
-    controlled: bool
+    controlled: bool  # with the parameter file's error estimate (the other's rows: ``estimate`` says)
+    estimate: str  # "fixed step" | "divided_differences" | "step_doubling"
     error_rel: float  # loop area (bench) against the reference; paper run: the largest difference over the peak
     peak_error_rel: float  # the largest |torque| against the reference's
     largest_difference_nm: float  # sample by sample, 1 ms rows
@@ -102,44 +104,54 @@ class WorkPrecisionRow:
     real_time_factor: float
 
 
-def _wp_settings(params: Parameters, fixed, tolerances):
-    return ([(f"fixed {h * 1e3:g} ms", False, fixed_steps(h)) for h in fixed]
-            + [(f"controlled rtol {rtol:g}", True, relative_tolerance(params, rtol)) for rtol in tolerances])
+def _wp_settings(params: Parameters, fixed, tolerances, other_tolerances):
+    """(label, with the file's estimate, estimate, overrides) of each stepping of the table."""
+    chosen = params["integrator.error_estimate"]
+    other = "step_doubling" if chosen == "divided_differences" else "divided_differences"
+    short = {"divided_differences": "differences", "step_doubling": "doubling"}
+    return ([(f"fixed {h * 1e3:g} ms", False, "fixed step", fixed_steps(h)) for h in fixed]
+            + [(f"controlled rtol {rtol:g}", True, chosen, relative_tolerance(params, rtol)) for rtol in tolerances]
+            + [(f"{short[other]} rtol {rtol:g}", False, other,
+                {**relative_tolerance(params, rtol), "integrator.error_estimate": other})
+               for rtol in other_tolerances])
 
 
 def work_precision(params: Parameters, repeats: int = 3, engine_speed_rpm: float = 6000.0,
                    friction_levels: tuple[float, ...] = (0.07, 0.2), fixed=FIXED_STEPS_S,
-                   tolerances=RELATIVE_TOLERANCES, paper_run_s: float | None = None) -> list[WorkPrecisionRow]:
+                   tolerances=RELATIVE_TOLERANCES, paper_run_s: float | None = None,
+                   other_tolerances=OTHER_ESTIMATE_TOLERANCES) -> list[WorkPrecisionRow]:
     """Error against cost, fixed step against controlled, on the bench loop at each friction
-    level (mu_s = mu_k) and on the paper run, in one run."""
+    level (mu_s = mu_k) and on the paper run, in one run; ``other_tolerances``: rows with the
+    error estimate the parameter file does not choose."""
     rows = []
     for mu in friction_levels:
         case = f"{engine_speed_rpm:.0f} rpm bench loop, mu = {mu:g}"
         friction = {"friction.static_coefficient": mu, "friction.kinetic_coefficient": mu}
         ref = bench_loop(params.with_overrides({**friction, **fixed_steps(REFERENCE_STEP_S)}), engine_speed_rpm)
-        for label, controlled, over in _wp_settings(params, fixed, tolerances):
+        for label, controlled, estimate, over in _wp_settings(params, fixed, tolerances, other_tolerances):
             loop = bench_loop(params.with_overrides({**friction, **over}), engine_speed_rpm, repeats)
             simulated = loop.result.time_s[-1] - loop.result.time_s[0]
-            rows.append(WorkPrecisionRow(case, label, controlled, loop.area_j / ref.area_j - 1.0,
+            rows.append(WorkPrecisionRow(case, label, controlled, estimate, loop.area_j / ref.area_j - 1.0,
                                          loop.peak_nm / ref.peak_nm - 1.0,
                                          float(np.abs(loop.torque_nm - ref.torque_nm).max()),
                                          int(loop.result.stats["substeps"]), 1e3 * loop.wall_s, simulated / loop.wall_s))
     scenario = paper_step(params, paper_run_s)
     ref, _ = timed_run(params.with_overrides(fixed_steps(REFERENCE_STEP_S)), scenario, 1)
     ref_peak = float(ref.damper_torque_pump_side_nm.max())
-    for label, controlled, over in _wp_settings(params, fixed[1:4], tolerances):
+    for label, controlled, estimate, over in _wp_settings(params, fixed[1:4], tolerances, other_tolerances):
         result, wall = timed_run(params.with_overrides(over), scenario, repeats)
         largest = float(np.abs(result.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max())
-        rows.append(WorkPrecisionRow("paper run", label, controlled, largest / ref_peak,
+        rows.append(WorkPrecisionRow("paper run", label, controlled, estimate, largest / ref_peak,
                                      float(result.damper_torque_pump_side_nm.max()) / ref_peak - 1.0, largest,
                                      int(result.stats["substeps"]), 1e3 * wall, scenario.duration_s / wall))
     return rows
 
 
 def cheapest_within(rows: list[WorkPrecisionRow], case: str, controlled: bool, target: float = TARGET):
-    """The cheapest row of ``case`` (fixed or controlled) whose error and peak error are within
-    ``target``, or None."""
-    fit = [r for r in rows if r.case == case and r.controlled == controlled and abs(r.error_rel) <= target
+    """The cheapest row of ``case`` (fixed steps, or the controlled step with the parameter file's
+    estimate) whose error and peak error are within ``target``, or None."""
+    fit = [r for r in rows if r.case == case and r.controlled == controlled
+           and (r.estimate == "fixed step") != controlled and abs(r.error_rel) <= target
            and abs(r.peak_error_rel) <= target]
     return min(fit, key=lambda r: r.wall_ms) if fit else None
 

@@ -27,8 +27,8 @@ from .parameters import Parameters
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
-    P_PULSE_COUNT,
-) = range(45)
+    P_ERROR_ESTIMATE, P_PULSE_COUNT,
+) = range(46)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -72,8 +72,12 @@ S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)
 # error control (kernel/control.py): substeps taken, refused, at the finest level with the
 # estimate still above tolerance; the smallest substep (s); the largest error estimate of an
 # accepted step (1 = the tolerance); the most substeps in one grid step; the controller's level
-(S_SUBSTEPS, S_REFUSED, S_AT_FLOOR, S_MIN_STEP, S_MAX_ERROR, S_MAX_SUBSTEPS_PER_STEP, S_LEVEL,
- N_STATS) = range(10, 18)
+(S_SUBSTEPS, S_REFUSED, S_AT_FLOOR, S_MIN_STEP, S_MAX_ERROR, S_MAX_SUBSTEPS_PER_STEP, S_LEVEL) = range(10, 17)
+# the divided-difference estimate's history (kernel/control.py): accepted points held, the last
+# two substeps' sizes, the inputs they were taken with; substeps estimated by step doubling
+(S_HISTORY, S_H_OLDER, S_H_LAST, S_HIST_TE, S_HIST_EXTRA, S_HIST_RATIO, S_HIST_GEAR, S_HIST_WHEEL, S_DOUBLED,
+ N_STATS) = range(17, 27)
+ESTIMATE_STEP_DOUBLING, ESTIMATE_DIVIDED_DIFFERENCES = 0.0, 1.0
 # a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
 LIFT_GAP_M = 1e-9
 
@@ -126,6 +130,7 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_FRICTION_PASSES] = v["integrator.friction_passes"]
     p[P_FRICTION_TOL] = v["integrator.friction_tolerance"]
     p[P_ERROR_CONTROL] = 1.0 if v["integrator.error_control"] else 0.0
+    p[P_ERROR_ESTIMATE] = ESTIMATE_DIVIDED_DIFFERENCES if v["integrator.error_estimate"] == "divided_differences" else 0.0
     p[P_RELATIVE_TOLERANCE] = v["integrator.relative_tolerance"]
     p[P_ABSOLUTE_TOLERANCE_NM] = v["integrator.absolute_tolerance_nm"]
     if v["engine.pulsation"]:

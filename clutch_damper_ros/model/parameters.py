@@ -145,6 +145,7 @@ SCHEMA: dict[str, Spec] = {
     "engine.phases_rad": Spec("floats"),
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
     "integrator.error_control": Spec("bool"),
+    "integrator.error_estimate": Spec("str", choices=("divided_differences", "step_doubling")),
     "integrator.relative_tolerance": Spec("float", lambda v: 0.0 < v < 1.0, "must be in (0, 1)"),
     "integrator.absolute_tolerance_nm": Spec(*_POS),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),

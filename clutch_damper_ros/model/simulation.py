@@ -15,7 +15,7 @@ from .layout import (
     LEDGER_NAMES,
     N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
-    S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
+    S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
 )
 from .parameters import Parameters
 from .powertrain import shaft_torques
@@ -211,6 +211,7 @@ class Simulation:
         series = np.zeros((0, 2)) if harmonics is None else np.asarray(harmonics, dtype=float).reshape(-1, 2)
         if series.shape[0] > BENCH_HARMONICS_MAX:
             raise ValueError(f"{series.shape[0]} bench harmonics: at most {BENCH_HARMONICS_MAX}")
+        self.forget_history()
         self.bench[:] = 0.0  # turbine offset and wind-up rate 0: the motion starts here at t = 0
         self.bench[B_ON], self.bench[B_SPEED], self.bench[B_MEAN] = 1.0, speed_rad_per_s, mean_windup_rad
         self.bench[B_AMPLITUDE], self.bench[B_ANGULAR_FREQ] = amplitude_rad, 2.0 * math.pi * frequency_hz
@@ -253,12 +254,18 @@ class Simulation:
         t0 = self.step_count * self.time_step_s
         windup = self.q[0] - self.q[J + 1]
         rate = pump_speed_rad_per_s - turbine_speed_rad_per_s
+        self.forget_history()
         self.bench[:] = 0.0
         self.bench[B_ON] = 1.0
         self.bench[B_SPEED] = turbine_speed_rad_per_s
         self.bench[B_TURBINE_OFFSET] = self.q[J + 1] - turbine_speed_rad_per_s * t0
         self.bench[B_MEAN] = windup - rate * t0
         self.bench[B_WINDUP_RATE] = rate
+
+    def forget_history(self) -> None:
+        """The error estimate's history (kernel/control.py) no longer leads here: the prescribed
+        motion changed.  The kernel notices a state set from outside or a changed input itself."""
+        self.stats[S_HISTORY] = 0.0
 
     # --- stepping ------------------------------------------------------------------------------
     def advance(self, n_steps: int, buffers: "RecordBuffers | None" = None, record_every: int = 1, record_last: bool = False,
@@ -318,7 +325,9 @@ class Simulation:
             "error_control": controlled,
             "relative_tolerance": float(self.params["integrator.relative_tolerance"]) if controlled else math.nan,
             "absolute_tolerance_nm": float(self.params["integrator.absolute_tolerance_nm"]) if controlled else math.nan,
+            "error_estimate": str(self.params["integrator.error_estimate"]) if controlled else "fixed step",
             "substeps": float(self.stats[S_SUBSTEPS]),
+            "substeps_by_step_doubling": float(self.stats[S_DOUBLED]),
             "substeps_refused": float(self.stats[S_REFUSED]),
             "substeps_at_finest_level_over_tolerance": float(self.stats[S_AT_FLOOR]),
             "smallest_step_s": float(self.stats[S_MIN_STEP]) if self.stats[S_SUBSTEPS] else math.nan,

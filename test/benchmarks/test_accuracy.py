@@ -28,13 +28,14 @@ def test_a_bench_loop_agrees_with_radau_and_radau_with_itself_where_the_curve_is
 
 def test_work_precision_rows_carry_error_and_cost_for_both_kinds_of_stepping():
     rows = work_precision(load_parameters(), repeats=1, friction_levels=(0.07,), fixed=(1e-3, 2.5e-4),
-                          tolerances=(1e-3,), paper_run_s=0.2)
+                          tolerances=(1e-3,), paper_run_s=0.2, other_tolerances=(1e-3,))
     cases = {r.case for r in rows}
     assert cases == {"6000 rpm bench loop, mu = 0.07", "paper run"}
     bench = [r for r in rows if r.case.startswith("6000")]
-    assert [r.stepping for r in bench] == ["fixed 1 ms", "fixed 0.25 ms", "controlled rtol 0.001"]
+    assert [r.stepping for r in bench] == ["fixed 1 ms", "fixed 0.25 ms", "controlled rtol 0.001", "doubling rtol 0.001"]
+    assert [r.estimate for r in bench] == ["fixed step", "fixed step", "divided_differences", "step_doubling"]
     assert all(math.isfinite(r.error_rel) and r.wall_ms > 0.0 and r.substeps > 0 for r in rows)
     assert abs(bench[0].error_rel) > 0.05  # the grid step alone misses the loop
     controlled = cheapest_within(rows, "6000 rpm bench loop, mu = 0.07", True)
     assert controlled is not None and controlled.stepping == "controlled rtol 0.001"
-    assert bench[-1].substeps > bench[0].substeps  # it subdivided where the fixed grid step could not
+    assert bench[2].substeps > bench[0].substeps  # it subdivided where the fixed grid step could not

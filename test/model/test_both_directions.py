@@ -132,8 +132,10 @@ def test_the_paper_run_in_both_formulations():
         from clutch_damper_ros.inputs import paper_step
 
         results[formulation] = run_scenario(p, paper_step(p), record_interval_s=1e-3).stats
-    # calibrated to 145.000 in the default formulation; the two agree to first order (doc/model.md s6)
-    assert results["consistent"]["peak_damper_torque_nm"] == pytest.approx(145.0, abs=0.01)
+    # calibrated to 145.000 in the default formulation (Radau at rtol 1e-8: 144.99); the default
+    # tolerance (1e-3 of the torque per substep) puts the peak 0.03 % above; the two formulations
+    # agree to first order (doc/model.md s6)
+    assert results["consistent"]["peak_damper_torque_nm"] == pytest.approx(145.0, abs=0.05)
     assert abs(results["paper"]["peak_damper_torque_nm"] - 145.0) < 0.2
     assert results["consistent"]["element_1_end_lifted_s"] == 0.0  # drive throughout: no lift-off
 

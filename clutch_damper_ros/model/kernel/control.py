@@ -1,17 +1,28 @@
 """Step-size control: each grid step of the run is covered by substeps the error estimate allows.
 
 The grid step H (``integrator.time_step_s``) is where inputs change and outputs are recorded;
-it is also the longest substep.  A substep of level L has h = H / 2^L and is checked by step
-doubling: the whole step h and two halves h/2 from the same state; their difference, in
-torque-equivalent units (``error_weights``), against ``absolute_tolerance_nm`` +
-``relative_tolerance`` x |damper torque| is the estimate e.  With e <= 1 the two halves are
-kept (the more accurate solution); otherwise the interval is done again at level L + 1, whose
-whole step is the half step just computed.  After a step with e < COARSEN the next one may be
-twice as long where the grid of that level allows.  The difference is not divided by
-2^p - 1: at a stick/slip kink the step is first order, where that division would promise too
-much.  The level is remembered from step to step (and from call to call, in ``stats``), so a
-run is the same however it is cut into calls, and the same inputs give the same substeps,
-bit for bit.
+it is also the longest substep.  A substep of level L has h = H / 2^L.  Its local error e, in
+torque-equivalent units (``error_weights``), is compared with ``absolute_tolerance_nm`` +
+``relative_tolerance`` x |damper torque|; with e <= 1 it is kept, otherwise it is done again at
+level L + 1.  Two estimates (``integrator.error_estimate``):
+
+* ``divided_differences`` (the default): no extra solve.  From the velocities at the last three
+  accepted points and after the substep, the trapezoid's local error h^3/12 x (third
+  derivative) of every angle and speed, and from the bristle states the backward-Euler error
+  h^2/2 z'' (times ``BRISTLE_SAFETY``: the friction's kinks are where the trapezoid's estimate
+  says least).  After a substep with e < ``COARSEN_DIFFERENCES`` the next may be twice as long
+  where the grid of that level allows.  Where the history does not lead to the present state
+  (the run's start, a state set from outside, an input that changed at the grid point: its jump
+  is exact there and differences across it would refuse good steps) the substep is estimated by
+  step doubling instead, whose three points start a new history.
+* ``step_doubling``: the whole step h and two halves from the same state; the halves are kept
+  and their difference from the whole step is e (not divided by 2^p - 1: at a stick/slip kink
+  the step is first order).  After e < ``COARSEN`` the next may double.  Three solves for every
+  two substeps kept.
+
+The level is remembered from step to step (and from call to call, in ``stats``, with the
+history in ``saved``), so a run is the same however it is cut into calls, and the same inputs
+give the same substeps, bit for bit.
 
 With ``integrator.error_control`` false every grid step is one fixed step (the scheme of
 step.py as it is): what the linearisation in ``linear.py`` needs, and the old behaviour.
@@ -29,22 +40,30 @@ from ..layout import (
     N_LEDGER,
     B_ON, P_ABSOLUTE_TOLERANCE_NM, P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_ERROR_CONTROL,
     P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE,
-    P_PULSE_COUNT, P_RADIUS, P_RELATIVE_TOLERANCE, P_SEGMENT_STIFFNESS, P_SPRINGS,
+    P_PULSE_AMPLITUDE, P_PULSE_COUNT, P_PULSE_ORDER, P_RADIUS, P_RELATIVE_TOLERANCE, P_SEGMENT_STIFFNESS, P_SPRINGS,
     S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
     S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
+    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
+    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY,
 )
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
     DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, LEVELS, MAX_LEVEL,
-    SV_HALF, SV_START, SV_WHOLE,
+    SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
-COARSEN = 0.1  # a step this far inside its tolerance may double (second order: e grows 8-fold)
+COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double (second order: e grows 8-fold)
+# divided differences: the bristle term's h^2 estimate grows 4-fold when the step doubles, and a
+# refused substep costs a whole solve (0.1 refused 22 % of the 6000 rpm loop's substeps, 0.02
+# 8 %); the bristle term x 4 (x 1: the 6000 rpm, mu = 0.07 loop 0.62 % off at rtol 1e-3, x 4:
+# 0.04 %; doc/integrator.md)
+COARSEN_DIFFERENCES = 0.02
+BRISTLE_SAFETY = 4.0
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
 
@@ -113,6 +132,114 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight):
+    """max over the state of weight x the trapezoidal rule's local error, in N*m, from the
+    velocities at the last three accepted points and after the step just taken (t0 < t1 < t2 <
+    t3, steps h_older, h_old, h).  The trapezoid's local error is h^3/12 of the third derivative:
+    for an angle or displacement that is v'' (twice the second divided difference of v over
+    t1, t2, t3), for a speed v''' (six times the third divided difference over all four).  A
+    bristle state z_i (friction.stepped_friction, first order) has h^2/2 z'' (z at t1, t2, t3),
+    weighed with n_s R K_s |N_i| as in the doubling's estimate, x BRISTLE_SAFETY."""
+    n = q.shape[0]
+    J = n - 6
+    older, old, last = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST]
+    c_q = h * h * h / 6.0
+    c_v = h * h * h / 2.0
+    i01, i12, i23 = 1.0 / h_older, 1.0 / h_old, 1.0 / h  # no divisions in the loop: it runs every substep
+    i012, i123, i0123 = 1.0 / (h_older + h_old), 1.0 / (h_old + h), 1.0 / (h_older + h_old + h)
+    worst = 0.0
+    for i in range(n):
+        v0, v1, v2, v3 = older[n + i], old[n + i], last[n + i], v[i]
+        d01 = (v1 - v0) * i01
+        d12 = (v2 - v1) * i12
+        d23 = (v3 - v2) * i23
+        dd012 = (d12 - d01) * i012
+        dd123 = (d23 - d12) * i123
+        ddd = (dd123 - dd012) * i0123
+        if 1 <= i <= J:
+            w_q, w_v = weights[0], weights[1]
+        else:
+            b = 0 if i == 0 else i - J
+            w_q, w_v = weights[2 + b], weights[8 + b]
+        worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
+    c_z = BRISTLE_SAFETY * h * h
+    for i in range(J):
+        z1, z2, z3 = old[2 * n + i], last[2 * n + i], z[i]
+        dd = ((z3 - z2) * i23 - (z2 - z1) * i12) * i123
+        worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * c_z * abs(dd))
+    return worst
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def excitation_estimate(p, crank_speed, h):
+    """N*m: how far a substep of size h flattens the engine's firing harmonics.  The step applies
+    each harmonic's mean over the step (powertrain.engine_pulsation_torque), held: a boxcar
+    mean, then a hold, whose response at the order's frequency w is A_k sinc^2(w h / 2), short of
+    A_k by A_k (w h)^2 / 12.  The divided differences do not see it (the input is smooth in the
+    state), step doubling did."""
+    worst = 0.0
+    for k in range(int(p[P_PULSE_COUNT])):
+        wh = p[P_PULSE_ORDER + k] * crank_speed * h
+        worst = max(worst, p[P_PULSE_AMPLITUDE + k] * wh * wh / 12.0)
+    return worst
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
+    """Whether the last three accepted points lead to this state with these inputs: nothing set
+    the state from outside (a reset, a held flange) and no input changed at the grid point (an
+    input's jump is exact there, and differences across it would refuse good steps)."""
+    if stats[S_HISTORY] < 3.0:
+        return False
+    if (te != stats[S_HIST_TE] or extra != stats[S_HIST_EXTRA] or ratio != stats[S_HIST_RATIO]
+            or t_gear_extra != stats[S_HIST_GEAR] or t_wheel_extra != stats[S_HIST_WHEEL]):
+        return False
+    n = q.shape[0]
+    J = z.shape[0]
+    last = saved[SV_LAST]
+    for i in range(n):
+        if q[i] != last[i] or v[i] != last[n + i]:
+            return False
+    for i in range(J):
+        if z[i] != last[2 * n + i]:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def push_history(stats, saved, q, v, z, h):
+    """The state after an accepted substep of size h becomes the newest history point."""
+    n = q.shape[0]
+    J = z.shape[0]
+    for i in range(2 * n + J):  # the state only: the history needs no ledger
+        saved[SV_OLDER, i] = saved[SV_OLD, i]
+        saved[SV_OLD, i] = saved[SV_LAST, i]
+    last = saved[SV_LAST]
+    for i in range(n):
+        last[i] = q[i]
+        last[n + i] = v[i]
+    for i in range(J):
+        last[2 * n + i] = z[i]
+    stats[S_H_OLDER] = stats[S_H_LAST]
+    stats[S_H_LAST] = h
+    stats[S_HISTORY] = min(stats[S_HISTORY] + 1.0, 3.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra, t_wheel_extra):
+    """After an accepted doubling: its start, middle (SV_HALF) and end are the history."""
+    for i in range(saved.shape[1]):
+        saved[SV_OLDER, i] = saved[SV_START, i]
+        saved[SV_OLD, i] = saved[SV_HALF, i]
+    save_state(saved, SV_LAST, q, v, z, ledger)
+    stats[S_H_OLDER] = half
+    stats[S_H_LAST] = half
+    stats[S_HISTORY] = 3.0
+    stats[S_HIST_TE], stats[S_HIST_EXTRA], stats[S_HIST_RATIO] = te, extra, ratio
+    stats[S_HIST_GEAR], stats[S_HIST_WHEEL] = t_gear_extra, t_wheel_extra
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def note_torque(stats, ev, t):
     """The run's extreme damper torques, at accepted states only."""
     if ev[EV_T_PUMP] > stats[S_PEAK_TORQUE]:
@@ -165,7 +292,9 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
     units = 1 << (MAX_LEVEL + 1)  # a grid step in units of the finest half step
     unit = h / units
-    level = int(stats[S_LEVEL]) if controlled else 0
+    level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level
+    by_differences = p[P_ERROR_ESTIMATE] == ESTIMATE_DIVIDED_DIFFERENCES
+    n_state = q.shape[0]  # saved rows: q, then v from here
     h_last = h  # the substep that led to the grid point
     mid_pump = mid_first = mid_last = 0.0
 
@@ -222,26 +351,76 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         have_whole = False
         substeps = 0
         while pos < units:
-            span = units >> level
-            hl = span * unit
-            half = 0.5 * hl
             t = t0 + pos * unit
             tol = atol + rtol * max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]))
             lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
             save_state(saved, SV_START, q, v, z, ledger)
-            whole_ok = True
-            if not have_whole:  # the whole step, kept aside for the estimate
+            if by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
+                # ---- one substep, its error from the divided differences of the last ones ----
+                span = units >> level
+                hl = span * unit
                 step_rates(q, v, hl, p, bench, elem, ev)
                 st, solves, second = solve_and_update(q, v, z, ledger, t, hl, drive[DR_INV + level], t_gear_extra,
                                                       t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+                note_solves(stats, solves, second)
+                err = math.inf
+                if st == STATUS_OK:
+                    err = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
+                                              bristle_weight)
+                    if pulsing:
+                        err = max(err, excitation_estimate(p, abs(saved[SV_START, n_state]), hl))
+                    err /= tol
+                if not math.isfinite(err) and level >= MAX_LEVEL + 1:
+                    load_state(saved, SV_START, q, v, z, ledger)
+                    status = STATUS_DIVERGED
+                    break
+                if err <= 1.0 or level >= MAX_LEVEL + 1:
+                    pos += span
+                    substeps += 1
+                    stats[S_STEPS] += 1
+                    stats[S_SUBSTEPS] += 1
+                    stats[S_MIN_STEP] = hl if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], hl)
+                    if err > 1.0:
+                        stats[S_AT_FLOOR] += 1
+                    if math.isfinite(err):
+                        stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
+                    stats[S_LIFTED_FIRST_END] += hl * lifted_first
+                    stats[S_LIFTED_LAST_END] += hl * lifted_last
+                    push_history(stats, saved, q, v, z, hl)
+                    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
+                        level -= 1
+                    if pos < units:
+                        evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+                        book_point(ledger, ev, hl, True, on_bench)
+                        note_torque(stats, ev, t + hl)
+                    else:
+                        h_last = hl
+                else:
+                    stats[S_REFUSED] += 1
+                    load_state(saved, SV_START, q, v, z, ledger)
+                    level += 1
+                    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+                continue
+            # ---- step doubling: the whole step and two halves, the halves kept ---------------
+            whole_level = max(level - 1, 0)
+            span = units >> whole_level
+            hl = span * unit
+            half = 0.5 * hl
+            whole_ok = True
+            if not have_whole:  # the whole step, kept aside for the estimate
+                step_rates(q, v, hl, p, bench, elem, ev)
+                st, solves, second = solve_and_update(q, v, z, ledger, t, hl, drive[DR_INV + whole_level],
+                                                      t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
+                                                      vec, drive, ev)
                 note_solves(stats, solves, second)
                 whole_ok = st == STATUS_OK
                 save_state(saved, SV_WHOLE, q, v, z, ledger)
                 load_state(saved, SV_START, q, v, z, ledger)
             # the two halves, in place
             step_rates(q, v, half, p, bench, elem, ev)
-            st1, solves, second = solve_and_update(q, v, z, ledger, t, half, drive[DR_INV + level + 1], t_gear_extra,
-                                                   t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+            st1, solves, second = solve_and_update(q, v, z, ledger, t, half, drive[DR_INV + whole_level + 1],
+                                                   t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
+                                                   vec, drive, ev)
             note_solves(stats, solves, second)
             save_state(saved, SV_HALF, q, v, z, ledger)  # the next level's whole step, if this one is refused
             st2 = st1
@@ -251,23 +430,24 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                 mid_pump = ev[EV_T_PUMP]
                 mid_first, mid_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
                 step_rates(q, v, half, p, bench, elem, ev)
-                st2, solves, second = solve_and_update(q, v, z, ledger, t + half, half, drive[DR_INV + level + 1],
-                                                       t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
-                                                       vec, drive, ev)
+                st2, solves, second = solve_and_update(q, v, z, ledger, t + half, half,
+                                                       drive[DR_INV + whole_level + 1], t_gear_extra, t_wheel_extra,
+                                                       ratio, p, bench, seg, elem, system, vec, drive, ev)
                 note_solves(stats, solves, second)
             if st1 == STATUS_OK and st2 == STATUS_OK:
                 err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if whole_ok else math.inf
             else:
                 err = math.inf
-            if not math.isfinite(err) and level >= MAX_LEVEL and not (st1 == STATUS_OK and st2 == STATUS_OK):
+            if not math.isfinite(err) and whole_level >= MAX_LEVEL and not (st1 == STATUS_OK and st2 == STATUS_OK):
                 load_state(saved, SV_START, q, v, z, ledger)
                 status = STATUS_DIVERGED
                 break
-            if err <= 1.0 or level >= MAX_LEVEL:
+            if err <= 1.0 or whole_level >= MAX_LEVEL:
                 pos += span
                 substeps += 2
                 stats[S_STEPS] += 2
                 stats[S_SUBSTEPS] += 2
+                stats[S_DOUBLED] += 2
                 stats[S_MIN_STEP] = half if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], half)
                 if err > 1.0:
                     stats[S_AT_FLOOR] += 1
@@ -282,7 +462,11 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                     stats[S_MIN_TORQUE] = mid_pump
                     stats[S_MIN_TIME] = t + half
                 have_whole = False
-                if level > 0 and err < COARSEN and pos % (2 * span) == 0:
+                level = whole_level + 1  # the halves' level
+                if by_differences:  # start, middle and end: the next substeps' history
+                    start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra,
+                                  t_wheel_extra)
+                if whole_level > 0 and err < COARSEN and pos % (2 * span) == 0:
                     level -= 1
                 if pos < units:  # inside the grid step: the next substep's start
                     evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
@@ -296,7 +480,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                 for i in range(saved.shape[1]):
                     saved[SV_WHOLE, i] = saved[SV_HALF, i]
                 have_whole = st1 == STATUS_OK
-                level += 1
+                level = whole_level + 2
                 evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
         if status != STATUS_OK:
             break

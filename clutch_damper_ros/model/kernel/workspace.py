@@ -8,7 +8,8 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
 * ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + elements.
 * ``vec`` (N_VC_ROWS, J + 6): right-hand side and solutions over the whole state.
 * ``saved`` (N_SV_ROWS, 2 (J + 6) + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
-  step-doubling control (control.py): the step's start, the whole step, and the half step.
+  step-size control (control.py): the step's start, the whole step, and the half step (step
+  doubling); the last three accepted points, oldest first (divided differences).
 * ``scalars`` (N_EV): the evaluation's scalar results (EV_* below).
 * ``drive`` (2 + LEVELS, 5, 5): the driveline's stiffness and damping, then the inverse of its
   constant system matrix for each subdivision level (the step size halves per level).
@@ -32,7 +33,7 @@ from ..layout import N_LEDGER
  N_EL_ROWS) = range(13)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
 VC_RHS, VC_DV, VC_DV_POS, N_VC_ROWS = range(4)
-SV_START, SV_WHOLE, SV_HALF, N_SV_ROWS = range(4)
+SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
 
 # scalars of one evaluation of the state (step.evaluate_state, step.step_rates)
 (EV_T_PUMP, EV_T_TURB, EV_TE, EV_TE_STEP, EV_T_COUPLE, EV_K_COUPLE, EV_C_COUPLE, EV_WINDUP, EV_WINDUP_RATE,
