@@ -6,7 +6,8 @@ that diagnostics can say what was rejected; nothing refused ever reaches the mod
 - non-finite torque (NaN, +-inf): refused, the previous value is kept;
 - |torque| beyond its configured limit: clamped to the limit;
 - unknown gear: refused, the engaged gear is kept;
-- more than ``max_rate_hz`` messages per second on a topic (a flood): the excess is dropped;
+- more than ``max_rate_hz`` messages per second on a topic (a flood): the excess is dropped,
+  evenly (a token bucket), so the value applied stays the latest but for 1 / max_rate_hz;
 - a command older than ``timeout_s`` is stale: policy ``hold`` keeps it, policy ``zero``
   ramps it linearly to 0 over a further ``timeout_s`` (not in lockstep: there the inputs are
   what the last command said, whatever the wall clock).
@@ -33,8 +34,11 @@ COMBINED_NAMES = ("engine_torque_cmd", "resistance_torque_cmd", "gear_cmd")
 class _Latest:
     value: float = 0.0
     received_s: float | None = None  # steady-clock time of the last accepted message
-    window_start_s: float = 0.0
-    window_count: int = 0
+    tokens: float | None = None  # the flood limit's bucket (None: full, no message yet)
+    refilled_s: float = 0.0
+
+
+FLOOD_BURST_S = 0.05  # a burst of this many seconds' worth of messages passes the flood limit at once
 
 
 @dataclass
@@ -54,13 +58,20 @@ class CommandGate:
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def _flooded(self, latest: _Latest, now_s: float, topic: str) -> bool:
-        if now_s - latest.window_start_s >= 1.0:
-            latest.window_start_s = now_s
-            latest.window_count = 0
-        latest.window_count += 1
-        if latest.window_count > self.max_rate_hz:
+        """A token bucket: ``max_rate_hz`` messages a second on average, bursts of
+        ``FLOOD_BURST_S`` worth.  A flood is thinned evenly, so the value applied is never older
+        than about 1 / max_rate_hz (a counter per one-second window took the first messages of
+        each second and dropped the rest: the command went stale inside a flood)."""
+        burst = max(1.0, FLOOD_BURST_S * self.max_rate_hz)
+        if latest.tokens is None:
+            latest.tokens = burst
+        else:
+            latest.tokens = min(burst, latest.tokens + max(0.0, now_s - latest.refilled_s) * self.max_rate_hz)
+        latest.refilled_s = now_s
+        if latest.tokens < 1.0:
             self.rejected[f"{topic}: flood (> {self.max_rate_hz:g} Hz)"] += 1
             return True
+        latest.tokens -= 1.0
         return False
 
     def _torque(self, latest: _Latest, value: float, limit: float, now_s: float, topic: str,

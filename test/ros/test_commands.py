@@ -38,11 +38,14 @@ def test_unknown_gear_is_refused(gate):
     assert gate.snapshot(0.2)[2] == 4
 
 
-def test_a_flood_is_dropped_beyond_the_rate_limit(gate):
-    for i in range(1000):  # 10 kHz for 0.1 s
-        gate.engine_torque(float(i), i * 1e-4)
-    assert gate.rejected["engine_torque_cmd: flood (> 100 Hz)"] == 900
-    assert gate.snapshot(0.1)[0] == 99.0
+def test_a_flood_is_thinned_evenly_to_the_rate_limit(gate):
+    accepted = [i for i in range(1000) if gate.engine_torque(0.1 * i, i * 1e-4) != "flood"]  # 10 kHz for 0.1 s
+    # a burst of 0.05 s worth (5), then one every 10 ms: 14 of 1000 (the 0.1 s holds 9.99 more)
+    assert 14 <= len(accepted) <= 15 and accepted[:5] == [0, 1, 2, 3, 4]
+    assert gate.rejected["engine_torque_cmd: flood (> 100 Hz)"] == 1000 - len(accepted)
+    assert max(b - a for a, b in zip(accepted[5:], accepted[6:])) <= 101  # no gap longer than 1 / 100 Hz
+    assert gate.snapshot(0.1)[0] >= 0.1 * 899  # the applied value is the flood's latest but for 10 ms
+    assert gate.engine_torque(7.0, 0.2) is None  # after the flood, the next message passes
 
 
 def test_stale_commands_ramp_to_zero_or_hold(gate):

@@ -62,8 +62,19 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     end = time.monotonic() + 1.5
     while time.monotonic() < end:  # a flood, as fast as Python publishes (several kHz)
         probe.engine.publish(Float64(data=50.0))
-    assert spin_until(probe.node, lambda: len(probe.diagnostics) >= 2 and any(
-        k.startswith("rejected engine_torque_cmd: flood") for k in probe.diagnostic_values()), 15.0)
+    last = [0.0]
+
+    def steady_then_flood_counted() -> bool:
+        # after the flood, a client going on at 20 Hz: a command left alone goes stale after
+        # command_timeout_s and ramps to 0, which is not what this test is about
+        if time.monotonic() - last[0] > 0.05:
+            probe.engine.publish(Float64(data=50.0))
+            last[0] = time.monotonic()
+        return len(probe.diagnostics) >= 2 and any(
+            k.startswith("rejected engine_torque_cmd: flood") for k in probe.diagnostic_values())
+
+    assert spin_until(probe.node, steady_then_flood_counted, 15.0)
+    spin_until(probe.node, lambda: steady_then_flood_counted() and False, 0.3)  # ticks published after the last command
     values = probe.diagnostic_values()
     assert int(values["rejected engine_torque_cmd: non-finite"]) == 3
     assert int(values["rejected engine_torque_cmd: beyond limit, clamped"]) == 1
