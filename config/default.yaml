@@ -8,7 +8,7 @@
 # the paper's overshoot run peaks at 145 N*m in the default (consistent) formulation.
 clutch_damper:
   ros__parameters:
-    # --- the ROS node (damper_node); the command line ignores these ---------------------------
+    # --- node: the ROS node (damper_node); the command line ignores these ---------------------
     publish_rate_hz: 1000.0             # outputs per second of simulated time
     real_time_factor: 1.0               # simulated s per wall s; 0 = as fast as possible (publishes /clock)
     tick_budget_fraction: 1.0           # a tick may compute for this share of its wall period; /diagnostics warns
@@ -31,14 +31,14 @@ clutch_damper:
     lockstep_period_ticks: 1            # ticks per released period: 1 = a 1 ms controller task, 10 = 10 ms
     lockstep_timeout_s: 1.0             # wall time without a command before /diagnostics says WARN (it keeps waiting)
     stop_after_s: 0.0                   # end the run at this simulated time; 0 = run until stopped
-    # --- the recorder (node and `clutch-damper simulate --record`; doc/recording.md) ----------
+    # --- node: the recorder (node and `clutch-damper simulate --record`; doc/recording.md) ----
     record:
       enabled: false                    # the node records every run when true (`make run` turns it on)
       path: bags                        # each run: a new bag folder <path>/clutch_damper_<UTC date-time>
       max_bag_size_bytes: 0             # start a new .mcap file beyond this size; 0 = never (rosbag2 max_bag_size)
       max_bag_duration_s: 0.0           # ... or beyond this much bag time; 0 = never (rosbag2 max_bag_duration)
       flush_interval_s: 1.0             # a chunk reaches the disk at least this often: a crash loses at most this
-    # --- the Rerun view (doc/rerun.md) ---------------------------------------------------------
+    # --- node: the Rerun view (doc/rerun.md) ---------------------------------------------------
     rerun: "off"                        # off | spawn (a viewer window) | save (.rrd beside the bag) | serve (gRPC on
                                         # loopback) | save+spawn | save+serve;  `make run` uses save
     rerun_grpc_port: 9876               # serve / spawn: the viewer connects to rerun+http://127.0.0.1:<port>/proxy
@@ -46,7 +46,7 @@ clutch_damper:
                                         # keep every tick); a software-rendered web viewer ingests ~250 rows/s (doc/rerun.md)
     rerun_server_memory_limit: 64MiB    # serve: what the gRPC server keeps for viewers that connect late; beyond it
                                         # the oldest data goes (at 100 Hz about 20 min of history; Rerun's own default 1GiB)
-    # --- the model -------------------------------------------------------------------------------
+    # --- plant: the physical system, what a measured damper and vehicle give --------------------
     damper:
       model: discrete                   # discrete (doc/model.md s1-3) | conventional (s4)
     arc_spring:
@@ -111,6 +111,7 @@ clutch_damper:
       amplitudes_nm: [60.0]             # plausible, not from a measured engine: part load, 60 % of the paper's 100 N*m;
                                         # a four-cylinder's 2nd-order gas torque is of the order of its mean torque
       phases_rad: [0.0]                 # rad, phi_k of each order at theta_p = 0
+    # --- integrator: how the model is solved, not what it is ------------------------------------
     integrator:
       time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
                                         # substep is longer (doc/integrator.md); one per 1 ms publish tick
@@ -123,6 +124,7 @@ clutch_damper:
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
       friction_tolerance: 1.0e-6        # ... unless the last pass already has f within this x mu_s |N|
+    # --- scenarios: the built-in experiments' inputs ---------------------------------------------
     paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h
       gear: 3                           # paper s4.2: 3rd gear

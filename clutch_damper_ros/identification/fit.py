@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.parameters import SCHEMA, ParameterError, Parameters
+from ..model.parameters import SCHEMA, ParameterError, Parameters, group_of
 from ..runs.runner import run_scenario
 from .loops import MeasuredLoop, loop_scenario
 
@@ -66,6 +66,9 @@ def bounds_for(key: str) -> tuple[float, float]:
     spec = SCHEMA.get(key)
     if spec is None:
         raise FitError(f"--fit {key}: unknown parameter")
+    if group_of(key) != "plant":
+        raise FitError(f"--fit {key}: a key of the {group_of(key)} group, not a property of the damper; "
+                       f"fit plant keys")
     if spec.kind != "float":
         raise FitError(f"--fit {key}: not a real-valued parameter ({spec.kind})")
     low = 0.0 if spec.requirement in ("must be > 0", "must be >= 0") else -math.inf

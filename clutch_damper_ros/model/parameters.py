@@ -8,9 +8,19 @@ the one ``--ros-args --params-file`` reads::
         arc_spring:
           radius_m: 0.09
 
-Keys are addressed by their dotted path (``arc_spring.radius_m``). The node's own keys
-(``publish_rate_hz``, ``scenario``, ...) and the recorder's (``record.*``) are in the same schema:
-one file, checked once, at load.
+Keys are addressed by their dotted path (``arc_spring.radius_m``).  One file, checked once, at
+load, holds four groups of keys, each its own schema (``GROUPS``):
+
+* ``PLANT_SCHEMA``: the physical system, what a measured damper and vehicle would give (damper,
+  arc springs, friction, inertias, shafts, tyres, vehicle, gears, road, engine harmonics);
+* ``INTEGRATOR_SCHEMA``: how the model is solved (``integrator.*``), not what it is;
+* ``SCENARIO_SCHEMA``: the built-in experiments' inputs (``paper_step.*``, ``tip_out.*``,
+  ``bench.*``);
+* ``NODE_SCHEMA``: the ROS node, the recorder and the Rerun view; they never reach the model.
+
+``Parameters.plant`` and ``Parameters.group`` give one group's values; ``group_of`` names a
+key's group (studies vary plant, integrator and scenario keys only; ``identify`` fits plant
+keys only).
 """
 
 from __future__ import annotations
@@ -94,7 +104,7 @@ class Spec:
 _POS = ("float", _positive, "must be > 0")
 _NONNEG = ("float", _non_negative, "must be >= 0")
 
-SCHEMA: dict[str, Spec] = {
+PLANT_SCHEMA: dict[str, Spec] = {
     "damper.model": Spec("str", choices=("discrete", "conventional")),
     "arc_spring.count": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "arc_spring.formulation": Spec("str", choices=("consistent", "paper")),
@@ -143,6 +153,8 @@ SCHEMA: dict[str, Spec] = {
                           "must be a list of 1 to 4 engine orders > 0"),
     "engine.amplitudes_nm": Spec("floats", lambda v: all(a >= 0 for a in v), "must be a list of amplitudes >= 0"),
     "engine.phases_rad": Spec("floats"),
+}
+INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
     "integrator.error_control": Spec("bool"),
     "integrator.error_estimate": Spec("str", choices=("divided_differences", "step_doubling")),
@@ -150,6 +162,8 @@ SCHEMA: dict[str, Spec] = {
     "integrator.absolute_tolerance_nm": Spec(*_POS),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
+}
+SCENARIO_SCHEMA: dict[str, Spec] = {
     "paper_step.initial_vehicle_speed_m_per_s": Spec("float"),
     "paper_step.gear": Spec("int"),
     "paper_step.step_time_s": Spec(*_NONNEG),
@@ -164,6 +178,8 @@ SCHEMA: dict[str, Spec] = {
     "bench.mean_windup_rad": Spec("float"),
     "bench.frequency_hz": Spec(*_POS),
     "bench.cycles": Spec("int", lambda v: v >= 1, "must be >= 1"),
+}
+NODE_SCHEMA: dict[str, Spec] = {
     # the ROS node's own keys (clutch_damper_ros.ros), validated here with the rest
     "publish_rate_hz": Spec("float", lambda v: 0.0 < v <= 10000.0, "must be in (0, 10000]"),
     "tick_budget_fraction": Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
@@ -194,6 +210,17 @@ SCHEMA: dict[str, Spec] = {
     "rerun_server_memory_limit": Spec("str", lambda v: re.fullmatch(r"\d+(\.\d+)?\s*(B|KB|MB|GB|KiB|MiB|GiB|%)", v.strip())
                                       is not None, "must be a size such as 64MiB, 1GB or 10%"),
 }
+GROUPS: dict[str, dict[str, Spec]] = {"plant": PLANT_SCHEMA, "integrator": INTEGRATOR_SCHEMA,
+                                      "scenarios": SCENARIO_SCHEMA, "node": NODE_SCHEMA}
+SCHEMA: dict[str, Spec] = {key: spec for group in GROUPS.values() for key, spec in group.items()}
+
+
+def group_of(key: str) -> str:
+    """The group (``GROUPS``) a key belongs to; KeyError for an unknown key."""
+    for name, group in GROUPS.items():
+        if key in group:
+            return name
+    raise KeyError(key)
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -268,6 +295,15 @@ class Parameters:
 
     def __getitem__(self, key: str) -> Any:
         return self.values[key]
+
+    def group(self, name: str) -> dict[str, Any]:
+        """The values of one group of keys (``GROUPS``: plant, integrator, scenarios, node)."""
+        return {key: self.values[key] for key in GROUPS[name]}
+
+    @property
+    def plant(self) -> dict[str, Any]:
+        """The physical system's values alone: what two runs must share to be of the same damper."""
+        return self.group("plant")
 
     # --- derived quantities, with the paper's symbols -----------------------------------------
     @property

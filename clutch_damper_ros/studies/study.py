@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.parameters import SCHEMA, read_yaml
+from ..model.parameters import SCHEMA, group_of, read_yaml
 from .metrics import METRICS
 
 SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis")
@@ -100,6 +100,9 @@ def _key(key: str, where: str) -> str:
     if key not in SCHEMA:
         close = difflib.get_close_matches(key, SCHEMA.keys(), n=1)
         raise StudyError(f"{where}: unknown parameter '{key}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
+    if group_of(key) == "node":  # a case is an offline run: the node's, recorder's and viewer's keys never reach it
+        raise StudyError(f"{where}: '{key}' is a setting of the ROS node, not of the model; a study varies "
+                         f"plant, integrator and scenario keys")
     return key
 
 

@@ -84,6 +84,7 @@ def test_a_parameter_the_data_cannot_see_is_named_not_given_an_interval(measured
 @pytest.mark.parametrize("extra, message", [
     (["--fit", "arc_spring.rate"], "--fit arc_spring.rate: unknown parameter"),
     (["--fit", "arc_spring.elements"], "not a real-valued parameter"),
+    (["--fit", "integrator.friction_tolerance"], "a key of the integrator group, not a property of the damper"),
     (["--hold-out", "3000"], "--hold-out 3000: no loop at that speed"),
     (["--hold-out", "1000", "2000", "4000"], "every loop is held out"),
 ])

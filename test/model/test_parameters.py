@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, ParameterError, load_parameters
+from clutch_damper_ros.model.layout import pack_parameters
+from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, GROUPS, SCHEMA, ParameterError, group_of, load_parameters
 
 
 def _write(tmp_path: Path, mutate) -> Path:
@@ -129,3 +130,19 @@ def test_every_key_has_its_comment_from_the_parameter_file_and_the_range_its_che
     assert SCHEMA["road.grade_rad"].bounds() == pytest.approx((-math.pi / 2, math.pi / 2))
     assert SCHEMA["rerun_grpc_port"].bounds() == (1024.0, 65535.0)
     assert SCHEMA["record.max_bag_size_bytes"].bounds() is None  # 0 or >= 65536: not one interval
+
+
+def test_plant_integrator_scenarios_and_node_keys_are_apart(params):
+    """Each key in exactly one group; the kernel reads plant and integrator keys only: changing
+    every scenario and node key leaves what it is given bit for bit the same."""
+    assert sum(len(g) for g in GROUPS.values()) == len(SCHEMA)
+    assert group_of("friction.static_coefficient") == "plant" and group_of("integrator.time_step_s") == "integrator"
+    assert group_of("bench.frequency_hz") == "scenarios" and group_of("record.path") == "node"
+    assert set(params.plant) == set(GROUPS["plant"]) and "publish_rate_hz" not in params.plant
+    others = {"paper_step.duration_s": 0.3, "tip_out.engine_torque_nm": -20.0, "bench.cycles": 5,
+              "publish_rate_hz": 250.0, "real_time_factor": 0.0, "scenario": "hysteresis", "record.enabled": True,
+              "rerun": "save", "max_command_rate_hz": 10.0, "lockstep_period_ticks": 10}
+    assert {group_of(k) for k in others} == {"scenarios", "node"}
+    assert pack_parameters(params.with_overrides(others)).tobytes() == pack_parameters(params).tobytes()
+    moved = params.with_overrides({"friction.static_coefficient": 0.08})
+    assert pack_parameters(moved).tobytes() != pack_parameters(params).tobytes()

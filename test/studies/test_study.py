@@ -78,6 +78,7 @@ def test_samplers_draw_seeded_points_inside_their_bounds(tmp_path, method, spec)
     (("  tie:", "  ties:"), "unknown key 'study.ties' (did you mean 'tie'?)"),
     (("kinetic_coefficient: friction.static_coefficient", "kinetic_coefficient: friction.stiffness_per_m"),
      "must be a varied parameter"),
+    (("arc_spring.rate_n_per_m:", "publish_rate_hz:"), "'publish_rate_hz' is a setting of the ROS node, not of the model"),
 ])
 def test_a_bad_study_is_refused_by_name(tmp_path, change, message):
     path = write(tmp_path, BASE.replace(*change))
