@@ -76,7 +76,8 @@ S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)
 # the divided-difference estimate's history (kernel/control.py): accepted points held, the last
 # two substeps' sizes, the inputs they were taken with; substeps estimated by step doubling
 (S_HISTORY, S_H_OLDER, S_H_LAST, S_HIST_TE, S_HIST_EXTRA, S_HIST_RATIO, S_HIST_GEAR, S_HIST_WHEEL, S_DOUBLED,
- N_STATS) = range(17, 27)
+ S_AT_KINK, N_STATS) = range(17, 28)
+# S_AT_KINK: substeps kept over their tolerance where the wind-up crossed 0 (control.KINK_LEVEL)
 ESTIMATE_STEP_DOUBLING, ESTIMATE_DIVIDED_DIFFERENCES = 0.0, 1.0
 # a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
 LIFT_GAP_M = 1e-9

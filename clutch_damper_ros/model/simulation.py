@@ -15,7 +15,7 @@ from .layout import (
     LEDGER_NAMES,
     N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
-    S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
+    S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
 )
 from .parameters import Parameters
 from .powertrain import shaft_torques
@@ -330,6 +330,7 @@ class Simulation:
             "substeps_by_step_doubling": float(self.stats[S_DOUBLED]),
             "substeps_refused": float(self.stats[S_REFUSED]),
             "substeps_at_finest_level_over_tolerance": float(self.stats[S_AT_FLOOR]),
+            "substeps_kept_at_zero_windup_over_tolerance": float(self.stats[S_AT_KINK]),
             "smallest_step_s": float(self.stats[S_MIN_STEP]) if self.stats[S_SUBSTEPS] else math.nan,
             "largest_error_estimate": float(self.stats[S_MAX_ERROR]) if controlled else math.nan,
             "most_substeps_per_grid_step": float(self.stats[S_MAX_SUBSTEPS_PER_STEP]),

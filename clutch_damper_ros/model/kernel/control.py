@@ -45,7 +45,7 @@ from ..layout import (
     S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
     ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
-    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY,
+    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
@@ -64,6 +64,16 @@ COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double 
 # 0.04 %; doc/integrator.md)
 COARSEN_DIFFERENCES = 0.02
 BRISTLE_SAFETY = 4.0
+# The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
+# With the coils held compressed by friction, the pump-side torque jumps there between the two
+# edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
+# while the torque lies between them.  No stepping here converges on it: fixed 1/32 ms steps
+# settle smoothly (-21.3 N*m), 1/128 ms chatter again (mean -20.6), the controlled step chatters
+# at every tolerance tried (mean -12.5 at the default, -13.0 at 1/10 of it) and took 256 substeps
+# per ms doing so (doc/integrator.md, "Where it does not converge").  Substeps whose history
+# crosses 0 are kept at this level (H / 4, the old fixed step) or finer whatever their estimate:
+# the same chatter, at a twentieth of the cost.
+KINK_LEVEL = 2
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
 
@@ -185,6 +195,18 @@ def excitation_estimate(p, crank_speed, h):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def crosses_zero_windup(saved, rows, q):
+    """Whether the wind-up changes sign between the saved points ``rows`` (in order) and the
+    state q: the consistent chain's ends changed flange edges (KINK_LEVEL)."""
+    J = q.shape[0] - 6
+    now = q[0] - q[J + 1] >= 0.0
+    for r in rows:
+        if (saved[r, 0] - saved[r, J + 1] >= 0.0) != now:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
     """Whether the last three accepted points lead to this state with these inputs: nothing set
     the state from outside (a reset, a held flange) and no input changed at the grid point (an
@@ -295,6 +317,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level
     by_differences = p[P_ERROR_ESTIMATE] == ESTIMATE_DIVIDED_DIFFERENCES
     n_state = q.shape[0]  # saved rows: q, then v from here
+    kinks = p[P_CONSISTENT] != 0.0 and p[P_DISCRETE] != 0.0 and J > 0
     h_last = h  # the substep that led to the grid point
     mid_pump = mid_first = mid_last = 0.0
 
@@ -374,21 +397,27 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                     load_state(saved, SV_START, q, v, z, ledger)
                     status = STATUS_DIVERGED
                     break
-                if err <= 1.0 or level >= MAX_LEVEL + 1:
+                at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
+                           and crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q))
+                if err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink:
                     pos += span
                     substeps += 1
                     stats[S_STEPS] += 1
                     stats[S_SUBSTEPS] += 1
                     stats[S_MIN_STEP] = hl if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], hl)
-                    if err > 1.0:
+                    if at_kink:
+                        stats[S_AT_KINK] += 1
+                    elif err > 1.0:
                         stats[S_AT_FLOOR] += 1
-                    if math.isfinite(err):
+                    if math.isfinite(err) and not at_kink:
                         stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
                     stats[S_LIFTED_FIRST_END] += hl * lifted_first
                     stats[S_LIFTED_LAST_END] += hl * lifted_last
                     push_history(stats, saved, q, v, z, hl)
                     if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
                         level -= 1
+                    while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
+                        level -= 1  # back up to the kink's level as the grid allows
                     if pos < units:
                         evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
                         book_point(ledger, ev, hl, True, on_bench)
@@ -442,16 +471,20 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                 load_state(saved, SV_START, q, v, z, ledger)
                 status = STATUS_DIVERGED
                 break
-            if err <= 1.0 or whole_level >= MAX_LEVEL:
+            at_kink = (kinks and whole_level + 1 >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
+                       and crosses_zero_windup(saved, (SV_START, SV_HALF), q))
+            if err <= 1.0 or whole_level >= MAX_LEVEL or at_kink:
                 pos += span
                 substeps += 2
                 stats[S_STEPS] += 2
                 stats[S_SUBSTEPS] += 2
                 stats[S_DOUBLED] += 2
                 stats[S_MIN_STEP] = half if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], half)
-                if err > 1.0:
+                if at_kink:
+                    stats[S_AT_KINK] += 2
+                elif err > 1.0:
                     stats[S_AT_FLOOR] += 1
-                if math.isfinite(err):
+                if math.isfinite(err) and not at_kink:
                     stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
                 stats[S_LIFTED_FIRST_END] += half * (lifted_first + mid_first)
                 stats[S_LIFTED_LAST_END] += half * (lifted_last + mid_last)
@@ -467,6 +500,8 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                     start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra,
                                   t_wheel_extra)
                 if whole_level > 0 and err < COARSEN and pos % (2 * span) == 0:
+                    level -= 1
+                while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
                     level -= 1
                 if pos < units:  # inside the grid step: the next substep's start
                     evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
