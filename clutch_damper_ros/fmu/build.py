@@ -25,7 +25,7 @@ SLAVE = Path(__file__).with_name("powertrain_slave.py")
 DAMPER_ONLY = tuple(k for k in EXPOSED if k.split(".")[0] in ("arc_spring", "friction", "integrator"))
 
 
-FMI3_IMPORTS = ("from pythonfmu3 import Fmi3Causality as Causality, Fmi3Initial as Initial, Fmi3Slave, "
+FMI3_IMPORTS = ("from pythonfmu3 import DefaultExperiment, Fmi3Causality as Causality, Fmi3Initial as Initial, Fmi3Slave, "
                 "Fmi3Slave as Slave, Fmi3Variability as Variability, Int32 as Integer, Float64 as Real  # FMI-3")
 
 

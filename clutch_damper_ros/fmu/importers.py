@@ -4,8 +4,8 @@
 ``fmpy-speeds FMU STEP SPEEDS.npy`` for the damper-only FMU) prints one
 JSON line: the damper torque at every communication point (t = 0 first) and the wall time of
 the stepping alone (instantiation and initialisation apart).  Each run is its own process, as
-in the tools that import FMUs: pythonfmu's wrapper does not survive several load/unload cycles
-in one process (seen here: glibc's "corrupted double-linked list" at exit).
+in the tools that import FMUs; the exit status is not the test's (pythonfmu 0.7.0's wrapper
+releases its interpreter holder twice at exit: doc/fmu.md, "Known defect").
 
 With ``--twice`` (fmpy) the FMU is reset after the run and run again; both runs are printed.
 """

@@ -21,7 +21,7 @@ import math
 from pathlib import Path
 
 # build.py swaps this line for pythonfmu3's names to make the FMI 3.0 FMU
-from pythonfmu import Fmi2Causality as Causality, Fmi2Initial as Initial, Fmi2Slave as Slave, Fmi2Variability as Variability, Integer, Real  # FMI-2  # noqa: E501
+from pythonfmu import DefaultExperiment, Fmi2Causality as Causality, Fmi2Initial as Initial, Fmi2Slave as Slave, Fmi2Variability as Variability, Integer, Real  # FMI-2  # noqa: E501
 
 SPEEDS = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
 
@@ -49,6 +49,9 @@ class ClutchDamper(Slave):
         self.gear = int(config["initial_gear"])
         self.outputs = {name: 0.0 for name in self._output_names()}
         self.communication_step_s = float(config["communication_step_s"])
+        # the paper run's length at the built step: an importer's defaults (fmpy's simulate_fmu
+        # with only a stop time) then take the one step this FMU accepts
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=self.communication_step_s)
         self.live = None
         if self.fmi3:  # FMI 3.0 wants its independent variable declared
             self.time = 0.0
