@@ -464,6 +464,37 @@ def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] |
     return merged
 
 
+# Keys added after runs were recorded with the set, and the value that gives what a set without
+# them meant then: a recorded run re-simulates as it ran (recording.recorder.recorded_run).  A
+# parameter file given by the user must still name every key.
+ADDED_KEYS: dict[str, Any] = {
+    "integrator.error_estimate": "step_doubling",  # before: every substep estimated by step doubling
+}
+
+
+def with_added_keys(document: Any) -> tuple[Any, list[str]]:
+    """``document`` (the ``clutch_damper: ros__parameters:`` form) with each of ADDED_KEYS it
+    lacks set to its old meaning, and the keys so set."""
+    import copy
+
+    if not isinstance(document, Mapping) or not isinstance(document.get(NODE_NAME), Mapping) or \
+            not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
+        return document, []
+    out = copy.deepcopy(document)
+    added = []
+    for key, value in ADDED_KEYS.items():
+        node = out[NODE_NAME]["ros__parameters"]
+        *path, leaf = key.split(".")
+        for part in path:
+            node = node.setdefault(part, {}) if isinstance(node, dict) else None
+            if node is None:
+                break
+        if isinstance(node, dict) and leaf not in node:
+            node[leaf] = value
+            added.append(key)
+    return out, added
+
+
 def parse_parameters(document: Any, source: str) -> Parameters:
     """Validate a parsed YAML document; raise ParameterError naming the key and ``source``."""
     values = validate_section(document, source, SCHEMA, NODE_NAME)

@@ -69,14 +69,18 @@ DIVERGENCE_EVENT = "reset (integrator divergence)"  # after the tick that diverg
 
 
 def recorded_run(folder) -> tuple[dict[str, str], Parameters]:
-    """The ``clutch_damper_ros`` metadata of a bag and its parameters, validated as at load."""
+    """The ``clutch_damper_ros`` metadata of a bag and its parameters, validated as at load.
+    A bag recorded before a key existed gets the value that meant what its run did
+    (model.parameters.ADDED_KEYS); ``run["added_keys"]`` lists them."""
     import yaml
 
-    from ..model.parameters import parse_parameters
+    from ..model.parameters import parse_parameters, with_added_keys
     from .bag import read_run_metadata
 
     run = read_run_metadata(folder)
-    return run, parse_parameters(yaml.safe_load(run["parameters"]), f"{folder} (recorded parameters)")
+    document, added = with_added_keys(yaml.safe_load(run["parameters"]))
+    run = {**run, "added_keys": ", ".join(added)}
+    return run, parse_parameters(document, f"{folder} (recorded parameters)")
 
 
 def topic_keys(folder) -> dict[str, str]:

@@ -38,6 +38,7 @@ class TopicComparison:
 @dataclass
 class Resimulation:
     recorded_version: str
+    added_keys: str = ""  # keys the bag's parameters predate, taken with their old meaning
     topics: dict[str, TopicComparison] = field(default_factory=dict)
     ticks: int = 0
     unmatched: int = 0  # recorded outputs without a re-simulated counterpart, or the other way
@@ -50,6 +51,11 @@ class Resimulation:
     def report(self) -> str:
         lines = [f"re-simulated {self.ticks} ticks (recorded with clutch_damper_ros {self.recorded_version}, "
                  f"re-simulated with {__version__})"]
+        if self.added_keys:
+            from ..model.parameters import ADDED_KEYS
+
+            lines.append("recorded before these keys existed, taken as they were then: " + ", ".join(
+                f"{k} = {ADDED_KEYS[k]}" for k in self.added_keys.split(", ")))
         lines += [c.line() for c in self.topics.values()]
         lines.append("identical: the re-simulation reproduces the recording bit for bit" if self.identical
                      else f"NOT identical ({self.unmatched} unmatched messages)")
@@ -76,7 +82,7 @@ def resimulate(folder: str | Path) -> Resimulation:
     run, params = recorded_run(folder)
     live = LiveRun(params)
     encoder = TickEncoder(live.sim.elements)
-    result = Resimulation(recorded_version=run.get("version", "?"))
+    result = Resimulation(recorded_version=run.get("version", "?"), added_keys=run.get("added_keys", ""))
     by_name = topic_keys(folder)
     for key in COMPARED_TOPICS:
         result.topics[key] = TopicComparison(next((n for n, k in by_name.items() if k == key), key))

@@ -9,7 +9,9 @@ import pytest
 import yaml
 
 from clutch_damper_ros.model.layout import pack_parameters
-from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, GROUPS, SCHEMA, ParameterError, group_of, load_parameters
+from clutch_damper_ros.model.parameters import (
+    ADDED_KEYS, DEFAULT_CONFIG, GROUPS, SCHEMA, ParameterError, group_of, load_parameters, parse_parameters, with_added_keys,
+)
 
 
 def _write(tmp_path: Path, mutate) -> Path:
@@ -146,3 +148,19 @@ def test_plant_integrator_scenarios_and_node_keys_are_apart(params):
     assert pack_parameters(params.with_overrides(others)).tobytes() == pack_parameters(params).tobytes()
     moved = params.with_overrides({"friction.static_coefficient": 0.08})
     assert pack_parameters(moved).tobytes() != pack_parameters(params).tobytes()
+
+
+def test_a_recorded_set_without_a_later_key_gets_its_old_meaning_and_a_users_file_does_not(tmp_path):
+    """A bag recorded before integrator.error_estimate existed re-simulates with step doubling,
+    as it ran (a bag of the commit before issue 20's move replays bit for bit: doc/recording.md);
+    a parameter file of the user's must name the key."""
+    document = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    del document["clutch_damper"]["ros__parameters"]["integrator"]["error_estimate"]
+    filled, added = with_added_keys(document)
+    assert added == ["integrator.error_estimate"] == list(ADDED_KEYS)
+    assert parse_parameters(filled, "bag")["integrator.error_estimate"] == "step_doubling"
+    assert "error_estimate" not in document["clutch_damper"]["ros__parameters"]["integrator"]  # a copy
+    path = tmp_path / "old.yaml"
+    path.write_text(yaml.safe_dump(document))
+    with pytest.raises(ParameterError, match="error_estimate"):
+        load_parameters(path)
