@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tempfile
+import zipfile
 from pathlib import Path
 
 from ..model.parameters import Parameters
@@ -59,4 +60,27 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3,
                                       "initial_speed_rad_per_s": initial_speed,
                                       "parameters": {k: float(params[k]) for k in (DAMPER_ONLY if damper_only else EXPOSED)}},
                                      indent=1))
-        return Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))
+        fmu = Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))
+    if fmi_version == 2:
+        replace_linux_binary(fmu)
+    return fmu
+
+
+def replace_linux_binary(fmu: Path) -> None:
+    """The FMU's Linux binary becomes the project's own (native/fmi2_python.c): pythonfmu
+    0.7.0's releases its interpreter holder twice at exit and aborts the host (doc/fmu.md).
+    The Windows binary stays pythonfmu's (it cannot be compiled here)."""
+    from .native import fmi2_library
+
+    library = fmi2_library().read_bytes()
+    with zipfile.ZipFile(fmu) as old:
+        entries = [(info, old.read(info.filename)) for info in old.infolist()]
+    binaries = [info.filename for info, _ in entries if info.filename.startswith("binaries/linux64/")
+                and info.filename.endswith(".so")]
+    if len(binaries) != 1:
+        raise RuntimeError(f"{fmu}: expected one binaries/linux64/*.so, found {binaries}")
+    partial = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as new:
+        for info, data in entries:
+            new.writestr(info, library if info.filename == binaries[0] else data)
+    partial.replace(fmu)

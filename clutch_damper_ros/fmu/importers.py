@@ -8,6 +8,9 @@ in the tools that import FMUs; the exit status is not the test's (pythonfmu 0.7.
 releases its interpreter holder twice at exit: doc/fmu.md, "Known defect").
 
 With ``--twice`` (fmpy) the FMU is reset after the run and run again; both runs are printed.
+``fmpy-cycles FMU STEP N``: N load-simulate-free cycles in one process; ``fmpy-pair FMU STEP``:
+two instances at once, stepped alternately, then each alone; ``fmpy-then-libcosim FMU STEP``:
+both importers in one process, one after the other.
 """
 
 from __future__ import annotations
@@ -124,11 +127,89 @@ def run_libcosim(path: str, step: float, starts: dict[str, float]) -> dict:
     return {"runs": [{"torque": out, "stepping_wall_s": time.perf_counter() - started, "first_point_s": step}]}
 
 
+def _resident_mb() -> float:
+    """This process's resident memory now, MB (/proc/self/status)."""
+    for line in open("/proc/self/status", encoding="ascii"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def run_fmpy_cycles(path: str, cycles: int) -> dict:
+    """``cycles`` times in this process: load, instantiate, simulate 0.05 s, free and unload
+    (fmpy's simulate_fmu with only a stop time: the FMU's default experiment); the first and the
+    last run's torque and the resident memory after each cycle."""
+    from fmpy import simulate_fmu
+
+    torques, resident = [], []
+    for _ in range(cycles):
+        result = simulate_fmu(path, stop_time=0.05)
+        torques.append([float(x) for x in result[TORQUE]])
+        resident.append(_resident_mb())
+    return {"first": torques[0], "last": torques[-1], "all_equal": all(t == torques[0] for t in torques),
+            "resident_mb": resident}
+
+
+def _stepped(fmu, vr, step: float, demand_nm: float, n: int):
+    """One instance's tip-in to ``demand_nm`` as a generator: each next() steps it once and
+    gives the torque after the step."""
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["communication_step_s"]], [step])
+    fmu.exitInitializationMode()
+    yield fmu.getReal([vr[TORQUE]])[0]
+    for k in range(n):
+        fmu.setReal([vr["engine_torque_nm"]], [demand_nm * _tip_in_torque(k * step) / 100.0])
+        fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+        yield fmu.getReal([vr[TORQUE]])[0]
+
+
+def run_fmpy_pair(path: str, step: float, demands=(100.0, 60.0)) -> dict:
+    """Two instances alive at once, stepped alternately with different demands; then each
+    demand again in an instance of its own, in the same process."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(path)
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    folder = extract(path)
+    n = int(round(0.3 / step))
+
+    def instance(name):
+        fmu = FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                        modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
+        fmu.instantiate(loggingOn=True)
+        return fmu
+
+    pair = [instance(f"damper_{k}") for k in range(len(demands))]
+    runs = [_stepped(fmu, vr, step, d, n) for fmu, d in zip(pair, demands)]
+    together = [[] for _ in demands]
+    for _ in range(n + 1):
+        for k, run in enumerate(runs):  # alternately: instance 0, then 1, then 0 ...
+            together[k].append(next(run))
+    for fmu in pair:
+        fmu.terminate()
+        fmu.freeInstance()
+    alone = []
+    for k, demand in enumerate(demands):
+        fmu = instance(f"alone_{k}")
+        alone.append(list(_stepped(fmu, vr, step, demand, n)))
+        fmu.terminate()
+        fmu.freeInstance()
+    return {"together": together, "alone": alone}
+
+
 def main(argv: list[str]) -> int:
     tool, path, step = argv[0], argv[1], float(argv[2])
     twice = "--twice" in argv
     starts = {k: float(v) for k, v in (a.split("=", 1) for a in argv[3:] if "=" in a)}
-    if tool == "fmpy-speeds":
+    if tool == "fmpy-cycles":
+        result = run_fmpy_cycles(path, int(argv[3]))
+    elif tool == "fmpy-pair":
+        result = run_fmpy_pair(path, step)
+    elif tool == "fmpy-then-libcosim":
+        result = {"runs": run_fmpy(path, step, starts)["runs"] + run_libcosim(path, step, starts)["runs"]}
+    elif tool == "fmpy-speeds":
         result = run_fmpy_speeds(path, step, argv[3])
     elif tool == "fmpy-simulate":
         result = run_fmpy_simulate(path, step)

@@ -97,6 +97,67 @@ def test_an_fmi_3_fmu_validates_and_gives_the_kernels_torque(tmp_path):
     path = build_fmu(load_parameters(), tmp_path, fmi_version=3)
     assert path.name == "ClutchDamperFmi3.fmu" and validate_fmu(str(path)) == []
     assert read_model_description(str(path)).fmiVersion == "3.0"
-    run = run_importer("fmpy-simulate", path, 1e-2)["runs"][0]
+    # pythonfmu3's binary, with the double release at exit of pythonfmu's (about 1 run in 4
+    # aborts after its result): the project's own binary is FMI 2.0 only (doc/fmu.md)
+    run = run_importer("fmpy-simulate", path, 1e-2, clean_exit=False)["runs"][0]
     kernel, _ = kernel_tip_in(load_parameters(), 1e-2)
     assert np.abs(np.array(run["torque"]) - kernel).max() < 1e-9
+
+
+def test_the_linux_binary_is_the_projects_own_and_serves_every_fmi_2_function(fmu):
+    import ctypes
+    import zipfile
+
+    from clutch_damper_ros.fmu.native import fmi2_library
+
+    with zipfile.ZipFile(fmu) as z:
+        binary = z.read("binaries/linux64/ClutchDamper.so")
+    assert binary == fmi2_library().read_bytes()
+    library = ctypes.CDLL(str(fmi2_library()))
+    for name in ("GetTypesPlatform", "GetVersion", "SetDebugLogging", "Instantiate", "FreeInstance", "SetupExperiment",
+                 "EnterInitializationMode", "ExitInitializationMode", "Terminate", "Reset", "GetReal", "GetInteger",
+                 "GetBoolean", "GetString", "SetReal", "SetInteger", "SetBoolean", "SetString", "GetFMUstate",
+                 "SetFMUstate", "FreeFMUstate", "SerializedFMUstateSize", "SerializeFMUstate", "DeSerializeFMUstate",
+                 "GetDirectionalDerivative", "SetRealInputDerivatives", "GetRealOutputDerivatives", "DoStep",
+                 "CancelStep", "GetStatus", "GetRealStatus", "GetIntegerStatus", "GetBooleanStatus", "GetStringStatus"):
+        assert hasattr(library, "fmi2" + name), name
+    library.fmi2GetVersion.restype = ctypes.c_char_p
+    assert library.fmi2GetVersion() == b"2.0"
+
+
+def test_single_loads_in_fresh_processes_all_exit_0(fmu):
+    """Issue 21: fmpy's simulate_fmu with only a stop time, each run a process of its own; with
+    pythonfmu 0.7.0's binary 8 to 15 of 15 such runs aborted at exit.  50 runs:
+    doc/scripts/measure_fmu_exits.py."""
+    import subprocess
+    import sys
+
+    script = ("import sys; from fmpy import simulate_fmu; "
+              "r = simulate_fmu(sys.argv[1], stop_time=0.05); print(float(r['damper_torque_pump_side_nm'][-1]))")
+    codes = [subprocess.run([sys.executable, "-c", script, str(fmu)], capture_output=True, timeout=120).returncode
+             for _ in range(8)]
+    assert codes == [0] * 8
+
+
+def test_a_hundred_load_simulate_free_cycles_in_one_process(fmu):
+    result = run_importer("fmpy-cycles", fmu, 1e-3, extra=("100",))
+    assert result["all_equal"] and result["first"] == result["last"]
+    resident = result["resident_mb"]
+    # measured 172.1 MB after 10 cycles, 173.2 after 100 (fmpy with a minimal FMU grows as much)
+    assert resident[-1] - resident[9] < 5.0, resident[::10]
+
+
+def test_two_instances_at_once_each_run_as_alone(fmu):
+    result = run_importer("fmpy-pair", fmu, 1e-3)
+    (a, b), (a_alone, b_alone) = result["together"], result["alone"]
+    assert a == a_alone and b == b_alone  # bit for bit
+    kernel, _ = kernel_tip_in(load_parameters(), 1e-3)
+    assert np.abs(np.array(a) - kernel[:len(a)]).max() < 1e-9  # 100 N*m: the model's own run
+    assert max(b) < 0.7 * max(a)  # 60 N*m: a different run, not a copy
+
+
+def test_fmpy_and_libcosim_one_after_the_other_in_one_process(fmu):
+    first, second = run_importer("fmpy-then-libcosim", fmu, 1e-3)["runs"]
+    kernel, _ = kernel_tip_in(load_parameters(), 1e-3)
+    assert np.abs(np.array(first["torque"]) - kernel).max() < 1e-9
+    assert np.abs(np.array(second["torque"]) - kernel[1:]).max() < 1e-9
