@@ -134,3 +134,20 @@ def test_bad_engine_harmonics_in_the_parameter_file_are_refused(params):
         params.with_overrides({"engine.orders": [2.0, 4.0]})
     with pytest.raises(ParameterError, match="engine.orders"):
         params.with_overrides({"engine.orders": [0.0]})
+
+
+def test_the_excitation_converges_in_the_step_at_second_order(params):
+    """Fixed steps of 0.25 and 0.125 ms, conventional model, 4000 rpm: the engine torque's order
+    amplitude on the rows is A sinc(n w h / 2) (the step's mean, held), and the time domain's
+    gap to the linear response falls by about 4 when the step halves (measured -2.04 % and
+    -0.53 %: 3.8)."""
+    p0 = variant_parameters(params, "conventional").with_overrides(
+        {"engine.orders": [2.0], "engine.amplitudes_nm": [60.0], "engine.phases_rad": [0.0],
+         "integrator.error_control": False})
+    gaps = []
+    for h in (2.5e-4, 1.25e-4):
+        row = steady_response(p0.with_overrides({"integrator.time_step_s": h}), 3, 4000.0, 50.0, linear=True)
+        half = 0.5 * 2.0 * row.engine_speed_rpm * 2.0 * math.pi / 60.0 * h
+        assert row.torque_amplitude_nm["engine"][0] == pytest.approx(60.0 * math.sin(half) / half, rel=2e-4)
+        gaps.append(row.transmissibility()[0] / row.transmissibility(linear=True)[0] - 1.0)
+    assert 3.0 < gaps[0] / gaps[1] < 5.0, gaps

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -173,3 +175,20 @@ def test_neutral_spins_the_engine_side_up_as_one_body_and_the_car_coasts(params)
                  + v["inertia.gearbox_kg_m2"] * (sim.v[J + 2] - w0[J + 2])) / engine_side
     assert mean_gain == pytest.approx(50.0 / engine_side * 1.0, rel=1e-6)  # angular momentum T t / I
     assert sim.v[J + 5] == pytest.approx(w0[J + 5], rel=1e-9)  # no torque reaches the wheels
+
+
+def test_the_firing_harmonics_step_mean_is_the_closed_form_mean_at_a_large_step(params):
+    """Issue 21: the torque a step applies is each harmonic's mean over the step's crank travel,
+    A [sin(n(theta + w h) + phi) - sin(n theta + phi)] / (n w h); dropping the sinc factor (the
+    midpoint value instead) passed every other test."""
+    from clutch_damper_ros.model.layout import pack_parameters
+    from clutch_damper_ros.model.powertrain import engine_pulsation_torque
+
+    p = pack_parameters(params.with_overrides({"engine.pulsation": True, "engine.orders": [2.0, 4.0],
+                                               "engine.amplitudes_nm": [60.0, 20.0], "engine.phases_rad": [0.3, -1.0]}))
+    for theta, w, h in ((0.7, 500.0, 2.5e-3), (12.0, 300.0, 1e-3), (-3.0, 628.0, 4e-3)):  # n w h up to 10 rad
+        exact = sum(a * (math.sin(n * (theta + w * h) + phi) - math.sin(n * theta + phi)) / (n * w * h)
+                    for n, a, phi in ((2.0, 60.0, 0.3), (4.0, 20.0, -1.0)))
+        assert engine_pulsation_torque(theta, w, h, p) == pytest.approx(exact, rel=1e-12, abs=1e-12)
+    midpoint = 60.0 * math.cos(2.0 * (0.7 + 0.5 * 500.0 * 2.5e-3) + 0.3) + 20.0 * math.cos(4.0 * (0.7 + 0.625) - 1.0)
+    assert abs(engine_pulsation_torque(0.7, 500.0, 2.5e-3, p) - midpoint) > 5.0  # the factor matters there
