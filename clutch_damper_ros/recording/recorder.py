@@ -68,6 +68,44 @@ COMPARED_TOPICS = ("torque", "torque_turbine", "elements", "powertrain")  # re-s
 DIVERGENCE_EVENT = "reset (integrator divergence)"  # after the tick that diverged; "reset" = ~/reset
 
 
+def profile_metadata(params: Parameters) -> dict[str, str]:
+    """A profile run's profile itself (its file's name, text and SHA-256), so that the bag
+    re-simulates wherever it is and whatever became of the file (``profile.path`` is recorded as
+    given: relative, it meant the node's working directory)."""
+    import hashlib
+
+    if params["scenario"] != "profile":
+        return {}
+    from ..inputs.profiles import ProfileError, resolve_profile_path
+
+    try:
+        path = resolve_profile_path(params["profile.path"])
+        text = path.read_text(encoding="utf-8")
+    except (ProfileError, OSError, UnicodeDecodeError):
+        return {}  # the run itself would have refused it
+    return {"profile_name": path.name, "profile_text": text,
+            "profile_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest()}
+
+
+def _profile_from_bag(run: dict[str, str]) -> Path:
+    """The bag's own copy of its profile, written once under the user's cache by its SHA-256."""
+    import hashlib
+    import os
+
+    text = run["profile_text"]
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    if digest != run.get("profile_sha256", digest):
+        raise BagError("the bag's profile does not match its recorded SHA-256: the bag is damaged")
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "clutch_damper_ros" / "profiles" / digest
+    path = base / Path(run.get("profile_name", "profile.csv")).name
+    if not path.is_file():
+        base.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(path.suffix + f".{os.getpid()}.tmp")
+        partial.write_text(text, encoding="utf-8")
+        partial.replace(path)
+    return path
+
+
 def recorded_run(folder) -> tuple[dict[str, str], Parameters]:
     """The ``clutch_damper_ros`` metadata of a bag and its parameters, validated as at load.
     A bag recorded before a key existed gets the value that meant what its run did
@@ -80,7 +118,10 @@ def recorded_run(folder) -> tuple[dict[str, str], Parameters]:
     run = read_run_metadata(folder)
     document, added = with_added_keys(yaml.safe_load(run["parameters"]))
     run = {**run, "added_keys": ", ".join(added)}
-    return run, parse_parameters(document, f"{folder} (recorded parameters)")
+    params = parse_parameters(document, f"{folder} (recorded parameters)")
+    if params["scenario"] == "profile" and "profile_text" in run:  # the bag's own copy, not the path
+        params = params.with_overrides({"profile.path": str(_profile_from_bag(run))}, origin=f"{folder} (its profile)")
+    return run, params
 
 
 def topic_keys(folder) -> dict[str, str]:
@@ -173,7 +214,7 @@ class Recorder:
         names.update(topic_names or {})
         run = {"version": __version__, "source": source, "parameters": params.as_ros_yaml(),
                "bag_time": "simulated time, anchored at the wall clock when recording started",
-               **(extra_metadata or {})}
+               **profile_metadata(params), **(extra_metadata or {})}
         self.settings = settings
         self.log_error = log_error or (lambda message: None)
         self.error: str | None = None

@@ -39,6 +39,7 @@ class TopicComparison:
 class Resimulation:
     recorded_version: str
     added_keys: str = ""  # keys the bag's parameters predate, taken with their old meaning
+    profile: str = ""  # a profile run's profile: the bag's own copy (name and SHA-256)
     topics: dict[str, TopicComparison] = field(default_factory=dict)
     ticks: int = 0
     unmatched: int = 0  # recorded outputs without a re-simulated counterpart, or the other way
@@ -56,6 +57,8 @@ class Resimulation:
 
             lines.append("recorded before these keys existed, taken as they were then: " + ", ".join(
                 f"{k} = {ADDED_KEYS[k]}" for k in self.added_keys.split(", ")))
+        if self.profile:
+            lines.append(f"profile: the bag's own copy of {self.profile}")
         lines += [c.line() for c in self.topics.values()]
         lines.append("identical: the re-simulation reproduces the recording bit for bit" if self.identical
                      else f"NOT identical ({self.unmatched} unmatched messages)")
@@ -82,7 +85,9 @@ def resimulate(folder: str | Path) -> Resimulation:
     run, params = recorded_run(folder)
     live = LiveRun(params)
     encoder = TickEncoder(live.sim.elements)
-    result = Resimulation(recorded_version=run.get("version", "?"), added_keys=run.get("added_keys", ""))
+    result = Resimulation(recorded_version=run.get("version", "?"), added_keys=run.get("added_keys", ""),
+                          profile=(f"{run['profile_name']} (SHA-256 {run['profile_sha256'][:12]})"
+                                   if "profile_text" in run else ""))
     by_name = topic_keys(folder)
     for key in COMPARED_TOPICS:
         result.topics[key] = TopicComparison(next((n for n, k in by_name.items() if k == key), key))

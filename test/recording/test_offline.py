@@ -93,3 +93,32 @@ def test_resimulation_reports_a_recorded_value_that_the_model_does_not_reproduce
     assert again.topics["torque"].identical_bytes == 599
     assert again.topics["torque"].max_deviation == pytest.approx(0.25, abs=1e-9)
     assert again.topics["elements"].identical_bytes == 600
+
+
+def test_a_profile_run_carries_its_profile_and_resimulates_from_elsewhere_after_the_file_is_gone(tmp_path, monkeypatch):
+    """Issue 21: profile.path is recorded as given; relative, it meant the recording's working
+    directory.  The bag carries the profile's text and SHA-256, and re-simulates from another
+    directory after the file was deleted."""
+    import hashlib
+    import os
+
+    from clutch_damper_ros.inputs.profiles import packaged_profiles_dir
+
+    here = tmp_path / "bench_pc"
+    here.mkdir()
+    text = (packaged_profiles_dir() / "paper_tip_in.csv").read_text(encoding="utf-8")
+    (here / "my_tip_in.csv").write_text(text, encoding="utf-8")
+    monkeypatch.chdir(here)
+    params = load_parameters().with_overrides({"scenario": "profile", "profile.path": "my_tip_in.csv"})
+    record_scenario(params, here / "bag")
+    run = read_run_metadata(here / "bag")
+    assert run["profile_name"] == "my_tip_in.csv" and run["profile_text"] == text
+    assert run["profile_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    os.remove(here / "my_tip_in.csv")
+    elsewhere = tmp_path / "laptop"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    again = resimulate(here / "bag")
+    assert again.identical and again.ticks > 0, again.report()
+    assert "my_tip_in.csv" in again.report()
