@@ -94,13 +94,13 @@ def test_pause_stops_time_and_reset_returns_to_the_initial_state(probe, start_no
     probe.engine.publish(Float64(data=80.0))
     spin_until(probe.node, lambda: False, 0.5)
     probe.call(probe.pause, SetBool.Request(data=True))
-    count = -1
-    while count != len(probe.torque):  # what was in flight has arrived
-        count = len(probe.torque)
-        spin_until(probe.node, lambda: False, 0.3)
-    held = _t(probe.torque[-1])
+    spin_until(probe.node, lambda: False, 0.3)  # a tick under way when the pause came is published
+    held = max(_t(m) for m in probe.torque)
     spin_until(probe.node, lambda: False, 0.5)
-    assert len(probe.torque) == count and _t(probe.torque[-1]) == held  # nothing while paused
+    # nothing newer while paused: the simulated time of what arrives, not how many messages (on a
+    # loaded machine messages stamped before the pause still arrive late: that failed it once)
+    assert max(_t(m) for m in probe.torque) == held
+    count = len(probe.torque)
     probe.call(probe.pause, SetBool.Request(data=False))
     assert spin_until(probe.node, lambda: len(probe.torque) > count + 50, 5.0)
     before = _t(probe.torque[-1])
@@ -172,8 +172,12 @@ def test_a_gear_change_shifts_without_a_jump(probe, start_node):
     spin_until(probe.node, lambda: False, 0.3)
     assert node.stop() == 0
     drive = np.array([m.effort[3] for m in probe.powertrain[start:]])  # left drive shaft torque
+    ticks = np.diff([_t(m) for m in probe.powertrain[start:]]) / 1e-3  # 1 ms apart, or a message lost
     assert abs(drive[0]) > 50.0 and np.abs(drive).min() < 1e-6  # loaded, then unloaded while shifting
-    assert np.abs(np.diff(drive)).max() < 0.05 * abs(drive[0])  # no step out of gear, in neutral, back in
+    assert np.mean(np.round(ticks) == 1) > 0.9  # the shift's ticks, nearly all of them received
+    # no step out of gear, in neutral, back in: per tick (a loaded machine drops a subscriber's
+    # messages; two ticks' change seen as one was the 14.3 N*m "step" of issue 21)
+    assert (np.abs(np.diff(drive)) / np.maximum(np.round(ticks), 1.0)).max() < 0.05 * abs(drive[0])
     engine = [m.effort[0] for m in probe.powertrain[start:]]
     assert min(engine) == 0.0 and engine[-1] == 60.0  # torque cut during the shift, back afterwards
     last = probe.powertrain[-1]
