@@ -20,6 +20,9 @@ level L + 1.  Two estimates (``integrator.error_estimate``):
   the step is first order).  After e < ``COARSEN`` the next may double.  Three solves for every
   two substeps kept.
 
+In the consistent formulation a substep whose history crosses zero wind-up is kept at
+``KINK_LEVEL`` or finer whatever its estimate (a set-valued end seat no step resolves; counted).
+
 The level is remembered from step to step (and from call to call, in ``stats``, with the
 history in ``saved``), so a run is the same however it is cut into calls, and the same inputs
 give the same substeps, bit for bit.
