@@ -64,8 +64,9 @@ def test_a_live_run_is_recorded_as_published_and_resimulates_identically(probe, 
     spin_until(probe.node, lambda: False, 0.5)
     probe.call(probe.pause, SetBool.Request(data=True))
     spin_until(probe.node, lambda: False, 0.3)
-    assert node.stop(signal.SIGTERM) == 0
+    code = node.stop(signal.SIGTERM)
     out = node.output()
+    assert code == 0, out[-4000:]
     assert "bag written" in out and "Traceback" not in out
 
     folder = _bag(tmp_path)
