@@ -9,7 +9,6 @@ import pytest
 from scipy.optimize import curve_fit
 
 from clutch_damper_ros.cli import main
-from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.analyses.linear import (campbell, driveline_modes, modes, operating_point, step_jacobian,

@@ -11,7 +11,7 @@ import yaml
 from clutch_damper_ros.control import DrivelineController, demand_profile, run_closed_loop, tip_in_metrics, \
     two_inertia_driveline
 from clutch_damper_ros.control.settings import load_controller_settings
-from clutch_damper_ros.model import ParameterError, load_parameters
+from clutch_damper_ros.model import ParameterError
 from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
 
 
