@@ -7,6 +7,13 @@ import pathlib as _pathlib
 __version__ = "0.1.0"
 
 
+def cache_dir() -> _pathlib.Path:
+    """The package's per-user cache: $XDG_CACHE_HOME/clutch_damper_ros or ~/.cache/clutch_damper_ros
+    (numba's compiled kernel, the FMU's compiled binary, profiles carried by bags)."""
+    base = _os.environ.get("XDG_CACHE_HOME") or _os.path.expanduser("~/.cache")
+    return _pathlib.Path(base) / "clutch_damper_ros"
+
+
 def _numba_cache_dir(package: "_pathlib.Path | None" = None) -> str:
     """A cache folder per version of the model's sources.
 
@@ -19,8 +26,7 @@ def _numba_cache_dir(package: "_pathlib.Path | None" = None) -> str:
     digest = _hashlib.sha1()
     for path in sorted((package / "model").rglob("*.py")):
         digest.update(path.read_bytes())
-    base = _os.environ.get("XDG_CACHE_HOME", _os.path.expanduser("~/.cache"))
-    return _os.path.join(base, "clutch_damper_ros", "numba", digest.hexdigest()[:16])
+    return str(cache_dir() / "numba" / digest.hexdigest()[:16])
 
 
 _os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())

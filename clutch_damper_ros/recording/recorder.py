@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .. import __version__
+from .. import __version__, cache_dir
 from ..model.parameters import Parameters
 from . import cdr
 from .bag import BagError, BagWriter, qos_profile
@@ -96,7 +96,7 @@ def _profile_from_bag(run: dict[str, str]) -> Path:
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
     if digest != run.get("profile_sha256", digest):
         raise BagError("the bag's profile does not match its recorded SHA-256: the bag is damaged")
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "clutch_damper_ros" / "profiles" / digest
+    base = cache_dir() / "profiles" / digest
     path = base / Path(run.get("profile_name", "profile.csv")).name
     if not path.is_file():
         base.mkdir(parents=True, exist_ok=True)

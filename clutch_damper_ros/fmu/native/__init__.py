@@ -15,6 +15,8 @@ import subprocess
 import sysconfig
 from pathlib import Path
 
+from ... import cache_dir
+
 SOURCE = Path(__file__).with_name("fmi2_python.c")
 
 
@@ -30,18 +32,13 @@ def _compiler() -> str:
                            "(clutch_damper_ros/fmu/native/fmi2_python.c)")
 
 
-def _cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "clutch_damper_ros"
-
-
 def fmi2_library() -> Path:
     """The compiled FMI 2.0 binary for this platform (Linux x86-64: binaries/linux64)."""
     compiler = _compiler()
     include = sysconfig.get_paths()["include"]
     version = subprocess.run([compiler, "--version"], capture_output=True, text=True).stdout.splitlines()[:1]
     digest = hashlib.sha256(SOURCE.read_bytes() + include.encode() + "".join(version).encode()).hexdigest()[:16]
-    target = _cache_dir() / f"clutch_damper_fmi2-{digest}.so"
+    target = cache_dir() / f"clutch_damper_fmi2-{digest}.so"
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
