@@ -118,12 +118,14 @@ clutch_damper:
       error_control: true               # false: fixed steps of time_step_s (the linearisation in `modes` uses them)
       error_estimate: divided_differences  # of each substep's local error: divided_differences (of the last
                                         # substeps' velocities, no extra solve) or step_doubling (doc/integrator.md)
-      relative_tolerance: 1.0e-3        # local error per step, relative to the damper torque, ...
+      relative_tolerance: 1.0e-3        # local error per step, relative to a torque (relative_to), ...
       absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (doc/integrator.md)
+      relative_to: damper_or_engine_torque  # the torque rtol is of: the larger of the damper's and the engine's
+                                        # now, or (damper_torque) the damper's alone (doc/integrator.md)
       friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
-      friction_tolerance: 1.0e-6        # ... unless the last pass already has f within this x mu_s |N|
+      friction_tolerance: 1.0e-3        # ... unless the last pass already has f within this x mu_s |N|
     # --- scenarios: the built-in experiments' inputs ---------------------------------------------
     paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h

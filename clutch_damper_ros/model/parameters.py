@@ -160,6 +160,7 @@ INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.error_estimate": Spec("str", choices=("divided_differences", "step_doubling")),
     "integrator.relative_tolerance": Spec("float", lambda v: 0.0 < v < 1.0, "must be in (0, 1)"),
     "integrator.absolute_tolerance_nm": Spec(*_POS),
+    "integrator.relative_to": Spec("str", choices=("damper_or_engine_torque", "damper_torque")),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
 }
@@ -469,6 +470,7 @@ def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] |
 # parameter file given by the user must still name every key.
 ADDED_KEYS: dict[str, Any] = {
     "integrator.error_estimate": "step_doubling",  # before: every substep estimated by step doubling
+    "integrator.relative_to": "damper_torque",  # before: the tolerance relative to the damper torque of the moment
 }
 
 

@@ -325,6 +325,7 @@ class Simulation:
             "error_control": controlled,
             "relative_tolerance": float(self.params["integrator.relative_tolerance"]) if controlled else math.nan,
             "absolute_tolerance_nm": float(self.params["integrator.absolute_tolerance_nm"]) if controlled else math.nan,
+            "relative_to": str(self.params["integrator.relative_to"]) if controlled else "fixed step",
             "error_estimate": str(self.params["integrator.error_estimate"]) if controlled else "fixed step",
             "substeps": float(self.stats[S_SUBSTEPS]),
             "substeps_by_step_doubling": float(self.stats[S_DOUBLED]),

@@ -150,17 +150,21 @@ def test_plant_integrator_scenarios_and_node_keys_are_apart(params):
     assert pack_parameters(moved).tobytes() != pack_parameters(params).tobytes()
 
 
-def test_a_recorded_set_without_a_later_key_gets_its_old_meaning_and_a_users_file_does_not(tmp_path):
-    """A bag recorded before integrator.error_estimate existed re-simulates with step doubling,
-    as it ran (a bag of the commit before issue 20's move replays bit for bit: doc/recording.md);
-    a parameter file of the user's must name the key."""
+@pytest.mark.parametrize("key, old_meaning", [("error_estimate", "step_doubling"), ("relative_to", "damper_torque")])
+def test_a_recorded_set_without_a_later_key_gets_its_old_meaning_and_a_users_file_does_not(tmp_path, key,
+                                                                                          old_meaning):
+    """A bag recorded before integrator.error_estimate (or .relative_to) existed re-simulates
+    as it ran: with step doubling, tolerances of the torque of the moment (a bag of the commit
+    before issue 20's move replays bit for bit: doc/recording.md); a parameter file of the
+    user's must name the key."""
     document = yaml.safe_load(DEFAULT_CONFIG.read_text())
-    del document["clutch_damper"]["ros__parameters"]["integrator"]["error_estimate"]
+    del document["clutch_damper"]["ros__parameters"]["integrator"][key]
     filled, added = with_added_keys(document)
-    assert added == ["integrator.error_estimate"] == list(ADDED_KEYS)
-    assert parse_parameters(filled, "bag")["integrator.error_estimate"] == "step_doubling"
-    assert "error_estimate" not in document["clutch_damper"]["ros__parameters"]["integrator"]  # a copy
+    assert added == [f"integrator.{key}"]
+    assert set(ADDED_KEYS) == {"integrator.error_estimate", "integrator.relative_to"}
+    assert parse_parameters(filled, "bag")[f"integrator.{key}"] == old_meaning
+    assert key not in document["clutch_damper"]["ros__parameters"]["integrator"]  # a copy
     path = tmp_path / "old.yaml"
     path.write_text(yaml.safe_dump(document))
-    with pytest.raises(ParameterError, match="error_estimate"):
+    with pytest.raises(ParameterError, match=key):
         load_parameters(path)

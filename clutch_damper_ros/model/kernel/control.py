@@ -3,8 +3,8 @@
 The grid step H (``integrator.time_step_s``) is where inputs change and outputs are recorded;
 it is also the longest substep.  A substep of level L has h = H / 2^L.  Its local error e, in
 torque-equivalent units (``error_weights``), is compared with ``absolute_tolerance_nm`` +
-``relative_tolerance`` x |damper torque|; with e <= 1 it is kept, otherwise it is done again at
-level L + 1.  Two estimates (``integrator.error_estimate``):
+``relative_tolerance`` x the larger of |damper torque| and |engine torque| (``torque_scale``);
+with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimates (``integrator.error_estimate``):
 
 * ``divided_differences`` (the default): no extra solve.  From the velocities at the last three
   accepted points and after the substep, the trapezoid's local error h^3/12 x (third
@@ -21,7 +21,8 @@ level L + 1.  Two estimates (``integrator.error_estimate``):
   two substeps kept.
 
 In the consistent formulation a substep whose history crosses zero wind-up is kept at
-``KINK_LEVEL`` or finer whatever its estimate (a set-valued end seat no step resolves; counted).
+``KINK_LEVEL`` or finer whatever its estimate, and so is the rest of its grid step (a
+set-valued end seat no step resolves; counted).
 
 The level is remembered from step to step (and from call to call, in ``stats``, with the
 history in ``saved``), so a run is the same however it is cut into calls, and the same inputs
@@ -47,7 +48,7 @@ from ..layout import (
     S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
     S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
-    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
+    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
@@ -74,8 +75,9 @@ BRISTLE_SAFETY = 4.0
 # settle smoothly (-21.3 N*m), 1/128 ms chatter again (mean -20.6), the controlled step chatters
 # at every tolerance tried (mean -12.5 at the default, -13.0 at 1/10 of it) and took 256 substeps
 # per ms doing so (doc/integrator.md, "Where it does not converge").  Substeps whose history
-# crosses 0 are kept at this level (H / 4, the old fixed step) or finer whatever their estimate:
-# the same chatter, at a twentieth of the cost.
+# crosses 0 are kept at this level (H / 4, the old fixed step) or finer whatever their estimate,
+# and so are the later substeps of their grid step (the jump's transient is the same contact's):
+# the same chatter in 72 228 substeps over the 34 s against 1 040 733 refined (doc/integrator.md).
 KINK_LEVEL = 2
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
@@ -265,6 +267,16 @@ def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def torque_scale(ev, te, of_engine):
+    """N*m the relative tolerance is of (``integrator.relative_to``): the damper torque now
+    (``damper_torque``), or the larger of it and the engine torque now
+    (``damper_or_engine_torque``): after a torque step from rest the damper's error is held to
+    the torque it is about to carry, not to atol while it is still near 0."""
+    now = max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]))
+    return max(now, abs(te)) if of_engine else now
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def note_torque(stats, ev, t):
     """The run's extreme damper torques, at accepted states only."""
     if ev[EV_T_PUMP] > stats[S_PEAK_TORQUE]:
@@ -311,6 +323,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     controlled = p[P_ERROR_CONTROL] != 0.0
     pulsing = p[P_PULSE_COUNT] > 0.0 and not on_bench
     rtol, atol = p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM]
+    of_engine = p[P_TOLERANCE_OF_ENGINE] != 0.0
     driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
     weights = np.empty(N_WEIGHTS)
     error_weights(p, ratio, J, weights)
@@ -376,9 +389,10 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         pos = 0
         have_whole = False
         substeps = 0
+        kinked = False  # a substep of this grid step crossed zero wind-up
         while pos < units:
             t = t0 + pos * unit
-            tol = atol + rtol * max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]))
+            tol = atol + rtol * torque_scale(ev, te, of_engine)
             lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
             save_state(saved, SV_START, q, v, z, ledger)
             if by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
@@ -401,7 +415,8 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                     status = STATUS_DIVERGED
                     break
                 at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-                           and crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q))
+                           and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q)))
+                kinked = kinked or at_kink
                 if err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink:
                     pos += span
                     substeps += 1
@@ -475,7 +490,8 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
                 status = STATUS_DIVERGED
                 break
             at_kink = (kinks and whole_level + 1 >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-                       and crosses_zero_windup(saved, (SV_START, SV_HALF), q))
+                       and (kinked or crosses_zero_windup(saved, (SV_START, SV_HALF), q)))
+            kinked = kinked or at_kink
             if err <= 1.0 or whole_level >= MAX_LEVEL or at_kink:
                 pos += span
                 substeps += 2
