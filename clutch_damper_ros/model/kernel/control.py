@@ -296,6 +296,221 @@ def note_solves(stats, solves, second):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
+    """One step of size h = H / 2^level from the evaluated state at time t (step.py), its
+    solves counted.  ``held``: the inputs held over it (T_e, extra resistance, G, differential
+    offset, synchroniser torques on gearbox and wheels)."""
+    seg, elem, system, vec, saved, ev, drive = ws
+    te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
+    step_rates(q, v, h, p, bench, elem, ev)
+    status, solves, second = solve_and_update(q, v, z, ledger, t, h, drive[DR_INV + level], t_gear_extra,
+                                              t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+    note_solves(stats, solves, second)
+    return status
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def evaluate(q, v, z, held, p, bench, ws):
+    """The forces at the present state (step.evaluate_state)."""
+    seg, elem, system, vec, saved, ev, drive = ws
+    te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
+    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p, bench, ws):
+    """An accepted point at time t: its forces, the ledger's trapezoid over the h_before that
+    led here (if ``after_a_step``), the run's extreme torques."""
+    ev = ws[5]
+    evaluate(q, v, z, held, p, bench, ws)
+    book_point(ledger, ev, h_before, after_a_step, bench[B_ON] != 0.0)
+    note_torque(stats, ev, t)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def count_kept(stats, kept, h_each, err, at_kink):
+    """Statistics of ``kept`` substeps of h_each whose estimate was err (in tolerances)."""
+    stats[S_STEPS] += kept
+    stats[S_SUBSTEPS] += kept
+    stats[S_MIN_STEP] = h_each if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], h_each)
+    if at_kink:
+        stats[S_AT_KINK] += kept
+    elif err > 1.0:
+        stats[S_AT_FLOOR] += 1
+    if math.isfinite(err) and not at_kink:
+        stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def back_to_kink_level(level, pos, units, at_kink):
+    """After a substep kept at zero wind-up: back up to KINK_LEVEL as the grid allows."""
+    while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
+        level -= 1
+    return level
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, pulsing, held,
+                       weights, bristle_weight, p, bench, ws):
+    """One substep at ``level``, its error from the divided differences of the last ones.
+    Returns (status, substeps kept (0: refused, state back at the start), the next level, the
+    kept substep's size, kinked)."""
+    seg, elem, system, vec, saved, ev, drive = ws
+    lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
+    span = units >> level
+    hl = span * unit
+    st = substep(q, v, z, ledger, stats, t, hl, level, held, p, bench, ws)
+    err = math.inf
+    if st == STATUS_OK:
+        err = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
+                                  bristle_weight)
+        if pulsing:
+            err = max(err, excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl))
+        err /= tol
+    if not math.isfinite(err) and level >= MAX_LEVEL + 1:
+        load_state(saved, SV_START, q, v, z, ledger)
+        return STATUS_DIVERGED, 0, level, hl, kinked
+    at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
+               and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q)))
+    if not (err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink):
+        stats[S_REFUSED] += 1
+        load_state(saved, SV_START, q, v, z, ledger)
+        return STATUS_OK, 0, level + 1, hl, kinked
+    count_kept(stats, 1, hl, err, at_kink)
+    stats[S_LIFTED_FIRST_END] += hl * lifted_first
+    stats[S_LIFTED_LAST_END] += hl * lifted_last
+    push_history(stats, saved, q, v, z, hl)
+    pos += span
+    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
+        level -= 1
+    return STATUS_OK, 1, back_to_kink_level(level, pos, units, at_kink), hl, kinked or at_kink
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, have_whole,
+                     by_differences, held, weights, bristle_weight, p, bench, ws):
+    """The whole step at ``level`` - 1 and its two halves from the same state, the halves kept
+    if within the tolerance (the whole one is kept in SV_WHOLE from a refused pair: its half).
+    Returns (status, substeps kept (0: refused, state back at the start), the next level, the
+    last kept substep's size, kinked, have_whole)."""
+    seg, elem, system, vec, saved, ev, drive = ws
+    lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
+    whole_level = max(level - 1, 0)
+    span = units >> whole_level
+    hl = span * unit
+    half = 0.5 * hl
+    whole_ok = True
+    if not have_whole:  # the whole step, kept aside for the estimate
+        whole_ok = substep(q, v, z, ledger, stats, t, hl, whole_level, held, p, bench, ws) == STATUS_OK
+        save_state(saved, SV_WHOLE, q, v, z, ledger)
+        load_state(saved, SV_START, q, v, z, ledger)
+    # the two halves, in place
+    st1 = substep(q, v, z, ledger, stats, t, half, whole_level + 1, held, p, bench, ws)
+    save_state(saved, SV_HALF, q, v, z, ledger)  # the next level's whole step, if this one is refused
+    st2 = st1
+    mid_pump = mid_first = mid_last = 0.0
+    if st1 == STATUS_OK:
+        evaluate(q, v, z, held, p, bench, ws)
+        book_point(ledger, ev, half, True, bench[B_ON] != 0.0)
+        mid_pump = ev[EV_T_PUMP]
+        mid_first, mid_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
+        st2 = substep(q, v, z, ledger, stats, t + half, half, whole_level + 1, held, p, bench, ws)
+    halves_ok = st1 == STATUS_OK and st2 == STATUS_OK
+    err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if halves_ok and whole_ok \
+        else math.inf
+    if not math.isfinite(err) and whole_level >= MAX_LEVEL and not halves_ok:
+        load_state(saved, SV_START, q, v, z, ledger)
+        return STATUS_DIVERGED, 0, level, half, kinked, have_whole
+    at_kink = (kinks and whole_level + 1 >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
+               and (kinked or crosses_zero_windup(saved, (SV_START, SV_HALF), q)))
+    if not (err <= 1.0 or whole_level >= MAX_LEVEL or at_kink):
+        stats[S_REFUSED] += 1
+        load_state(saved, SV_START, q, v, z, ledger)
+        for i in range(saved.shape[1]):
+            saved[SV_WHOLE, i] = saved[SV_HALF, i]
+        return STATUS_OK, 0, whole_level + 2, half, kinked, st1 == STATUS_OK
+    count_kept(stats, 2, half, err, at_kink)
+    stats[S_DOUBLED] += 2
+    stats[S_LIFTED_FIRST_END] += half * (lifted_first + mid_first)
+    stats[S_LIFTED_LAST_END] += half * (lifted_last + mid_last)
+    if mid_pump > stats[S_PEAK_TORQUE]:
+        stats[S_PEAK_TORQUE] = mid_pump
+        stats[S_PEAK_TIME] = t + half
+    if mid_pump < stats[S_MIN_TORQUE]:
+        stats[S_MIN_TORQUE] = mid_pump
+        stats[S_MIN_TIME] = t + half
+    te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
+    if by_differences:  # start, middle and end: the next substeps' history
+        start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra, t_wheel_extra)
+    pos += span
+    level = whole_level + 1  # the halves' level
+    if whole_level > 0 and err < COARSEN and pos % (2 * span) == 0:
+        level -= 1
+    return STATUS_OK, 2, back_to_kink_level(level, pos, units, at_kink), half, kinked or at_kink, False
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks, pulsing,
+                         weights, bristle_weight, p, bench, ws):
+    """The grid step [t0, t0 + h] in the substeps the tolerance allows (the module's docstring),
+    from the evaluated state at t0; ``tol_of``: (rtol, atol, relative to the engine torque too).
+    Returns (status, the level to go on with, the last substep's size, substeps kept)."""
+    saved, ev = ws[4], ws[5]
+    te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
+    rtol, atol, of_engine = tol_of
+    units = 1 << (MAX_LEVEL + 1)  # a grid step in units of the finest half step
+    unit = h / units
+    pos = 0
+    substeps = 0
+    h_last = h
+    have_whole = False
+    kinked = False  # a substep of this grid step crossed zero wind-up
+    while pos < units:
+        t = t0 + pos * unit
+        tol = atol + rtol * torque_scale(ev, te, of_engine)
+        save_state(saved, SV_START, q, v, z, ledger)
+        if by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
+            span = units >> level
+            status, kept, level, h_kept, kinked = difference_substep(
+                q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, pulsing, held, weights,
+                bristle_weight, p, bench, ws)
+        else:
+            span = units >> max(level - 1, 0)
+            status, kept, level, h_kept, kinked, have_whole = doubling_substep(
+                q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, have_whole, by_differences,
+                held, weights, bristle_weight, p, bench, ws)
+        if status != STATUS_OK:
+            return status, level, h_last, substeps
+        if kept == 0:  # refused: the start again, finer
+            evaluate(q, v, z, held, p, bench, ws)
+            continue
+        pos += span
+        substeps += kept
+        if pos < units:  # inside the grid step: the next substep's start
+            evaluate_and_book(q, v, z, ledger, stats, t + span * unit, h_kept, True, held, p, bench, ws)
+        else:  # the grid point's own evaluation books it (advance)
+            h_last = h_kept
+    return STATUS_OK, level, h_last, substeps
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_q, rec_v, rec_z, rec_normal,
+               rec_friction, rec_torque, rec_ledger):
+    """The evaluated state at time t into the record arrays' ``row``."""
+    J = z.shape[0]
+    rec_t[row] = t
+    rec_q[row, :] = q
+    rec_v[row, :] = v
+    rec_z[row, :] = z
+    rec_normal[row, :] = elem[EL_N, :J]
+    rec_friction[row, :] = elem[EL_FR, :J]
+    rec_torque[row, 0] = ev[EV_T_PUMP]
+    rec_torque[row, 1] = ev[EV_T_TURB]
+    rec_torque[row, 2] = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
+    rec_ledger[row, :] = ledger[:N_LEDGER]
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
             ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive):
@@ -313,29 +528,21 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     Returns (rows written, status); on divergence the state is left at the last finite substep.
     """
     J = z.shape[0]
-    te = inputs[IN_ENGINE_TORQUE]
-    extra = inputs[IN_EXTRA_RESISTANCE]
+    ws = (seg, elem, system, vec, saved, ev, drive)
+    te, extra = inputs[IN_ENGINE_TORQUE], inputs[IN_EXTRA_RESISTANCE]
     ratio = inputs[IN_OVERALL_RATIO]
-    offset = inputs[IN_DIFF_OFFSET]
-    t_gear_extra = inputs[IN_GEARBOX_TORQUE]
-    t_wheel_extra = inputs[IN_WHEEL_TORQUE]
     on_bench = bench[B_ON] != 0.0
     controlled = p[P_ERROR_CONTROL] != 0.0
     pulsing = p[P_PULSE_COUNT] > 0.0 and not on_bench
-    rtol, atol = p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM]
-    of_engine = p[P_TOLERANCE_OF_ENGINE] != 0.0
+    tol_of = (p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM], p[P_TOLERANCE_OF_ENGINE] != 0.0)
     driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
     weights = np.empty(N_WEIGHTS)
     error_weights(p, ratio, J, weights)
     bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
-    units = 1 << (MAX_LEVEL + 1)  # a grid step in units of the finest half step
-    unit = h / units
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level
     by_differences = p[P_ERROR_ESTIMATE] == ESTIMATE_DIVIDED_DIFFERENCES
-    n_state = q.shape[0]  # saved rows: q, then v from here
     kinks = p[P_CONSISTENT] != 0.0 and p[P_DISCRETE] != 0.0 and J > 0
     h_last = h  # the substep that led to the grid point
-    mid_pump = mid_first = mid_last = 0.0
 
     rows = 0
     status = STATUS_OK
@@ -347,195 +554,30 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
             te = torque_per_step[min(s, n_torque - 1)]
         if n_resistance > 0:
             extra = resistance_per_step[min(s, n_resistance - 1)]
-        # ---------------- the grid point: evaluate, book, record -----------------------------
-        evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
-        book_point(ledger, ev, h_last, s > 0, on_bench)
-        note_torque(stats, ev, t0)
+        held = (te, extra, ratio, inputs[IN_DIFF_OFFSET], inputs[IN_GEARBOX_TORQUE], inputs[IN_WHEEL_TORQUE])
+        # the grid point: evaluate, book, record
+        evaluate_and_book(q, v, z, ledger, stats, t0, h_last, s > 0, held, p, bench, ws)
         due = until_record == 0
         if record_every > 0:
             until_record = record_every - 1 if due else until_record - 1
-        if (s < n_steps and due) or (s == n_steps and record_last):
-            row = rec_start + rows
-            if row < rec_t.shape[0]:
-                rec_t[row] = t0
-                rec_q[row, :] = q
-                rec_v[row, :] = v
-                rec_z[row, :] = z
-                rec_normal[row, :] = elem[EL_N, :J]
-                rec_friction[row, :] = elem[EL_FR, :J]
-                rec_torque[row, 0] = ev[EV_T_PUMP]
-                rec_torque[row, 1] = ev[EV_T_TURB]
-                rec_torque[row, 2] = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
-                rec_ledger[row, :] = ledger[:N_LEDGER]
-                rows += 1
+        if ((s < n_steps and due) or (s == n_steps and record_last)) and rec_start + rows < rec_t.shape[0]:
+            record_row(rec_start + rows, t0, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_q, rec_v,
+                       rec_z, rec_normal, rec_friction, rec_torque, rec_ledger)
+            rows += 1
         if s == n_steps:
             break
-
-        # ---------------- the grid step -----------------------------------------------------
-        if not controlled:
-            step_rates(q, v, h, p, bench, elem, ev)
+        # the grid step
+        if controlled:
+            status, level, h_last, substeps = controlled_grid_step(
+                q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks, pulsing, weights,
+                bristle_weight, p, bench, ws)
+        else:
             stats[S_LIFTED_FIRST_END] += h * ev[EV_LIFTED_FIRST]
             stats[S_LIFTED_LAST_END] += h * ev[EV_LIFTED_LAST]
-            status, solves, second = solve_and_update(q, v, z, ledger, t0, h, drive[DR_INV], t_gear_extra,
-                                                      t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
-            if status != STATUS_OK:
-                break
-            note_solves(stats, solves, second)
-            stats[S_STEPS] += 1
-            stats[S_SUBSTEPS] += 1
-            stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], 1.0)
-            stats[S_MIN_STEP] = h if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], h)
-            continue
-        pos = 0
-        have_whole = False
-        substeps = 0
-        kinked = False  # a substep of this grid step crossed zero wind-up
-        while pos < units:
-            t = t0 + pos * unit
-            tol = atol + rtol * torque_scale(ev, te, of_engine)
-            lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
-            save_state(saved, SV_START, q, v, z, ledger)
-            if by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
-                # ---- one substep, its error from the divided differences of the last ones ----
-                span = units >> level
-                hl = span * unit
-                step_rates(q, v, hl, p, bench, elem, ev)
-                st, solves, second = solve_and_update(q, v, z, ledger, t, hl, drive[DR_INV + level], t_gear_extra,
-                                                      t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
-                note_solves(stats, solves, second)
-                err = math.inf
-                if st == STATUS_OK:
-                    err = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
-                                              bristle_weight)
-                    if pulsing:
-                        err = max(err, excitation_estimate(p, abs(saved[SV_START, n_state]), hl))
-                    err /= tol
-                if not math.isfinite(err) and level >= MAX_LEVEL + 1:
-                    load_state(saved, SV_START, q, v, z, ledger)
-                    status = STATUS_DIVERGED
-                    break
-                at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-                           and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q)))
-                kinked = kinked or at_kink
-                if err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink:
-                    pos += span
-                    substeps += 1
-                    stats[S_STEPS] += 1
-                    stats[S_SUBSTEPS] += 1
-                    stats[S_MIN_STEP] = hl if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], hl)
-                    if at_kink:
-                        stats[S_AT_KINK] += 1
-                    elif err > 1.0:
-                        stats[S_AT_FLOOR] += 1
-                    if math.isfinite(err) and not at_kink:
-                        stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
-                    stats[S_LIFTED_FIRST_END] += hl * lifted_first
-                    stats[S_LIFTED_LAST_END] += hl * lifted_last
-                    push_history(stats, saved, q, v, z, hl)
-                    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
-                        level -= 1
-                    while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
-                        level -= 1  # back up to the kink's level as the grid allows
-                    if pos < units:
-                        evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
-                        book_point(ledger, ev, hl, True, on_bench)
-                        note_torque(stats, ev, t + hl)
-                    else:
-                        h_last = hl
-                else:
-                    stats[S_REFUSED] += 1
-                    load_state(saved, SV_START, q, v, z, ledger)
-                    level += 1
-                    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
-                continue
-            # ---- step doubling: the whole step and two halves, the halves kept ---------------
-            whole_level = max(level - 1, 0)
-            span = units >> whole_level
-            hl = span * unit
-            half = 0.5 * hl
-            whole_ok = True
-            if not have_whole:  # the whole step, kept aside for the estimate
-                step_rates(q, v, hl, p, bench, elem, ev)
-                st, solves, second = solve_and_update(q, v, z, ledger, t, hl, drive[DR_INV + whole_level],
-                                                      t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
-                                                      vec, drive, ev)
-                note_solves(stats, solves, second)
-                whole_ok = st == STATUS_OK
-                save_state(saved, SV_WHOLE, q, v, z, ledger)
-                load_state(saved, SV_START, q, v, z, ledger)
-            # the two halves, in place
-            step_rates(q, v, half, p, bench, elem, ev)
-            st1, solves, second = solve_and_update(q, v, z, ledger, t, half, drive[DR_INV + whole_level + 1],
-                                                   t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
-                                                   vec, drive, ev)
-            note_solves(stats, solves, second)
-            save_state(saved, SV_HALF, q, v, z, ledger)  # the next level's whole step, if this one is refused
-            st2 = st1
-            if st1 == STATUS_OK:
-                evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
-                book_point(ledger, ev, half, True, on_bench)
-                mid_pump = ev[EV_T_PUMP]
-                mid_first, mid_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
-                step_rates(q, v, half, p, bench, elem, ev)
-                st2, solves, second = solve_and_update(q, v, z, ledger, t + half, half,
-                                                       drive[DR_INV + whole_level + 1], t_gear_extra, t_wheel_extra,
-                                                       ratio, p, bench, seg, elem, system, vec, drive, ev)
-                note_solves(stats, solves, second)
-            if st1 == STATUS_OK and st2 == STATUS_OK:
-                err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if whole_ok else math.inf
-            else:
-                err = math.inf
-            if not math.isfinite(err) and whole_level >= MAX_LEVEL and not (st1 == STATUS_OK and st2 == STATUS_OK):
-                load_state(saved, SV_START, q, v, z, ledger)
-                status = STATUS_DIVERGED
-                break
-            at_kink = (kinks and whole_level + 1 >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-                       and (kinked or crosses_zero_windup(saved, (SV_START, SV_HALF), q)))
-            kinked = kinked or at_kink
-            if err <= 1.0 or whole_level >= MAX_LEVEL or at_kink:
-                pos += span
-                substeps += 2
-                stats[S_STEPS] += 2
-                stats[S_SUBSTEPS] += 2
-                stats[S_DOUBLED] += 2
-                stats[S_MIN_STEP] = half if stats[S_MIN_STEP] == 0.0 else min(stats[S_MIN_STEP], half)
-                if at_kink:
-                    stats[S_AT_KINK] += 2
-                elif err > 1.0:
-                    stats[S_AT_FLOOR] += 1
-                if math.isfinite(err) and not at_kink:
-                    stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
-                stats[S_LIFTED_FIRST_END] += half * (lifted_first + mid_first)
-                stats[S_LIFTED_LAST_END] += half * (lifted_last + mid_last)
-                if mid_pump > stats[S_PEAK_TORQUE]:
-                    stats[S_PEAK_TORQUE] = mid_pump
-                    stats[S_PEAK_TIME] = t + half
-                if mid_pump < stats[S_MIN_TORQUE]:
-                    stats[S_MIN_TORQUE] = mid_pump
-                    stats[S_MIN_TIME] = t + half
-                have_whole = False
-                level = whole_level + 1  # the halves' level
-                if by_differences:  # start, middle and end: the next substeps' history
-                    start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra,
-                                  t_wheel_extra)
-                if whole_level > 0 and err < COARSEN and pos % (2 * span) == 0:
-                    level -= 1
-                while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
-                    level -= 1
-                if pos < units:  # inside the grid step: the next substep's start
-                    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
-                    book_point(ledger, ev, half, True, on_bench)
-                    note_torque(stats, ev, t + hl)
-                else:  # the grid point's own evaluation books the last half (above, s + 1)
-                    h_last = half
-            else:
-                stats[S_REFUSED] += 1
-                load_state(saved, SV_START, q, v, z, ledger)
-                for i in range(saved.shape[1]):
-                    saved[SV_WHOLE, i] = saved[SV_HALF, i]
-                have_whole = st1 == STATUS_OK
-                level = whole_level + 2
-                evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+            status = substep(q, v, z, ledger, stats, t0, h, 0, held, p, bench, ws)
+            substeps = 1
+            if status == STATUS_OK:
+                count_kept(stats, 1, h, 0.0, False)
         if status != STATUS_OK:
             break
         stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], substeps)
