@@ -49,15 +49,18 @@ class FitError(ValueError):
 
 
 FIT_STEP_S = 2.5e-4  # the fit's runs: fixed steps of this
+FIT_FRICTION_TOLERANCE = 1e-6  # and a friction pass wherever the line misses by this x mu_s |N|
 
 
 def fit_parameters(params: Parameters) -> Parameters:
     """``params`` stepped as the fit runs them: fixed steps of FIT_STEP_S.  Least squares needs
     a residual smooth in the parameters; the error control's choice of substeps is not (at
     1e-4 relative tolerance the fit missed K_s by 2 of its intervals).  With the fit's 4
-    friction passes this step keeps the 6000 rpm loop within 0.2 % (doc/integrator.md)."""
-    return params.with_overrides({"integrator.error_control": False, "integrator.time_step_s": FIT_STEP_S},
-                                 origin="fit")
+    friction passes this step keeps the 6000 rpm loop within 0.2 % (doc/integrator.md).  The
+    passes are decided at 1e-6 (the default's 1e-3 would put steps of 1e-3 mu_s |N| into the
+    residual where a pass starts or stops)."""
+    return params.with_overrides({"integrator.error_control": False, "integrator.time_step_s": FIT_STEP_S,
+                                  "integrator.friction_tolerance": FIT_FRICTION_TOLERANCE}, origin="fit")
 
 
 def bounds_for(key: str) -> tuple[float, float]:

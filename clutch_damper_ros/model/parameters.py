@@ -161,6 +161,7 @@ INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.relative_tolerance": Spec("float", lambda v: 0.0 < v < 1.0, "must be in (0, 1)"),
     "integrator.absolute_tolerance_nm": Spec(*_POS),
     "integrator.relative_to": Spec("str", choices=("damper_or_engine_torque", "damper_torque")),
+    "integrator.hold_at_zero_windup": Spec("str", choices=("grid_step", "substep")),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
 }
@@ -471,6 +472,7 @@ def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] |
 ADDED_KEYS: dict[str, Any] = {
     "integrator.error_estimate": "step_doubling",  # before: every substep estimated by step doubling
     "integrator.relative_to": "damper_torque",  # before: the tolerance relative to the damper torque of the moment
+    "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
 }
 
 

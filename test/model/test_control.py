@@ -138,17 +138,26 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
     assert stats["smallest_step_s"] > 1e-3 / 2 ** 13  # the 5 rad/s jump's transient resolved above the floor
 
 
-def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level():
+@pytest.mark.parametrize("settings, measured", [
+    ([], None),
+    # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure exactly
+    (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
+      "integrator.friction_tolerance=1e-6"], 140_073),
+])
+def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends
     change flange edges and no step converges (control.KINK_LEVEL).  The substeps crossing it
     are kept at H / 4 and counted, and so are the rest of their grid step's, instead of 256 per
     ms at the finest levels."""
     from clutch_damper_ros.inputs.scenarios import from_profile
 
-    p = load_parameters(overrides=["road.rolling_resistance_coefficient=0.012", "road.drag_area_m2=0.65"])
+    p = load_parameters(overrides=["road.rolling_resistance_coefficient=0.012", "road.drag_area_m2=0.65", *settings])
     result = run_scenario(p, from_profile(p, "drive_cycle_3rd", 31.0), record_interval_s=1e-3)
     stats = result.stats
     assert stats["substeps_kept_at_zero_windup_over_tolerance"] > 100
-    assert stats["substeps"] < 60_000  # measured 42 923 (140 073 when only the crossing substep was kept; 236 479 before)
+    if measured is None:
+        assert stats["substeps"] < 60_000  # measured 42 923 (140 073 when only the crossing substep was kept)
+    else:
+        assert stats["substeps"] == measured
     assert stats["largest_error_estimate"] <= 1.0  # the others still within their tolerance
     assert np.isfinite(result.damper_torque_pump_side_nm).all()

@@ -48,7 +48,7 @@ from ..layout import (
     S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
     S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
-    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
+    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
@@ -450,10 +450,12 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
-def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks, pulsing,
-                         weights, bristle_weight, p, bench, ws):
+def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks,
+                         kink_holds_grid_step, pulsing, weights, bristle_weight, p, bench, ws):
     """The grid step [t0, t0 + h] in the substeps the tolerance allows (the module's docstring),
-    from the evaluated state at t0; ``tol_of``: (rtol, atol, relative to the engine torque too).
+    from the evaluated state at t0; ``tol_of``: (rtol, atol, relative to the engine torque too);
+    ``kink_holds_grid_step``: a crossing of zero wind-up holds the rest of the grid step at
+    KINK_LEVEL (``integrator.hold_at_zero_windup``), not only the crossing substep.
     Returns (status, the level to go on with, the last substep's size, substeps kept)."""
     saved, ev = ws[4], ws[5]
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
@@ -481,6 +483,7 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
                 held, weights, bristle_weight, p, bench, ws)
         if status != STATUS_OK:
             return status, level, h_last, substeps
+        kinked = kinked and kink_holds_grid_step
         if kept == 0:  # refused: the start again, finer
             evaluate(q, v, z, held, p, bench, ws)
             continue
@@ -542,6 +545,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level
     by_differences = p[P_ERROR_ESTIMATE] == ESTIMATE_DIVIDED_DIFFERENCES
     kinks = p[P_CONSISTENT] != 0.0 and p[P_DISCRETE] != 0.0 and J > 0
+    kink_holds_grid_step = p[P_HOLD_GRID_STEP_AT_KINK] != 0.0
     h_last = h  # the substep that led to the grid point
 
     rows = 0
@@ -569,8 +573,8 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         # the grid step
         if controlled:
             status, level, h_last, substeps = controlled_grid_step(
-                q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks, pulsing, weights,
-                bristle_weight, p, bench, ws)
+                q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks, kink_holds_grid_step,
+                pulsing, weights, bristle_weight, p, bench, ws)
         else:
             stats[S_LIFTED_FIRST_END] += h * ev[EV_LIFTED_FIRST]
             stats[S_LIFTED_LAST_END] += h * ev[EV_LIFTED_LAST]
