@@ -71,13 +71,14 @@ BRISTLE_SAFETY = 4.0
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
-# while the torque lies between them.  No stepping here converges on it: fixed 1/32 ms steps
-# settle smoothly (-21.3 N*m), 1/128 ms chatter again (mean -20.6), the controlled step chatters
-# at every tolerance tried (mean -12.5 at the default, -13.0 at 1/10 of it) and took 256 substeps
-# per ms doing so (doc/integrator.md, "Where it does not converge").  Substeps whose history
-# crosses 0 are kept at this level (H / 4, the old fixed step) or finer whatever their estimate,
-# and so are the later substeps of their grid step (the jump's transient is the same contact's):
-# the same chatter in 72 228 substeps over the 34 s against 1 040 733 refined (doc/integrator.md).
+# while the torque lies between them.  No stepping here converges on it: over 31-34 s of the
+# coast fixed 1/32 ms steps give a mean of -19.6 N*m, 1/128 ms -17.9, the controlled step -13.7
+# at the default tolerance and -13.1 at 1/10 of it (doc/integrator.md, "Where it does not
+# converge", doc/scripts/measure_coast.py); refining every substep there took 256 per ms.
+# Substeps whose history crosses 0 are kept at this level (H / 4, the old fixed step) or finer
+# whatever their estimate, and (integrator.hold_at_zero_windup: grid_step) so are the later
+# substeps of their grid step, the jump's transient being the same contact's: the same chatter
+# in 72 228 substeps over the 34 s against 1 040 733 refined.
 KINK_LEVEL = 2
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
