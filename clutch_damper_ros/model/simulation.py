@@ -118,6 +118,7 @@ def compile_kernel() -> float:
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
                        *kernel.new_workspace(J))
+        kernel.row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0)  # LiveRun's check of every tick
         _COMPILED = True
     return time.perf_counter() - start
 

@@ -8,13 +8,13 @@ inputs held (1 / publish_rate_hz of simulated time).
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..model.gearshift import GearShift
+from ..model.kernel import row_is_finite
 from ..model.layout import IN_OVERALL_RATIO, pack_parameters
 from ..model.parameters import ParameterError, Parameters
 from ..inputs.profiles import ProfileError
@@ -131,7 +131,7 @@ class LiveRun:
             self.worst_tick_substeps = self.last_tick_substeps
             self.worst_tick_substeps_compute_s = self.last_tick_compute_s
         # never publish a non-finite number: one sum is non-finite if any term is
-        if not math.isfinite(float(buf.q[0].sum() + buf.v[0].sum() + buf.normal[0].sum() + buf.torque[0].sum())):
+        if not row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0):
             return self._reset(f"non-finite output near t = {sim.time_s:.6f} s")
         return None
 

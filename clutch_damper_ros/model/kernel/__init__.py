@@ -8,8 +8,8 @@
 ``control``       the step-size control over each grid step, and ``advance``.
 """
 
-from .control import advance
+from .control import advance, row_is_finite
 from .step import STATUS_DIVERGED, STATUS_OK
 from .workspace import LEDGER_SIZE, new_ledger, new_workspace
 
-__all__ = ["advance", "new_ledger", "new_workspace", "LEDGER_SIZE", "STATUS_OK", "STATUS_DIVERGED"]
+__all__ = ["advance", "row_is_finite", "new_ledger", "new_workspace", "LEDGER_SIZE", "STATUS_OK", "STATUS_DIVERGED"]

@@ -498,6 +498,17 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
+def row_is_finite(q, v, normal, torque, row):
+    """Whether a recorded row's state, normal forces and torques are all finite (what the node
+    may publish): one sum is non-finite if any term is."""
+    total = 0.0
+    for a in (q, v, normal, torque):
+        for i in range(a.shape[1]):
+            total += a[row, i]
+    return math.isfinite(total)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
 def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_q, rec_v, rec_z, rec_normal,
                rec_friction, rec_torque, rec_ledger):
     """The evaluated state at time t into the record arrays' ``row``."""

@@ -7,16 +7,41 @@ from numba import njit
 from ..layout import (P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_I_GEARBOX, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
                       P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE)
 from .linear_solve import invert_small
-from .workspace import DR_C, DR_INV, DR_K
+from .workspace import DR_C, DR_INV, DR_K, DR_KEY
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+KEYED = (P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE, P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT,
+         P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE)  # the parameters the matrices are made of
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST)
+def _made_for(drive, p, ratio, on_bench, h, levels):
+    """Whether ``drive`` already holds the matrices of these inputs; if not, records them as
+    what it is about to hold."""
+    key = drive[DR_KEY]  # 25 slots: made, then the four inputs, then the KEYED parameters
+    wanted = (ratio, 1.0 if on_bench else 0.0, h, float(levels))
+    same = key[0, 0] == 1.0
+    for i in range(4):
+        same = same and key[(1 + i) // 5, (1 + i) % 5] == wanted[i]
+    for i in range(len(KEYED)):
+        same = same and key[(5 + i) // 5, (5 + i) % 5] == p[KEYED[i]]
+    if not same:
+        key[0, 0] = 1.0
+        for i in range(4):
+            key[(1 + i) // 5, (1 + i) % 5] = wanted[i]
+        for i in range(len(KEYED)):
+            key[(5 + i) // 5, (5 + i) % 5] = p[KEYED[i]]
+    return same
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
 def driveline_matrices(p, ratio, on_bench, drive, h, levels):
     """Fill ``drive``: the stiffness and damping of (t, g, l, r, c), then for each subdivision
     level L the inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the
-    step's matrix; identity rows on the bench, where pump and turbine are prescribed)."""
+    step's matrix; identity rows on the bench, where pump and turbine are prescribed).  Nothing
+    is done if they are there already for these inputs (DR_KEY)."""
+    if _made_for(drive, p, ratio, on_bench, h, levels):
+        return
     kd_mat = drive[DR_K]
     cd_mat = drive[DR_C]
     for a in range(5):

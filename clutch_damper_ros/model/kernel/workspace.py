@@ -11,8 +11,10 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
   step-size control (control.py): the step's start, the whole step, and the half step (step
   doubling); the last three accepted points, oldest first (divided differences).
 * ``scalars`` (N_EV): the evaluation's scalar results (EV_* below).
-* ``drive`` (2 + LEVELS, 5, 5): the driveline's stiffness and damping, then the inverse of its
-  constant system matrix for each subdivision level (the step size halves per level).
+* ``drive`` (2 + LEVELS + 2, 5, 5): the driveline's stiffness and damping, then the inverse of
+  its constant system matrix for each subdivision level (the step size halves per level), a
+  scratch matrix, and DR_KEY: what they were made for (driveline.driveline_matrices makes them
+  again only when that changed, not at every call: a node tick is one call).
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ LG_READY, LG_VISC, LG_REDIR, LG_HEAT, LG_DRIVE, LG_H = range(N_LEDGER, N_LEDGER 
 MAX_LEVEL = 12
 LEVELS = MAX_LEVEL + 2
 DR_K, DR_C, DR_INV = 0, 1, 2
+DR_KEY = DR_INV + LEVELS + 1
 
 
 def new_ledger() -> np.ndarray:
@@ -66,4 +69,4 @@ def new_workspace(elements: int) -> tuple:
     n = J + 6
     return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
             np.zeros((N_VC_ROWS, n)), np.zeros((N_SV_ROWS, saved_width(J))), np.zeros(N_EV),
-            np.zeros((DR_INV + LEVELS + 1, 5, 5)))
+            np.zeros((DR_KEY + 1, 5, 5)))
