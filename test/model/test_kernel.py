@@ -89,3 +89,41 @@ def test_calls_of_any_length_give_the_same_trajectory(params):
         sim.advance(steps, buf, 0, True)  # the end state only
         torque.append(buf.torque[0, 0])
     assert np.abs(np.array(torque) - offline.damper_torque_pump_side_nm[1:301]).max() < 1e-12
+
+
+def test_the_driveline_block_is_made_again_when_its_parameters_or_gear_change(params):
+    """The driveline's inverses are kept from call to call (kernel/driveline.py, DR_KEY): a
+    changed shaft stiffness in the parameter vector, or another gear, must still reach the step.
+    Each is checked against a fresh simulation, which makes them from nothing, from the same state."""
+    from clutch_damper_ros.model.layout import pack_parameters
+    from clutch_damper_ros.model.simulation import Simulation
+
+    stiffer = params.with_overrides({"shaft.drive_stiffness_nm_per_rad": 2.0 * params["shaft.drive_stiffness_nm_per_rad"]})
+
+    def fresh_from(sim: Simulation, new) -> Simulation:
+        other = Simulation(new)
+        for name in ("q", "v", "z", "ledger", "stats", "inputs", "bench"):
+            getattr(other, name)[:] = getattr(sim, name)
+        other.step_count, other.time_s, other.gear = sim.step_count, sim.time_s, sim.gear
+        other.workspace[4][:] = sim.workspace[4]  # the error estimate's history (saved states)
+        return other
+
+    sim = Simulation(params)
+    sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
+    sim.engine_torque_nm = 100.0
+    sim.advance(50)
+    sim.packed[:] = pack_parameters(stiffer)  # as a parameter set through the FMU does
+    sim.params = stiffer
+    reference = fresh_from(sim, stiffer)
+    sim.advance(50)
+    reference.advance(50)
+    assert sim.q.tobytes() == reference.q.tobytes() and sim.v.tobytes() == reference.v.tobytes()
+    sim.set_gear(4)
+    reference = fresh_from(sim, stiffer)
+    sim.advance(50)
+    reference.advance(50)
+    assert sim.q.tobytes() == reference.q.tobytes() and sim.v.tobytes() == reference.v.tobytes()
+    unchanged = fresh_from(sim, params)  # the old stiffness: a different run, so the check can fail
+    sim.advance(50)
+    unchanged.advance(50)
+    assert sim.v.tobytes() != unchanged.v.tobytes()
