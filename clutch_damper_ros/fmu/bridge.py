@@ -1,5 +1,6 @@
-"""What the FMU's binary (native/fmi2_python.c) calls to make the slave: the pythonfmu slave
-class named by the FMU's resources, instantiated as pythonfmu's own wrapper would.
+"""What the FMU's binary (native/fmi_python.c) calls to make the slave: the pythonfmu (FMI 2.0)
+or pythonfmu3 (FMI 3.0) slave class named by the FMU's resources, instantiated as their own
+wrappers would.
 
 Kept in Python so that the C side holds one reference per instance and nothing else.
 """
@@ -23,22 +24,25 @@ def _module(resources: Path):
     return module
 
 
-def slave_class(module):
-    """The module's own subclass of pythonfmu's Fmi2Slave, the most derived if several."""
-    from pythonfmu import Fmi2Slave
+def slave_class(module, fmi_version: int = 2):
+    """The module's own subclass of pythonfmu's Fmi2Slave (pythonfmu3's Fmi3Slave), the most
+    derived if several."""
+    if fmi_version == 3:
+        from pythonfmu3 import Fmi3Slave as base
+    else:
+        from pythonfmu import Fmi2Slave as base
 
     found = [c for c in vars(module).values()
-             if isinstance(c, type) and issubclass(c, Fmi2Slave) and c is not Fmi2Slave
-             and c.__module__ == module.__name__]
+             if isinstance(c, type) and issubclass(c, base) and c is not base and c.__module__ == module.__name__]
     if not found:
-        raise TypeError(f"{module.__name__}: no subclass of pythonfmu.Fmi2Slave")
+        raise TypeError(f"{module.__name__}: no subclass of {base.__module__.split('.')[0]}.{base.__name__}")
     return max(found, key=lambda c: len(c.__mro__))
 
 
-def instantiate(resources: str, instance_name: str, visible: int):
-    """fmi2Instantiate's slave object (and fmi2Reset's new one)."""
+def instantiate(resources: str, instance_name: str, visible: int, fmi_version: int = 2):
+    """The slave object of fmi2Instantiate / fmi3InstantiateCoSimulation (and of a reset)."""
     folder = Path(resources)
     if str(folder) not in sys.path:  # as pythonfmu does: the slave may import files beside it
         sys.path.insert(0, str(folder))
-    cls = slave_class(_module(folder))
+    cls = slave_class(_module(folder), fmi_version)
     return cls(instance_name=instance_name, resources=str(folder), visible=bool(visible))

@@ -61,24 +61,27 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3,
                                       "parameters": {k: float(params[k]) for k in (DAMPER_ONLY if damper_only else EXPOSED)}},
                                      indent=1))
         fmu = Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))
-    if fmi_version == 2:
-        replace_linux_binary(fmu)
+    replace_linux_binary(fmu, fmi_version)
     return fmu
 
 
-def replace_linux_binary(fmu: Path) -> None:
-    """The FMU's Linux binary becomes the project's own (native/fmi2_python.c): pythonfmu
-    0.7.0's releases its interpreter holder twice at exit and aborts the host (doc/fmu.md).
-    The Windows binary stays pythonfmu's (it cannot be compiled here)."""
-    from .native import fmi2_library
+LINUX_BINARIES = {2: "binaries/linux64/", 3: "binaries/x86_64-linux/"}  # FMI 2.0's and 3.0's platform folders
 
-    library = fmi2_library().read_bytes()
+
+def replace_linux_binary(fmu: Path, fmi_version: int = 2) -> None:
+    """The FMU's Linux binary becomes the project's own (native/fmi_python.c): pythonfmu 0.7.0's
+    and pythonfmu3 0.3.4's release their interpreter holder twice at exit and abort the host
+    (doc/fmu.md).  The Windows binary stays theirs (it cannot be compiled here)."""
+    from .native import fmi_library
+
+    library = fmi_library().read_bytes()
+    folder = LINUX_BINARIES[fmi_version]
     with zipfile.ZipFile(fmu) as old:
         entries = [(info, old.read(info.filename)) for info in old.infolist()]
-    binaries = [info.filename for info, _ in entries if info.filename.startswith("binaries/linux64/")
+    binaries = [info.filename for info, _ in entries if info.filename.startswith(folder)
                 and info.filename.endswith(".so")]
     if len(binaries) != 1:
-        raise RuntimeError(f"{fmu}: expected one binaries/linux64/*.so, found {binaries}")
+        raise RuntimeError(f"{fmu}: expected one {folder}*.so, found {binaries}")
     partial = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as new:
         for info, data in entries:

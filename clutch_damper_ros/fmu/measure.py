@@ -12,11 +12,9 @@ from ..model.parameters import Parameters
 
 
 def run_importer(tool: str, path: Path, step: float, starts: dict | None = None, twice: bool = False,
-                 speeds_file: Path | None = None, extra: tuple[str, ...] = (), clean_exit: bool = True) -> dict:
+                 speeds_file: Path | None = None, extra: tuple[str, ...] = ()) -> dict:
     """importers.py in a process of its own; its JSON result.  A process that does not exit 0
-    fails, whatever it printed: the FMU must not take its host down (doc/fmu.md).  Only
-    ``clean_exit=False`` (the FMI 3.0 FMU, still on pythonfmu3's binary) accepts an abort
-    after the result."""
+    fails, whatever it printed: the FMU must not take its host down (doc/fmu.md)."""
     import json
     import subprocess
     import sys
@@ -28,7 +26,7 @@ def run_importer(tool: str, path: Path, step: float, starts: dict | None = None,
                    str(speeds_file)]
     done = subprocess.run(command, capture_output=True, text=True, timeout=600)
     line = next((l for l in done.stdout.splitlines() if l.startswith("RESULT ")), None)
-    if line is None or (clean_exit and done.returncode != 0):
+    if line is None or done.returncode != 0:
         raise RuntimeError(f"{tool} run of {path} failed (exit {done.returncode}): {done.stdout[-2000:]} {done.stderr[-2000:]}")
     return json.loads(line[len("RESULT "):])
 

@@ -1,5 +1,6 @@
 """The FMU's exits in its host (doc/fmu.md, issue 21): single loads in fresh processes, with the
-project's own binary and, as the baseline in the same run, with pythonfmu 0.7.0's.
+project's own binary and, as the baseline in the same run, with pythonfmu 0.7.0's; the same for
+the FMI 3.0 FMU against pythonfmu3 0.3.4's binary.
 
     .venv/bin/python doc/scripts/measure_fmu_exits.py [RUNS] [BASELINE_RUNS]
 
@@ -31,15 +32,19 @@ def exits(fmu: Path, runs: int) -> collections.Counter:
                                               timeout=300).returncode for _ in range(runs))
 
 
-def with_pythonfmu_binary(fmu: Path, out: Path) -> Path:
-    """The same FMU with pythonfmu's own Linux binary put back."""
-    import pythonfmu
-
-    stock = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
-    target = out / "ClutchDamper.fmu"
+def with_stock_binary(fmu: Path, out: Path, fmi_version: int = 2) -> Path:
+    """The same FMU with pythonfmu's (FMI 3.0: pythonfmu3's) own Linux binary put back."""
+    if fmi_version == 3:
+        import pythonfmu3 as package
+        platform, name = "x86_64-linux", "ClutchDamperFmi3"
+    else:
+        import pythonfmu as package
+        platform, name = "linux64", "ClutchDamper"
+    stock = Path(package.__file__).parent / "resources" / "binaries" / platform / "libpythonfmu-export.so"
+    target = out / fmu.name
     with zipfile.ZipFile(fmu) as old, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as new:
         for info in old.infolist():
-            new.writestr(info, stock.read_bytes() if info.filename == "binaries/linux64/ClutchDamper.so"
+            new.writestr(info, stock.read_bytes() if info.filename == f"binaries/{platform}/{name}.so"
                          else old.read(info.filename))
     return target
 
@@ -49,15 +54,22 @@ def main() -> int:
     baseline_runs = int(sys.argv[2]) if len(sys.argv) > 2 else 15
     with tempfile.TemporaryDirectory() as tmp:
         own = build_fmu(load_parameters(), Path(tmp) / "own")
+        own3 = build_fmu(load_parameters(), Path(tmp) / "own3", fmi_version=3)
         (Path(tmp) / "stock").mkdir()
-        stock = with_pythonfmu_binary(own, Path(tmp) / "stock")
-        print(f"the project's binary: {runs} single loads, exit codes {dict(exits(own, runs))}")
-        print(f"pythonfmu 0.7.0's binary, the same FMU: {baseline_runs} single loads, exit codes "
+        stock = with_stock_binary(own, Path(tmp) / "stock")
+        stock3 = with_stock_binary(own3, Path(tmp) / "stock", fmi_version=3)
+        print(f"FMI 2.0, the project's binary: {runs} single loads, exit codes {dict(exits(own, runs))}")
+        print(f"FMI 2.0, pythonfmu 0.7.0's binary, the same FMU: {baseline_runs} single loads, exit codes "
               f"{dict(exits(stock, baseline_runs))}")
-        cycles = run_importer("fmpy-cycles", own, 1e-3, extra=("100",))
-        memory = cycles["resident_mb"]
-        print(f"100 load-simulate-free cycles in one process: every run equal to the first: {cycles['all_equal']}; "
-              f"resident memory after 1, 10, 100 cycles: {memory[0]:.1f}, {memory[9]:.1f}, {memory[-1]:.1f} MB")
+        print(f"FMI 3.0, the project's binary: {runs} single loads, exit codes {dict(exits(own3, runs))}")
+        print(f"FMI 3.0, pythonfmu3 0.3.4's binary, the same FMU: {baseline_runs} single loads, exit codes "
+              f"{dict(exits(stock3, baseline_runs))}")
+        for label, fmu in (("FMI 2.0", own), ("FMI 3.0", own3)):
+            cycles = run_importer("fmpy-cycles", fmu, 1e-3, extra=("100",))
+            memory = cycles["resident_mb"]
+            print(f"{label}, 100 load-simulate-free cycles in one process: every run equal to the first: "
+                  f"{cycles['all_equal']}; resident memory after 1, 10, 100 cycles: {memory[0]:.1f}, {memory[9]:.1f}, "
+                  f"{memory[-1]:.1f} MB")
         shutil.rmtree(tmp, ignore_errors=True)
     return 0
 

@@ -97,23 +97,60 @@ def test_an_fmi_3_fmu_validates_and_gives_the_kernels_torque(tmp_path):
     path = build_fmu(load_parameters(), tmp_path, fmi_version=3)
     assert path.name == "ClutchDamperFmi3.fmu" and validate_fmu(str(path)) == []
     assert read_model_description(str(path)).fmiVersion == "3.0"
-    # pythonfmu3's binary, with the double release at exit of pythonfmu's (about 1 run in 4
-    # aborts after its result): the project's own binary is FMI 2.0 only (doc/fmu.md)
-    run = run_importer("fmpy-simulate", path, 1e-2, clean_exit=False)["runs"][0]
+    # the project's own binary (pythonfmu3's aborted about 1 run in 4 at exit): every run exits 0
+    run = run_importer("fmpy-simulate", path, 1e-2)["runs"][0]
     kernel, _ = kernel_tip_in(load_parameters(), 1e-2)
     assert np.abs(np.array(run["torque"]) - kernel).max() < 1e-9
+    import ctypes
+    import subprocess
+    import sys
+    import zipfile
+
+    from clutch_damper_ros.fmu.native import fmi_library
+
+    with zipfile.ZipFile(path) as z:
+        assert z.read("binaries/x86_64-linux/ClutchDamperFmi3.so") == fmi_library().read_bytes()
+    library = ctypes.CDLL(str(fmi_library()))
+    for name in FMI3_FUNCTIONS:
+        assert hasattr(library, "fmi3" + name), name
+    library.fmi3GetVersion.restype = ctypes.c_char_p
+    assert library.fmi3GetVersion() == b"3.0"
+    script = ("import sys; from fmpy import simulate_fmu; "
+              "r = simulate_fmu(sys.argv[1], stop_time=0.05); print(float(r['damper_torque_pump_side_nm'][-1]))")
+    codes = [subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, timeout=120).returncode
+             for _ in range(6)]
+    assert codes == [0] * 6
+
+
+# every function of the FMI 3.0 standard (fmi3FunctionTypes.h), for all three interface types
+FMI3_FUNCTIONS = (
+    "GetVersion", "SetDebugLogging", "InstantiateModelExchange", "InstantiateCoSimulation",
+    "InstantiateScheduledExecution", "FreeInstance", "EnterInitializationMode", "ExitInitializationMode",
+    "EnterEventMode", "Terminate", "Reset", "GetFloat32", "GetFloat64", "GetInt8", "GetUInt8", "GetInt16", "GetUInt16",
+    "GetInt32", "GetUInt32", "GetInt64", "GetUInt64", "GetBoolean", "GetString", "GetBinary", "GetClock", "SetFloat32",
+    "SetFloat64", "SetInt8", "SetUInt8", "SetInt16", "SetUInt16", "SetInt32", "SetUInt32", "SetInt64", "SetUInt64",
+    "SetBoolean", "SetString", "SetBinary", "SetClock", "GetNumberOfVariableDependencies", "GetVariableDependencies",
+    "GetFMUState", "SetFMUState", "FreeFMUState", "SerializedFMUStateSize", "SerializeFMUState",
+    "DeserializeFMUState", "GetDirectionalDerivative", "GetAdjointDerivative", "EnterConfigurationMode",
+    "ExitConfigurationMode", "GetIntervalDecimal", "GetIntervalFraction", "GetShiftDecimal", "GetShiftFraction",
+    "SetIntervalDecimal", "SetIntervalFraction", "SetShiftDecimal", "SetShiftFraction", "EvaluateDiscreteStates",
+    "UpdateDiscreteStates", "EnterContinuousTimeMode", "CompletedIntegratorStep", "SetTime", "SetContinuousStates",
+    "GetContinuousStateDerivatives", "GetEventIndicators", "GetContinuousStates", "GetNominalsOfContinuousStates",
+    "GetNumberOfEventIndicators", "GetNumberOfContinuousStates", "EnterStepMode", "GetOutputDerivatives", "DoStep",
+    "ActivateModelPartition",
+)
 
 
 def test_the_linux_binary_is_the_projects_own_and_serves_every_fmi_2_function(fmu):
     import ctypes
     import zipfile
 
-    from clutch_damper_ros.fmu.native import fmi2_library
+    from clutch_damper_ros.fmu.native import fmi_library
 
     with zipfile.ZipFile(fmu) as z:
         binary = z.read("binaries/linux64/ClutchDamper.so")
-    assert binary == fmi2_library().read_bytes()
-    library = ctypes.CDLL(str(fmi2_library()))
+    assert binary == fmi_library().read_bytes()
+    library = ctypes.CDLL(str(fmi_library()))
     for name in ("GetTypesPlatform", "GetVersion", "SetDebugLogging", "Instantiate", "FreeInstance", "SetupExperiment",
                  "EnterInitializationMode", "ExitInitializationMode", "Terminate", "Reset", "GetReal", "GetInteger",
                  "GetBoolean", "GetString", "SetReal", "SetInteger", "SetBoolean", "SetString", "GetFMUstate",

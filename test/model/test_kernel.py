@@ -98,7 +98,8 @@ def test_the_driveline_block_is_made_again_when_its_parameters_or_gear_change(pa
     from clutch_damper_ros.model.layout import pack_parameters
     from clutch_damper_ros.model.simulation import Simulation
 
-    stiffer = params.with_overrides({"shaft.drive_stiffness_nm_per_rad": 2.0 * params["shaft.drive_stiffness_nm_per_rad"]})
+    key = "shaft.drive_stiffness_nm_per_rad"
+    stiffer = params.with_overrides({key: 2.0 * params[key]})
 
     def fresh_from(sim: Simulation, new) -> Simulation:
         other = Simulation(new)

@@ -4,7 +4,8 @@ The grid step H (``integrator.time_step_s``) is where inputs change and outputs 
 it is also the longest substep.  A substep of level L has h = H / 2^L.  Its local error e, in
 torque-equivalent units (``error_weights``), is compared with ``absolute_tolerance_nm`` +
 ``relative_tolerance`` x the larger of |damper torque| and |engine torque| (``torque_scale``);
-with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimates (``integrator.error_estimate``):
+with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimates
+(``integrator.error_estimate``):
 
 * ``divided_differences`` (the default): no extra solve.  From the velocities at the last three
   accepted points and after the substep, the trapezoid's local error h^3/12 x (third
@@ -48,7 +49,8 @@ from ..layout import (
     S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
     S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
-    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
+    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE,
+    S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
