@@ -41,6 +41,10 @@ def main() -> int:
             if done.returncode != 0:
                 print("\n".join(line for line in done.stdout.splitlines() if line.startswith(("FAILED", "ERROR"))),
                       flush=True)
+                report = ROOT / "out" / "suite_under_load" / f"run_{k + 1}.txt"  # the failures' tracebacks
+                report.parent.mkdir(parents=True, exist_ok=True)
+                report.write_text(done.stdout + done.stderr, encoding="utf-8")
+                print(f"the whole output: {report}", flush=True)
     finally:
         for proc in load:
             os.killpg(proc.pid, signal.SIGTERM)

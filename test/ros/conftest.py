@@ -83,6 +83,25 @@ def _t(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
+# --- a node's bag, read by an independent reader (rosbags): every message the node published,
+# where a subscriber in this process may fall behind a loaded machine and miss some ----------
+def bag_in(root):
+    """The one bag folder the node wrote under ``root``."""
+    bags = [p for p in root.iterdir() if p.is_dir()]
+    assert len(bags) == 1, bags
+    return bags[0]
+
+
+def read_topic(folder, topic: str) -> list:
+    """(log time, message) of every message on ``topic`` in the bag ``folder``."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([folder], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
+
+
 class Probe:
     """Subscribes to every output, publishes commands, calls the services."""
 

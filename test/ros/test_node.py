@@ -15,7 +15,7 @@ from std_srvs.srv import SetBool, Trigger
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.runs import run_scenario
-from test.ros.conftest import _t, spin_until
+from test.ros.conftest import _t, bag_in, read_topic, spin_until
 
 def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
     node = start_node("scenario:=paper_step", "real_time_factor:=1.0", "start_paused:=true")
@@ -158,30 +158,35 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     assert live.max() > 80.0  # the step went through the damper, with its overshoot
 
 
-def test_a_gear_change_shifts_without_a_jump(probe, start_node):
-    node = start_node("real_time_factor:=1.0")
+def test_a_gear_change_shifts_without_a_jump(probe, start_node, tmp_path):
+    node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={tmp_path}")
     probe.connect()
     # a driver holds the pedal: commands keep coming, well within command_timeout_s
     probe.node.create_timer(0.05, lambda: probe.engine.publish(Float64(data=60.0)))
     assert spin_until(probe.node, lambda: probe.powertrain and probe.powertrain[-1].effort[0] == 60.0, 5.0)
     spin_until(probe.node, lambda: False, 1.0)  # the step's transient dies down
-    start = len(probe.powertrain)
+    shift_requested = _t(probe.powertrain[-1])
     probe.gear.publish(Int32(data=4))
     assert spin_until(probe.node, lambda: len(probe.diagnostics) > 0 and probe.diagnostic_values()["gear"] == "4"
-                      and len(probe.powertrain) > start + 1500, 8.0)
+                      and _t(probe.powertrain[-1]) > shift_requested + 1.5, 8.0)
     spin_until(probe.node, lambda: False, 0.3)
     assert node.stop() == 0
-    drive = np.array([m.effort[3] for m in probe.powertrain[start:]])  # left drive shaft torque
-    ticks = np.diff([_t(m) for m in probe.powertrain[start:]]) / 1e-3  # 1 ms apart, or a message lost
+    # what the node published, every tick of it (its bag): a subscriber here misses ticks on a
+    # loaded machine (60 % of them received 1 ms apart once, under load; issue 21)
+    published = [m for _, m in read_topic(bag_in(tmp_path), "/powertrain/joint_states")]
+    shift = [m for m in published if _t(m) >= shift_requested]
+    drive = np.array([m.effort[3] for m in shift])  # left drive shaft torque
+    ticks = np.diff([_t(m) for m in shift]) / 1e-3
+    assert np.all(np.round(ticks) == 1)  # every tick, 1 ms apart
     assert abs(drive[0]) > 50.0 and np.abs(drive).min() < 1e-6  # loaded, then unloaded while shifting
-    assert np.mean(np.round(ticks) == 1) > 0.9  # the shift's ticks, nearly all of them received
-    # no step out of gear, in neutral, back in: per tick (a loaded machine drops a subscriber's
-    # messages; two ticks' change seen as one was the 14.3 N*m "step" of issue 21)
-    assert (np.abs(np.diff(drive)) / np.maximum(np.round(ticks), 1.0)).max() < 0.05 * abs(drive[0])
-    engine = [m.effort[0] for m in probe.powertrain[start:]]
+    # no step out of gear, in neutral, back in
+    assert np.abs(np.diff(drive)).max() < 0.05 * abs(drive[0])
+    engine = [m.effort[0] for m in shift]
     assert min(engine) == 0.0 and engine[-1] == 60.0  # torque cut during the shift, back afterwards
-    last = probe.powertrain[-1]
+    last = published[-1]
     assert last.velocity[2] == pytest.approx(load_parameters().overall_ratio(4) * last.velocity[3], rel=5e-3)
+    received = {_t(m): m.effort[3] for m in probe.powertrain}  # and over DDS the same, where it arrived
+    assert all(received[_t(m)] == m.effort[3] for m in shift if _t(m) in received)
 
 
 def test_parameter_changes_are_validated_then_applied_or_refused(probe, start_node):
@@ -239,20 +244,26 @@ def test_an_outside_client_sees_each_parameter_described_with_type_unit_range_an
     assert node.stop() == 0
 
 
-def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node):
-    node = start_node("scenario:=hysteresis", "real_time_factor:=0.0", "start_paused:=true", "bench.cycles:=1")
+def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node, tmp_path):
+    node = start_node("scenario:=hysteresis", "real_time_factor:=0.0", "start_paused:=true", "bench.cycles:=1",
+                      "record.enabled:=true", f"record.path:={tmp_path}")
     probe.connect()
     probe.call(probe.pause, SetBool.Request(data=False))
     assert node.proc.wait(timeout=30) == 0
-    spin_until(probe.node, lambda: False, 0.3)
+    # as fast as it can go: its bag has every tick, a subscriber here only what it kept up with
+    folder = bag_in(tmp_path)
+    powertrain = [m for _, m in read_topic(folder, "/powertrain/joint_states")]
     params = load_parameters()
-    windup = np.array([m.position[0] - m.position[1] for m in probe.powertrain])
-    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    assert len(powertrain) == int(round(1.0 / params["bench.frequency_hz"] / 1e-3))  # one cycle, every tick
+    windup = np.array([m.position[0] - m.position[1] for m in powertrain])
+    torque = np.array([m.wrench.torque.z for _, m in read_topic(folder, "/damper/torque")])
     amplitude, mean = params["bench.amplitude_rad"], params["bench.mean_windup_rad"]
     assert windup.min() == pytest.approx(mean - amplitude, abs=1e-3) and windup.max() == pytest.approx(mean + amplitude, abs=1e-3)
     assert torque.max() > 100.0 and np.all(np.isfinite(torque))
-    speeds = np.array([m.velocity[1] for m in probe.powertrain])
+    speeds = np.array([m.velocity[1] for m in powertrain])
     assert np.ptp(speeds) == 0.0  # the turbine side is held at the bench speed
+    spin_until(probe.node, lambda: len(probe.torque) > 0, 2.0)
+    assert probe.torque  # and it went out over DDS
 
 
 def _can_take_sched_fifo(priority: int) -> bool:
