@@ -354,8 +354,10 @@ class DamperNode(PacedLoop, Node):
             self.paused.set()
         else:
             self.paused.clear()
+        sim_time = self.live.sim.time_s  # the last tick's end; one under way now is still published
         response.success = True
-        response.message = "paused" if request.data else "running"
+        response.message = (f"paused at t = {sim_time:.6f} s (a tick under way is still published)" if request.data
+                            else f"running from t = {sim_time:.6f} s")
         return response
 
     def _publish_diagnostics(self) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import signal
 import time
 from pathlib import Path
@@ -93,13 +94,14 @@ def test_pause_stops_time_and_reset_returns_to_the_initial_state(probe, start_no
     probe.connect()
     probe.engine.publish(Float64(data=80.0))
     spin_until(probe.node, lambda: False, 0.5)
-    probe.call(probe.pause, SetBool.Request(data=True))
-    spin_until(probe.node, lambda: False, 0.3)  # a tick under way when the pause came is published
-    held = max(_t(m) for m in probe.torque)
-    spin_until(probe.node, lambda: False, 0.5)
-    # nothing newer while paused: the simulated time of what arrives, not how many messages (on a
-    # loaded machine messages stamped before the pause still arrive late: that failed it once)
-    assert max(_t(m) for m in probe.torque) == held
+    answer = probe.call(probe.pause, SetBool.Request(data=True))
+    paused_at = float(re.search(r"paused at t = ([0-9.]+) s", answer.message).group(1))
+    assert paused_at > 0.4
+    spin_until(probe.node, lambda: False, 0.8)
+    # nothing newer than the tick under way when the pause came: by the simulated time of what
+    # arrives, against the node's own word, not by what had arrived 0.3 s after the pause (a
+    # subscriber on a loaded machine was 0.15 s of ticks behind then: that failed it, under load)
+    assert max(_t(m) for m in probe.torque) <= paused_at + 1e-3 + 1e-9
     count = len(probe.torque)
     probe.call(probe.pause, SetBool.Request(data=False))
     assert spin_until(probe.node, lambda: len(probe.torque) > count + 50, 5.0)
