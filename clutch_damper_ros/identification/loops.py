@@ -214,14 +214,33 @@ def write_loop(path: Path, time_s: np.ndarray, engine_speed_rpm: float, windup_r
     return path
 
 
+SYNTHETIC_TOLERANCE_SCALE = 0.01  # the truth's runs: 1/100 of the file's tolerances ...
+SYNTHETIC_FRICTION_TOLERANCE = 1e-6  # ... and a friction pass wherever the line misses by this x mu_s |N|
+
+
+def converged_stepping(params):
+    """``params`` stepped as a converged reference (doc/integrator.md): the controlled step at
+    SYNTHETIC_TOLERANCE_SCALE of the tolerances, passes decided at SYNTHETIC_FRICTION_TOLERANCE.
+    A synthetic bench is the physics, not the solver: made at the default stepping, its loops
+    carry the default's step error (1e-3 passes), and the fit (fixed 0.25 ms, 1e-6 passes) then
+    put K_s at 1.63e6 against a true 1.5e5, outside its interval."""
+    return params.with_overrides({
+        "integrator.error_control": True,
+        "integrator.relative_tolerance": params["integrator.relative_tolerance"] * SYNTHETIC_TOLERANCE_SCALE,
+        "integrator.absolute_tolerance_nm": params["integrator.absolute_tolerance_nm"] * SYNTHETIC_TOLERANCE_SCALE,
+        "integrator.friction_tolerance": SYNTHETIC_FRICTION_TOLERANCE}, origin="synthetic")
+
+
 def synthetic_loops(params, speeds_rpm, folder: Path, noise: float = 0.01, seed: int = 0,
                     amplitude_rad: float = 0.1, mean_windup_rad: float = 0.2) -> list[Path]:
-    """Loop files the model makes with ``params`` (a known truth): the bench at each speed, a
-    stroke mean +- amplitude (clear of w = 0, where the consistent formulation's torque steps),
-    Gaussian torque noise of ``noise`` times the torque's standard deviation, 1 ms samples."""
+    """Loop files the model makes with ``params`` (a known truth) at converged stepping
+    (converged_stepping): the bench at each speed, a stroke mean +- amplitude (clear of w = 0,
+    where the consistent formulation's torque steps), Gaussian torque noise of ``noise`` times
+    the torque's standard deviation, 1 ms samples."""
     from ..runs.runner import run_scenario
     from ..inputs.scenarios import bench_hysteresis
 
+    params = converged_stepping(params)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clutch_damper_ros.identification.fit import DEFAULT_FIT, fit, fit_parameters
+from clutch_damper_ros.identification.fit import DEFAULT_FIT, fit
 from clutch_damper_ros.identification.loops import read_loops, synthetic_loops
 from clutch_damper_ros.model import load_parameters
 
@@ -53,7 +53,7 @@ def main() -> None:
               [*DEFAULT_FIT, "friction.kinetic_coefficient"])]
     for label, truth, keys in cases:
         with tempfile.TemporaryDirectory() as tmp:
-            model = fit_parameters(load_parameters().with_overrides({**truth, "integrator.friction_passes": 4}))
+            model = load_parameters().with_overrides({**truth, "integrator.friction_passes": 4})
             synthetic_loops(model, list(SPEEDS_RPM), Path(tmp), noise=NOISE, seed=1)
             for residual in ("binned", "samples"):
                 run(label, truth, keys, residual, Path(tmp))

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from clutch_damper_ros.cli import main
-from clutch_damper_ros.identification.fit import DEFAULT_FIT, fit, fit_parameters, overlay_yaml
+from clutch_damper_ros.identification.fit import DEFAULT_FIT, fit, overlay_yaml
 from clutch_damper_ros.identification.loops import read_loops, synthetic_loops
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.model.parameters import apply_overlay
@@ -20,8 +20,8 @@ TRUTH = {"friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.
 @pytest.fixture(scope="module")
 def measured(tmp_path_factory):
     folder = tmp_path_factory.mktemp("loops")
-    # made with the fit's own stepping: the model's step error is not what the test is about
-    truth = fit_parameters(load_parameters().with_overrides({**TRUTH, "integrator.friction_passes": 4}))
+    # synthetic_loops makes them at converged stepping, not the fit's: a bench measures physics
+    truth = load_parameters().with_overrides({**TRUTH, "integrator.friction_passes": 4})
     synthetic_loops(truth, [1000.0, 2000.0, 4000.0], folder, noise=0.01, seed=1)
     return folder
 
