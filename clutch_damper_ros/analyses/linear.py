@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.layout import IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE
+from ..model.layout import IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO
 from ..model.parameters import Parameters
 from ..model.simulation import INERTIA_NAMES, Simulation
 from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
@@ -109,15 +109,17 @@ def _scales(sim: Simulation) -> np.ndarray:
     return np.concatenate([q, v, np.full(J, 1e-10)])
 
 
-def one_step(sim: Simulation, x: np.ndarray, torque_change_nm: float = 0.0) -> np.ndarray:
+def one_step(sim: Simulation, x: np.ndarray, torque_change_nm: float = 0.0, resistance_change_nm: float = 0.0) -> np.ndarray:
     """Phi(x): one kernel step from the state x at the simulation's time and inputs (the engine
-    torque changed by ``torque_change_nm``); the simulation is left as it was."""
+    torque changed by ``torque_change_nm``, the extra road resistance by ``resistance_change_nm``);
+    the simulation is left as it was."""
     n = sim.q.size
     saved = (sim.q.copy(), sim.v.copy(), sim.z.copy(), sim.ledger.copy(), sim.stats.copy(), sim.step_count,
              sim.time_s, sim.inputs.copy())
     try:
         sim.q[:], sim.v[:], sim.z[:] = x[:n], x[n:2 * n], x[2 * n:]
         sim.inputs[IN_ENGINE_TORQUE] += torque_change_nm
+        sim.inputs[IN_EXTRA_RESISTANCE] += resistance_change_nm
         sim.advance(1)
         return _state(sim)
     finally:
@@ -125,6 +127,21 @@ def one_step(sim: Simulation, x: np.ndarray, torque_change_nm: float = 0.0) -> n
         sim.ledger[:], sim.stats[:] = saved[3], saved[4]
         sim.step_count, sim.time_s = saved[5], saved[6]
         sim.inputs[:] = saved[7]
+
+
+def damper_torque_at(sim: Simulation, x: np.ndarray) -> float:
+    """T_1, the damper torque on the pump side (doc/model.md Eq. 8), at the state x with the
+    simulation's inputs (the kernel's own evaluation); the simulation is left as it was."""
+    from ..model.kernel.step import evaluate_state
+    from ..model.kernel.workspace import EV_T_PUMP
+
+    n, J = sim.q.size, sim.z.size
+    seg, elem, ev = (a.copy() for a in (sim.workspace[0], sim.workspace[1], sim.workspace[5]))
+    inputs = sim.inputs
+    evaluate_state(x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + J].copy(), inputs[IN_ENGINE_TORQUE],
+                   inputs[IN_EXTRA_RESISTANCE], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], sim.packed, sim.bench,
+                   seg, elem, ev)
+    return float(ev[EV_T_PUMP])
 
 
 def step_jacobian(point: OperatingPoint) -> np.ndarray:

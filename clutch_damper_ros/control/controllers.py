@@ -11,8 +11,10 @@ A controller is called once per control period with what `powertrain/joint_state
 - ``anti_jerk``: feedforward + the twist-speed feedback (Pettersson and Nielsen's structure:
   the engine delivers the reference and damps the driveline's twist).  Shaping on top of the
   feedback only slowed the response here (doc/closed-loop.md, measured), so it is left out.
+- ``designed``: designed from the linearised plant (`control.design`, a gain schedule per gear):
+  a Kalman observer of the reduced model from the measured speeds, u = u_ff - K (xi - xi*).
 
-Every gain comes from `control.driveline.two_inertia_driveline` of the plant's parameter set
+The first four take every gain from `control.driveline.two_inertia_driveline` of the plant's parameter set
 and a design damping ratio (doc/closed-loop.md):
 
 - K = 2 zeta sqrt(k mu) (J_1 + J_2) / (G J_2): the shuffle mode at damping ratio zeta;
@@ -36,7 +38,7 @@ from ..inputs.scenarios import TorqueStep, paper_step, step_at
 from .driveline import TwoInertiaDriveline, two_inertia_driveline
 
 DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
-LAWS = ("open_loop", "feedback", "shaping", "anti_jerk")
+LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
 # indices in powertrain/joint_states (recording.recorder.INERTIA_NAMES)
 ENGINE, WHEEL_LEFT, WHEEL_RIGHT = 0, 3, 4
 
@@ -101,9 +103,11 @@ class DrivelineController:
     """One control law on one demand source, called once per period of ``period_s``."""
 
     def __init__(self, plant: Parameters, law: str, period_s: float, damping_ratio: float = DESIGN_DAMPING_RATIO,
-                 profile: DemandProfile | None = None):
+                 profile: DemandProfile | None = None, schedule=None):
         if law not in LAWS:
             raise ValueError(f"unknown controller {law!r}: one of {', '.join(LAWS)}")
+        self.schedule = schedule
+        self.observer: DesignedLaw | None = None
         if not damping_ratio > 0.0:
             raise ValueError(f"damping_ratio must be > 0, got {damping_ratio!r}")
         self.law = law
@@ -118,10 +122,21 @@ class DrivelineController:
         self.use_shaping = law == "shaping"
         self.use_feedforward = law in ("shaping", "anti_jerk")
         self.external_demand_nm: float | None = None  # set by a driver_demand topic; overrides the profile
+        if law == "designed":
+            if schedule is None:
+                raise ValueError("the designed controller needs a gain schedule (clutch-damper design-controller)")
+            if abs(schedule.period_s - period_s) > 1e-12:
+                raise ValueError(f"the gain schedule was designed for a period of {schedule.period_s} s, "
+                                 f"the loop runs at {period_s} s")
+            missing = sorted(g for g in self.models if g not in schedule.gears)
+            if missing:
+                raise ValueError(f"the gain schedule has no design for gear(s) {missing} of the demand profile "
+                                 f"(it has {sorted(schedule.gears)})")
         self.reset()
 
     def reset(self) -> None:
         self.shaped_nm = self.profile.at(0.0).engine_torque_nm
+        self.observer = None
 
     def gains(self, gear: int) -> dict[str, float]:
         """The gains this controller uses in ``gear`` (for the docs and summary.json)."""
@@ -138,7 +153,14 @@ class DrivelineController:
         demand = wanted.engine_torque_nm if self.external_demand_nm is None else self.external_demand_nm
         law = self._laws.get(wanted.gear)
         if law is None:  # neutral: nothing to damp
+            self.observer = None
             return Command(self._limited(demand), wanted.gear)
+        if self.law == "designed":
+            if self.observer is None or self.observer.design.gear != wanted.gear:
+                self.observer = DesignedLaw(self.schedule.gears[wanted.gear])
+            torque = self._limited(self.observer.command(demand, speeds))
+            self.observer.sent(torque)
+            return Command(torque, wanted.gear)
         torque = demand
         if self.use_shaping:
             self.shaped_nm += (demand - self.shaped_nm) * law.shaping_step
@@ -152,3 +174,64 @@ class DrivelineController:
 
     def _limited(self, torque: float) -> float:
         return max(-self.limit_nm, min(self.limit_nm, float(torque)))
+
+
+class DesignedLaw:
+    """One gear's designed controller (`control.design.GearDesign`) with its observer's state.
+
+    Each period: correct the estimate of (xi, w) with the measured speeds (deviations from the
+    design's operating point; w the road resistance's deviation from the operating point's),
+    command u = u_ff(demand, w) - K (xi - xi*(u_ff, w)), predict with the torque sent.  The
+    estimate starts at the modes' steady state for the demand with no extra resistance, the
+    rigid coordinates fitted to the measurements; it starts afresh at a gear change.
+    """
+
+    def __init__(self, design):
+        from .design import augmented_model, measurement_rows
+
+        self.design = design
+        arrays = design.arrays()
+        self.c = arrays["c_measured"]
+        self.k, self.m = arrays["feedback_gain"], arrays["observer_gain"]
+        self.rows = measurement_rows(design.measurements, design.overall_ratio)
+        self.measured_op = arrays["measured_nm"]
+        self.rigid = np.asarray(design.rigid, dtype=bool)
+        self.steady_u = arrays["steady_response"]
+        self.steady_w = arrays["steady_response_resistance"]
+        self.a_aug, self.b_aug = augmented_model(_Reduced(arrays["a"], arrays["b"], arrays["b_resistance"]))
+        self.c_aug = np.hstack([self.c, np.zeros((self.c.shape[0], 1))])
+        self.estimate: np.ndarray | None = None  # the prediction of (xi, w) for this period's measurement
+        self.corrected: np.ndarray | None = None
+        tau = design.reference_time_constant_s
+        self.reference_step = -math.expm1(-design.period_s / tau) if tau > 0.0 else 1.0
+        self.reference_nm = 0.0  # the filtered demand
+
+    def command(self, demand_nm: float, speeds: np.ndarray) -> float:
+        d = self.design
+        y = self.rows @ speeds - self.measured_op
+        if self.estimate is None:  # steady for the demand, no extra resistance; the rigid part from y
+            self.reference_nm = demand_nm
+            w = -d.resistance_nm
+            u_ff = d.feedforward_nm(demand_nm, 0.0)
+            xi = self.steady_u * (u_ff - d.engine_torque_nm) + self.steady_w * w
+            if self.rigid.any():
+                rest = y - self.c[:, ~self.rigid] @ xi[~self.rigid]
+                xi[self.rigid] = np.linalg.lstsq(self.c[:, self.rigid], rest, rcond=None)[0]
+            self.estimate = np.append(xi, w)
+        else:
+            self.reference_nm += (demand_nm - self.reference_nm) * self.reference_step
+        self.corrected = self.estimate + self.m @ (y - self.c_aug @ self.estimate)
+        xi, w = self.corrected[:-1], self.corrected[-1]
+        u_ff = d.feedforward_nm(self.reference_nm, d.resistance_nm + w)
+        target = self.steady_u * (u_ff - d.engine_torque_nm) + self.steady_w * w
+        return u_ff - float(self.k @ (xi - target))
+
+    def sent(self, torque_nm: float) -> None:
+        self.estimate = self.a_aug @ self.corrected + self.b_aug * (torque_nm - self.design.engine_torque_nm)
+
+
+class _Reduced:
+    """What `design.augmented_model` reads of a reduced plant."""
+
+    def __init__(self, a, b, b_resistance):
+        self.a, self.b, self.b_resistance = a, b, b_resistance
