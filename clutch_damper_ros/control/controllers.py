@@ -140,6 +140,12 @@ class DrivelineController:
 
     def gains(self, gear: int) -> dict[str, float]:
         """The gains this controller uses in ``gear`` (for the docs and summary.json)."""
+        if self.law == "designed":
+            d = self.schedule.gears[gear]
+            return {"overall_ratio": d.overall_ratio, "states": len(d.b), "measurements": list(d.measurements),
+                    "feedback_gain": list(d.feedback_gain), "engine_torque_weight": d.engine_torque_weight,
+                    "reference_time_constant_s": d.reference_time_constant_s,
+                    "closed_loop_poles_hz_zeta": d.closed_loop_poles_hz, "uses": ["observer", "feedforward", "feedback"]}
         m, law = self.models[gear], self._laws[gear]
         return {"overall_ratio": m.overall_ratio, "shuffle_hz": m.shuffle_hz,
                 "twist_feedback_gain_nm_per_rad_per_s": law.feedback_gain, "feedforward_factor": law.feedforward,

@@ -9,10 +9,11 @@ feedback on them and a Kalman observer on the speeds an ECU measures, at the con
 2. **Period**: T_e is held over a controller period T = N h, so A = A_h^N and
    b = (A_h^(N-1) + ... + 1) b_h: exact for the linearised step.
 3. **Reduce** (`reduce_plant`): the eigenvalues lambda of A, s = ln(lambda) / T.  Kept, in real
-   modal coordinates xi: the modes below ``cutoff_hz`` that the measurements or the damper
-   torque see.  Among them the *rigid* ones (|s| below RIGID_HZ: the car rolling) are
-   estimated but not fed back, the others (the shuffle and the next driveline modes) are.
-   What the faster modes contribute to T_1 in steady state is kept as a feedthrough.
+   modal coordinates xi: the modes below ``cutoff_hz``.  Among them the *rigid* one (|s| below
+   RIGID_HZ: the car rolling) is estimated but not fed back, the others (the shuffle and the
+   next driveline modes) are.  What the faster modes contribute to T_1 in steady state is kept
+   as a feedthrough.  The angles are taken relative to the vehicle's: a common turn of every
+   body is no state (`linear_plant`).
 4. **Feedback** u = u_ff - K (xi - xi*): discrete LQR (python-control ``dlqr``) on the
    driveline modes, cost (T_1 - T_1*)^2 + r (T_e - T_e*)^2; xi* is the modes' steady response to
    the held torque u_ff, so the feedback acts on the oscillation only.
@@ -92,7 +93,8 @@ class LinearPlant:
     gear: int
     overall_ratio: float
     period_s: float
-    a: np.ndarray  # (n, n) X(k+1) = a X(k) + b u(k), deviations from the operating point
+    a: np.ndarray  # (n, n) X(k+1) = a X(k) + b u(k), deviations from the operating point, the
+    #                angles relative to the vehicle's (X without the vehicle's angle)
     b: np.ndarray  # (n,) per N*m of engine torque
     b_resistance: np.ndarray  # (n,) per N*m of extra road resistance at the wheels
     c_speeds: np.ndarray  # (6, n): the six body speeds
@@ -150,7 +152,18 @@ def linear_plant(params: Parameters, gear: int, period_s: float, vehicle_speed_m
         e = np.zeros(base.size)
         e[j] = scale[j]
         c_torque[j] = (damper_torque_at(sim, base + e) - damper_torque_at(sim, base - e)) / (2.0 * scale[j])
-    return LinearPlant(gear, ratio, steps * h, a, b, bw, c_speeds, c_torque, engine_torque_nm,
+    # Turning every body on by the same angle (engine side by G) changes no force: A r = r, a
+    # double eigenvalue 1 with the car's speed that differences split into +-0.02 1/s.  The
+    # angles are taken relative to the vehicle's instead (its own angle dropped).
+    vehicle = J + 5
+    rigid = np.zeros(base.size)
+    rigid[[0, J + 1, J + 2]] = ratio
+    rigid[[J + 3, J + 4, J + 5]] = 1.0
+    keep = np.array([i for i in range(base.size) if i != vehicle])
+    relative = np.eye(base.size) - np.outer(rigid, np.eye(base.size)[vehicle])
+    a = (relative @ a)[np.ix_(keep, keep)]
+    b, bw = (relative @ b)[keep], (relative @ bw)[keep]
+    return LinearPlant(gear, ratio, steps * h, a, b, bw, c_speeds[:, keep], c_torque[keep], engine_torque_nm,
                        float(sim.extra_resistance_nm), sim.v[body].copy(), damper_torque_at(sim, base), vehicle_speed_m_per_s)
 
 
@@ -183,9 +196,10 @@ def _continuous(lam: np.ndarray, period_s: float) -> np.ndarray:
 
 def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                  names=()) -> ReducedPlant:
-    """Modal truncation of ``plant`` to the modes below ``cutoff_hz`` that the measurements
-    (``measured_rows`` over the six speeds) or T_1 see; DesignError if one the damper torque
-    sees is unobservable from the measurements."""
+    """Modal truncation of ``plant`` to the modes below ``cutoff_hz``; DesignError if the rigid
+    mode (the car's speed) is unobservable from the measurements (``measured_rows`` over the six
+    speeds, named ``names``): a stable mode they do not see is only predicted (detectable), the
+    car's speed would drift."""
     lam, vec = np.linalg.eig(plant.a)
     left = np.linalg.inv(vec)
     s = _continuous(lam, plant.period_s)
@@ -206,7 +220,6 @@ def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float
         done.add(k)
         v, w = vec[:, k], left[k, :]
         norm = np.linalg.norm(plant.c_speeds @ v) or 1.0  # per unit of its speeds
-        seen_by_torque = abs(plant.c_torque @ v) / norm
         seen = np.abs(c_meas @ v) / norm
         if not np.isfinite(s[k]) or abs(s[k]) / (2.0 * math.pi) >= cutoff_hz:
             discarded.append(s[k])
@@ -218,8 +231,6 @@ def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float
                 else:
                     d_torque_resistance += gain
             continue
-        if np.linalg.norm(plant.c_speeds @ v) < 1e-12 * np.linalg.norm(v) and seen_by_torque < 1e-9:
-            continue  # a rigid rotation of every angle: no speed, no torque sees it
         rigid = abs(s[k]) / (2.0 * math.pi) < RIGID_HZ
         if rigid and seen.max() < OBSERVABLE_RATIO:  # a stable mode unseen is only predicted (detectable)
             raise DesignError(f"the measurements ({', '.join(names)}) cannot see the car's rolling (s = {s[k].real:.3g} "
@@ -318,6 +329,8 @@ class GearDesign:
     b_resistance: list  # (m,)
     c_measured: list  # (p, m)
     c_torque: list  # (m,)
+    d_torque: float  # the discarded modes' steady T_1 per N*m of T_e held ...
+    d_torque_resistance: float  # ... and per N*m of resistance
     rigid: list  # (m,) bool
     feedback_gain: list  # K (m,): u = u_ff - K (xi - xi*)
     observer_gain: list  # M (m + 1, p): the current estimate's Kalman gain over (xi, w) (augmented_model)
@@ -357,16 +370,21 @@ def _poles(a: np.ndarray, period_s: float) -> list[list[float]]:
             for x in sorted(s, key=abs)]
 
 
+def paper_engine_speed_rpm(params: Parameters) -> float:
+    """The engine speed the paper run starts at (paper_step.*: 40 km/h in 3rd, 2353 rpm)."""
+    w_wheels = params["paper_step.initial_vehicle_speed_m_per_s"] / params["vehicle.tyre_radius_m"]
+    return w_wheels * params.overall_ratio(params["paper_step.gear"]) * 30.0 / math.pi
+
+
 def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEFAULT_MEASUREMENTS,
                 vehicle_speed_m_per_s: float | None = None, engine_torque_nm: float | None = None,
                 engine_torque_weight: float = DEFAULT_ENGINE_TORQUE_WEIGHT,
                 reference_time_constant_s: float = DEFAULT_REFERENCE_TIME_CONSTANT_S, limit: str = "sliding",
                 cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> GearDesign:
     """The controller of one gear (module docstring), at rolling ``vehicle_speed_m_per_s``
-    (default: the paper run's start, 40 km/h in 3rd, at the same engine speed in other gears)
-    under ``engine_torque_nm`` (default: the paper step's 100 N*m)."""
+    (default: the paper run's engine speed, `paper_engine_speed_rpm`, in every gear) under
+    ``engine_torque_nm`` (default: the paper step's, paper_step.engine_torque_after_nm)."""
     from ..analyses.linear import vehicle_speed_for
-    from ..inputs.scenarios import paper_step
 
     if not engine_torque_weight > 0.0:
         raise DesignError(f"the engine torque's weight must be > 0, got {engine_torque_weight}")
@@ -382,12 +400,10 @@ def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEF
     if ratio == 0.0:
         raise DesignError(f"gear {gear} has no ratio (neutral): there is no driveline to damp")
     rows = measurement_rows(measurements, ratio)
-    step = paper_step(params)
     if engine_torque_nm is None:
-        engine_torque_nm = max(s.engine_torque_nm for s in step.steps)
+        engine_torque_nm = params["paper_step.engine_torque_after_nm"]
     if vehicle_speed_m_per_s is None:
-        start_rpm = 40.0 / 3.6 / params["vehicle.tyre_radius_m"] * params.overall_ratio(3) * 30.0 / math.pi
-        vehicle_speed_m_per_s = vehicle_speed_for(params, gear, start_rpm)
+        vehicle_speed_m_per_s = vehicle_speed_for(params, gear, paper_engine_speed_rpm(params))
     plant = linear_plant(params, gear, period_s, vehicle_speed_m_per_s, engine_torque_nm, limit)
     reduced = reduce_plant(plant, rows, cutoff_hz, measurements)
     c_meas = rows @ reduced.c_speeds
@@ -409,7 +425,8 @@ def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEF
     return GearDesign(
         gear=gear, overall_ratio=ratio, period_s=plant.period_s, measurements=measurements,
         a=reduced.a.tolist(), b=reduced.b.tolist(), b_resistance=reduced.b_resistance.tolist(),
-        c_measured=c_meas.tolist(), c_torque=reduced.c_torque.tolist(), rigid=reduced.rigid.tolist(),
+        c_measured=c_meas.tolist(), c_torque=reduced.c_torque.tolist(), d_torque=reduced.d_torque,
+        d_torque_resistance=reduced.d_torque_resistance, rigid=reduced.rigid.tolist(),
         feedback_gain=k.tolist(), observer_gain=gain.tolist(), steady_response=steady.tolist(),
         steady_response_resistance=steady_w.tolist(), torque_per_nm=torque_per_nm,
         torque_per_resistance=torque_per_resistance, engine_torque_nm=engine_torque_nm,
@@ -482,46 +499,112 @@ def design_schedule(params: Parameters, gears, period_s: float, **options) -> Ga
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class LinearResponse:
-    """The designed loop on its own reduced model (the linear prediction), per period."""
+    """A loop on the design's reduced model (the linear prediction), per period."""
 
     time_s: np.ndarray
     damper_torque_nm: np.ndarray
     engine_torque_nm: np.ndarray
 
 
-def linear_tip_in(design: GearDesign, demand_nm: float, step_time_s: float, duration_s: float,
-                  closed: bool = True, limit_nm: float = math.inf) -> LinearResponse:
-    """The tip-in (demand 0 -> ``demand_nm`` at ``step_time_s``) on the reduced model, the loop
-    closed by the designed law (its observer fed the model's own speeds), or the demand passed
-    straight (``closed=False``).  Starts at the modes' steady state under no torque, rolling at
-    the operating point's speed, with no extra road resistance."""
+def linear_tip_in(design: GearDesign, demand_before_nm: float, demand_after_nm: float, step_time_s: float,
+                  duration_s: float, closed: bool = True, limit_nm: float = math.inf) -> LinearResponse:
+    """The tip-in on the reduced model: the loop closed by the designed law (its observer fed the
+    model's own measurements), or the demand passed straight (``closed=False``).  Starts at the
+    modes' steady state under ``demand_before_nm``, rolling at the operating point's speed, with
+    no extra road resistance (as on the road)."""
     from .controllers import DesignedLaw
 
     arrays = design.arrays()
-    a, b, c_t = arrays["a"], arrays["b"], arrays["c_torque"]
-    speeds_rows = design.arrays()["c_measured"]
+    a, b, b_w, c_t = arrays["a"], arrays["b"], arrays["b_resistance"], arrays["c_torque"]
     law = DesignedLaw(design)
     dw = -design.resistance_nm
-    xi = arrays["steady_response"] * (0.0 - design.engine_torque_nm) + arrays["steady_response_resistance"] * dw
+    before = design.feedforward_nm(demand_before_nm) if closed else demand_before_nm
+    xi = arrays["steady_response"] * (before - design.engine_torque_nm) + arrays["steady_response_resistance"] * dw
     n = int(round(duration_s / design.period_s)) + 1
     t = np.arange(n) * design.period_s
-    torque = np.empty(n)
-    engine = np.empty(n)
-    applied = 0.0
+    torque, engine = np.empty(n), np.empty(n)
+    applied = before
     for k in range(n):
-        torque[k] = design.damper_torque_nm + c_t @ xi + design.torque_per_nm * 0.0  # state part
-        demand = demand_nm if t[k] >= step_time_s - 1e-12 else 0.0
+        torque[k] = (design.damper_torque_nm + c_t @ xi + design.d_torque * (applied - design.engine_torque_nm)
+                     + design.d_torque_resistance * dw)
+        demand = demand_after_nm if t[k] >= step_time_s - 1e-12 else demand_before_nm
         if closed:
-            y = speeds_rows @ xi + arrays["measured_nm"]
-            applied = max(-limit_nm, min(limit_nm, law.command(demand, _speeds_from(law, y))))
+            measured = arrays["c_measured"] @ xi + arrays["measured_nm"]
+            speeds = np.linalg.lstsq(law.rows, measured, rcond=None)[0]  # any speeds the rows read as these
+            applied = max(-limit_nm, min(limit_nm, law.command(demand, speeds)))
             law.sent(applied)
         else:
             applied = demand
         engine[k] = applied
-        xi = a @ xi + b * (applied - design.engine_torque_nm) + arrays["b_resistance"] * dw
+        xi = a @ xi + b * (applied - design.engine_torque_nm) + b_w * dw
     return LinearResponse(t, torque, engine)
 
 
-def _speeds_from(law, y: np.ndarray) -> np.ndarray:
-    """Six body speeds whose measurement rows give y (least squares: the law reads rows @ speeds)."""
-    return np.linalg.lstsq(law.rows, y, rcond=None)[0]
+MARGIN_UNSTABLE = 1.0 + 1e-6  # spectral radius of the loop beyond this: unstable (the car's own speed mode sits at 1)
+
+
+def composite_loop(design: GearDesign, input_gain: float = 1.0, delay_periods: int = 0) -> np.ndarray:
+    """The linear closed loop's state matrix: reduced model, observer and feedback (DesignedLaw at
+    a fixed demand), the plant's input scaled by ``input_gain`` and delayed by ``delay_periods``
+    (the observer predicts with the torque it sent).  States: xi, the prior (xi, w), the delay line."""
+    arrays = design.arrays()
+    law_a, law_b = augmented_model(_AsReduced(arrays))
+    c_meas = arrays["c_measured"]
+    c_aug = np.hstack([c_meas, np.zeros((c_meas.shape[0], 1))])
+    gain = arrays["observer_gain"]
+    g_w = design.torque_per_resistance / design.torque_per_nm
+    k = arrays["feedback_gain"]
+    f = np.append(k, g_w - k @ (arrays["steady_response_resistance"] - arrays["steady_response"] * g_w))  # u = -f x_hat
+    n, m, d = len(arrays["b"]), law_a.shape[0], delay_periods
+    du_dxi = -f @ gain @ c_meas
+    du_dprior = -f @ (np.eye(m) - gain @ c_aug)
+    out = np.zeros((n + m + d, n + m + d))
+    plant_b = input_gain * arrays["b"]
+    out[:n, :n] = arrays["a"]
+    if d == 0:
+        out[:n, :n] += np.outer(plant_b, du_dxi)
+        out[:n, n:n + m] = np.outer(plant_b, du_dprior)
+    else:
+        out[:n, n + m + d - 1] = plant_b  # the plant gets the oldest command
+        out[n + m, :n], out[n + m, n:n + m] = du_dxi, du_dprior  # the newest enters the line
+        for i in range(1, d):
+            out[n + m + i, n + m + i - 1] = 1.0
+    x_hat_of_xi, x_hat_of_prior = gain @ c_meas, np.eye(m) - gain @ c_aug
+    out[n:n + m, :n] = law_a @ x_hat_of_xi + np.outer(law_b, du_dxi)
+    out[n:n + m, n:n + m] = law_a @ x_hat_of_prior + np.outer(law_b, du_dprior)
+    return out
+
+
+def _stable(matrix: np.ndarray) -> bool:
+    return float(np.abs(np.linalg.eigvals(matrix)).max()) < MARGIN_UNSTABLE
+
+
+def loop_margins(design: GearDesign, most_gain: float = 100.0, most_delay_periods: int = 100) -> dict[str, float]:
+    """Margins of the designed loop at the plant's input (the engine torque), on its reduced model:
+    the gain factors down to and up to which it stays stable (bisection of the loop's spectral
+    radius; "inf" beyond ``most_gain``) and the delay, in periods, it takes unstable.  Computed
+    from the loop's eigenvalues, not a Nyquist plot: the car's speed mode and the observer's
+    resistance estimate put poles at z = 1 that a frequency response cannot cross cleanly."""
+    if not _stable(composite_loop(design)):
+        return {"stable": False, "gain_margin_up": 0.0, "gain_margin_down": 0.0, "delay_margin_periods": 0}
+
+    def edge(inside: float, outside: float) -> float:
+        for _ in range(40):
+            mid = math.sqrt(inside * outside)
+            if _stable(composite_loop(design, mid)):
+                inside = mid
+            else:
+                outside = mid
+        return inside
+
+    up = math.inf if _stable(composite_loop(design, most_gain)) else edge(1.0, most_gain)
+    down = 0.0 if _stable(composite_loop(design, 1.0 / most_gain)) else edge(1.0, 1.0 / most_gain)
+    delay = next((d for d in range(1, most_delay_periods + 1) if not _stable(composite_loop(design, 1.0, d))), math.inf)
+    return {"stable": True, "gain_margin_up": up, "gain_margin_down": down,
+            "gain_margin_up_db": 20.0 * math.log10(up) if math.isfinite(up) else math.inf,
+            "delay_margin_periods": delay, "delay_margin_s": delay * design.period_s}
+
+
+class _AsReduced:
+    def __init__(self, arrays):
+        self.a, self.b, self.b_resistance = arrays["a"], arrays["b"], arrays["b_resistance"]

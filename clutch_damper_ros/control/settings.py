@@ -18,6 +18,7 @@ CONTROLLER_SCHEMA: dict[str, Spec] = {
     "period_ticks": Spec("int", lambda v: v >= 1, "must be >= 1 (the plant's lockstep_period_ticks)"),
     "damping_ratio": Spec("float", lambda v: 0.0 < v <= 5.0, "must be in (0, 5]"),
     "plant_parameters_file": Spec("str"),
+    "schedule_file": Spec("str"),
     "demand.source": Spec("str", choices=("profile", "topic")),
     "demand.profile": Spec("str", choices=PROFILES),
     "demand.shift_time_s": Spec("float", lambda v: v > 0.0, "must be > 0"),
@@ -47,9 +48,29 @@ class ControllerSettings:
         except ValueError as exc:
             raise ParameterError(f"{self.source}: 'demand.shift_gear': {exc}") from None
 
+    def schedule(self):
+        """The gain schedule of the designed controller (``schedule_file``), None for the others."""
+        if self["controller"] != "designed":
+            return None
+        from .design import DesignError, load_schedule
+
+        if not self["schedule_file"]:
+            raise ParameterError(f"{self.source}: 'schedule_file': the designed controller needs a gain schedule "
+                                 "(clutch-damper design-controller writes DIR/schedule.json)")
+        try:
+            return load_schedule(self["schedule_file"])
+        except DesignError as exc:
+            raise ParameterError(f"{self.source}: 'schedule_file': {exc}") from None
+
     def build(self, plant: Parameters) -> DrivelineController:
         period_s = self["period_ticks"] / plant["publish_rate_hz"]
-        return DrivelineController(plant, self["controller"], period_s, self["damping_ratio"], self.profile(plant))
+        try:
+            return DrivelineController(plant, self["controller"], period_s, self["damping_ratio"], self.profile(plant),
+                                       self.schedule())
+        except ValueError as exc:
+            if isinstance(exc, ParameterError):
+                raise
+            raise ParameterError(f"{self.source}: {exc}") from None
 
 
 def load_controller_settings(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> ControllerSettings:

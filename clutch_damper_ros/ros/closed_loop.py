@@ -192,12 +192,15 @@ def compared_view(rrd: Path, bag: Path, open_loop: LoopRun, closed: LoopRun, lab
 
 def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period_ticks: int = 1,
         duration_s: float = 0.6, profile: str = "tip_in", figure: bool = True, quiet: bool = False,
-        rerun: bool = False, node_params: tuple[str, ...] = ()) -> dict:
+        rerun: bool = False, node_params: tuple[str, ...] = (), schedule_file: Path | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     plant = load_parameters()
+    schedule = str(Path(schedule_file).resolve()) if schedule_file else ""
     settings = load_controller_settings(overrides={"controller": controller, "period_ticks": period_ticks,
-                                                   "demand.profile": profile})
-    node, ctl = start_pair(out, controller, mode, period_ticks, duration_s, profile, node_params)
+                                                   "demand.profile": profile, "schedule_file": schedule})
+    settings.build(plant)  # a bad schedule is refused here, before any process starts
+    node, ctl = start_pair(out, controller, mode, period_ticks, duration_s, profile, node_params,
+                           (f"schedule_file:={schedule}",) if schedule else ())
     try:
         if mode == "realtime":
             release_when_connected()
