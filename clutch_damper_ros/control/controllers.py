@@ -40,7 +40,13 @@ from .driveline import TwoInertiaDriveline, two_inertia_driveline
 DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
 LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
 # indices in powertrain/joint_states (recording.recorder.INERTIA_NAMES)
-ENGINE, WHEEL_LEFT, WHEEL_RIGHT = 0, 3, 4
+ENGINE, GEARBOX, WHEEL_LEFT, WHEEL_RIGHT = 0, 2, 3, 4
+# the designed law's gear change: unwound below this estimated damper torque (N*m), or after
+# this long; engaged once the gearbox turns at the new ratio within this (rad/s at the gearbox,
+# twice the synchroniser's match: model.gearshift)
+UNWOUND_NM = 2.0
+UNWIND_TIMEOUT_S = 0.3
+ENGAGED_SLIP_RAD_PER_S = 0.1
 
 
 @dataclass(frozen=True)
@@ -115,6 +121,9 @@ class DrivelineController:
         self.damping_ratio = damping_ratio
         self.profile = profile or demand_profile(plant, "tip_in")
         self.limit_nm = plant["max_engine_torque_nm"]  # the actuator's limit, as the plant's gate has it
+        self.shift_time_s = plant["shift_time_s"]  # the gearbox's shortest shift (the designed law waits for it)
+        self.shift_phase: str | None = None
+        self.shift_started_s = 0.0
         self.models: dict[int, TwoInertiaDriveline] = {g: two_inertia_driveline(plant, g)
                                                        for g in self.profile.gears if plant.overall_ratio(g) != 0.0}
         self._laws = {g: _GearLaw.of(m, damping_ratio, period_s) for g, m in self.models.items()}
@@ -137,6 +146,7 @@ class DrivelineController:
     def reset(self) -> None:
         self.shaped_nm = self.profile.at(0.0).engine_torque_nm
         self.observer = None
+        self.shift_phase = None
 
     def gains(self, gear: int) -> dict[str, float]:
         """The gains this controller uses in ``gear`` (for the docs and summary.json)."""
@@ -162,11 +172,7 @@ class DrivelineController:
             self.observer = None
             return Command(self._limited(demand), wanted.gear)
         if self.law == "designed":
-            if self.observer is None or self.observer.design.gear != wanted.gear:
-                self.observer = DesignedLaw(self.schedule.gears[wanted.gear])
-            torque = self._limited(self.observer.command(demand, speeds))
-            self.observer.sent(torque)
-            return Command(torque, wanted.gear)
+            return self._designed(time_ns * 1e-9, wanted.gear, demand, speeds)
         torque = demand
         if self.use_shaping:
             self.shaped_nm += (demand - self.shaped_nm) * law.shaping_step
@@ -177,6 +183,35 @@ class DrivelineController:
             wheels = 0.5 * (speeds[WHEEL_LEFT] + speeds[WHEEL_RIGHT])
             torque -= law.feedback_gain * (speeds[ENGINE] / law.overall_ratio - wheels)  # K x twist speed
         return Command(self._limited(torque), wanted.gear)
+
+    def _designed(self, now_s: float, gear: int, demand_nm: float, speeds: np.ndarray) -> Command:
+        """The designed law, and a gear change as an ECU's torque intervention does it: unwind the
+        driveline with the old gear's loop (reference 0) until its estimated damper torque is
+        below UNWOUND_NM (or UNWIND_TIMEOUT_S), then ask for the new gear with no torque, and start
+        the new gear's loop from 0 once the plant can have engaged (its ``shift_time_s`` passed
+        and gearbox and wheels turning at the new ratio)."""
+        law = self.observer
+        if law is None:
+            law = self.observer = DesignedLaw(self.schedule.gears[gear])
+            self.shift_phase, self.shift_started_s = None, 0.0
+        if gear != law.design.gear and self.shift_phase is None:
+            self.shift_phase, self.shift_started_s = "unwinding", now_s
+        if self.shift_phase == "unwinding":
+            torque = self._limited(law.command(0.0, speeds))
+            law.sent(torque)
+            if abs(law.damper_torque_estimate_nm()) < UNWOUND_NM or now_s - self.shift_started_s >= UNWIND_TIMEOUT_S:
+                self.shift_phase, self.shift_started_s = "shifting", now_s
+            return Command(torque, law.design.gear)
+        if self.shift_phase == "shifting":
+            ratio = self.schedule.gears[gear].overall_ratio
+            slip = speeds[GEARBOX] - ratio * 0.5 * (speeds[WHEEL_LEFT] + speeds[WHEEL_RIGHT])
+            if now_s - self.shift_started_s < self.shift_time_s or abs(slip) > ENGAGED_SLIP_RAD_PER_S:
+                return Command(0.0, gear)
+            self.shift_phase = None
+            law = self.observer = DesignedLaw(self.schedule.gears[gear], reference_nm=0.0)
+        torque = self._limited(law.command(demand_nm, speeds))
+        law.sent(torque)
+        return Command(torque, gear)
 
     def _limited(self, torque: float) -> float:
         return max(-self.limit_nm, min(self.limit_nm, float(torque)))
@@ -192,12 +227,13 @@ class DesignedLaw:
     rigid coordinates fitted to the measurements; it starts afresh at a gear change.
     """
 
-    def __init__(self, design):
+    def __init__(self, design, reference_nm: float | None = None):
+        """``reference_nm``: where the demand's filter starts (None: at the first demand)."""
         from .design import augmented_model, measurement_rows
 
         self.design = design
         arrays = design.arrays()
-        self.c = arrays["c_measured"]
+        self.c, self.c_torque = arrays["c_measured"], arrays["c_torque"]
         self.k, self.m = arrays["feedback_gain"], arrays["observer_gain"]
         self.rows = measurement_rows(design.measurements, design.overall_ratio)
         self.measured_op = arrays["measured_nm"]
@@ -210,15 +246,16 @@ class DesignedLaw:
         self.corrected: np.ndarray | None = None
         tau = design.reference_time_constant_s
         self.reference_step = -math.expm1(-design.period_s / tau) if tau > 0.0 else 1.0
+        self.start_reference_nm = reference_nm
         self.reference_nm = 0.0  # the filtered demand
 
     def command(self, demand_nm: float, speeds: np.ndarray) -> float:
         d = self.design
         y = self.rows @ speeds - self.measured_op
-        if self.estimate is None:  # steady for the demand, no extra resistance; the rigid part from y
-            self.reference_nm = demand_nm
+        if self.estimate is None:  # steady for the reference, no extra resistance; the rigid part from y
+            self.reference_nm = demand_nm if self.start_reference_nm is None else self.start_reference_nm
             w = -d.resistance_nm
-            u_ff = d.feedforward_nm(demand_nm, 0.0)
+            u_ff = d.feedforward_nm(self.reference_nm, 0.0)
             xi = self.steady_u * (u_ff - d.engine_torque_nm) + self.steady_w * w
             if self.rigid.any():
                 rest = y - self.c[:, ~self.rigid] @ xi[~self.rigid]
@@ -234,6 +271,10 @@ class DesignedLaw:
 
     def sent(self, torque_nm: float) -> None:
         self.estimate = self.a_aug @ self.corrected + self.b_aug * (torque_nm - self.design.engine_torque_nm)
+
+    def damper_torque_estimate_nm(self) -> float:
+        """T_1 as the last corrected estimate has it (the discarded modes' share left out)."""
+        return self.design.damper_torque_nm + float(self.c_torque @ self.corrected[:-1])
 
 
 class _Reduced:
