@@ -112,3 +112,18 @@ def test_the_top_level_help_and_every_command_help_print(capsys):
             main([name, "--help"])
         assert done.value.code == 0
 
+
+
+def test_design_controller_writes_the_schedule_the_closed_loop_takes_and_refuses_a_blind_observer(tmp_path, capsys):
+    assert main(["design-controller", "--gears", "3", "--out", str(tmp_path)]) == 0
+    from clutch_damper_ros.control.design import load_schedule
+
+    assert sorted(load_schedule(tmp_path / "schedule.json").gears) == [3]
+    report = json.loads((tmp_path / "report.json").read_text())
+    third = report["gears"]["3"]
+    assert third["designed"]["peak_damper_torque_nm"] < third["open_loop"]["peak_damper_torque_nm"] - 40.0
+    assert "| 3 |" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "step_responses.png").stat().st_size > 10_000
+    assert "gear 3:" in capsys.readouterr().out
+    assert main(["design-controller", "--gears", "3", "--measure", "twist", "--out", str(tmp_path / "blind")]) == 2
+    assert "cannot see the car's rolling" in capsys.readouterr().err

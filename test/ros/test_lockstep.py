@@ -149,3 +149,15 @@ def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
     _, closed_torque = series(t, "/compared/damper_torque:Scalars:scalars", 1)
     assert opened_torque.max() == pytest.approx(opened["peak_damper_torque_nm"], abs=1e-9)
     assert closed_torque.max() == pytest.approx(closed["peak_damper_torque_nm"], abs=1e-9)
+
+
+def test_the_designed_controller_in_lockstep_equals_the_in_process_loop_through_a_shift(tmp_path, ros, params):
+    from clutch_damper_ros.control.design import design_schedule
+
+    schedule = design_schedule(params, [3, 4], 1e-3).save(tmp_path / "schedule.json")
+    summary = closed_loop.run(tmp_path / "run", "designed", "lockstep", period_ticks=1, duration_s=1.0,
+                              profile="tip_in_shift", figure=False, quiet=True, schedule_file=schedule)
+    assert summary["identical_to_in_process"], summary["max_torque_deviation_from_in_process_nm"]
+    assert summary["closed_loop"]["peak_damper_torque_nm"] <= 102.0  # the tip-in before the shift
+    gears = [cdr.decode_joint_state(m.data)[3][-1] for m in read_bag(summary["bag"], {"/clutch_damper/applied_inputs"})]
+    assert 3.0 in gears and 4.0 in gears  # the shift is in the run
