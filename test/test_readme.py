@@ -54,6 +54,16 @@ def test_the_closed_loop_row(params):
         f"{anti_jerk['residual_peak_to_peak_nm']:.2f}")
 
 
+def test_the_designed_controllers_row(params):
+    from clutch_damper_ros.control.design import design_schedule
+
+    schedule = design_schedule(params, [3], 1e-3)
+    m = tip_in_metrics(run_closed_loop(params, DrivelineController(params, "designed", 1e-3, schedule=schedule), 1, 0.6),
+                       0.05, 100.0)
+    assert quoted(r"observer on engine and wheel speed\): (\d+\.\d) N·m, (\d\.\d{3}) s, (\d\.\d\d) N·m") == (
+        f"{m['peak_damper_torque_nm']:.1f}", f"{m['time_to_90_percent_s']:.3f}", f"{m['residual_peak_to_peak_nm']:.2f}")
+
+
 def test_the_6000_rpm_loop_at_the_default_tolerance(params):
     reference = bench_loop(params.with_overrides(fixed_steps(REFERENCE_STEP_S)), 6000.0).area_j
     error = bench_loop(params, 6000.0).area_j / reference - 1.0

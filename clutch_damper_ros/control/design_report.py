@@ -151,7 +151,7 @@ def step_response_figure(series: dict, path: Path, demand_nm: float) -> Path:
             ax.plot(t, torque, label=label, **style)
         ax.axhline(demand_nm, color="0.5", lw=0.5)
         ax.set_ylabel(f"gear {gear}\nT_1 [N·m]")
-        ax.set_ylim(-5, 1.6 * demand_nm)
+        ax.set_ylim(-5, 1.8 * demand_nm)
     axes[0, 0].legend(loc="lower right", fontsize=8, ncol=2)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle("Tip-in per gear: the designed loop on the nonlinear plant and on its reduced model")

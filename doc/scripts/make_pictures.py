@@ -3,6 +3,7 @@
 - the offline figures of the paper run and the hysteresis loops (`clutch-damper simulate`,
   `clutch-damper hysteresis`);
 - the closed-loop comparison (`clutch-damper closed-loop`, lockstep, anti_jerk);
+- the designed controller's tip-in per gear (`clutch-damper design-controller`);
 - the Rerun view of the paper run, opened in Rerun's web viewer in headless Chromium
   (Debian's `chromium`, driven by `playwright`; no browser is downloaded).
 
@@ -86,6 +87,12 @@ def identify_pictures(out: Path) -> None:
     shutil.copy(out / "fit" / "loops_fitted.png", IMAGES / "loops_fitted.png")
 
 
+def design_pictures(out: Path) -> None:
+    """The designed controller's tip-in per gear (clutch-damper design-controller)."""
+    _cli("design-controller", "--out", str(out))
+    shutil.copy(out / "step_responses.png", IMAGES / "design_step_responses.png")
+
+
 def main() -> int:
     IMAGES.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
@@ -97,6 +104,7 @@ def main() -> int:
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
         _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")
         shutil.copy(out / "closed" / "closed_loop.png", IMAGES / "closed_loop.png")
+        design_pictures(out / "design")
         _cli("isolation", "--points", "51", "--out", str(out / "isolation"))
         shutil.copy(out / "isolation" / "isolation.png", IMAGES / "isolation.png")
         _cli("sweep", "paper_design", "--out", str(out / "design"))
