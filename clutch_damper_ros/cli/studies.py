@@ -39,7 +39,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise ParameterError(f"--scheduler {args.scheduler}: cannot reach the scheduler: {exc}") from None
     table = pq.read_table(str(out / RESULTS)).to_pydict()
-    figures = metric_figures(table, study.varied, list(study.metrics), out / "figures")
+    if study.closed_loop is not None:  # distributions, not one scatter per metric and parameter
+        from ..studies.loops import distribution_figure, summary as loop_summary, summary_markdown
+
+        loop = study.closed_loop
+        summary["closed_loop"] = loop_summary(table, loop["controllers"], loop["profiles"], study.varied)
+        (out / "robustness.md").write_text(summary_markdown(summary["closed_loop"]) + "\n", encoding="utf-8")
+        figures = [distribution_figure(table, loop["controllers"], loop["profiles"], out / "distributions.png")]
+    else:
+        figures = metric_figures(table, study.varied, list(study.metrics), out / "figures")
     if study.design is not None:
         figures.append(design_figure(table, study.design, out / "design.png"))
         feasible, pareto = feasible_and_pareto(table, study.design)
@@ -64,7 +72,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         for best in summary["lowest_feasible"]:
             print("    " + (", ".join(f"{k} = {v:g}" for k, v in best.items() if k != "case_id") if best["case_id"]
                             else f"none feasible at {best}"))
-    print(f"wrote {out / RESULTS}, summary.json and {len(figures)} figures in {out}")
+    if study.closed_loop is not None:
+        print((out / "robustness.md").read_text())
+    print(f"wrote {out / RESULTS}, summary.json" + (", robustness.md" if study.closed_loop is not None else "")
+          + f" and {len(figures)} figures in {out}")
     return 0
 
 

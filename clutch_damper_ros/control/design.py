@@ -466,8 +466,17 @@ def load_schedule(path: str | Path) -> GainSchedule:
     """A schedule.json (DesignError with the file's name if it is not one)."""
     path = Path(path)
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise DesignError(f"{path}: not a readable gain schedule: {exc}") from None
+    return schedule_from_json(text, str(path))
+
+
+def schedule_from_json(text: str, path: str) -> GainSchedule:
+    """A schedule from its JSON text (``path`` names it in errors)."""
+    try:
+        document = json.loads(text)
+    except ValueError as exc:
         raise DesignError(f"{path}: not a readable gain schedule: {exc}") from None
     if not isinstance(document, dict) or document.get("format") != SCHEDULE_FORMAT:
         raise DesignError(f"{path}: not a gain schedule (format {SCHEDULE_FORMAT!r} expected)")

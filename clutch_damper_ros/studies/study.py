@@ -50,7 +50,7 @@ from .metrics import METRICS
 SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis")
 SAMPLING = ("sobol", "latin_hypercube", "monte_carlo")
 _TOP = ("name", "description", "scenario", "duration_s", "config", "set", "tie", "axes", "zip", "samples", "metrics",
-        "design")
+        "design", "closed_loop")
 
 
 class StudyError(ValueError):
@@ -73,6 +73,7 @@ class Study:
     design: dict[str, Any] | None
     description: str = ""
     cases: list[dict[str, Any]] = field(default_factory=list)
+    closed_loop: dict[str, Any] | None = None  # studies/loops.py: controllers, profiles, period_ticks
 
     @property
     def varied(self) -> list[str]:
@@ -85,7 +86,8 @@ class Study:
     def spec(self) -> dict[str, Any]:
         """What a worker needs to run a case (plain data, pickled to the workers)."""
         return {"scenario": self.scenario, "duration_s": self.duration_s, "config": self.config,
-                "fixed": self.fixed, "metrics": list(self.metrics)}  # tied values are in each case's values
+                "fixed": self.fixed, "metrics": list(self.metrics),  # tied values are in each case's values
+                "closed_loop": dict(self.closed_loop) if self.closed_loop else None}
 
 
 def case_id(scenario: str, duration_s: float | None, fixed: dict, values: dict) -> str:
@@ -280,8 +282,19 @@ def load_study(path: str | Path) -> Study:
                              f"'{key}' neither varied nor set")
     if not axes and not sampling:
         raise StudyError(f"{source}: nothing varies: give 'study.axes' and/or 'study.samples'")
-    metrics = body.get("metrics") or list(METRICS)
-    for m in metrics:
+    closed_loop = _closed_loop(body["closed_loop"], source) if body.get("closed_loop") is not None else None
+    if closed_loop is not None:
+        from .loops import LOOP_METRICS, columns
+
+        known = sorted({m for p in closed_loop["profiles"] for m in LOOP_METRICS[p]})
+        for m in body.get("metrics") or []:
+            if m not in known:
+                raise StudyError(f"{source}: 'study.metrics': {m!r} is no closed-loop metric; known: {', '.join(known)}")
+        metrics = columns(closed_loop["controllers"], closed_loop["profiles"], body.get("metrics") or None)
+        scenario = "closed_loop " + json.dumps(closed_loop, sort_keys=True)  # in the case ids
+    else:
+        metrics = body.get("metrics") or list(METRICS)
+    for m in metrics if closed_loop is None else ():
         if m not in METRICS:
             close = difflib.get_close_matches(str(m), METRICS, n=1)
             raise StudyError(f"{source}: 'study.metrics': unknown metric '{m}'"
@@ -295,7 +308,28 @@ def load_study(path: str | Path) -> Study:
         raise StudyError(f"{source}: two cases have the same values (a repeated axis value?)")
     return Study(name=name, source=source, scenario=scenario, duration_s=duration, config=config, fixed=dict(fixed),
                  tied=dict(tied), axes=axes, zipped=zipped, sampling=sampling, metrics=tuple(metrics), design=design,
-                 description=str(body.get("description", "")), cases=cases)
+                 description=str(body.get("description", "")), cases=cases, closed_loop=closed_loop)
+
+
+def _closed_loop(spec: Any, source: str) -> dict[str, Any]:
+    """The ``closed_loop`` section (studies/loops.py), checked."""
+    from ..control.controllers import LAWS, PROFILES
+
+    where = f"{source}: 'study.closed_loop'"
+    if not isinstance(spec, dict):
+        raise StudyError(f"{where} must be a mapping: controllers, profiles, period_ticks")
+    unknown = set(spec) - {"controllers", "profiles", "period_ticks"}
+    if unknown:
+        raise StudyError(f"{where}: unknown key {sorted(unknown)[0]!r} (controllers, profiles, period_ticks)")
+    controllers = spec.get("controllers") or ["anti_jerk", "designed"]
+    profiles = spec.get("profiles") or ["tip_in"]
+    for name, given, known in (("controllers", controllers, LAWS), ("profiles", profiles, PROFILES)):
+        if not isinstance(given, list) or any(g not in known for g in given):
+            raise StudyError(f"{where}.{name}: each one of {', '.join(known)}, got {given!r}")
+    period = spec.get("period_ticks", 1)
+    if not isinstance(period, int) or period < 1:
+        raise StudyError(f"{where}.period_ticks must be an integer >= 1, got {period!r}")
+    return {"controllers": list(controllers), "profiles": list(profiles), "period_ticks": period}
 
 
 def _design(spec: Any, where: str, varied: list[str], metrics: list[str], axes: dict) -> dict[str, Any]:

@@ -69,6 +69,16 @@ def run_case(spec: dict, case: dict) -> dict:
 
         params = _base_parameters(spec["config"]).with_overrides({**spec["fixed"], **case["values"]},
                                                                   origin=f"case {case['case_id']}")
+        if spec.get("closed_loop"):  # the case's plant in closed loop with the nominal plant's controllers
+            from .loops import run_loop_case
+
+            clock = time.perf_counter()
+            nominal = _base_parameters(spec["config"])
+            nominal = nominal.with_overrides(spec["fixed"]) if spec["fixed"] else nominal
+            row.update(run_loop_case(nominal, params, spec["closed_loop"]))
+            row["simulation_time_s"] = time.perf_counter() - clock
+            row["wall_time_s"] = time.perf_counter() - started
+            return row
         scenario = _scenario(spec, params)
         run = ScenarioRun(params, scenario, record_interval_s=1.0 / params["publish_rate_hz"])
         metrics = MetricsAccumulator(scenario, _last_change_s(scenario))
@@ -99,6 +109,21 @@ def warm_up() -> float:
 
 
 # --- the journal --------------------------------------------------------------------------------
+def designed_schedule(spec: dict, out: Path):
+    """The designed controller of a closed-loop study: designed once, on the nominal plant (the
+    study's config and fixed values), for the profiles' gears; saved as OUT/schedule.json."""
+    from ..control.design import design_schedule
+    from .loops import gears_of
+
+    nominal = _base_parameters(spec["config"])
+    nominal = nominal.with_overrides(spec["fixed"]) if spec["fixed"] else nominal
+    loop = spec["closed_loop"]
+    schedule = design_schedule(nominal, gears_of(nominal, loop["profiles"]),
+                               loop["period_ticks"] / nominal["publish_rate_hz"])
+    schedule.save(out / "schedule.json")
+    return schedule
+
+
 def read_journal(out: Path) -> dict[str, dict]:
     """case id -> its result line; a line cut short by a crash is skipped, the first line of an id kept."""
     done: dict[str, dict] = {}
@@ -172,8 +197,11 @@ def run_study(study: Study, out: Path, scheduler: str | None = None, workers: in
             summary["workers"] = n_workers
             say(f"scheduler {client.scheduler.address}: {n_workers} workers")
             client.run(warm_up)  # every worker compiles or loads the kernel before the clock starts
+            spec = study.spec()
+            if spec["closed_loop"] and "designed" in spec["closed_loop"]["controllers"]:
+                spec["closed_loop"]["schedule_json"] = designed_schedule(spec, out).to_json()
             summary["setup_s"] = time.perf_counter() - started
-            spec = client.scatter(study.spec(), broadcast=True)
+            spec = client.scatter(spec, broadcast=True)
             clock = time.perf_counter()
             size = max(1, min(BATCH_MAX, -(-len(todo) // (n_workers * TASKS_PER_WORKER))))
             batches = {f"cases-{todo[k]['case_id']}-{len(todo[k:k + size])}": todo[k:k + size]
