@@ -178,3 +178,34 @@ def test_an_interrupted_study_resumes_where_it_stopped(tmp_path):
     assert f"{first} already done, {len(study.cases) - first} to run" in err
     _one_line_per_case(out, study)
     assert metrics_table(out)["status"].count("ok") == len(study.cases)
+
+
+LOOP_STUDY = """study:
+  closed_loop:
+    controllers: [anti_jerk, designed]
+    profiles: [tip_in]
+  axes:
+    vehicle.mass_kg: [1400.0, 1680.0]
+"""
+
+
+def test_a_closed_loop_study_runs_the_nominal_plants_controllers_on_each_case(tmp_path, tcp_cluster, params):
+    from clutch_damper_ros.control import DrivelineController, run_closed_loop, tip_in_metrics
+    from clutch_damper_ros.control.design import load_schedule
+
+    study = load_study(write(tmp_path, LOOP_STUDY))
+    summary = run_study(study, tmp_path / "out", scheduler=tcp_cluster[0])
+    assert summary["run_now"] == 2 and summary["failed_now"] == 0
+    table = pq.read_table(str(tmp_path / "out" / RESULTS)).to_pydict()
+    schedule = load_schedule(tmp_path / "out" / "schedule.json")  # designed once, on the nominal plant
+    assert sorted(schedule.gears) == [3]
+    for row, mass in enumerate(table["vehicle.mass_kg"]):
+        plant = params.with_overrides({"vehicle.mass_kg": mass})
+        for law in ("anti_jerk", "designed"):  # the gains of the nominal plant, on this case's plant
+            controller = DrivelineController(params, law, 1e-3, schedule=schedule)
+            m = tip_in_metrics(run_closed_loop(plant, controller, 1, 0.6), 0.05, 100.0)
+            assert table[f"{law}.tip_in.peak_damper_torque_nm"][row] == m["peak_damper_torque_nm"]
+            assert table[f"{law}.tip_in.residual_peak_to_peak_nm"][row] == m["residual_peak_to_peak_nm"]
+            assert table[f"{law}.tip_in.unstable"][row] == 0.0
+    # a heavier car: the nominal gains meet it later, but the designed loop still holds the demand
+    assert table["designed.tip_in.time_to_90_percent_s"][1] >= table["designed.tip_in.time_to_90_percent_s"][0]
