@@ -106,6 +106,17 @@ class LinearPlant:
     vehicle_speed_m_per_s: float
 
 
+def gear_ratio(params: Parameters, gear: int) -> float:
+    """G of ``gear``; DesignError for neutral or an unknown gear."""
+    try:
+        ratio = params.overall_ratio(gear)
+    except ValueError as exc:
+        raise DesignError(f"gear {gear}: {exc}") from None
+    if ratio == 0.0:
+        raise DesignError(f"gear {gear} has no ratio (neutral): there is no driveline to damp")
+    return ratio
+
+
 def linear_plant(params: Parameters, gear: int, period_s: float, vehicle_speed_m_per_s: float,
                  engine_torque_nm: float, limit: str = "sliding") -> LinearPlant:
     """Linearise the kernel's step at rolling in ``gear`` under ``engine_torque_nm`` (steps 1-2)."""
@@ -114,12 +125,7 @@ def linear_plant(params: Parameters, gear: int, period_s: float, vehicle_speed_m
 
     if limit not in LIMITS:
         raise DesignError(f"unknown limit {limit!r}: one of {', '.join(LIMITS)}")
-    try:
-        ratio = params.overall_ratio(gear)
-    except ValueError as exc:
-        raise DesignError(f"gear {gear}: {exc}") from None
-    if ratio == 0.0:
-        raise DesignError(f"gear {gear} has no ratio (neutral): there is no driveline to damp")
+    ratio = gear_ratio(params, gear)
     point = operating_point(limit_parameters(params, limit), gear, vehicle_speed_m_per_s, engine_torque_nm)
     sim = point.sim
     h = sim.time_step_s
@@ -393,12 +399,7 @@ def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEF
     if not cutoff_hz > 0.0:
         raise DesignError(f"the cut-off must be > 0 Hz, got {cutoff_hz}")
     measurements = list(measurements)
-    try:
-        ratio = params.overall_ratio(gear)
-    except ValueError as exc:
-        raise DesignError(f"gear {gear}: {exc}") from None
-    if ratio == 0.0:
-        raise DesignError(f"gear {gear} has no ratio (neutral): there is no driveline to damp")
+    ratio = gear_ratio(params, gear)
     rows = measurement_rows(measurements, ratio)
     if engine_torque_nm is None:
         engine_torque_nm = params["paper_step.engine_torque_after_nm"]
