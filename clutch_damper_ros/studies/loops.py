@@ -194,6 +194,10 @@ def summary_markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+COLORS = {"open_loop": "0.55", "anti_jerk": "tab:orange", "designed": "tab:blue", "feedback": "tab:green",
+          "shaping": "tab:red"}  # as the step-response figures have them
+
+
 def distribution_figure(table: dict, controllers, profiles, path) -> object:
     """Histograms of each metric, the controllers overlaid."""
     import matplotlib
@@ -207,7 +211,8 @@ def distribution_figure(table: dict, controllers, profiles, path) -> object:
     rows = -(-len(panels) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 2.8 * rows), squeeze=False)
     for ax, (profile, metric) in zip(axes.ravel(), panels):
-        for law, color in zip(controllers, ("tab:orange", "tab:blue", "tab:green", "tab:red", "tab:gray")):
+        for law in controllers:
+            color = COLORS.get(law, "tab:green")
             v = np.array([np.nan if x is None else x for x in table[f"{law}.{profile}.{metric}"]], dtype=float)[ok]
             v = v[np.isfinite(v)]
             if v.size:
