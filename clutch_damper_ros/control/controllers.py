@@ -229,7 +229,7 @@ class DesignedLaw:
 
     def __init__(self, design, reference_nm: float | None = None):
         """``reference_nm``: where the demand's filter starts (None: at the first demand)."""
-        from .design import augmented_model, measurement_rows
+        from .design import measurement_rows, observer_model
 
         self.design = design
         arrays = design.arrays()
@@ -240,7 +240,7 @@ class DesignedLaw:
         self.rigid = np.asarray(design.rigid, dtype=bool)
         self.steady_u = arrays["steady_response"]
         self.steady_w = arrays["steady_response_resistance"]
-        self.a_aug, self.b_aug = augmented_model(_Reduced(arrays["a"], arrays["b"], arrays["b_resistance"]))
+        self.a_aug, self.b_aug = observer_model(design)
         self.c_aug = np.hstack([self.c, np.zeros((self.c.shape[0], 1))])
         self.estimate: np.ndarray | None = None  # the prediction of (xi, w) for this period's measurement
         self.corrected: np.ndarray | None = None
@@ -275,10 +275,3 @@ class DesignedLaw:
     def damper_torque_estimate_nm(self) -> float:
         """T_1 as the last corrected estimate has it (the discarded modes' share left out)."""
         return self.design.damper_torque_nm + float(self.c_torque @ self.corrected[:-1])
-
-
-class _Reduced:
-    """What `design.augmented_model` reads of a reduced plant."""
-
-    def __init__(self, a, b, b_resistance):
-        self.a, self.b, self.b_resistance = a, b, b_resistance

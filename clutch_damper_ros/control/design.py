@@ -558,7 +558,7 @@ def composite_loop(design: GearDesign, input_gain: float = 1.0, delay_periods: i
     a fixed demand), the plant's input scaled by ``input_gain`` and delayed by ``delay_periods``
     (the observer predicts with the torque it sent).  States: xi, the prior (xi, w), the delay line."""
     arrays = design.arrays()
-    law_a, law_b = augmented_model(_AsReduced(arrays))
+    law_a, law_b = observer_model(design)
     c_meas = arrays["c_measured"]
     c_aug = np.hstack([c_meas, np.zeros((c_meas.shape[0], 1))])
     gain = arrays["observer_gain"]
@@ -615,6 +615,14 @@ def loop_margins(design: GearDesign, most_gain: float = 100.0, most_delay_period
             "delay_margin_periods": delay, "delay_margin_s": delay * design.period_s}
 
 
+def observer_model(design: GearDesign) -> tuple[np.ndarray, np.ndarray]:
+    """`augmented_model` of a schedule's design (what its observer predicts with)."""
+    arrays = design.arrays()
+    return augmented_model(_AsReduced(arrays["a"], arrays["b"], arrays["b_resistance"]))
+
+
 class _AsReduced:
-    def __init__(self, arrays):
-        self.a, self.b, self.b_resistance = arrays["a"], arrays["b"], arrays["b_resistance"]
+    """What `augmented_model` reads of a reduced plant."""
+
+    def __init__(self, a, b, b_resistance):
+        self.a, self.b, self.b_resistance = a, b, b_resistance

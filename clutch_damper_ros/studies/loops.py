@@ -21,6 +21,7 @@ The metrics per controller and profile, as columns ``<controller>.<profile>.<met
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -87,7 +88,7 @@ def _controller(nominal, law: str, profile: str, period_ticks: int, schedule_jso
     from ..control.controllers import DrivelineController, demand_profile
     from ..control.design import schedule_from_json
 
-    key = (nominal.source, law, profile, period_ticks, schedule_json)
+    key = (json.dumps(dict(nominal.values), sort_keys=True, default=str), law, profile, period_ticks, schedule_json)
     if key not in _controllers:
         schedule = schedule_from_json(schedule_json, "the study's schedule") if law == "designed" else None
         period_s = period_ticks / nominal["publish_rate_hz"]

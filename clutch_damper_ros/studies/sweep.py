@@ -44,6 +44,13 @@ def _base_parameters(config: str | None):
     return load_parameters(config)
 
 
+def _nominal(spec: dict):
+    """The study's nominal plant: its config with the fixed values (what a closed-loop study's
+    controllers are designed on)."""
+    base = _base_parameters(spec["config"])
+    return base.with_overrides(spec["fixed"]) if spec["fixed"] else base
+
+
 def _scenario(spec: dict, params):
     """The study's scenario: a built-in name, or a profile's path (validated against this case's gears)."""
     from ..inputs.scenarios import named
@@ -73,9 +80,7 @@ def run_case(spec: dict, case: dict) -> dict:
             from .loops import run_loop_case
 
             clock = time.perf_counter()
-            nominal = _base_parameters(spec["config"])
-            nominal = nominal.with_overrides(spec["fixed"]) if spec["fixed"] else nominal
-            row.update(run_loop_case(nominal, params, spec["closed_loop"]))
+            row.update(run_loop_case(_nominal(spec), params, spec["closed_loop"]))
             row["simulation_time_s"] = time.perf_counter() - clock
             row["wall_time_s"] = time.perf_counter() - started
             return row
@@ -115,8 +120,7 @@ def designed_schedule(spec: dict, out: Path):
     from ..control.design import design_schedule
     from .loops import gears_of
 
-    nominal = _base_parameters(spec["config"])
-    nominal = nominal.with_overrides(spec["fixed"]) if spec["fixed"] else nominal
+    nominal = _nominal(spec)
     loop = spec["closed_loop"]
     schedule = design_schedule(nominal, gears_of(nominal, loop["profiles"]),
                                loop["period_ticks"] / nominal["publish_rate_hz"])

@@ -18,37 +18,48 @@ from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.runs import run_scenario
 from test.ros.conftest import _t, bag_in, read_topic, spin_until
 
-def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node):
-    node = start_node("scenario:=paper_step", "real_time_factor:=1.0", "start_paused:=true")
+def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node, tmp_path):
+    node = start_node("scenario:=paper_step", "real_time_factor:=1.0", "start_paused:=true",
+                      "record.enabled:=true", f"record.path:={tmp_path}")
     probe.connect()
     probe.call(probe.pause, SetBool.Request(data=False))
     spin_until(probe.node, lambda: node.proc.poll() is not None and len(probe.torque) >= 600, 20.0)
     spin_until(probe.node, lambda: False, 0.3)
     assert node.proc.wait(timeout=10) == 0
     assert "scenario 'paper_step' done" in node.output()
-    assert len(probe.torque) == len(probe.elements) == len(probe.powertrain) == 600
+    # every tick published once: the node's bag (this test's subscriber may miss some under load)
+    folder = bag_in(tmp_path)
+    for topic in ("/damper/torque", "/damper/elements", "/powertrain/joint_states"):
+        stamps = np.array([_t(m) for _, m in read_topic(folder, topic)])
+        assert np.allclose(stamps, np.arange(1, 601) * 1e-3, atol=1e-9), topic  # stamped with simulation time
 
     params = load_parameters()
     offline = run_scenario(params, paper_step(params), record_interval_s=1e-3)
-    times = np.array([_t(m) for m in probe.torque])
-    assert np.allclose(times, np.arange(1, 601) * 1e-3, atol=1e-9)  # stamped with simulation time
-    rows = np.rint(times / 1e-3).astype(int)
-    torque = np.array([m.wrench.torque.z for m in probe.torque])
-    assert np.abs(torque - offline.damper_torque_pump_side_nm[rows]).max() < 1e-9
-    turbine = np.array([m.wrench.torque.z for m in probe.turbine])
-    assert np.abs(turbine - offline.damper_torque_turbine_side_nm[rows]).max() < 1e-9
-    assert max(torque) == pytest.approx(145.0, abs=3.0)
 
-    elements = probe.elements[299]
+    def rows(messages):
+        return np.rint(np.array([_t(m) for m in messages]) / 1e-3).astype(int)
+
+    # what arrived over DDS, each message against the offline run at its own stamp
+    assert min(len(probe.torque), len(probe.turbine), len(probe.elements), len(probe.powertrain)) >= 100
+    torque = np.array([m.wrench.torque.z for m in probe.torque])
+    assert np.abs(torque - offline.damper_torque_pump_side_nm[rows(probe.torque)]).max() < 1e-9
+    turbine = np.array([m.wrench.torque.z for m in probe.turbine])
+    assert np.abs(turbine - offline.damper_torque_turbine_side_nm[rows(probe.turbine)]).max() < 1e-9
+    assert max(m.wrench.torque.z for _, m in read_topic(folder, "/damper/torque")) == pytest.approx(145.0, abs=3.0)
+
+    elements = probe.elements[len(probe.elements) // 2]
+    row = rows([elements])[0]
     assert list(elements.name) == [f"element_{i:02d}" for i in range(1, 11)]
-    assert np.allclose(elements.position, offline.element_displacement_m[300], atol=1e-12)
-    assert np.allclose(elements.effort, offline.element_normal_force_n[300], rtol=1e-9)
+    assert np.allclose(elements.position, offline.element_displacement_m[row], atol=1e-12)
+    assert np.allclose(elements.effort, offline.element_normal_force_n[row], rtol=1e-9)
     first = probe.powertrain[0]
     assert list(first.name) == ["engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle"]
+    assert np.allclose(first.velocity, offline.speeds_rad_per_s[rows([first])[0]], rtol=1e-12)
     wheel = 40 / 3.6 / params["vehicle.tyre_radius_m"]
-    assert first.velocity[3] == pytest.approx(wheel, rel=1e-6)  # 40 km/h in 3rd
-    assert first.velocity[0] == pytest.approx(wheel * params.overall_ratio(3), rel=1e-6)
-    assert np.allclose([m.velocity[5] for m in probe.powertrain], offline.speeds_rad_per_s[rows, 5], rtol=1e-12)
+    assert offline.speeds_rad_per_s[1, 3] == pytest.approx(wheel, rel=1e-6)  # 40 km/h in 3rd
+    assert offline.speeds_rad_per_s[1, 0] == pytest.approx(wheel * params.overall_ratio(3), rel=1e-6)
+    assert np.allclose([m.velocity[5] for m in probe.powertrain], offline.speeds_rad_per_s[rows(probe.powertrain), 5],
+                       rtol=1e-12)
 
 
 def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_node):
@@ -127,11 +138,12 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
     assert "arc_spring.mass_kg" in done.stdout + done.stderr
 
 
-def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node):
+def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node, tmp_path):
     from clutch_damper_ros.runs.live import steps_per_tick
     from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
 
-    node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0")
+    node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0",
+                      "record.enabled:=true", f"record.path:={tmp_path}")
     probe.connect()
     probe.call(probe.pause, SetBool.Request(data=False))
     spin_until(probe.node, lambda: len(probe.powertrain) >= 200, 5.0)
@@ -139,11 +151,18 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     spin_until(probe.node, lambda: len(probe.powertrain) >= 700, 5.0)
     assert node.stop() == 0
     spin_until(probe.node, lambda: False, 0.2)
-    n = min(len(probe.powertrain), len(probe.torque))
-    times = np.array([_t(m) for m in probe.powertrain[:n]])
-    assert np.allclose(times, np.arange(1, n + 1) * 1e-3, atol=1e-9)  # every tick, none lost
-    applied = [m.effort[0] for m in probe.powertrain[:n]]
+    # what the node published, from its bag: this test's subscriber missed runs of every other
+    # tick when the machine was loaded (740 of 838 once), reliable QoS or not
+    folder = bag_in(tmp_path)
+    published = [m for _, m in read_topic(folder, "/powertrain/joint_states")]
+    torques = {_t(m): m.wrench.torque.z for _, m in read_topic(folder, "/damper/torque")}
+    times = np.array([_t(m) for m in published])
+    n = times.size
+    assert n >= 700 and np.allclose(times, np.arange(1, n + 1) * 1e-3, atol=1e-9)  # every tick, none skipped
+    applied = [m.effort[0] for m in published]
     assert applied[0] == 0.0 and applied[-1] == 80.0
+    received = {_t(m): m.wrench.torque.z for m in probe.torque}
+    assert len(received) >= 200 and all(torques[t] == v for t, v in received.items())  # over DDS: the same bits
 
     params = load_parameters()
     sim = Simulation(params)
@@ -155,7 +174,7 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
         buf.rows = 0
         sim.advance(steps_per_tick(params), buf, 0, True)  # the end state only
         offline.append(buf.torque[0, 0])
-    live = np.array([m.wrench.torque.z for m in probe.torque[:n]])
+    live = np.array([torques[t] for t in times])
     assert np.abs(live - np.array(offline)).max() < 1e-9
     assert live.max() > 80.0  # the step went through the damper, with its overshoot
 

@@ -6,7 +6,6 @@ import math
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -144,9 +143,9 @@ def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path)
     folder = tmp_path / "bag"
     record_scenario(params, folder)
     node = ros.create_node("replay_probe")
-    arrivals: list[tuple[float, float]] = []
+    arrivals: list[tuple[float, float]] = []  # when the replay wrote each message (its source stamp), its value
     node.create_subscription(WrenchStamped, "damper/torque",
-                             lambda m: arrivals.append((time.monotonic(), m.wrench.torque.z)), QOS)
+                             lambda m, info: arrivals.append((info["source_timestamp"] * 1e-9, m.wrench.torque.z)), QOS)
     node.create_subscription(JointState, "powertrain/joint_states", lambda m: None, QOS)
     replay = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(folder), "--publish",
                                "--topics", "/damper/torque", "/powertrain/joint_states", "--wait-for-subscribers", "30"],
@@ -160,9 +159,9 @@ def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path)
     recorded = [m.wrench.torque.z for _, m in read_topic(folder, "/damper/torque")]
     assert [v for _, v in arrivals] == recorded
     t = np.array([a for a, _ in arrivals])
-    # 600 messages 1 ms apart, played in real time: none arrives ahead of its schedule (a replay
-    # too fast), and the whole is not far behind it (too slow).  Behind it by a few tens of ms is
-    # this subscriber: a Python callback at 2 kHz on a loaded machine (0.637 s once, in a full run)
+    # 600 messages 1 ms apart, played in real time: none written ahead of its schedule (a replay
+    # too fast), and the whole not far behind it (too slow).  The writer's own stamps: this
+    # subscriber's lag (0.637 s once, then 1.26 s, on a loaded machine) is not the replay's
     ahead = (t - t[0]) - 1e-3 * np.arange(t.size)
     assert ahead.min() > -0.03
     assert 0.599 - 0.03 < t[-1] - t[0] < 0.599 + 0.3
@@ -178,9 +177,10 @@ def test_replay_at_twice_the_rate_with_a_generated_clock(ros, tmp_path):
     folder = tmp_path / "bag"
     record_scenario(params, folder)
     node = ros.create_node("replay_clock_probe")
-    arrivals: list[float] = []
+    arrivals: list[float] = []  # when the replay wrote each message (its source stamp)
     clocks: list[int] = []
-    node.create_subscription(WrenchStamped, "damper/torque", lambda m: arrivals.append(time.monotonic()), QOS)
+    node.create_subscription(WrenchStamped, "damper/torque",
+                             lambda m, info: arrivals.append(info["source_timestamp"] * 1e-9), QOS)
     node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), QOS)
     replay = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.cli", "replay", str(folder), "--publish",
                                "--topics", "/damper/torque", "--rate", "2", "--clock", "200",
@@ -192,8 +192,7 @@ def test_replay_at_twice_the_rate_with_a_generated_clock(ros, tmp_path):
     assert replay.wait(timeout=10) == 0, out
     node.destroy_node()
     assert len(arrivals) == 600
-    # 0.6 s of bag time at rate 2: none ahead of its schedule, the whole not far behind it (the
-    # subscriber's lag on a loaded machine: 0.50 s once, under load)
+    # 0.6 s of bag time at rate 2: none written ahead of its schedule, the whole not far behind it
     t = np.array(arrivals)
     assert ((t - t[0]) - 0.5e-3 * np.arange(t.size)).min() > -0.03
     assert 0.2995 - 0.03 < t[-1] - t[0] < 0.2995 + 0.3
