@@ -221,7 +221,8 @@ class DesignedLaw:
     """One gear's designed controller (`control.design.GearDesign`) with its observer's state.
 
     Each period: correct the estimate of (xi, w) with the measured speeds (deviations from the
-    design's operating point; w the road resistance's deviation from the operating point's),
+    design's operating point, less the discarded modes' steady share under the torque held over
+    the last period; w the road resistance's deviation from the operating point's),
     command u = u_ff(demand, w) - K (xi - xi*(u_ff, w)), predict with the torque sent.  The
     estimate starts at the modes' steady state for the demand with no extra resistance, the
     rigid coordinates fitted to the measurements; it starts afresh at a gear change.
@@ -241,7 +242,9 @@ class DesignedLaw:
         self.steady_u = arrays["steady_response"]
         self.steady_w = arrays["steady_response_resistance"]
         self.a_aug, self.b_aug = observer_model(design)
-        self.c_aug = np.hstack([self.c, np.zeros((self.c.shape[0], 1))])
+        self.c_aug = design.observer_output()
+        self.d_measured = arrays["d_measured"]  # the torque held over the last period, in what is measured
+        self.last_sent_nm = 0.0
         self.estimate: np.ndarray | None = None  # the prediction of (xi, w) for this period's measurement
         self.corrected: np.ndarray | None = None
         tau = design.reference_time_constant_s
@@ -256,13 +259,16 @@ class DesignedLaw:
             self.reference_nm = demand_nm if self.start_reference_nm is None else self.start_reference_nm
             w = -d.resistance_nm
             u_ff = d.feedforward_nm(self.reference_nm, 0.0)
+            self.last_sent_nm = u_ff
             xi = self.steady_u * (u_ff - d.engine_torque_nm) + self.steady_w * w
             if self.rigid.any():
-                rest = y - self.c[:, ~self.rigid] @ xi[~self.rigid]
+                rest = y - self.c[:, ~self.rigid] @ xi[~self.rigid] - self.c_aug[:, -1] * w \
+                    - self.d_measured * (u_ff - d.engine_torque_nm)
                 xi[self.rigid] = np.linalg.lstsq(self.c[:, self.rigid], rest, rcond=None)[0]
             self.estimate = np.append(xi, w)
         else:
             self.reference_nm += (demand_nm - self.reference_nm) * self.reference_step
+        y = y - self.d_measured * (self.last_sent_nm - d.engine_torque_nm)
         self.corrected = self.estimate + self.m @ (y - self.c_aug @ self.estimate)
         xi, w = self.corrected[:-1], self.corrected[-1]
         u_ff = d.feedforward_nm(self.reference_nm, d.resistance_nm + w)
@@ -270,6 +276,7 @@ class DesignedLaw:
         return u_ff - float(self.k @ (xi - target))
 
     def sent(self, torque_nm: float) -> None:
+        self.last_sent_nm = torque_nm
         self.estimate = self.a_aug @ self.corrected + self.b_aug * (torque_nm - self.design.engine_torque_nm)
 
     def damper_torque_estimate_nm(self) -> float:

@@ -185,6 +185,8 @@ class ReducedPlant:
     c_torque: np.ndarray  # (m,)
     d_torque: float  # the discarded modes' steady T_1 per N*m held ...
     d_torque_resistance: float  # ... and per N*m of resistance
+    d_speeds: np.ndarray  # (6,) the discarded modes' steady speeds per N*m held ...
+    d_speeds_resistance: np.ndarray  # (6,) ... and per N*m of resistance
     rigid: np.ndarray  # (m,) bool: coordinates of rigid modes (not fed back)
     shuffle: np.ndarray  # (m,) bool: the two coordinates of the lowest oscillatory mode
     eigenvalues_s: np.ndarray  # (m,) complex s of each coordinate's mode (1/s)
@@ -213,6 +215,7 @@ def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float
     cols, rows, kinds, s_of = [], [], [], []
     discarded = []
     d_torque = d_torque_resistance = 0.0
+    d_speeds, d_speeds_resistance = np.zeros(6), np.zeros(6)
     done = set()
     for k in np.argsort(np.abs(s)):
         if k in done:
@@ -229,9 +232,11 @@ def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float
         seen = np.abs(c_meas @ v) / norm
         if not np.isfinite(s[k]) or abs(s[k]) / (2.0 * math.pi) >= cutoff_hz:
             discarded.append(s[k])
-            for inp in (plant.b, plant.b_resistance):
-                gain = (plant.c_torque @ v) * (w @ inp) / (1.0 - lam[k])
-                gain = float((2.0 * gain).real if pair is not None else gain.real)
+            twice = 2.0 if pair is not None else 1.0  # a pair: the mode and its conjugate
+            for inp, speeds in ((plant.b, d_speeds), (plant.b_resistance, d_speeds_resistance)):
+                held = (w @ inp) / (1.0 - lam[k])
+                gain = float((twice * (plant.c_torque @ v) * held).real)
+                speeds += (twice * (plant.c_speeds @ v) * held).real
                 if inp is plant.b:
                     d_torque += gain
                 else:
@@ -262,7 +267,8 @@ def reduce_plant(plant: LinearPlant, measured_rows: np.ndarray, cutoff_hz: float
     first = int(np.nonzero(is_pair)[0][0])
     shuffle[first:first + 2] = True
     return ReducedPlant(a, project @ plant.b, project @ plant.b_resistance, plant.c_speeds @ basis,
-                        plant.c_torque @ basis, d_torque, d_torque_resistance, kinds == "rigid", shuffle, np.array(s_of), np.array(discarded))
+                        plant.c_torque @ basis, d_torque, d_torque_resistance, d_speeds, d_speeds_resistance,
+                        kinds == "rigid", shuffle, np.array(s_of), np.array(discarded))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -299,15 +305,16 @@ def augmented_model(reduced: ReducedPlant) -> tuple[np.ndarray, np.ndarray]:
     return a, b
 
 
-def observer_gain(reduced: ReducedPlant, c_meas: np.ndarray) -> np.ndarray:
+def observer_gain(reduced: ReducedPlant, c_meas: np.ndarray, d_meas_resistance: np.ndarray) -> np.ndarray:
     """The steady-state Kalman gain M of the current estimate of (xi, w) (x+ = x- + M (y - C x-)),
-    the engine torque and the resistance as process noise.  python-control's dlqe answers the
-    predictor's A M and the prior covariance P; M = P C' (C P C' + R)^-1."""
+    the engine torque and the resistance as process noise; C = (c_meas, d_meas_resistance).
+    python-control's dlqe answers the predictor's A M and the prior covariance P;
+    M = P C' (C P C' + R)^-1."""
     import control
 
     a, b = augmented_model(reduced)
     m = c_meas.shape[0]
-    c = np.hstack([c_meas, np.zeros((m, 1))])
+    c = np.hstack([c_meas, np.asarray(d_meas_resistance).reshape(-1, 1)])
     noise_in = np.zeros((a.shape[0], 2))
     noise_in[:, 0] = b
     noise_in[-1, 1] = 1.0
@@ -337,6 +344,8 @@ class GearDesign:
     c_torque: list  # (m,)
     d_torque: float  # the discarded modes' steady T_1 per N*m of T_e held ...
     d_torque_resistance: float  # ... and per N*m of resistance
+    d_measured: list  # (p,) their steady share of each measurement per N*m of T_e held ...
+    d_measured_resistance: list  # (p,) ... and per N*m of resistance (its column in the observer's C)
     rigid: list  # (m,) bool
     feedback_gain: list  # K (m,): u = u_ff - K (xi - xi*)
     observer_gain: list  # M (m + 1, p): the current estimate's Kalman gain over (xi, w) (augmented_model)
@@ -359,7 +368,14 @@ class GearDesign:
     def arrays(self) -> dict[str, np.ndarray]:
         return {name: np.asarray(getattr(self, name), dtype=float) for name in
                 ("a", "b", "b_resistance", "c_measured", "c_torque", "feedback_gain", "observer_gain",
-                 "steady_response", "steady_response_resistance", "measured_nm")}
+                 "steady_response", "steady_response_resistance", "measured_nm", "d_measured",
+                 "d_measured_resistance")}
+
+    def observer_output(self) -> np.ndarray:
+        """C of the observer over (xi, w): the kept modes' speeds and, for w, the discarded modes'
+        steady share (the road is hundreds of N*m off the operating point's resistance)."""
+        arrays = self.arrays()
+        return np.hstack([arrays["c_measured"], arrays["d_measured_resistance"].reshape(-1, 1)])
 
     def feedforward_nm(self, demand_nm: float, resistance_nm: float = 0.0) -> float:
         """u_ff: the engine torque under which the reduced model's damper carries ``demand_nm`` in
@@ -409,7 +425,7 @@ def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEF
     reduced = reduce_plant(plant, rows, cutoff_hz, measurements)
     c_meas = rows @ reduced.c_speeds
     k = design_feedback(reduced, engine_torque_weight)
-    gain = observer_gain(reduced, c_meas)
+    gain = observer_gain(reduced, c_meas, rows @ reduced.d_speeds_resistance)
     fed = ~reduced.rigid
     m = reduced.a.shape[0]
     steady = np.zeros(m)
@@ -427,7 +443,8 @@ def design_gear(params: Parameters, gear: int, period_s: float, measurements=DEF
         gear=gear, overall_ratio=ratio, period_s=plant.period_s, measurements=measurements,
         a=reduced.a.tolist(), b=reduced.b.tolist(), b_resistance=reduced.b_resistance.tolist(),
         c_measured=c_meas.tolist(), c_torque=reduced.c_torque.tolist(), d_torque=reduced.d_torque,
-        d_torque_resistance=reduced.d_torque_resistance, rigid=reduced.rigid.tolist(),
+        d_torque_resistance=reduced.d_torque_resistance, d_measured=(rows @ reduced.d_speeds).tolist(),
+        d_measured_resistance=(rows @ reduced.d_speeds_resistance).tolist(), rigid=reduced.rigid.tolist(),
         feedback_gain=k.tolist(), observer_gain=gain.tolist(), steady_response=steady.tolist(),
         steady_response_resistance=steady_w.tolist(), torque_per_nm=torque_per_nm,
         torque_per_resistance=torque_per_resistance, engine_torque_nm=engine_torque_nm,
@@ -496,7 +513,8 @@ def schedule_from_json(text: str, path: str) -> GainSchedule:
         arrays = d.arrays()
         m = len(d.b)
         if arrays["a"].shape != (m, m) or arrays["feedback_gain"].shape != (m,) or \
-                arrays["observer_gain"].shape != (m + 1, len(d.measurements)) or not all(
+                arrays["observer_gain"].shape != (m + 1, len(d.measurements)) or \
+                arrays["d_measured"].shape != (len(d.measurements),) or not all(
                     np.isfinite(x).all() for x in arrays.values()):
             raise DesignError(f"{path}: gear {d.gear}'s matrices do not fit together or are not finite")
     return GainSchedule(gears, str(document.get("plant", "")))
@@ -539,7 +557,8 @@ def linear_tip_in(design: GearDesign, demand_before_nm: float, demand_after_nm: 
                      + design.d_torque_resistance * dw)
         demand = demand_after_nm if t[k] >= step_time_s - 1e-12 else demand_before_nm
         if closed:
-            measured = arrays["c_measured"] @ xi + arrays["measured_nm"]
+            measured = (arrays["c_measured"] @ xi + arrays["measured_nm"] + arrays["d_measured_resistance"] * dw
+                        + arrays["d_measured"] * (applied - design.engine_torque_nm))
             speeds = np.linalg.lstsq(law.rows, measured, rcond=None)[0]  # any speeds the rows read as these
             applied = max(-limit_nm, min(limit_nm, law.command(demand, speeds)))
             law.sent(applied)
@@ -560,7 +579,7 @@ def composite_loop(design: GearDesign, input_gain: float = 1.0, delay_periods: i
     arrays = design.arrays()
     law_a, law_b = observer_model(design)
     c_meas = arrays["c_measured"]
-    c_aug = np.hstack([c_meas, np.zeros((c_meas.shape[0], 1))])
+    c_aug = design.observer_output()  # the torque's feedthrough (1e-6 rad/s per N*m) is left out here
     gain = arrays["observer_gain"]
     g_w = design.torque_per_resistance / design.torque_per_nm
     k = arrays["feedback_gain"]
