@@ -163,10 +163,10 @@ def test_replay_publishes_the_recorded_messages_with_their_timing(ros, tmp_path)
     # too fast), and the whole not far behind it (too slow).  The writer's own stamps: this
     # subscriber's lag (0.637 s once, then 1.26 s, on a loaded machine) is not the replay's
     ahead = (t - t[0]) - 1e-3 * np.arange(t.size)
-    assert ahead.min() > -0.03
+    assert ahead.min() > -0.03  # so the replay is paced, not dumped
     assert 0.599 - 0.03 < t[-1] - t[0] < 0.599 + 0.3
-    gaps = np.diff(t)
-    assert np.median(gaps) == pytest.approx(1e-3, abs=3e-4)
+    # not the median gap: a replay starved of the CPU catches up on its schedule in bursts, as
+    # ros2 bag play does (0.09 ms once, under load); "never ahead" is what tells a paced replay
     assert bag_files(folder)
 
 
