@@ -11,9 +11,9 @@ feedback on them and a Kalman observer on the speeds an ECU measures, at the con
 3. **Reduce** (`reduce_plant`): the eigenvalues lambda of A, s = ln(lambda) / T.  Kept, in real
    modal coordinates xi: the modes below ``cutoff_hz``.  Among them the *rigid* one (|s| below
    RIGID_HZ: the car rolling) is estimated but not fed back, the others (the shuffle and the
-   next driveline modes) are.  What the faster modes contribute to T_1 in steady state is kept
-   as a feedthrough.  The angles are taken relative to the vehicle's: a common turn of every
-   body is no state (`linear_plant`).
+   next driveline modes) are.  What the faster modes contribute to T_1 and to the speeds in
+   steady state is kept as a feedthrough.  The angles are taken relative to the vehicle's: a
+   common turn of every body is no state (`linear_plant`).
 4. **Feedback** u = u_ff - K (xi - xi*): discrete LQR (python-control ``dlqr``) on the
    driveline modes, cost (T_1 - T_1*)^2 + r (T_e - T_e*)^2; xi* is the modes' steady response to
    the held torque u_ff, so the feedback acts on the oscillation only.
@@ -22,11 +22,13 @@ feedback on them and a Kalman observer on the speeds an ECU measures, at the con
    (``reference_time_constant_s``): a step in xi* would kick the modes.
 6. **Observer**: the steady-state Kalman filter (``dlqe``) of the reduced model and the road
    resistance (held, estimated: offset-free), the engine torque and the resistance as process
-   noise, from the measured speeds (deviations from the operating point).
+   noise, from the measured speeds (deviations from the operating point, with the discarded
+   modes' steady share: under the road's 665 N*m off the operating point's resistance it is
+   0.0065 rad/s at the wheels, and left out it cost 0.6 % of the demand).
 
 Refused with a clear message (DesignError): a gear without a ratio (neutral, unknown), an
-unknown measurement, a measurement set that leaves a kept mode unobservable (the twist speed
-alone cannot see the car's speed), a period that is not a whole number of kernel steps.
+unknown measurement, measurements that cannot see the car's speed (the twist speed alone), a
+period that is not a whole number of kernel steps.
 """
 
 from __future__ import annotations
