@@ -56,7 +56,8 @@ def run_closed_loop(plant: Parameters, controller: DrivelineController, period_t
     keep(0)
     row = 0
     while row < ticks:
-        command = controller.step(live.time_ns, live.body_states()[1])
+        _, speeds, efforts = live.body_states()
+        command = controller.step(live.time_ns, speeds, float(efforts[0]))
         inputs = TickInputs(command.engine_torque_nm, 0.0, command.gear)
         for _ in range(min(period_ticks, ticks - row)):
             trouble = live.tick(inputs)

@@ -41,10 +41,15 @@ DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
 LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
 # indices in powertrain/joint_states (recording.recorder.INERTIA_NAMES)
 ENGINE, GEARBOX, WHEEL_LEFT, WHEEL_RIGHT = 0, 2, 3, 4
-# the designed law's gear change: unwound below this estimated damper torque (N*m), or after
-# this long; engaged once the gearbox turns at the new ratio within this (rad/s at the gearbox,
+# the designed law's gear change: unwind to a small drive torque, not to 0 (at 0 the springs lift
+# off their plates, the coils held compressed by friction, and the driveline crosses that free
+# travel at speed: a 10-16 N*m one-tick step), until the estimate is within UNWOUND_NM of it and
+# the feedback term below UNWIND_SETTLED_NM (the shuffle has died down), or after the timeout;
+# engaged once the gearbox turns at the new ratio within ENGAGED_SLIP (rad/s at the gearbox,
 # twice the synchroniser's match: model.gearshift)
+UNWIND_TARGET_NM = 6.0
 UNWOUND_NM = 2.0
+UNWIND_SETTLED_NM = 3.0
 UNWIND_TIMEOUT_S = 0.3
 ENGAGED_SLIP_RAD_PER_S = 0.1
 
@@ -163,8 +168,11 @@ class DrivelineController:
                 "uses": [name for name, on in (("shaping", self.use_shaping), ("feedforward", self.use_feedforward),
                                                ("feedback", self.use_feedback)) if on]}
 
-    def step(self, time_ns: int, speeds: np.ndarray) -> Command:
-        """The command for the period that starts at ``time_ns`` (the stamp of the state answered)."""
+    def step(self, time_ns: int, speeds: np.ndarray, applied_engine_torque_nm: float | None = None) -> Command:
+        """The command for the period that starts at ``time_ns`` (the stamp of the state answered).
+        ``applied_engine_torque_nm``: the torque the plant applied over the last tick (the state's
+        engine effort), where it differs from what was sent (the gearbox's own ramp after a shift);
+        the designed law predicts with it."""
         wanted = self.profile.at(time_ns * 1e-9)
         demand = wanted.engine_torque_nm if self.external_demand_nm is None else self.external_demand_nm
         law = self._laws.get(wanted.gear)
@@ -172,7 +180,7 @@ class DrivelineController:
             self.observer = None
             return Command(self._limited(demand), wanted.gear)
         if self.law == "designed":
-            return self._designed(time_ns * 1e-9, wanted.gear, demand, speeds)
+            return self._designed(time_ns * 1e-9, wanted.gear, demand, speeds, applied_engine_torque_nm)
         torque = demand
         if self.use_shaping:
             self.shaped_nm += (demand - self.shaped_nm) * law.shaping_step
@@ -184,22 +192,27 @@ class DrivelineController:
             torque -= law.feedback_gain * (speeds[ENGINE] / law.overall_ratio - wheels)  # K x twist speed
         return Command(self._limited(torque), wanted.gear)
 
-    def _designed(self, now_s: float, gear: int, demand_nm: float, speeds: np.ndarray) -> Command:
+    def _designed(self, now_s: float, gear: int, demand_nm: float, speeds: np.ndarray,
+                  applied_nm: float | None) -> Command:
         """The designed law, and a gear change as an ECU's torque intervention does it: unwind the
-        driveline with the old gear's loop (reference 0) until its estimated damper torque is
-        below UNWOUND_NM (or UNWIND_TIMEOUT_S), then ask for the new gear with no torque, and start
+        driveline with the old gear's loop (reference UNWIND_TARGET_NM) until its estimated damper
+        torque is within UNWOUND_NM of that and its feedback term below UNWIND_SETTLED_NM (or
+        UNWIND_TIMEOUT_S has passed), then ask for the new gear with no torque, and start
         the new gear's loop from 0 once the plant can have engaged (its ``shift_time_s`` passed
         and gearbox and wheels turning at the new ratio)."""
         law = self.observer
         if law is None:
             law = self.observer = DesignedLaw(self.schedule.gears[gear])
             self.shift_phase, self.shift_started_s = None, 0.0
+        if applied_nm is not None:
+            law.applied(applied_nm)
         if gear != law.design.gear and self.shift_phase is None:
             self.shift_phase, self.shift_started_s = "unwinding", now_s
         if self.shift_phase == "unwinding":
-            torque = self._limited(law.command(0.0, speeds))
+            torque = self._limited(law.command(UNWIND_TARGET_NM, speeds))
             law.sent(torque)
-            if abs(law.damper_torque_estimate_nm()) < UNWOUND_NM or now_s - self.shift_started_s >= UNWIND_TIMEOUT_S:
+            if (abs(law.damper_torque_estimate_nm() - UNWIND_TARGET_NM) < UNWOUND_NM
+                    and abs(law.feedback_nm) < UNWIND_SETTLED_NM) or now_s - self.shift_started_s >= UNWIND_TIMEOUT_S:
                 self.shift_phase, self.shift_started_s = "shifting", now_s
             return Command(torque, law.design.gear)
         if self.shift_phase == "shifting":
@@ -251,6 +264,7 @@ class DesignedLaw:
         self.reference_step = -math.expm1(-design.period_s / tau) if tau > 0.0 else 1.0
         self.start_reference_nm = reference_nm
         self.reference_nm = 0.0  # the filtered demand
+        self.feedback_nm = 0.0  # the last command's feedback term, K (xi - xi*)
 
     def command(self, demand_nm: float, speeds: np.ndarray) -> float:
         d = self.design
@@ -273,11 +287,17 @@ class DesignedLaw:
         xi, w = self.corrected[:-1], self.corrected[-1]
         u_ff = d.feedforward_nm(self.reference_nm, d.resistance_nm + w)
         target = self.steady_u * (u_ff - d.engine_torque_nm) + self.steady_w * w
-        return u_ff - float(self.k @ (xi - target))
+        self.feedback_nm = float(self.k @ (xi - target))
+        return u_ff - self.feedback_nm
 
     def sent(self, torque_nm: float) -> None:
         self.last_sent_nm = torque_nm
         self.estimate = self.a_aug @ self.corrected + self.b_aug * (torque_nm - self.design.engine_torque_nm)
+
+    def applied(self, torque_nm: float) -> None:
+        """Predict again with the torque the plant reports having applied, if it is not what was sent."""
+        if self.corrected is not None and torque_nm != self.last_sent_nm:
+            self.sent(torque_nm)
 
     def damper_torque_estimate_nm(self) -> float:
         """T_1 as the last corrected estimate has it (the discarded modes' share left out)."""

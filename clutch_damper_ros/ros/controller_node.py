@@ -68,14 +68,14 @@ class ControllerNode(Node):
         self.controller.external_demand_nm = msg.data
 
     def _on_state(self, data: bytes) -> None:
-        stamp, _, _, _, speeds, _ = cdr.decode_joint_state(data)
+        stamp, _, _, _, speeds, efforts = cdr.decode_joint_state(data)
         if stamp % self.period_ns != 0 or stamp == self.last_answered:
             return  # not on this task's period, or a state offered again that was answered already
         if self.last_answered is not None and stamp < self.last_answered:
             self.controller.reset()  # the plant was reset
             self.last_gear = None
         self.last_answered = stamp
-        command = self.controller.step(stamp, speeds)
+        command = self.controller.step(stamp, speeds, float(efforts[0]))  # effort 0: the engine torque applied
         if self.pub_combined is not None:
             self._send(self.pub_combined, cdr.encode_joint_state(stamp, COMBINED, [command.engine_torque_nm,
                                                                                      float(command.gear)]))

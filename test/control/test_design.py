@@ -126,15 +126,24 @@ def test_the_linear_prediction_follows_the_nonlinear_loop_in_third(params, sched
     assert margins["stable"] and margins["gain_margin_up"] > 3.0 and margins["delay_margin_periods"] >= 5
 
 
-def test_the_shift_makes_no_torque_step_larger_than_the_open_loops(params, schedule):
+@pytest.mark.parametrize("plant", [
+    {},  # the nominal plant; then a soft spring and much friction, where unwinding to 0 stepped 15.9 N*m (open loop 13.5)
+    {"arc_spring.rate_n_per_m": 26021.7, "friction.static_coefficient": 0.1031, "friction.kinetic_coefficient": 0.1031,
+     "arc_spring.mass_kg": 0.1257, "vehicle.mass_kg": 1367.8, "tyre.stiffness_nm_per_rad": 10037.6}])
+def test_the_shift_makes_no_torque_step_larger_than_the_open_loops(params, schedule, plant):
     loaded = load_schedule(schedule)
     profile = demand_profile(params, "tip_in_shift")
-    steps = {}
+    steps, residual = {}, {}
     for law in ("open_loop", "designed"):
-        run = run_closed_loop(params, DrivelineController(params, law, 1e-3, profile=profile, schedule=loaded), 1, 1.2)
-        after = run.time_s[1:] >= 0.4
-        steps[law] = float(np.abs(np.diff(run.damper_torque_pump_side_nm))[after].max())
+        run = run_closed_loop(params.with_overrides(plant), DrivelineController(params, law, 1e-3, profile=profile,
+                                                                                 schedule=loaded), 1, 1.6)
+        t, torque = run.time_s, run.damper_torque_pump_side_nm
+        steps[law] = float(np.abs(np.diff(torque))[t[1:] >= 0.4].max())
+        residual[law] = float(np.ptp(torque[t >= 1.4]))
         if law == "designed":
             w = run.speeds_rad_per_s[-1]
             assert w[2] == pytest.approx(params.overall_ratio(4) * w[3], rel=0.01)  # it ends in 4th (3rd: 33 % off)
-    assert steps["designed"] <= steps["open_loop"]  # measured 9.97 against 10.52 N*m
+    # measured 5.90 against 10.52 and 9.42 against 13.47 N*m; unwound to 0 N*m: 9.97 and 15.9
+    assert steps["designed"] <= 0.8 * steps["open_loop"]
+    # the observer predicts with the torque the gearbox's ramp applied: 0.022 N*m (with the one sent: 0.295)
+    assert residual["designed"] <= 0.1
