@@ -73,7 +73,30 @@ def tip_in_comparison(params: Parameters, schedule: GainSchedule, gear: int, per
     }
     out["agreement"]["within"] = bool(abs(out["agreement"]["peak_relative"]) <= AGREEMENT
                                       and abs(out["agreement"]["settling_relative"]) <= AGREEMENT)
+    out["frictionless"] = frictionless_agreement(plant, schedule, design, linear, period_ticks, duration_s,
+                                                 step_time, after)
     return out
+
+
+def frictionless_agreement(plant: Parameters, schedule: GainSchedule, design, linear, period_ticks: int,
+                           duration_s: float, step_time_s: float, demand_nm: float) -> dict[str, float]:
+    """The designed loop on the nonlinear plant without coil friction (mu = 0, what the sliding
+    linearisation assumes) against the linear prediction: what the reduction and the linearisation
+    leave, apart from friction.  The largest sample-by-sample difference, and the settling times."""
+    bare = plant.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    run = run_closed_loop(bare, DrivelineController(plant, "designed", design.period_s, schedule=schedule),
+                          period_ticks, duration_s)
+    torque = run.damper_torque_pump_side_nm[::period_ticks]  # the prediction is per period
+    n = min(torque.size, linear.damper_torque_nm.size)
+    settling = settling_time_s(run.time_s, run.damper_torque_pump_side_nm, step_time_s, demand_nm)
+    return {"largest_difference_nm": float(np.abs(torque[:n] - linear.damper_torque_nm[:n]).max()),
+            "settling_time_s": settling, "peak_damper_torque_nm": float(run.damper_torque_pump_side_nm.max()),
+            "settling_relative": (linear_settling(linear, step_time_s, demand_nm) / settling - 1.0
+                                  if settling > 0 else math.inf)}
+
+
+def linear_settling(linear, step_time_s: float, demand_nm: float) -> float:
+    return settling_time_s(linear.time_s, linear.damper_torque_nm, step_time_s, demand_nm)
 
 
 def write_design(params: Parameters, gears, period_ticks: int, out: Path, duration_s: float = 0.6,
@@ -122,7 +145,8 @@ def report_markdown(report: dict) -> str:
                      f"{_poles(g['closed_loop_poles_hz_zeta'])} | {up} | {m['delay_margin_s'] * 1e3:g} ms |")
     lines += ["", "Tip-in (damper torque, N·m; times in s after the step):", "",
               "| gear | linear: peak / settling | designed: peak / 90 % / settling / residual | anti-jerk: peak / 90 % / "
-              "residual | open loop: peak | linear within 10 % |", "|---|---|---|---|---|---|"]
+              "residual | open loop: peak | linear within 10 % | designed without coil friction: peak / settling / "
+              "largest difference from the linear |", "|---|---|---|---|---|---|---|"]
     for gear, g in report["gears"].items():
         lin, d, a, o = g["linear"], g["designed"], g["anti_jerk"], g["open_loop"]
         lines.append(f"| {gear} | {lin['peak_damper_torque_nm']:.2f} / {lin['settling_time_s']:.3f} | "
@@ -130,7 +154,9 @@ def report_markdown(report: dict) -> str:
                      f"{d['residual_peak_to_peak_nm']:.2f} | {a['peak_damper_torque_nm']:.2f} / "
                      f"{a['time_to_90_percent_s']:.3f} / {a['residual_peak_to_peak_nm']:.2f} | "
                      f"{o['peak_damper_torque_nm']:.2f} | {'yes' if g['agreement']['within'] else 'no'} "
-                     f"({g['agreement']['peak_relative']:+.1%} / {g['agreement']['settling_relative']:+.1%}) |")
+                     f"({g['agreement']['peak_relative']:+.1%} / {g['agreement']['settling_relative']:+.1%}) | "
+                     f"{g['frictionless']['peak_damper_torque_nm']:.2f} / {g['frictionless']['settling_time_s']:.3f} / "
+                     f"{g['frictionless']['largest_difference_nm']:.2f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -107,7 +107,13 @@ def run_libcosim(path: str, step: float, starts: dict[str, float]) -> dict:
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    vr = {v.name: v.valueReference for v in read_model_description(path).modelVariables}
+    description = read_model_description(path)
+    if not description.fmiVersion.startswith(("1", "2")):
+        # libcosim reads FMI 1.0 and 2.0 only (its issue #741, open); libcosimpy 0.0.6 crashes
+        # (SIGSEGV) on an FMI 3.0 FMU instead of refusing it
+        raise SystemExit(f"libcosim cannot import an FMI {description.fmiVersion} FMU ({path}): it reads FMI 1.0 "
+                         "and 2.0 only; build one with --fmi 2")
+    vr = {v.name: v.valueReference for v in description.modelVariables}
     execution = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
     index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=path, instance_name="damper"))
     execution.real_initial_value(index, vr["communication_step_s"], step)
@@ -152,23 +158,30 @@ def run_fmpy_cycles(path: str, cycles: int) -> dict:
 
 def _stepped(fmu, vr, step: float, demand_nm: float, n: int):
     """One instance's tip-in to ``demand_nm`` as a generator: each next() steps it once and
-    gives the torque after the step."""
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setReal([vr["communication_step_s"]], [step])
+    gives the torque after the step (FMI 2.0 or 3.0, by the slave's class)."""
+    fmi3 = hasattr(fmu, "setFloat64")
+    set_real = fmu.setFloat64 if fmi3 else fmu.setReal
+    get_real = fmu.getFloat64 if fmi3 else fmu.getReal
+    if fmi3:
+        fmu.enterInitializationMode(startTime=0.0)
+    else:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+    set_real([vr["communication_step_s"]], [step])
     fmu.exitInitializationMode()
-    yield fmu.getReal([vr[TORQUE]])[0]
+    yield get_real([vr[TORQUE]])[0]
     for k in range(n):
-        fmu.setReal([vr["engine_torque_nm"]], [demand_nm * _tip_in_torque(k * step) / 100.0])
+        set_real([vr["engine_torque_nm"]], [demand_nm * _tip_in_torque(k * step) / 100.0])
         fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
-        yield fmu.getReal([vr[TORQUE]])[0]
+        yield get_real([vr[TORQUE]])[0]
 
 
 def run_fmpy_pair(path: str, step: float, demands=(100.0, 60.0)) -> dict:
     """Two instances alive at once, stepped alternately with different demands; then each
-    demand again in an instance of its own, in the same process."""
+    demand again in an instance of its own, in the same process (FMI 2.0 or 3.0)."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
     description = read_model_description(path)
     vr = {v.name: v.valueReference for v in description.modelVariables}
@@ -176,8 +189,12 @@ def run_fmpy_pair(path: str, step: float, demands=(100.0, 60.0)) -> dict:
     n = int(round(0.3 / step))
 
     def instance(name):
-        fmu = FMU2Slave(guid=description.guid, unzipDirectory=folder,
-                        modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
+        if description.fmiVersion.startswith("3"):
+            fmu = FMU3Slave(guid=description.instantiationToken, unzipDirectory=folder,
+                            modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
+        else:
+            fmu = FMU2Slave(guid=description.guid, unzipDirectory=folder,
+                            modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
         fmu.instantiate(loggingOn=True)
         return fmu
 

@@ -122,6 +122,13 @@ def test_the_linear_prediction_follows_the_nonlinear_loop_in_third(params, sched
     non = settling_time_s(run.time_s, run.damper_torque_pump_side_nm, 0.05, 100.0)
     # measured 0.079 against 0.071 s: 11 %, over the 10 % (doc/closed-loop.md says so)
     assert lin == pytest.approx(non, rel=0.15) and lin > non
+    # without coil friction (what the sliding linearisation assumes) the nonlinear loop is the
+    # prediction: measured 0.11 N*m at most apart, settling 0.080 against 0.079 s
+    bare = params.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    frictionless = run_closed_loop(bare, DrivelineController(params, "designed", 1e-3, schedule=load_schedule(schedule)),
+                                   1, 0.6).damper_torque_pump_side_nm
+    assert np.abs(frictionless - linear.damper_torque_nm).max() < 0.3
+    assert settling_time_s(linear.time_s, frictionless, 0.05, 100.0) == pytest.approx(lin, rel=0.03)
     margins = loop_margins(design)
     assert margins["stable"] and margins["gain_margin_up"] > 3.0 and margins["delay_margin_periods"] >= 5
 

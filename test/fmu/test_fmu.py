@@ -17,6 +17,11 @@ def fmu(tmp_path_factory):
     return build_fmu(load_parameters(), tmp_path_factory.mktemp("fmu"))
 
 
+@pytest.fixture(scope="module")
+def fmu3(tmp_path_factory):
+    return build_fmu(load_parameters(), tmp_path_factory.mktemp("fmu3"), fmi_version=3)
+
+
 def test_the_fmu_validates_in_fmpy(fmu):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
@@ -90,11 +95,11 @@ def test_the_damper_alone_driven_by_a_full_runs_speeds_gives_its_torque(tmp_path
     assert out.max() == pytest.approx(torque.max(), abs=0.1)
 
 
-def test_an_fmi_3_fmu_validates_and_gives_the_kernels_torque(tmp_path):
+def test_an_fmi_3_fmu_validates_and_gives_the_kernels_torque(fmu3):
     from fmpy import read_model_description
     from fmpy.validation import validate_fmu
 
-    path = build_fmu(load_parameters(), tmp_path, fmi_version=3)
+    path = fmu3
     assert path.name == "ClutchDamperFmi3.fmu" and validate_fmu(str(path)) == []
     assert read_model_description(str(path)).fmiVersion == "3.0"
     # the project's own binary (pythonfmu3's aborted about 1 run in 4 at exit): every run exits 0
@@ -191,6 +196,26 @@ def test_two_instances_at_once_each_run_as_alone(fmu):
     kernel, _ = kernel_tip_in(load_parameters(), 1e-3)
     assert np.abs(np.array(a) - kernel[:len(a)]).max() < 1e-9  # 100 N*m: the model's own run
     assert max(b) < 0.7 * max(a)  # 60 N*m: a different run, not a copy
+
+
+def test_two_fmi_3_instances_at_once_each_run_as_alone(fmu3):
+    result = run_importer("fmpy-pair", fmu3, 1e-3)
+    (a, b), (a_alone, b_alone) = result["together"], result["alone"]
+    assert a == a_alone and b == b_alone  # bit for bit
+    kernel, _ = kernel_tip_in(load_parameters(), 1e-3)
+    assert np.abs(np.array(a) - kernel[:len(a)]).max() < 1e-9
+    assert max(b) < 0.7 * max(a)
+
+
+def test_libcosim_refuses_an_fmi_3_fmu_with_a_reason_instead_of_crashing(fmu3):
+    """libcosim reads FMI 1.0 and 2.0 only (its issue #741); libcosimpy 0.0.6 handed an FMI 3.0
+    FMU dies of SIGSEGV, so the importer checks the version first."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.fmu.importers", "libcosim", str(fmu3), "0.01"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 1 and "FMI 1.0 and 2.0 only" in done.stderr, (done.returncode, done.stderr[-500:])
 
 
 def test_fmpy_and_libcosim_one_after_the_other_in_one_process(fmu):
