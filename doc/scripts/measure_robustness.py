@@ -1,6 +1,6 @@
 """The robustness figures of doc/closed-loop.md: the shipped `robustness` study (500 plants, about
-10 minutes on 2 workers here), its robustness.md, and the shift's torque step case by case
-against the open loop's.
+10 minutes on 2 workers here), its robustness.md, the shift's torque step case by case against
+the open loop's, and doc/images/robustness_distributions.png (the study's distributions.png).
 
     .venv/bin/python doc/scripts/measure_robustness.py [OUT]     # OUT: default out/robustness
 
@@ -9,6 +9,7 @@ A finished OUT is read again, not run again (the study resumes: nothing left to 
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 import pyarrow.parquet as pq
 
 BIN = Path(sys.executable).parent
+IMAGES = Path(__file__).resolve().parents[1] / "images"
 
 
 def main() -> int:
@@ -24,6 +26,7 @@ def main() -> int:
     subprocess.run([str(BIN / "clutch-damper"), "sweep", "robustness", "--out", str(out)], check=True,
                    stdout=subprocess.DEVNULL)
     print((out / "robustness.md").read_text())
+    shutil.copy(out / "distributions.png", IMAGES / "robustness_distributions.png")
     table = pq.read_table(str(out / "results.parquet")).to_pydict()
     opened = np.array(table["open_loop.tip_in_shift.shift_torque_step_nm"], dtype=float)
     for law in ("anti_jerk", "designed"):
