@@ -91,12 +91,8 @@ def frictionless_agreement(plant: Parameters, schedule: GainSchedule, design, li
     settling = settling_time_s(run.time_s, run.damper_torque_pump_side_nm, step_time_s, demand_nm)
     return {"largest_difference_nm": float(np.abs(torque[:n] - linear.damper_torque_nm[:n]).max()),
             "settling_time_s": settling, "peak_damper_torque_nm": float(run.damper_torque_pump_side_nm.max()),
-            "settling_relative": (linear_settling(linear, step_time_s, demand_nm) / settling - 1.0
-                                  if settling > 0 else math.inf)}
-
-
-def linear_settling(linear, step_time_s: float, demand_nm: float) -> float:
-    return settling_time_s(linear.time_s, linear.damper_torque_nm, step_time_s, demand_nm)
+            "settling_relative": (settling_time_s(linear.time_s, linear.damper_torque_nm, step_time_s, demand_nm)
+                                  / settling - 1.0 if settling > 0 else math.inf)}
 
 
 def write_design(params: Parameters, gears, period_ticks: int, out: Path, duration_s: float = 0.6,
