@@ -43,7 +43,7 @@ LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
 ENGINE, GEARBOX, WHEEL_LEFT, WHEEL_RIGHT = 0, 2, 3, 4
 # the designed law's gear change: unwind to a small drive torque, not to 0 (at 0 the springs lift
 # off their plates, the coils held compressed by friction, and the driveline crosses that free
-# travel at speed: a 10-16 N*m one-tick step), until the estimate is within UNWOUND_NM of it and
+# travel at speed: a 9.97 N*m one-tick step on the nominal plant), until the estimate is within UNWOUND_NM of it and
 # the feedback term below UNWIND_SETTLED_NM (the shuffle has died down), or after the timeout;
 # engaged once the gearbox turns at the new ratio within ENGAGED_SLIP (rad/s at the gearbox,
 # twice the synchroniser's match: model.gearshift)

@@ -152,5 +152,5 @@ def test_the_shift_makes_no_torque_step_larger_than_the_open_loops(params, sched
             assert w[2] == pytest.approx(params.overall_ratio(4) * w[3], rel=0.01)  # it ends in 4th (3rd: 33 % off)
     # measured 5.90 against 10.52 and 9.42 against 13.47 N*m; unwound to 0 N*m: 9.97 and 15.9
     assert steps["designed"] <= 0.8 * steps["open_loop"]
-    # the observer predicts with the torque the gearbox's ramp applied: 0.022 N*m (with the one sent: 0.295)
+    # the observer predicts with the torque the gearbox's ramp applied: 0.022 N*m (with the one sent: 0.247)
     assert residual["designed"] <= 0.1
