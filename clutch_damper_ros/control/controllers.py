@@ -295,8 +295,9 @@ class DesignedLaw:
         self.estimate = self.a_aug @ self.corrected + self.b_aug * (torque_nm - self.design.engine_torque_nm)
 
     def applied(self, torque_nm: float) -> None:
-        """Predict again with the torque the plant reports having applied, if it is not what was sent."""
-        if self.corrected is not None and torque_nm != self.last_sent_nm:
+        """Predict again with the torque the plant reports having applied, if it is not what was
+        sent (a report that is not finite is ignored: the prediction keeps the torque sent)."""
+        if self.corrected is not None and math.isfinite(torque_nm) and torque_nm != self.last_sent_nm:
             self.sent(torque_nm)
 
     def damper_torque_estimate_nm(self) -> float:

@@ -154,3 +154,18 @@ def test_the_shift_makes_no_torque_step_larger_than_the_open_loops(params, sched
     assert steps["designed"] <= 0.8 * steps["open_loop"]
     # the observer predicts with the torque the gearbox's ramp applied: 0.022 N*m (with the one sent: 0.247)
     assert residual["designed"] <= 0.1
+
+
+def test_a_non_finite_applied_torque_is_ignored_by_the_designed_law(params, schedule):
+    """The applied torque comes from the plant's message; a NaN there must not poison the
+    observer (the command stays what it is without the report, and finite)."""
+    from clutch_damper_ros.runs.live import LiveRun
+
+    loaded = load_schedule(schedule)
+    speeds = LiveRun(params).body_states()[1].copy()
+    commands = {}
+    for label, applied in (("none", None), ("nan", math.nan), ("inf", math.inf)):
+        controller = DrivelineController(params, "designed", 1e-3, schedule=loaded)
+        commands[label] = [controller.step(k * 1_000_000, speeds, applied).engine_torque_nm for k in range(60)]
+    assert all(math.isfinite(c) for c in commands["nan"])
+    assert commands["nan"] == commands["none"] == commands["inf"]
