@@ -43,8 +43,9 @@ LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
 ENGINE, GEARBOX, WHEEL_LEFT, WHEEL_RIGHT = 0, 2, 3, 4
 # the designed law's gear change: unwind to a small drive torque, not to 0 (at 0 the springs lift
 # off their plates, the coils held compressed by friction, and the driveline crosses that free
-# travel at speed: a 9.97 N*m one-tick step on the nominal plant), until the estimate is within UNWOUND_NM of it and
-# the feedback term below UNWIND_SETTLED_NM (the shuffle has died down), or after the timeout;
+# travel at speed: a 9.97 N*m one-tick step on the nominal plant), until the estimate is within
+# UNWOUND_NM of it and the feedback term below UNWIND_SETTLED_NM (the shuffle has died down), or
+# after the timeout;
 # engaged once the gearbox turns at the new ratio within ENGAGED_SLIP (rad/s at the gearbox,
 # twice the synchroniser's match: model.gearshift)
 UNWIND_TARGET_NM = 6.0
@@ -236,7 +237,8 @@ class DesignedLaw:
     Each period: correct the estimate of (xi, w) with the measured speeds (deviations from the
     design's operating point, less the discarded modes' steady share under the torque held over
     the last period; w the road resistance's deviation from the operating point's),
-    command u = u_ff(demand, w) - K (xi - xi*(u_ff, w)), predict with the torque sent.  The
+    command u = u_ff(demand, w) - K (xi - xi*(u_ff, w)), predict with the torque sent (again
+    with the one applied, where the plant reports a different one: `applied`).  The
     estimate starts at the modes' steady state for the demand with no extra resistance, the
     rigid coordinates fitted to the measurements; it starts afresh at a gear change.
     """
