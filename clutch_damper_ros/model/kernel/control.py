@@ -474,7 +474,9 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
         t = t0 + pos * unit
         tol = atol + rtol * torque_scale(ev, te, of_engine)
         save_state(saved, SV_START, q, v, z, ledger)
-        if by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
+        by_history = by_differences and history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra,
+                                                      t_wheel_extra)
+        if by_history:
             span = units >> level
             status, kept, level, h_kept, kinked = difference_substep(
                 q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, pulsing, held, weights,
@@ -488,7 +490,8 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
             return status, level, h_last, substeps
         kinked = kinked and kink_holds_grid_step
         if kept == 0:  # refused: the start again, finer
-            evaluate(q, v, z, held, p, bench, ws)
+            if not by_history:  # the doubling evaluated its middle; a single substep's solve leaves the
+                evaluate(q, v, z, held, p, bench, ws)  # start's evaluation as it was (step.py writes step rows only)
             continue
         pos += span
         substeps += kept
