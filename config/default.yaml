@@ -122,8 +122,6 @@ clutch_damper:
       absolute_tolerance_nm: 0.01       # ... plus this, in N*m of torque-equivalent error (doc/integrator.md)
       relative_to: damper_or_engine_torque  # the torque rtol is of: the larger of the damper's and the engine's
                                         # now, or (damper_torque) the damper's alone (doc/integrator.md)
-      lengthen_after_refusal: back_off  # a lengthened substep refused: wait 1, 2 ... 16 of its lengths before the next
-                                        # lengthening (back_off) or try again at the first chance (at_once); doc/integrator.md
       hold_at_zero_windup: grid_step    # where the consistent chain's wind-up crosses 0, what is kept at 0.25 ms
                                         # whatever its estimate: the rest of the grid step or the substep alone
       friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the

@@ -27,8 +27,8 @@ from .parameters import Parameters
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
-    P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_LENGTHEN_BACK_OFF, P_PULSE_COUNT,
-) = range(49)
+    P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_PULSE_COUNT,
+) = range(48)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -76,11 +76,8 @@ S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)
 # the divided-difference estimate's history (kernel/control.py): accepted points held, the last
 # two substeps' sizes, the inputs they were taken with; substeps estimated by step doubling
 (S_HISTORY, S_H_OLDER, S_H_LAST, S_HIST_TE, S_HIST_EXTRA, S_HIST_RATIO, S_HIST_GEAR, S_HIST_WHEEL, S_DOUBLED,
- S_AT_KINK) = range(17, 27)
+ S_AT_KINK, N_STATS) = range(17, 28)
 # S_AT_KINK: substeps kept over their tolerance where the wind-up crossed 0 (control.KINK_LEVEL)
-# the coarsening's back-off (kernel/control.py): whether the last accepted substep lengthened the
-# next, how many accepted substeps to wait before lengthening again, and the current wait's length
-S_JUST_COARSENED, S_COARSEN_WAIT, S_COARSEN_BACKOFF, N_STATS = range(27, 31)
 ESTIMATE_STEP_DOUBLING, ESTIMATE_DIVIDED_DIFFERENCES = 0.0, 1.0
 # a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
 LIFT_GAP_M = 1e-9
@@ -138,7 +135,6 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_RELATIVE_TOLERANCE] = v["integrator.relative_tolerance"]
     p[P_TOLERANCE_OF_ENGINE] = 1.0 if v["integrator.relative_to"] == "damper_or_engine_torque" else 0.0
     p[P_HOLD_GRID_STEP_AT_KINK] = 1.0 if v["integrator.hold_at_zero_windup"] == "grid_step" else 0.0
-    p[P_LENGTHEN_BACK_OFF] = 1.0 if v["integrator.lengthen_after_refusal"] == "back_off" else 0.0
     p[P_ABSOLUTE_TOLERANCE_NM] = v["integrator.absolute_tolerance_nm"]
     if v["engine.pulsation"]:
         orders = v["engine.orders"]

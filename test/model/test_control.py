@@ -120,23 +120,6 @@ def test_the_divided_differences_cost_fewer_solves_than_step_doubling_for_the_sa
     assert doubling.stats["substeps_by_step_doubling"] == doubling.stats["substeps"]
 
 
-def test_a_refused_lengthening_waits_before_the_next():
-    """The estimate jumps x100 and more when a substep doubles in the stiff bristles' transient:
-    trying again at the first chance refused 24 % of the 6000 rpm, mu = 0.2 loop's substeps,
-    nearly all right after a lengthening.  Backing off refuses a few, costs fewer solves in all,
-    and the loop stays as close to the converged one."""
-    mu = {"friction__static_coefficient": 0.2, "friction__kinetic_coefficient": 0.2}
-    reference, _, _ = bench_loop(6000.0, fixed_step_s=1e-3 / 128, **mu)
-    area, _, backing = bench_loop(6000.0, **mu)
-    again_area, _, again = bench_loop(6000.0, integrator__lengthen_after_refusal="at_once", **mu)
-    refused = {name: r.stats["substeps_refused"] for name, r in (("back off", backing), ("at once", again))}
-    assert refused["back off"] < 0.25 * refused["at once"], refused  # measured 387 against 2 955
-    solves = {name: r.stats["mean_solves_per_step"] * r.stats["steps"]
-              for name, r in (("back off", backing), ("at once", again))}
-    assert solves["back off"] < 0.95 * solves["at once"], solves
-    assert abs(area / reference - 1.0) < 0.002 and abs(again_area / reference - 1.0) < 0.002  # both 0.11 %
-
-
 def test_a_changed_prescribed_motion_starts_the_history_again():
     """hold_flange_speeds (the damper-only FMU's step) changes the flanges' speeds: differences
     across that jump would measure the jump, not the step's error; the history starts again
@@ -159,7 +142,7 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
     ([], None),
     # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure exactly
     (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
-      "integrator.friction_tolerance=1e-6", "integrator.lengthen_after_refusal=at_once"], 140_073),
+      "integrator.friction_tolerance=1e-6"], 140_073),
 ])
 def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends
@@ -173,7 +156,7 @@ def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(setti
     stats = result.stats
     assert stats["substeps_kept_at_zero_windup_over_tolerance"] > 100
     if measured is None:
-        assert stats["substeps"] < 60_000  # measured 41 643 (140 073 when only the crossing substep was kept)
+        assert stats["substeps"] < 60_000  # measured 42 923 (140 073 when only the crossing substep was kept)
     else:
         assert stats["substeps"] == measured
     assert stats["largest_error_estimate"] <= 1.0  # the others still within their tolerance

@@ -52,7 +52,6 @@ from ..layout import (
     ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE,
     S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
-    S_COARSEN_BACKOFF, S_COARSEN_WAIT, S_JUST_COARSENED, P_LENGTHEN_BACK_OFF,
 )
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
@@ -71,13 +70,6 @@ COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double 
 # 0.04 %; doc/integrator.md)
 COARSEN_DIFFERENCES = 0.02
 BRISTLE_SAFETY = 4.0
-# A lengthened substep refused (the estimate often jumps x100 or more when the step doubles: the
-# stiff bristles' transient; 2 821 of the 2 954 refusals of the 6000 rpm, mu = 0.2 loop came right
-# after a lengthening, from estimates of 0.005 in the median) makes the next lengthening wait for
-# this many accepted substeps, doubled after each such refusal up to COARSEN_BACKOFF_MAX and
-# halved after each lengthening that holds.
-COARSEN_BACKOFF_FIRST = 1.0
-COARSEN_BACKOFF_MAX = 16.0
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
@@ -385,24 +377,15 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
                and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q)))
     if not (err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink):
         stats[S_REFUSED] += 1
-        if stats[S_JUST_COARSENED] != 0.0 and p[P_LENGTHEN_BACK_OFF] != 0.0:  # the lengthening did not hold
-            stats[S_COARSEN_BACKOFF] = min(max(2.0 * stats[S_COARSEN_BACKOFF], COARSEN_BACKOFF_FIRST),
-                                           COARSEN_BACKOFF_MAX)
-            stats[S_COARSEN_WAIT] = t + stats[S_COARSEN_BACKOFF] * hl  # in time: short where the steps are
-            stats[S_JUST_COARSENED] = 0.0
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_OK, 0, level + 1, hl, kinked
     count_kept(stats, 1, hl, err, at_kink)
-    if stats[S_JUST_COARSENED] != 0.0:  # the lengthening held
-        stats[S_COARSEN_BACKOFF] = math.floor(0.5 * stats[S_COARSEN_BACKOFF])
-        stats[S_JUST_COARSENED] = 0.0
     stats[S_LIFTED_FIRST_END] += hl * lifted_first
     stats[S_LIFTED_LAST_END] += hl * lifted_last
     push_history(stats, saved, q, v, z, hl)
     pos += span
-    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0 and t + hl >= stats[S_COARSEN_WAIT]:
+    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
         level -= 1
-        stats[S_JUST_COARSENED] = 1.0
     return STATUS_OK, 1, back_to_kink_level(level, pos, units, at_kink), hl, kinked or at_kink
 
 
