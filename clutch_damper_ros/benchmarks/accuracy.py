@@ -11,7 +11,10 @@ Two benchmarks, both printed by ``clutch-damper bench`` (and the docs' tables ma
 ``accuracy_grid``   bench loops over engine speed x friction level x Stribeck drop x
                     formulation at the default tolerance against the same loop at 1/100 of
                     it (the converged reference), and at 1/10 of it (convergence): loop area,
-                    peak torque and the largest difference sample by sample.
+                    peak torque and the largest difference sample by sample.  With a Stribeck
+                    drop one cycle's area scatters by 0.5-1 % from cycle to cycle at any
+                    stepping (the stick-slip is irregular: doc/integrator.md), so there the
+                    figures are means over cycles 2 to ``STRIBECK_CYCLES``, with their scatter.
 ``radau_check``     a bench loop against ``solve_ivp`` Radau at two tolerances: whether the
                     kernel's reference is the ODE's, and whether the ODE itself is sensitive
                     where the kernel's tolerances disagree (a Stribeck drop).
@@ -23,6 +26,7 @@ substeps taken.  Nothing here is asserted: the functions return rows, the caller
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import asdict, dataclass
 
@@ -41,6 +45,7 @@ RELATIVE_TOLERANCES = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)
 OTHER_ESTIMATE_TOLERANCES = (3e-3, 1e-3)  # the estimate the parameter file does not choose, for comparison
 REFERENCE_STEP_S = 1e-3 / 128
 TARGET = 0.005  # the issue's 0.5 %: loop area and peak torque
+STRIBECK_CYCLES = 12  # a Stribeck drop's grid loops: cycles 2..12 averaged (11 samples of an irregular cycle)
 
 
 def fixed_steps(step_s: float) -> dict:
@@ -71,23 +76,49 @@ def timed_run(params: Parameters, scenario, repeats: int) -> tuple[Result, float
 
 @dataclass(frozen=True)
 class Loop:
-    """A bench loop's figures: the last cycle's area and largest |torque|, the torque rows."""
+    """A bench loop's figures: the last cycle's area and largest |torque| (or, over several
+    cycles, their means over cycles 2 to the last), the last cycle's torque rows, and each
+    averaged cycle's area."""
 
     area_j: float
     peak_nm: float
     torque_nm: np.ndarray
     result: Result
     wall_s: float
+    cycle_areas_j: np.ndarray
+
+    @property
+    def area_scatter_rel(self) -> float:
+        """The averaged cycles' areas: standard deviation over their mean (0 for one cycle)."""
+        a = self.cycle_areas_j
+        return float(a.std(ddof=1) / a.mean()) if a.size > 1 else 0.0
+
+    @property
+    def area_standard_error_rel(self) -> float:
+        """The mean area's standard error over the mean."""
+        return self.area_scatter_rel / math.sqrt(self.cycle_areas_j.size)
 
 
-def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1) -> Loop:
-    """The ``hysteresis`` bench loop (bench.* of the parameter file) at this engine speed."""
+def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1, cycles: int | None = None) -> Loop:
+    """The ``hysteresis`` bench loop (bench.* of the parameter file) at this engine speed; with
+    ``cycles``, that many cycles run and the figures are means over cycles 2 to the last."""
+    if cycles is not None:
+        params = params.with_overrides({"bench.cycles": cycles})
     scenario = bench_hysteresis(params, rpm_to_rad_per_s(engine_speed_rpm))
     result, wall = timed_run(params, scenario, repeats)
-    rows = last_cycle(result, scenario.bench.frequency_hz)
+    frequency, t = scenario.bench.frequency_hz, result.time_s
+    rows = last_cycle(result, frequency)
     torque = result.damper_torque_pump_side_nm[rows]
-    area = loop_figures(result.windup_rad[rows], torque, result.time_s[rows], scenario.bench.frequency_hz).loop_area_j
-    return Loop(area, float(np.abs(torque).max()), torque, result, wall)
+    if cycles is None:
+        area = loop_figures(result.windup_rad[rows], torque, t[rows], frequency).loop_area_j
+        return Loop(area, float(np.abs(torque).max()), torque, result, wall, np.array([area]))
+    areas, peaks = [], []
+    for c in range(1, cycles):
+        one = slice(int(np.searchsorted(t, c / frequency - 1e-12)), int(np.searchsorted(t, (c + 1) / frequency - 1e-12)) + 1)
+        cycle_torque = result.damper_torque_pump_side_nm[one]
+        areas.append(loop_figures(result.windup_rad[one], cycle_torque, t[one], frequency).loop_area_j)
+        peaks.append(float(np.abs(cycle_torque).max()))
+    return Loop(float(np.mean(areas)), float(np.mean(peaks)), torque, result, wall, np.array(areas))
 
 
 @dataclass(frozen=True)
@@ -172,6 +203,9 @@ class GridPoint:
     substeps: int
     smallest_step_s: float
     real_time_factor: float
+    cycles_averaged: int  # 1: the last cycle; else the figures are means over cycles 2.. (a Stribeck drop)
+    area_scatter_rel: float  # cycle to cycle, at the default tolerance (standard deviation over mean)
+    area_standard_error_rel: float  # of the difference of the two means, default against 1/100
 
     @property
     def within(self) -> bool:
@@ -182,21 +216,24 @@ class GridPoint:
 
 
 def grid_point(params: Parameters, formulation: str, engine_speed_rpm: float, mu_s: float,
-               mu_k_over_mu_s: float, repeats: int = 1) -> GridPoint:
-    """One bench loop of the grid at the default tolerance, 1/10 and 1/100 of it."""
+               mu_k_over_mu_s: float, repeats: int = 1, stribeck_cycles: int = STRIBECK_CYCLES) -> GridPoint:
+    """One bench loop of the grid at the default tolerance, 1/10 and 1/100 of it; with a
+    Stribeck drop, the means over cycles 2 to ``stribeck_cycles``."""
     over = {"arc_spring.formulation": formulation, "friction.static_coefficient": mu_s,
             "friction.kinetic_coefficient": mu_s * mu_k_over_mu_s}
     p = params.with_overrides(over)
-    loop = bench_loop(p, engine_speed_rpm, repeats)
-    tenth = bench_loop(p.with_overrides(tolerance(p, 0.1)), engine_speed_rpm)
-    ref = bench_loop(p.with_overrides(tolerance(p, 0.01)), engine_speed_rpm)
+    cycles = stribeck_cycles if mu_k_over_mu_s != 1.0 else None
+    loop = bench_loop(p, engine_speed_rpm, repeats, cycles)
+    tenth = bench_loop(p.with_overrides(tolerance(p, 0.1)), engine_speed_rpm, cycles=cycles)
+    ref = bench_loop(p.with_overrides(tolerance(p, 0.01)), engine_speed_rpm, cycles=cycles)
     simulated = loop.result.time_s[-1] - loop.result.time_s[0]
+    standard_error = math.hypot(loop.area_standard_error_rel, ref.area_standard_error_rel)
     return GridPoint(formulation, engine_speed_rpm, mu_s, mu_k_over_mu_s, loop.area_j, loop.peak_nm,
                      loop.area_j / ref.area_j - 1.0, loop.peak_nm / ref.peak_nm - 1.0,
                      float(np.abs(loop.torque_nm - ref.torque_nm).max()),
                      loop.area_j / tenth.area_j - 1.0, float(np.abs(loop.torque_nm - tenth.torque_nm).max()),
                      int(loop.result.stats["substeps"]), float(loop.result.stats["smallest_step_s"]),
-                     simulated / loop.wall_s)
+                     simulated / loop.wall_s, loop.cycle_areas_j.size, loop.area_scatter_rel, standard_error)
 
 
 def accuracy_grid(params: Parameters, speeds_rpm=(1000.0, 2000.0, 4000.0, 6000.0), friction_levels=(0.07, 0.2),

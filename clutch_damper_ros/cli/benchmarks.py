@@ -131,14 +131,17 @@ def _print_accuracy_grid(base: Parameters) -> dict:
     from ..benchmarks.accuracy import TARGET, accuracy_grid, radau_check
 
     print(f"\naccuracy grid: bench loops at the default tolerance against 1/100 of it (within {TARGET:.1%}?) "
-          "and against 1/10 of it")
+          "and against 1/10 of it; with a Stribeck drop, means over cycles 2.. (cycles, their scatter and the "
+          "difference's standard error)")
     print(f"{'formulation':<12}{'rpm':>6}{'mu_s':>6}{'mu_k/mu_s':>10}{'area J':>9}{'area err':>10}{'peak err':>10}"
-          f"{'diff N*m':>10}{'1/10: area':>12}{'diff N*m':>10}{'substeps':>10}{'RTF':>6}")
+          f"{'diff N*m':>10}{'1/10: area':>12}{'diff N*m':>10}{'cycles':>7}{'scatter':>9}{'s.e.':>7}"
+          f"{'substeps':>10}{'RTF':>6}")
 
     def each(g) -> None:
         print(f"{g.formulation:<12}{g.engine_speed_rpm:>6.0f}{g.mu_s:>6.2f}{g.mu_k_over_mu_s:>10.1f}{g.area_j:>9.3f}"
               f"{g.area_error_rel:>+10.3%}{g.peak_error_rel:>+10.3%}{g.largest_difference_nm:>10.3f}"
-              f"{g.tenth_area_rel:>+12.3%}{g.tenth_largest_difference_nm:>10.3f}{g.substeps:>10d}"
+              f"{g.tenth_area_rel:>+12.3%}{g.tenth_largest_difference_nm:>10.3f}{g.cycles_averaged:>7d}"
+              f"{g.area_scatter_rel:>9.2%}{g.area_standard_error_rel:>7.2%}{g.substeps:>10d}"
               f"{g.real_time_factor:>6.0f}{'' if g.within else '  outside'}")
         sys.stdout.flush()
 

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from clutch_damper_ros.benchmarks.accuracy import (
-    TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, radau_check, work_precision,
+    STRIBECK_CYCLES, TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, radau_check, work_precision,
 )
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
@@ -57,19 +57,42 @@ def grid_table(base) -> None:
     print(f"**Accuracy grid**: {sum(p.within for p in points)} of {len(points)} bench loops within "
           f"{100 * TARGET:.1f} % of 1/100 of the tolerance on loop area and peak torque.\n")
     table(["formulation", "rpm", "μ_s", "μ_k/μ_s", "area error", "peak error", "largest diff [N·m]",
-           "vs 1/10: area", "vs 1/10: largest diff [N·m]", "substeps", "RTF"],
+           "vs 1/10: area", "vs 1/10: largest diff [N·m]", "cycles", "cycle scatter", "standard error",
+           "substeps", "RTF"],
           [[p.formulation, f"{p.engine_speed_rpm:.0f}", f"{p.mu_s:g}", f"{p.mu_k_over_mu_s:g}",
             f"{100 * p.area_error_rel:+.3f} %", f"{100 * p.peak_error_rel:+.3f} %", f"{p.largest_difference_nm:.3f}",
-            f"{100 * p.tenth_area_rel:+.3f} %", f"{p.tenth_largest_difference_nm:.3f}", str(p.substeps),
-            f"{p.real_time_factor:.0f}"] for p in points])
+            f"{100 * p.tenth_area_rel:+.3f} %", f"{p.tenth_largest_difference_nm:.3f}",
+            "last" if p.cycles_averaged == 1 else f"2–{p.cycles_averaged + 1}",
+            "" if p.cycles_averaged == 1 else f"{100 * p.area_scatter_rel:.2f} %",
+            "" if p.cycles_averaged == 1 else f"{100 * p.area_standard_error_rel:.2f} %",
+            str(p.substeps), f"{p.real_time_factor:.0f}"] for p in points])
     flat = [p for p in points if p.mu_k_over_mu_s == 1.0]
     drop = [p for p in points if p.mu_k_over_mu_s != 1.0]
+    worst = max(drop, key=lambda p: abs(p.area_error_rel))
     print(f"Flat curve: largest area error {100 * max(abs(p.area_error_rel) for p in flat):.3f} %, largest sample "
-          f"difference {max(p.largest_difference_nm for p in flat):.3f} N·m. Stribeck drop: "
-          f"{sum(p.within for p in drop)} of {len(drop)} within, sample differences "
+          f"difference {max(p.largest_difference_nm for p in flat):.3f} N·m. Stribeck drop (means over cycles "
+          f"2–{drop[0].cycles_averaged + 1}): {sum(p.within for p in drop)} of {len(drop)} within, the largest mean "
+          f"area difference {100 * worst.area_error_rel:+.3f} % ({abs(worst.area_error_rel) / worst.area_standard_error_rel:.1f} "
+          f"standard errors; {worst.formulation}, {worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}); one cycle's "
+          f"area scatters by {100 * min(p.area_scatter_rel for p in drop):.2f}–"
+          f"{100 * max(p.area_scatter_rel for p in drop):.2f} % from cycle to cycle; last-cycle sample differences "
           f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
           f"against 1/100 and {min(p.tenth_largest_difference_nm for p in drop):.1f}–"
           f"{max(p.tenth_largest_difference_nm for p in drop):.1f} N·m against 1/10.\n")
+
+
+def stribeck_scatter_lines(base) -> None:
+    """Whether a Stribeck loop's cycle-to-cycle scatter is the stepping's or the model's: the same
+    loop (consistent, 6000 rpm, mu_s 0.07, mu_k 0.8 mu_s) in fixed steps far below every time
+    scale and at the default tolerance."""
+    p = base.with_overrides({"friction.kinetic_coefficient": 0.8 * base["friction.static_coefficient"]})
+    for label, over, cycles in (("fixed 1 ms / 512", fixed_steps(1e-3 / 512), 6),
+                                ("fixed 1 ms / 2048", fixed_steps(1e-3 / 2048), 6),
+                                ("default tolerance", {}, STRIBECK_CYCLES)):
+        loop = bench_loop(p.with_overrides(over), 6000.0, cycles=cycles)
+        print(f"- {label}: cycles 2–{cycles}, mean area {loop.area_j:.4f} J, cycle to cycle "
+              f"{100 * loop.area_scatter_rel:.2f} % ({', '.join(f'{a:.3f}' for a in loop.cycle_areas_j)} J).")
+    print()
 
 
 def radau_lines(base) -> None:
@@ -137,6 +160,7 @@ def main() -> None:
     isolation_lines(base)
     if not quick:
         grid_table(base)
+        stribeck_scatter_lines(base)
         radau_lines(base)
     print(f"({time.perf_counter() - started:.0f} s)")
 

@@ -18,6 +18,16 @@ def test_grid_points_at_the_default_tolerance_are_within_half_a_percent_of_a_hun
     assert point.substeps > 0 and 0.0 < point.smallest_step_s <= 1e-3 and point.real_time_factor > 0.0
 
 
+def test_a_stribeck_grid_point_compares_means_over_cycles_with_their_scatter():
+    """With a Stribeck drop one cycle's area scatters from cycle to cycle (the stick-slip is
+    irregular), so the grid compares means over cycles 2.. and reports the scatter."""
+    point = grid_point(load_parameters(), "consistent", 1000.0, 0.07, 0.8, stribeck_cycles=6)
+    assert point.cycles_averaged == 5
+    assert 0.0 < point.area_scatter_rel < 0.02  # measured 0.06 % over cycles 2-12
+    assert 0.0 < point.area_standard_error_rel < point.area_scatter_rel
+    assert point.within  # measured -0.13 % (area) and -0.18 % (peak) over cycles 2-12
+
+
 def test_a_bench_loop_agrees_with_radau_and_radau_with_itself_where_the_curve_is_flat():
     params = load_parameters().with_overrides({"bench.cycles": 2})
     check = radau_check(params, "consistent", 1000.0, 1.0, rtols=(1e-6,), max_wall_s=120.0)
