@@ -16,7 +16,8 @@ import time
 import numpy as np
 
 from clutch_damper_ros.benchmarks.accuracy import (
-    STRIBECK_CYCLES, TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, radau_check, work_precision,
+    STRIBECK_CYCLES, TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, grid_point, radau_check,
+    work_precision,
 )
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
@@ -52,7 +53,7 @@ def work_precision_tables(base) -> None:
                   f"(×{controlled.wall_ms / fixed.wall_ms:.2f}).\n")
 
 
-def grid_table(base) -> None:
+def grid_table(base) -> list:
     points = accuracy_grid(base)
     print(f"**Accuracy grid**: {sum(p.within for p in points)} of {len(points)} bench loops within "
           f"{100 * TARGET:.1f} % of 1/100 of the tolerance on loop area and peak torque.\n")
@@ -79,6 +80,30 @@ def grid_table(base) -> None:
           f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
           f"against 1/100 and {min(p.tenth_largest_difference_nm for p in drop):.1f}–"
           f"{max(p.tenth_largest_difference_nm for p in drop):.1f} N·m against 1/10.\n")
+    return points
+
+
+CLEAR_OF_ZERO = {"bench.mean_windup_rad": 0.175, "bench.amplitude_rad": 0.125}  # stroke 0.05 -> 0.3 rad
+
+
+def outside_lines(base, points) -> None:
+    """The grid's loops outside the target again with the stroke clear of zero wind-up, where the
+    consistent chain's ends change flange edges; and one of them in two fine fixed steps."""
+    outside = [p for p in points if not p.within]
+    for p in outside:
+        clear = grid_point(base.with_overrides(CLEAR_OF_ZERO), p.formulation, p.engine_speed_rpm, p.mu_s,
+                           p.mu_k_over_mu_s)
+        print(f"- {p.formulation}, {p.engine_speed_rpm:.0f} rpm, μ_s {p.mu_s:g}, μ_k/μ_s {p.mu_k_over_mu_s:g}: "
+              f"{100 * p.area_error_rel:+.2f} % ({abs(p.area_error_rel) / max(p.area_standard_error_rel, 1e-12):.1f} "
+              f"standard errors); stroke 0.05 → 0.3 rad: {100 * clear.area_error_rel:+.2f} % "
+              f"({100 * clear.area_standard_error_rel:.2f} % standard error, {100 * clear.area_scatter_rel:.2f} % "
+              f"scatter), peak {100 * clear.peak_error_rel:+.2f} %.")
+    p = base.with_overrides({"friction.static_coefficient": 0.2, "friction.kinetic_coefficient": 0.16})
+    fine = [bench_loop(p.with_overrides(fixed_steps(1e-3 / n)), 1000.0, cycles=7) for n in (512, 2048)]
+    print(f"- consistent, 1000 rpm, μ_s 0.2, μ_k 0.8 μ_s, stroke 0 → 0.3 rad, fixed 1 ms / 512 and / 2048: "
+          f"{fine[0].area_j:.3f} and {fine[1].area_j:.3f} J over cycles 2–7, cycle to cycle "
+          f"{100 * fine[0].area_scatter_rel:.2f} and {100 * fine[1].area_scatter_rel:.2f} %.")
+    print()
 
 
 def stribeck_scatter_lines(base) -> None:
@@ -159,8 +184,9 @@ def main() -> None:
     continuity_lines(base)
     isolation_lines(base)
     if not quick:
-        grid_table(base)
+        points = grid_table(base)
         stribeck_scatter_lines(base)
+        outside_lines(base, points)
         radau_lines(base)
     print(f"({time.perf_counter() - started:.0f} s)")
 

@@ -49,11 +49,12 @@ def main() -> int:
                 if key not in best or result.wall_time_s < best[key].wall_time_s:
                     best[key] = result
     rtf = {key: SIMULATED_S / r.wall_time_s for key, r in best.items()}
-    print("| stepping | J | formulation | RTF | substeps | solves per substep | peak [N·m] |")
-    print("|---|---|---|---|---|---|---|")
+    print("| stepping | J | formulation | RTF | substeps | refused | µs per substep | solves per substep | peak [N·m] |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for (name, elements, formulation), result in best.items():
         s = result.stats
         print(f"| {name} | {elements} | {formulation} | {rtf[name, elements, formulation]:.0f} | {s['substeps']:.0f} "
+              f"| {s['substeps_refused']:.0f} | {1e6 * result.wall_time_s / s['substeps']:.2f} "
               f"| {s['mean_solves_per_step']:.2f} | {s['peak_damper_torque_nm']:.2f} |")
     print()
     baseline, before = "issue 19's baseline (fixed 0.25 ms)", "session 8's default"
