@@ -39,7 +39,11 @@ CONVENTIONAL_FIT = ("conventional.stiffness_nm_per_rad", "conventional.damping_n
 MIN_FRICTION_PASSES = 4  # fewer leave the passes' tolerance decisions as noise in the residual
 UPPER = {"friction.static_coefficient": 1.0, "friction.kinetic_coefficient": 1.0}
 SINGULAR_RATIO = 1e-6
-DIFF_STEP = 1e-2  # relative: wide enough to step over the response's small discontinuities (stick/slip)
+# the Jacobian's forward-difference step in the log coordinates (1 % of each parameter): wide
+# enough to step over the response's small discontinuities (stick/slip).  Absolute, not scipy's
+# diff_step: that one is relative to the coordinate, which is 0 at the start, where scipy falls
+# back to 1.5e-8 (so did this fit before session 12)
+DIFF_STEP = 1e-2
 CORRELATION_LIMIT = 0.99
 PHASE_BINS = 100
 
@@ -191,9 +195,28 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
         except ParameterError:
             return np.full(m, 1e6)
 
+    last: dict = {}
+
+    def f_kept(y: np.ndarray) -> np.ndarray:  # the solver asks for the Jacobian where it has just evaluated
+        key = y.tobytes()
+        if last.get("y") != key:
+            last["y"], last["r"] = key, f(y)
+        return last["r"]
+
+    def jacobian(y: np.ndarray) -> np.ndarray:
+        r0 = f_kept(y)
+        jac = np.empty((r0.size, y.size))
+        for j in range(y.size):
+            step = DIFF_STEP if y[j] + DIFF_STEP <= upper[j] else -DIFF_STEP  # backwards at the bound
+            moved = y.copy()
+            moved[j] += step
+            jac[:, j] = (f(moved) - r0) / step
+        return jac
+
     started = time.perf_counter()
-    solution = least_squares(f, np.zeros(len(keys)), bounds=(np.full(len(keys), -math.inf), upper),
-                             diff_step=DIFF_STEP, xtol=1e-10, ftol=1e-12, max_nfev=max_evaluations)
+    solution = least_squares(f_kept, np.zeros(len(keys)), jac=jacobian,
+                             bounds=(np.full(len(keys), -math.inf), upper), xtol=1e-10, ftol=1e-12,
+                             max_nfev=max_evaluations)
     wall = time.perf_counter() - started
     jac = solution.jac
     rss = float(np.sum(solution.fun ** 2))

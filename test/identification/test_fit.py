@@ -97,3 +97,20 @@ def test_a_missing_or_bad_loop_file_is_refused_with_its_name(tmp_path, capsys):
     assert "nothing.csv: cannot read the loop file" in capsys.readouterr().err
     assert main(["identify", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "no *.csv loop files" in capsys.readouterr().err
+
+
+def test_with_a_stribeck_drop_and_mu_k_free_the_fit_moves_and_finds_mu_k(tmp_path):
+    """Loops of a model with mu_k = 0.8 mu_s, fitted with mu_k free from 0.9 mu_s.  The fit takes
+    its Jacobian in steps of 1 % of each parameter; with scipy's diff_step it stepped 1.5e-8 at
+    the start (the log coordinates are 0 there), saw only the stick/slip's discontinuities and
+    did not move (9.7 N*m RMS).  It does not reach the noise (the true model's irregular cycles
+    do not repeat the loops'): it settles on a nearly flat curve at mu_k."""
+    truth = {**TRUTH, "friction.kinetic_coefficient": 0.072}
+    model = load_parameters().with_overrides({**truth, "integrator.friction_passes": 4})
+    synthetic_loops(model, [1000.0, 2000.0, 4000.0], tmp_path, noise=0.01, seed=1)
+    start = load_parameters().with_overrides({"friction.kinetic_coefficient": 0.063})
+    result = fit(start, read_loops(tmp_path), [*DEFAULT_FIT, "friction.kinetic_coefficient"])
+    assert max(result.rms_per_loop_nm) < 1.0  # measured 0.55-0.69 N*m (noise 0.32-0.41); before 9.2-9.7
+    assert abs(result.values["friction.kinetic_coefficient"] / 0.072 - 1.0) < 0.05  # measured +2.3 %
+    low, high = result.range_95["arc_spring.rate_n_per_m"]
+    assert low <= TRUTH["arc_spring.rate_n_per_m"] <= high
