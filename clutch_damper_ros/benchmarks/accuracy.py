@@ -114,7 +114,8 @@ def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1, cy
         return Loop(area, float(np.abs(torque).max()), torque, result, wall, np.array([area]))
     areas, peaks = [], []
     for c in range(1, cycles):
-        one = slice(int(np.searchsorted(t, c / frequency - 1e-12)), int(np.searchsorted(t, (c + 1) / frequency - 1e-12)) + 1)
+        start, end = np.searchsorted(t, np.array([c, c + 1]) / frequency - 1e-12)
+        one = slice(int(start), int(end) + 1)
         cycle_torque = result.damper_torque_pump_side_nm[one]
         areas.append(loop_figures(result.windup_rad[one], cycle_torque, t[one], frequency).loop_area_j)
         peaks.append(float(np.abs(cycle_torque).max()))

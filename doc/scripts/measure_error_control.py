@@ -5,7 +5,8 @@ continuity, fixed-step convergence and the isolation gap, from the current defau
 
 The tables come from clutch_damper_ros.benchmarks.accuracy, the functions `clutch-damper bench`
 prints from (`--accuracy-grid` for the grid and Radau).  Wall times: best of 3, on a shared
-2-core machine.  ``--quick`` skips the grid and the Radau runs (about 5 minutes of the 6).
+2-core machine.  ``--quick`` skips the grid, its Stribeck checks and the Radau runs (about 10 of the 11
+minutes).
 """
 
 from __future__ import annotations
@@ -73,8 +74,8 @@ def grid_table(base) -> list:
     print(f"Flat curve: largest area error {100 * max(abs(p.area_error_rel) for p in flat):.3f} %, largest sample "
           f"difference {max(p.largest_difference_nm for p in flat):.3f} N·m. Stribeck drop (means over cycles "
           f"2–{drop[0].cycles_averaged + 1}): {sum(p.within for p in drop)} of {len(drop)} within, the largest mean "
-          f"area difference {100 * worst.area_error_rel:+.3f} % ({abs(worst.area_error_rel) / worst.area_standard_error_rel:.1f} "
-          f"standard errors; {worst.formulation}, {worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}); one cycle's "
+          f"area difference {100 * worst.area_error_rel:+.3f} % "
+          f"({abs(worst.area_error_rel) / worst.area_standard_error_rel:.1f} standard errors; {worst.formulation}, {worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}); one cycle's "
           f"area scatters by {100 * min(p.area_scatter_rel for p in drop):.2f}–"
           f"{100 * max(p.area_scatter_rel for p in drop):.2f} % from cycle to cycle; last-cycle sample differences "
           f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
