@@ -33,6 +33,12 @@ def last_cycle(result: Result, frequency_hz: float) -> slice:
     return slice(int(start), t.size)
 
 
+def cycle_rows(result: Result, frequency_hz: float, index: int) -> slice:
+    """Rows of cycle ``index`` (0: the first) of a run from t = 0 (inclusive of both ends)."""
+    start, end = np.searchsorted(result.time_s, np.array([index, index + 1]) / frequency_hz - 1e-12)
+    return slice(int(start), int(end) + 1)
+
+
 def _branch(theta: np.ndarray, torque: np.ndarray, at: float) -> float:
     order = np.argsort(theta)
     return float(np.interp(at, theta[order], torque[order]))

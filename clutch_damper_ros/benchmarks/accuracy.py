@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..analyses.measures import last_cycle, loop_figures
+from ..analyses.measures import cycle_rows, last_cycle, loop_figures
 from ..model.parameters import Parameters
 from ..model.reference import solve_bench_reference
 from ..runs.runner import run_scenario
@@ -114,8 +114,7 @@ def bench_loop(params: Parameters, engine_speed_rpm: float, repeats: int = 1, cy
         return Loop(area, float(np.abs(torque).max()), torque, result, wall, np.array([area]))
     areas, peaks = [], []
     for c in range(1, cycles):
-        start, end = np.searchsorted(t, np.array([c, c + 1]) / frequency - 1e-12)
-        one = slice(int(start), int(end) + 1)
+        one = cycle_rows(result, frequency, c)
         cycle_torque = result.damper_torque_pump_side_nm[one]
         areas.append(loop_figures(result.windup_rad[one], cycle_torque, t[one], frequency).loop_area_j)
         peaks.append(float(np.abs(cycle_torque).max()))

@@ -75,7 +75,8 @@ def grid_table(base) -> list:
           f"difference {max(p.largest_difference_nm for p in flat):.3f} N·m. Stribeck drop (means over cycles "
           f"2–{drop[0].cycles_averaged + 1}): {sum(p.within for p in drop)} of {len(drop)} within, the largest mean "
           f"area difference {100 * worst.area_error_rel:+.3f} % "
-          f"({abs(worst.area_error_rel) / worst.area_standard_error_rel:.1f} standard errors; {worst.formulation}, {worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}); one cycle's "
+          f"({abs(worst.area_error_rel) / worst.area_standard_error_rel:.1f} standard errors; {worst.formulation}, "
+          f"{worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}); one cycle's "
           f"area scatters by {100 * min(p.area_scatter_rel for p in drop):.2f}–"
           f"{100 * max(p.area_scatter_rel for p in drop):.2f} % from cycle to cycle; last-cycle sample differences "
           f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
@@ -94,12 +95,14 @@ def outside_lines(base, points) -> None:
     for p in outside:
         clear = grid_point(base.with_overrides(CLEAR_OF_ZERO), p.formulation, p.engine_speed_rpm, p.mu_s,
                            p.mu_k_over_mu_s)
+        noise = (f" ({abs(p.area_error_rel) / p.area_standard_error_rel:.1f} standard errors)"
+                 if p.cycles_averaged > 1 else "")
         print(f"- {p.formulation}, {p.engine_speed_rpm:.0f} rpm, μ_s {p.mu_s:g}, μ_k/μ_s {p.mu_k_over_mu_s:g}: "
-              f"{100 * p.area_error_rel:+.2f} % ({abs(p.area_error_rel) / max(p.area_standard_error_rel, 1e-12):.1f} "
-              f"standard errors); stroke 0.05 → 0.3 rad: {100 * clear.area_error_rel:+.2f} % "
+              f"{100 * p.area_error_rel:+.2f} %{noise}; stroke 0.05 → 0.3 rad: {100 * clear.area_error_rel:+.2f} % "
               f"({100 * clear.area_standard_error_rel:.2f} % standard error, {100 * clear.area_scatter_rel:.2f} % "
               f"scatter), peak {100 * clear.peak_error_rel:+.2f} %.")
-    p = base.with_overrides({"friction.static_coefficient": 0.2, "friction.kinetic_coefficient": 0.16})
+    p = base.with_overrides({"arc_spring.formulation": "consistent", "friction.static_coefficient": 0.2,
+                             "friction.kinetic_coefficient": 0.16})
     fine = [bench_loop(p.with_overrides(fixed_steps(1e-3 / n)), 1000.0, cycles=7) for n in (512, 2048)]
     print(f"- consistent, 1000 rpm, μ_s 0.2, μ_k 0.8 μ_s, stroke 0 → 0.3 rad, fixed 1 ms / 512 and / 2048: "
           f"{fine[0].area_j:.3f} and {fine[1].area_j:.3f} J over cycles 2–7, cycle to cycle "

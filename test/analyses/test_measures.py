@@ -40,3 +40,14 @@ def test_coulomb_loop_is_a_parallelogram():
     assert fig.shape_ratio == pytest.approx(1.0, abs=0.02)
     # describing function of Coulomb friction: c_eq = 4 F_c / (pi w A)
     assert fig.equivalent_damping_nms_per_rad == pytest.approx(4 * friction / (math.pi * W * A), rel=2e-3)
+
+
+def test_cycle_rows_cover_one_period_each_and_the_last_is_last_cycles():
+    from types import SimpleNamespace
+
+    from clutch_damper_ros.analyses.measures import cycle_rows, last_cycle
+
+    run = SimpleNamespace(time_s=np.arange(0, 1501) * 1e-3)  # 3 cycles at 2 Hz, 1 ms rows
+    rows = [cycle_rows(run, F, c) for c in range(3)]
+    assert [(r.start, r.stop) for r in rows] == [(0, 501), (500, 1001), (1000, 1501)]  # both ends in
+    assert rows[2] == last_cycle(run, F)

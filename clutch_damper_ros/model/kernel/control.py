@@ -490,8 +490,10 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
             return status, level, h_last, substeps
         kinked = kinked and kink_holds_grid_step
         if kept == 0:  # refused: the start again, finer
-            if not by_history:  # the doubling evaluated its middle; a single substep's solve leaves the
-                evaluate(q, v, z, held, p, bench, ws)  # start's evaluation as it was (step.py writes step rows only)
+            # a single substep's solve leaves the start's evaluation as it was (step.py writes the
+            # step's own rows only); the doubling evaluated its middle
+            if not by_history:
+                evaluate(q, v, z, held, p, bench, ws)
             continue
         pos += span
         substeps += kept
