@@ -11,13 +11,14 @@ from ..layout import B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_SERIES,
 from .workspace import SG_COMP, SG_KAPPA, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+# _nrt=False: no allocation, no reference counting (kernel/step.py)
 
 # consistent formulation: passes of the discrete-gradient step at most, and when they stop
 CHORD_PASSES_MAX = 12
 CHORD_TOLERANCE = 1e-8  # relative change of the segment forces between passes (energy drift 3.9e-7 vs 2.7e-7 at 1e-11, 1.6 vs 2.1 solves a step)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def bench_windup(bench, t):
     """The bench's prescribed wind-up theta_p - theta_t and its rate at time t (layout.py)."""
     wf = bench[B_ANGULAR_FREQ]
@@ -31,7 +32,7 @@ def bench_windup(bench, t):
     return windup, rate
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, seg, inv_2r, two_r, cb, sb, kc):
     """The next pass's segment forces for the step whose solve gave ``dv``: (again, lam).
 

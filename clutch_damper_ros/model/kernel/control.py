@@ -62,6 +62,7 @@ from .workspace import (
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+# _nrt=False: no allocation, no reference counting (kernel/step.py)
 
 COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double (second order: e grows 8-fold)
 # divided differences: the bristle term's h^2 estimate grows 4-fold when the step doubles, and a
@@ -85,7 +86,7 @@ KINK_LEVEL = 2
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def save_state(saved, row, q, v, z, ledger):
     n = q.shape[0]
     J = z.shape[0]
@@ -99,7 +100,7 @@ def save_state(saved, row, q, v, z, ledger):
         out[2 * n + J + i] = ledger[i]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def load_state(saved, row, q, v, z, ledger):
     n = q.shape[0]
     J = z.shape[0]
@@ -113,7 +114,7 @@ def load_state(saved, row, q, v, z, ledger):
         ledger[i] = src[2 * n + J + i]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def error_weights(p, ratio, J, weights):
     """N*m per unit of error of each state component: the torque an error of that size would
     change.  Element displacement: n_s R k (the segment force k dx at radius R, both springs);
@@ -134,7 +135,7 @@ def error_weights(p, ratio, J, weights):
         weights[8 + b] = math.sqrt(stiff[b] * inertia[b])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
     """max over the state of weight x |half-step solution - whole-step solution|, in N*m."""
     n = q.shape[0]
@@ -149,7 +150,7 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
     return worst
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight):
     """max over the state of weight x the trapezoidal rule's local error, in N*m, from the
     velocities at the last three accepted points and after the step just taken (t0 < t1 < t2 <
@@ -188,7 +189,7 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     return worst
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def excitation_estimate(p, crank_speed, h):
     """N*m: how far a substep of size h flattens the engine's firing harmonics.  The step applies
     each harmonic's mean over the step (powertrain.engine_pulsation_torque), held: a boxcar
@@ -202,7 +203,7 @@ def excitation_estimate(p, crank_speed, h):
     return worst
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def crosses_zero_windup(saved, rows, q):
     """Whether the wind-up changes sign between the saved points ``rows`` (in order) and the
     state q: the consistent chain's ends changed flange edges (KINK_LEVEL)."""
@@ -214,7 +215,7 @@ def crosses_zero_windup(saved, rows, q):
     return False
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
     """Whether the last three accepted points lead to this state with these inputs: nothing set
     the state from outside (a reset, a held flange) and no input changed at the grid point (an
@@ -236,7 +237,7 @@ def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def push_history(stats, saved, q, v, z, h):
     """The state after an accepted substep of size h becomes the newest history point."""
     n = q.shape[0]
@@ -255,7 +256,7 @@ def push_history(stats, saved, q, v, z, h):
     stats[S_HISTORY] = min(stats[S_HISTORY] + 1.0, 3.0)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_extra, t_wheel_extra):
     """After an accepted doubling: its start, middle (SV_HALF) and end are the history."""
     for i in range(saved.shape[1]):
@@ -269,7 +270,7 @@ def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_
     stats[S_HIST_GEAR], stats[S_HIST_WHEEL] = t_gear_extra, t_wheel_extra
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def torque_scale(ev, te, of_engine):
     """N*m the relative tolerance is of (``integrator.relative_to``): the damper torque now
     (``damper_torque``), or the larger of it and the engine torque now
@@ -279,7 +280,7 @@ def torque_scale(ev, te, of_engine):
     return max(now, abs(te)) if of_engine else now
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def note_torque(stats, ev, t):
     """The run's extreme damper torques, at accepted states only."""
     if ev[EV_T_PUMP] > stats[S_PEAK_TORQUE]:
@@ -290,7 +291,7 @@ def note_torque(stats, ev, t):
         stats[S_MIN_TIME] = t
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def note_solves(stats, solves, second):
     stats[S_SOLVES] += solves
     stats[S_SECOND_PASSES] += second
@@ -298,7 +299,7 @@ def note_solves(stats, solves, second):
         stats[S_MAX_ITERATIONS] = solves
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     """One step of size h = H / 2^level from the evaluated state at time t (step.py), its
     solves counted.  ``held``: the inputs held over it (T_e, extra resistance, G, differential
@@ -312,7 +313,7 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     return status
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def evaluate(q, v, z, held, p, bench, ws):
     """The forces at the present state (step.evaluate_state)."""
     seg, elem, system, vec, saved, ev, drive = ws
@@ -320,7 +321,7 @@ def evaluate(q, v, z, held, p, bench, ws):
     evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p, bench, ws):
     """An accepted point at time t: its forces, the ledger's trapezoid over the h_before that
     led here (if ``after_a_step``), the run's extreme torques."""
@@ -330,7 +331,7 @@ def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p
     note_torque(stats, ev, t)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def count_kept(stats, kept, h_each, err, at_kink):
     """Statistics of ``kept`` substeps of h_each whose estimate was err (in tolerances)."""
     stats[S_STEPS] += kept
@@ -344,7 +345,7 @@ def count_kept(stats, kept, h_each, err, at_kink):
         stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def back_to_kink_level(level, pos, units, at_kink):
     """After a substep kept at zero wind-up: back up to KINK_LEVEL as the grid allows."""
     while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
@@ -352,7 +353,7 @@ def back_to_kink_level(level, pos, units, at_kink):
     return level
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, pulsing, held,
                        weights, bristle_weight, p, bench, ws):
     """One substep at ``level``, its error from the divided differences of the last ones.
@@ -389,7 +390,7 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     return STATUS_OK, 1, back_to_kink_level(level, pos, units, at_kink), hl, kinked or at_kink
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, have_whole,
                      by_differences, held, weights, bristle_weight, p, bench, ws):
     """The whole step at ``level`` - 1 and its two halves from the same state, the halves kept
@@ -452,7 +453,7 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
     return STATUS_OK, 2, back_to_kink_level(level, pos, units, at_kink), half, kinked or at_kink, False
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_differences, kinks,
                          kink_holds_grid_step, pulsing, weights, bristle_weight, p, bench, ws):
     """The grid step [t0, t0 + h] in the substeps the tolerance allows (the module's docstring),
@@ -504,7 +505,7 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
     return STATUS_OK, level, h_last, substeps
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def row_is_finite(q, v, normal, torque, row):
     """Whether a recorded row's state, normal forces and torques are all finite (what the node
     may publish): one sum is non-finite if any term is."""
@@ -515,24 +516,27 @@ def row_is_finite(q, v, normal, torque, row):
     return math.isfinite(total)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_q, rec_v, rec_z, rec_normal,
                rec_friction, rec_torque, rec_ledger):
     """The evaluated state at time t into the record arrays' ``row``."""
     J = z.shape[0]
     rec_t[row] = t
-    rec_q[row, :] = q
-    rec_v[row, :] = v
-    rec_z[row, :] = z
-    rec_normal[row, :] = elem[EL_N, :J]
-    rec_friction[row, :] = elem[EL_FR, :J]
+    for i in range(q.shape[0]):  # loops, not slices: a slice's assignment checks for overlap and may copy
+        rec_q[row, i] = q[i]
+        rec_v[row, i] = v[i]
+    for i in range(J):
+        rec_z[row, i] = z[i]
+        rec_normal[row, i] = elem[EL_N, i]
+        rec_friction[row, i] = elem[EL_FR, i]
     rec_torque[row, 0] = ev[EV_T_PUMP]
     rec_torque[row, 1] = ev[EV_T_TURB]
     rec_torque[row, 2] = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
-    rec_ledger[row, :] = ledger[:N_LEDGER]
+    for i in range(N_LEDGER):
+        rec_ledger[row, i] = ledger[i]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST)  # the runtime on: it allocates its weights
 def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
             ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive):

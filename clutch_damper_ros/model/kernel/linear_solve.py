@@ -7,9 +7,10 @@ from numba import njit
 from .workspace import SY_BCOL, SY_BROW, SY_CP, SY_DI, SY_LO, SY_UP, SY_W, SY_Y
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+# _nrt=False: no allocation, no reference counting (kernel/step.py)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def invert_small(a, n, out):
     """out = inverse of the n x n matrix a (Gauss-Jordan with partial pivoting); a is destroyed."""
     for i in range(n):
@@ -37,7 +38,7 @@ def invert_small(a, n, out):
                         out[row, j] -= factor * out[col, j]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def solve_bordered(sy, dinv, delta, rhs, nc, out):
     """Solve [[T, b e1^T], [e1 c^T, D0 + delta e1 e1^T]] x = rhs.
 

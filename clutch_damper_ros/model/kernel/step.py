@@ -80,12 +80,14 @@ from .workspace import (
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+# _nrt=False (numba's runtime off): these functions allocate nothing, and without the runtime an array
+# passed from one to another costs no reference counting (with it: 21 % of a substep's time, perf)
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def chain_constants(p, J):
     """What both the state's forces and the step read of the parameters (doc/model.md s1, s2,
     s6): (R, n_s, k, c, m, mu_s, mu_k, K_s, K_d, discrete, consistent, frictional, k_chord,
@@ -100,7 +102,7 @@ def chain_constants(p, J):
             2.0 * R, 1.0 / p[P_STRIBECK_VELOCITY])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
 
@@ -251,7 +253,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     ev[EV_BRISTLE] = 0.5 * ns * ks * e_bristle
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def step_rates(q, v, h, p, bench, elem, ev):
     """What a step of size h needs beyond the state's forces: E_i = exp(-|v_i| h / g_i) for the
     exact bristle step (friction.sliding_terms) and T_e with the firing harmonics' mean over
@@ -267,7 +269,7 @@ def step_rates(q, v, h, p, bench, elem, ev):
     ev[EV_TE_STEP] = te_step
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def book_point(ledger, ev, h_before, trapezoid, on_bench):
     """The ledger at the evaluated state: the trapezoid over the step of size ``h_before`` that
     led here (unless ``trapezoid`` is False: the state was booked before), then this state's
@@ -290,7 +292,7 @@ def book_point(ledger, ev, h_before, trapezoid, on_bench):
     ledger[L_BRISTLE] = ev[EV_BRISTLE]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
                      vec, drive, ev):
     """One step of size h from the evaluated state (q, v, z) at time t, in place: assemble the
