@@ -62,7 +62,10 @@ from .workspace import (
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
-# _nrt=False: no allocation, no reference counting (kernel/step.py)
+# _nrt=False: no allocation, no reference counting (kernel/step.py).  inline="always": what runs on
+# every substep is inlined into its caller (numba IR), so its arrays are not passed as arguments
+# (the paper run -13 % at J = 10); evaluate_state, solve_and_update, chord_pass and solve_bordered
+# stay calls: inlining them too took the first compile from 36 s to 600 s
 
 COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double (second order: e grows 8-fold)
 # divided differences: the bristle term's h^2 estimate grows 4-fold when the step doubles, and a
@@ -86,7 +89,7 @@ KINK_LEVEL = 2
 N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def save_state(saved, row, q, v, z, ledger):
     n = q.shape[0]
     J = z.shape[0]
@@ -100,7 +103,7 @@ def save_state(saved, row, q, v, z, ledger):
         out[2 * n + J + i] = ledger[i]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def load_state(saved, row, q, v, z, ledger):
     n = q.shape[0]
     J = z.shape[0]
@@ -150,7 +153,7 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
     return worst
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight):
     """max over the state of weight x the trapezoidal rule's local error, in N*m, from the
     velocities at the last three accepted points and after the step just taken (t0 < t1 < t2 <
@@ -215,7 +218,7 @@ def crosses_zero_windup(saved, rows, q):
     return False
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
     """Whether the last three accepted points lead to this state with these inputs: nothing set
     the state from outside (a reset, a held flange) and no input changed at the grid point (an
@@ -237,7 +240,7 @@ def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def push_history(stats, saved, q, v, z, h):
     """The state after an accepted substep of size h becomes the newest history point."""
     n = q.shape[0]
@@ -270,7 +273,7 @@ def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_
     stats[S_HIST_GEAR], stats[S_HIST_WHEEL] = t_gear_extra, t_wheel_extra
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def torque_scale(ev, te, of_engine):
     """N*m the relative tolerance is of (``integrator.relative_to``): the damper torque now
     (``damper_torque``), or the larger of it and the engine torque now
@@ -280,7 +283,7 @@ def torque_scale(ev, te, of_engine):
     return max(now, abs(te)) if of_engine else now
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def note_torque(stats, ev, t):
     """The run's extreme damper torques, at accepted states only."""
     if ev[EV_T_PUMP] > stats[S_PEAK_TORQUE]:
@@ -291,7 +294,7 @@ def note_torque(stats, ev, t):
         stats[S_MIN_TIME] = t
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def note_solves(stats, solves, second):
     stats[S_SOLVES] += solves
     stats[S_SECOND_PASSES] += second
@@ -299,7 +302,7 @@ def note_solves(stats, solves, second):
         stats[S_MAX_ITERATIONS] = solves
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     """One step of size h = H / 2^level from the evaluated state at time t (step.py), its
     solves counted.  ``held``: the inputs held over it (T_e, extra resistance, G, differential
@@ -313,7 +316,7 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     return status
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def evaluate(q, v, z, held, p, bench, ws):
     """The forces at the present state (step.evaluate_state)."""
     seg, elem, system, vec, saved, ev, drive = ws
@@ -321,7 +324,7 @@ def evaluate(q, v, z, held, p, bench, ws):
     evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p, bench, ws):
     """An accepted point at time t: its forces, the ledger's trapezoid over the h_before that
     led here (if ``after_a_step``), the run's extreme torques."""
@@ -331,7 +334,7 @@ def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p
     note_torque(stats, ev, t)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def count_kept(stats, kept, h_each, err, at_kink):
     """Statistics of ``kept`` substeps of h_each whose estimate was err (in tolerances)."""
     stats[S_STEPS] += kept
@@ -345,7 +348,7 @@ def count_kept(stats, kept, h_each, err, at_kink):
         stats[S_MAX_ERROR] = max(stats[S_MAX_ERROR], err)
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def back_to_kink_level(level, pos, units, at_kink):
     """After a substep kept at zero wind-up: back up to KINK_LEVEL as the grid allows."""
     while at_kink and level > KINK_LEVEL and pos % (2 * (units >> level)) == 0:
@@ -353,7 +356,7 @@ def back_to_kink_level(level, pos, units, at_kink):
     return level
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, kinked, kinks, pulsing, held,
                        weights, bristle_weight, p, bench, ws):
     """One substep at ``level``, its error from the divided differences of the last ones.

@@ -253,7 +253,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     ev[EV_BRISTLE] = 0.5 * ns * ks * e_bristle
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def step_rates(q, v, h, p, bench, elem, ev):
     """What a step of size h needs beyond the state's forces: E_i = exp(-|v_i| h / g_i) for the
     exact bristle step (friction.sliding_terms) and T_e with the firing harmonics' mean over
@@ -269,7 +269,7 @@ def step_rates(q, v, h, p, bench, elem, ev):
     ev[EV_TE_STEP] = te_step
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def book_point(ledger, ev, h_before, trapezoid, on_bench):
     """The ledger at the evaluated state: the trapezoid over the step of size ``h_before`` that
     led here (unless ``trapezoid`` is False: the state was booked before), then this state's
