@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ..layout import (
@@ -57,7 +56,7 @@ from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
-    DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, LEVELS, MAX_LEVEL,
+    DR_INV, EL_FR, EL_N, EV_WEIGHTS, N_WEIGHTS, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, LEVELS, MAX_LEVEL,
     SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
@@ -86,7 +85,6 @@ BRISTLE_SAFETY = 4.0
 # substeps of their grid step, the jump's transient being the same contact's: the same chatter
 # in 72 228 substeps over the 34 s against 1 040 733 refined.
 KINK_LEVEL = 2
-N_WEIGHTS = 14  # element displacement, element velocity, then the six bodies' angles and speeds
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
@@ -539,7 +537,7 @@ def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_
         rec_ledger[row, i] = ledger[i]
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)  # the runtime on: it allocates its weights
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
             ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive):
@@ -565,7 +563,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     pulsing = p[P_PULSE_COUNT] > 0.0 and not on_bench
     tol_of = (p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM], p[P_TOLERANCE_OF_ENGINE] != 0.0)
     driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
-    weights = np.empty(N_WEIGHTS)
+    weights = ev[EV_WEIGHTS:EV_WEIGHTS + N_WEIGHTS]  # element displacement and velocity, the bodies' angles and speeds
     error_weights(p, ratio, J, weights)
     bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level

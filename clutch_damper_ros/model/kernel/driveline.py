@@ -10,11 +10,12 @@ from .linear_solve import invert_small
 from .workspace import DR_C, DR_INV, DR_K, DR_KEY
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
+# _nrt=False: no allocation, no reference counting (kernel/step.py)
 KEYED = (P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE, P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT,
          P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE)  # the parameters the matrices are made of
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def _made_for(drive, p, ratio, on_bench, h, levels):
     """Whether ``drive`` already holds the matrices of these inputs; if not, records them as
     what it is about to hold."""
@@ -34,7 +35,7 @@ def _made_for(drive, p, ratio, on_bench, h, levels):
     return same
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def driveline_matrices(p, ratio, on_bench, drive, h, levels):
     """Fill ``drive``: the stiffness and damping of (t, g, l, r, c), then for each subdivision
     level L the inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the

@@ -10,7 +10,8 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
 * ``saved`` (N_SV_ROWS, 2 (J + 6) + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
   step-size control (control.py): the step's start, the whole step, and the half step (step
   doubling); the last three accepted points, oldest first (divided differences).
-* ``scalars`` (N_EV): the evaluation's scalar results (EV_* below).
+* ``scalars`` (N_EV): the evaluation's scalar results (EV_* below), then the error estimate's
+  weights (set once per call of ``advance``: it allocates nothing).
 * ``drive`` (2 + LEVELS + 2, 5, 5): the driveline's stiffness and damping, then the inverse of
   its constant system matrix for each subdivision level (the step size halves per level), a
   scratch matrix, and DR_KEY: what they were made for (driveline.driveline_matrices makes them
@@ -41,7 +42,9 @@ SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
 (EV_T_PUMP, EV_T_TURB, EV_TE, EV_TE_STEP, EV_T_COUPLE, EV_K_COUPLE, EV_C_COUPLE, EV_WINDUP, EV_WINDUP_RATE,
  EV_DRIVE, EV_T_TS, EV_T_LDS, EV_T_RDS, EV_T_TL, EV_T_TR, EV_T_ROAD, EV_SUM_F,
  EV_P_VISC, EV_P_REDIR, EV_P_HEAT, EV_P_DRIVE, EV_KINETIC, EV_POTENTIAL, EV_BRISTLE,
- EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, N_EV) = range(28)
+ EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_WEIGHTS) = range(28)
+N_WEIGHTS = 14  # the error estimate's weights from EV_WEIGHTS on (control.error_weights)
+N_EV = EV_WEIGHTS + N_WEIGHTS
 
 # ledger array: the N_LEDGER values, then the trapezoid's memory of the last point's powers and
 # the step that led there
