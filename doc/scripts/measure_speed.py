@@ -1,6 +1,6 @@
 """The speed table of doc/integrator.md: the paper run's first 0.2 s (the step and the first
-swing, the stiffest part), J = 10 and 40, both formulations, at the current default and at two
-earlier defaults, timed in one process, interleaved, best of ``--repeats``:
+swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at an
+earlier default and at issue 19's baseline:
 
 * the default now;
 * session 8's default: the tolerance relative to the damper torque alone, a friction pass
@@ -8,11 +8,15 @@ earlier defaults, timed in one process, interleaved, best of ``--repeats``:
   ``friction_tolerance: 1e-6``);
 * fixed 0.25 ms steps, friction_tolerance 1e-6: the settings issue 19 measured, in today's kernel;
 * issue 19's kernel itself: the tree of commit 2d01e59 (the last before the issue's first commit;
-  RTF 233 consistent and 408 paper at J = 10 on a quiet machine), taken from git into the cache
-  and run in a worker process that times a run whenever this one asks, interleaved with the
-  others.  Without git or the repository's history the script says so and leaves it out.
+  RTF 233 consistent and 408 paper at J = 10 on a quiet machine), taken from git into the cache.
+  Without git or the repository's history the script says so and leaves it out.
 
-    .venv/bin/python doc/scripts/measure_speed.py [--repeats 7]
+Each setting runs in a process of its own, one after another, ``--rounds`` times; a process
+times every case ``--runs`` times and keeps the best, and the table keeps the best over the
+rounds.  Short processes taking turns see the same machine: one long-lived process next to
+another drifted by up to x1.4 against it within a run.
+
+    .venv/bin/python doc/scripts/measure_speed.py [--rounds 6] [--runs 3]
 
 The machines are shared: read the ratios within one run, not the RTF across runs.
 """
@@ -20,18 +24,13 @@ The machines are shared: read the ratios within one run, not the RTF across runs
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import subprocess
 import sys
 import tarfile
 from pathlib import Path
-
-from clutch_damper_ros import cache_dir
-from clutch_damper_ros.inputs.scenarios import paper_step
-from clutch_damper_ros.model import load_parameters
-from clutch_damper_ros.model.simulation import compile_kernel
-from clutch_damper_ros.runs import run_scenario
 
 SETTINGS = {
     "default": [],
@@ -43,107 +42,99 @@ CASES = [(elements, formulation) for elements in (10, 40) for formulation in ("c
 SIMULATED_S = 0.2
 FILING_COMMIT = "2d01e59"
 FILING = "issue 19's kernel (2d01e59, fixed 0.25 ms)"
-# the worker: that tree's own API (model.parameters, model.runner, model.scenarios)
-WORKER = """
+# a process's timing loop; the filing's tree has its own API (model.parameters, model.runner,
+# model.scenarios), today's the one imported here
+TIMING = """
 import json, sys
-from clutch_damper_ros.model.parameters import load_parameters
+{imports}
+compile_kernel()
+overrides, runs, seconds = json.loads(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3])
+rows = {{}}
+for elements, formulation in json.loads(sys.argv[4]):
+    params = load_parameters(None, ["arc_spring.elements=%d" % elements, "arc_spring.formulation=" + formulation]
+                             + overrides)
+    best = min((run_scenario(params, paper_step(params, seconds), record_interval_s=1e-3) for _ in range(runs)),
+               key=lambda r: r.wall_time_s)
+    s = best.stats
+    rows["%d %s" % (elements, formulation)] = {{
+        "wall_time_s": best.wall_time_s, "substeps": s.get("substeps", s["steps"]),
+        "refused": s.get("substeps_refused", 0.0), "solves": s["mean_solves_per_step"],
+        "peak": float(best.damper_torque_pump_side_nm.max())}}
+print(json.dumps(rows))
+"""
+TODAY = TIMING.format(imports="""from clutch_damper_ros.inputs.scenarios import paper_step
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.model.simulation import compile_kernel
+from clutch_damper_ros.runs import run_scenario""")
+AT_FILING = TIMING.format(imports="""from clutch_damper_ros.model.parameters import load_parameters
 from clutch_damper_ros.model.runner import run_scenario
 from clutch_damper_ros.model.scenarios import paper_step
-from clutch_damper_ros.model.simulation import compile_kernel
-compile_kernel()
-print("ready", flush=True)
-for line in sys.stdin:
-    elements, formulation, seconds = line.split()
-    params = load_parameters(None, ["arc_spring.elements=" + elements, "arc_spring.formulation=" + formulation])
-    result = run_scenario(params, paper_step(params, float(seconds)), record_interval_s=1e-3)
-    print(json.dumps({"wall_time_s": result.wall_time_s, "steps": result.stats["steps"],
-                      "solves": result.stats["mean_solves_per_step"],
-                      "peak": float(result.damper_torque_pump_side_nm.max())}), flush=True)
-"""
+from clutch_damper_ros.model.simulation import compile_kernel""")
 
 
-class FilingKernel:
-    """Issue 19's kernel in a worker process, or None where git or the history is missing."""
+def filing_tree() -> Path | None:
+    """Commit 2d01e59's clutch_damper_ros and config, extracted once into the cache."""
+    from clutch_damper_ros import cache_dir
 
-    @staticmethod
-    def start() -> "FilingKernel | None":
-        repo = Path(__file__).resolve().parents[2]
-        tree = cache_dir() / f"issue19-kernel-{FILING_COMMIT}"
-        if not (tree / "clutch_damper_ros").is_dir():
-            try:
-                archive = subprocess.run(["git", "-C", str(repo), "archive", FILING_COMMIT, "clutch_damper_ros",
-                                          "config"], check=True, capture_output=True).stdout
-            except (OSError, subprocess.CalledProcessError) as error:
-                print(f"issue 19's kernel left out: no git archive of {FILING_COMMIT} in {repo} ({error})")
-                return None
-            tree.mkdir(parents=True, exist_ok=True)
-            with tarfile.open(fileobj=__import__("io").BytesIO(archive)) as tar:
-                tar.extractall(tree, filter="data")
-        env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
-        process = subprocess.Popen([sys.executable, "-c", WORKER], cwd=tree, env=env, text=True,
-                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-        if process.stdout.readline().strip() != "ready":
-            raise RuntimeError("issue 19's kernel did not start")
-        return FilingKernel(process)
+    repo = Path(__file__).resolve().parents[2]
+    tree = cache_dir() / f"issue19-kernel-{FILING_COMMIT}"
+    if not (tree / "clutch_damper_ros").is_dir():
+        try:
+            archive = subprocess.run(["git", "-C", str(repo), "archive", FILING_COMMIT, "clutch_damper_ros", "config"],
+                                     check=True, capture_output=True).stdout
+        except (OSError, subprocess.CalledProcessError) as error:
+            print(f"issue 19's kernel left out: no git archive of {FILING_COMMIT} in {repo} ({error})")
+            return None
+        tree.mkdir(parents=True, exist_ok=True)
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(tree, filter="data")
+    return tree
 
-    def __init__(self, process: subprocess.Popen):
-        self.process = process
 
-    def run(self, elements: int, formulation: str) -> dict:
-        self.process.stdin.write(f"{elements} {formulation} {SIMULATED_S}\n")
-        self.process.stdin.flush()
-        return json.loads(self.process.stdout.readline())
-
-    def close(self) -> None:
-        self.process.stdin.close()
-        self.process.wait()
+def timed(code: str, overrides: list[str], runs: int, env: dict | None = None, cwd: Path | None = None) -> dict:
+    """One process's best runs of every case."""
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(overrides), str(runs), str(SIMULATED_S),
+                          json.dumps(CASES)], check=True, capture_output=True, text=True, env=env, cwd=cwd)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--rounds", type=int, default=6)
+    parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
-    compile_kernel()
-    filing = FilingKernel.start()
-    rows: dict = {}  # (stepping, J, formulation) -> the best run's figures
-
-    def keep(key: tuple, row: dict) -> None:
-        if key not in rows or row["wall_time_s"] < rows[key]["wall_time_s"]:
-            rows[key] = row
-
-    for _ in range(args.repeats):
-        for name, overrides in SETTINGS.items():
-            for elements, formulation in CASES:
-                params = load_parameters(None, [f"arc_spring.elements={elements}",
-                                                f"arc_spring.formulation={formulation}"] + overrides)
-                result = run_scenario(params, paper_step(params, SIMULATED_S), record_interval_s=1e-3)
-                s = result.stats
-                keep((name, elements, formulation), {
-                    "wall_time_s": result.wall_time_s, "substeps": s["substeps"], "refused": s["substeps_refused"],
-                    "solves": s["mean_solves_per_step"], "peak": s["peak_damper_torque_nm"]})
-        for elements, formulation in CASES if filing else ():
-            row = filing.run(elements, formulation)
-            keep((FILING, elements, formulation), {**row, "substeps": row["steps"], "refused": 0.0})
-    if filing:
-        filing.close()
+    tree = filing_tree()
+    filing_env = None
+    if tree is not None:
+        filing_env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
+    rows: dict = {}  # (stepping, "J formulation") -> the best run's figures
+    for _ in range(args.rounds):
+        takes = [(name, TODAY, overrides, None, None) for name, overrides in SETTINGS.items()]
+        if tree is not None:
+            takes.append((FILING, AT_FILING, [], filing_env, tree))
+        for name, code, overrides, env, cwd in takes:
+            for case, row in timed(code, overrides, args.runs, env, cwd).items():
+                if (name, case) not in rows or row["wall_time_s"] < rows[name, case]["wall_time_s"]:
+                    rows[name, case] = row
     rtf = {key: SIMULATED_S / row["wall_time_s"] for key, row in rows.items()}
     print("| stepping | J | formulation | RTF | substeps | refused | µs per substep | solves per substep | peak [N·m] |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for (name, elements, formulation), row in rows.items():
-        print(f"| {name} | {elements} | {formulation} | {rtf[name, elements, formulation]:.0f} | {row['substeps']:.0f} "
+    for (name, case), row in rows.items():
+        elements, formulation = case.split()
+        print(f"| {name} | {elements} | {formulation} | {rtf[name, case]:.0f} | {row['substeps']:.0f} "
               f"| {row['refused']:.0f} | {1e6 * row['wall_time_s'] / row['substeps']:.2f} "
               f"| {row['solves']:.2f} | {row['peak']:.2f} |")
     print()
-    before = "session 8's default"
-    for baseline in ([FILING] if filing else []) + ["fixed 0.25 ms, today's kernel"]:
+    for baseline in ([FILING] if tree is not None else []) + ["fixed 0.25 ms, today's kernel"]:
         for elements in (10, 40):
-            now = rtf["default", elements, "consistent"]
+            now = rtf["default", f"{elements} consistent"]
             print(f"- against {baseline}, J = {elements}: the default, consistent, runs at "
-                  f"×{now / rtf[baseline, elements, 'consistent']:.2f} its consistent and "
-                  f"×{now / rtf[baseline, elements, 'paper']:.2f} its paper formulation; the default's paper "
-                  f"formulation at ×{rtf['default', elements, 'paper'] / rtf[baseline, elements, 'paper']:.2f} its.")
+                  f"×{now / rtf[baseline, f'{elements} consistent']:.2f} its consistent and "
+                  f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; the default's paper "
+                  f"formulation at ×{rtf['default', f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} its.")
     for elements in (10, 40):
-        print(f"- J = {elements}: the default, consistent, at ×{rtf['default', elements, 'consistent'] / rtf[before, elements, 'consistent']:.2f} session 8's default.")
+        ratio = rtf["default", f"{elements} consistent"] / rtf["session 8's default", f"{elements} consistent"]
+        print(f"- J = {elements}: the default, consistent, at ×{ratio:.2f} session 8's default.")
     return 0
 
 
