@@ -59,7 +59,7 @@ for elements, formulation in json.loads(sys.argv[4]):
     rows["%d %s" % (elements, formulation)] = {{
         "wall_time_s": best.wall_time_s, "substeps": s.get("substeps", s["steps"]),
         "refused": s.get("substeps_refused", 0.0), "solves": s["mean_solves_per_step"],
-        "peak": float(best.damper_torque_pump_side_nm.max())}}
+        "peak": s["peak_damper_torque_nm"]}}
 print(json.dumps(rows))
 """
 TODAY = TIMING.format(imports="""from clutch_damper_ros.inputs.scenarios import paper_step
