@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -153,28 +153,39 @@ def work_precision(params: Parameters, repeats: int = 3, engine_speed_rpm: float
                    other_tolerances=OTHER_ESTIMATE_TOLERANCES) -> list[WorkPrecisionRow]:
     """Error against cost, fixed step against controlled, on the bench loop at each friction
     level (mu_s = mu_k) and on the paper run, in one run; ``other_tolerances``: rows with the
-    error estimate the parameter file does not choose."""
-    rows = []
+    error estimate the parameter file does not choose.  Each row runs once for its figures,
+    then ``repeats`` - 1 more times in turn with all the others, and keeps its best wall time:
+    the shared machine's slow spells fall on every row alike, not on a block of them."""
+    rows, again = [], []  # the rows, and how to time each one once more
     for mu in friction_levels:
         case = f"{engine_speed_rpm:.0f} rpm bench loop, mu = {mu:g}"
         friction = {"friction.static_coefficient": mu, "friction.kinetic_coefficient": mu}
         ref = bench_loop(params.with_overrides({**friction, **fixed_steps(REFERENCE_STEP_S)}), engine_speed_rpm)
         for label, controlled, estimate, over in _wp_settings(params, fixed, tolerances, other_tolerances):
-            loop = bench_loop(params.with_overrides({**friction, **over}), engine_speed_rpm, repeats)
+            stepped = params.with_overrides({**friction, **over})
+            loop = bench_loop(stepped, engine_speed_rpm)
             simulated = loop.result.time_s[-1] - loop.result.time_s[0]
             rows.append(WorkPrecisionRow(case, label, controlled, estimate, loop.area_j / ref.area_j - 1.0,
                                          loop.peak_nm / ref.peak_nm - 1.0,
                                          float(np.abs(loop.torque_nm - ref.torque_nm).max()),
                                          int(loop.result.stats["substeps"]), 1e3 * loop.wall_s, simulated / loop.wall_s))
+            again.append((lambda stepped=stepped: bench_loop(stepped, engine_speed_rpm).wall_s, simulated))
     scenario = paper_step(params, paper_run_s)
     ref, _ = timed_run(params.with_overrides(fixed_steps(REFERENCE_STEP_S)), scenario, 1)
     ref_peak = float(ref.damper_torque_pump_side_nm.max())
     for label, controlled, estimate, over in _wp_settings(params, fixed[1:4], tolerances, other_tolerances):
-        result, wall = timed_run(params.with_overrides(over), scenario, repeats)
+        stepped = params.with_overrides(over)
+        result, wall = timed_run(stepped, scenario, 1)
         largest = float(np.abs(result.damper_torque_pump_side_nm - ref.damper_torque_pump_side_nm).max())
         rows.append(WorkPrecisionRow("paper run", label, controlled, estimate, largest / ref_peak,
                                      float(result.damper_torque_pump_side_nm.max()) / ref_peak - 1.0, largest,
                                      int(result.stats["substeps"]), 1e3 * wall, scenario.duration_s / wall))
+        again.append((lambda stepped=stepped: timed_run(stepped, scenario, 1)[1], scenario.duration_s))
+    for _ in range(max(repeats, 1) - 1):
+        for i, (time_once, simulated) in enumerate(again):
+            wall = time_once()
+            if 1e3 * wall < rows[i].wall_ms:
+                rows[i] = replace(rows[i], wall_ms=1e3 * wall, real_time_factor=simulated / wall)
     return rows
 
 

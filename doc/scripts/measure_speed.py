@@ -13,8 +13,10 @@ earlier default and at issue 19's baseline:
 
 Each setting runs in a process of its own, one after another, ``--rounds`` times; a process
 times every case ``--runs`` times and keeps the best, and the table keeps the best over the
-rounds.  Short processes taking turns see the same machine: one long-lived process next to
-another drifted by up to x1.4 against it within a run.
+rounds.  In a round every process runs on the same CPU, and the rounds take the CPUs in turn:
+on these shared machines one CPU can be slower than the other for minutes (one setting came
+out x1.4 slower than in the run before, best of 18), and one long-lived process next to
+another drifted by as much against it.
 
     .venv/bin/python doc/scripts/measure_speed.py [--rounds 6] [--runs 3]
 
@@ -91,10 +93,12 @@ def filing_tree() -> Path | None:
     return tree
 
 
-def timed(code: str, overrides: list[str], runs: int, env: dict | None = None, cwd: Path | None = None) -> dict:
-    """One process's best runs of every case."""
+def timed(code: str, overrides: list[str], runs: int, cpu: int, env: dict | None = None,
+          cwd: Path | None = None) -> dict:
+    """One process's best runs of every case, on the one CPU ``cpu``."""
     out = subprocess.run([sys.executable, "-c", code, json.dumps(overrides), str(runs), str(SIMULATED_S),
-                          json.dumps(CASES)], check=True, capture_output=True, text=True, env=env, cwd=cwd)
+                          json.dumps(CASES)], check=True, capture_output=True, text=True, env=env, cwd=cwd,
+                         preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -108,12 +112,14 @@ def main() -> int:
     if tree is not None:
         filing_env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
     rows: dict = {}  # (stepping, "J formulation") -> the best run's figures
-    for _ in range(args.rounds):
+    cpus = sorted(os.sched_getaffinity(0))
+    for round_ in range(args.rounds):
+        cpu = cpus[round_ % len(cpus)]  # every setting on the same CPU in a round, each CPU in turn
         takes = [(name, TODAY, overrides, None, None) for name, overrides in SETTINGS.items()]
         if tree is not None:
             takes.append((FILING, AT_FILING, [], filing_env, tree))
         for name, code, overrides, env, cwd in takes:
-            for case, row in timed(code, overrides, args.runs, env, cwd).items():
+            for case, row in timed(code, overrides, args.runs, cpu, env, cwd).items():
                 if (name, case) not in rows or row["wall_time_s"] < rows[name, case]["wall_time_s"]:
                     rows[name, case] = row
     rtf = {key: SIMULATED_S / row["wall_time_s"] for key, row in rows.items()}
