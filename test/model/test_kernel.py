@@ -128,3 +128,25 @@ def test_the_driveline_block_is_made_again_when_its_parameters_or_gear_change(pa
     sim.advance(50)
     unchanged.advance(50)
     assert sim.v.tobytes() != unchanged.v.tobytes()
+
+
+def test_no_kernel_function_counts_references():
+    """Every compiled block of model/kernel runs without numba's runtime: with it, each array
+    passed from one block to the next was reference-counted (21 % of a substep's time)."""
+    import importlib
+    import pkgutil
+
+    from numba.core.registry import CPUDispatcher
+
+    import clutch_damper_ros.model.kernel as kernel
+
+    compiled, with_runtime = [], []
+    for module in pkgutil.iter_modules(kernel.__path__):
+        mod = importlib.import_module(f"{kernel.__name__}.{module.name}")
+        for name, obj in vars(mod).items():
+            if isinstance(obj, CPUDispatcher) and obj.__module__ == mod.__name__:
+                compiled.append(name)
+                if obj.targetoptions.get("_nrt", True):
+                    with_runtime.append(f"{module.name}.{name}")
+    assert {"advance", "solve_and_update", "evaluate_state", "solve_bordered", "chord_pass"} <= set(compiled)
+    assert with_runtime == []
