@@ -42,7 +42,7 @@ SINGULAR_RATIO = 1e-6
 # the Jacobian's forward-difference step in the log coordinates (1 % of each parameter): wide
 # enough to step over the response's small discontinuities (stick/slip).  Absolute, not scipy's
 # diff_step: that one is relative to the coordinate, which is 0 at the start, where scipy falls
-# back to 1.5e-8 (so did this fit before session 12)
+# back to 1.5e-8
 DIFF_STEP = 1e-2
 CORRELATION_LIMIT = 0.99
 PHASE_BINS = 100

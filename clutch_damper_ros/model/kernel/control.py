@@ -56,7 +56,8 @@ from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
-    DR_INV, EL_FR, EL_N, EV_WEIGHTS, N_WEIGHTS, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, LEVELS, MAX_LEVEL,
+    DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
+    N_WEIGHTS,
     SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
@@ -523,7 +524,8 @@ def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_
     """The evaluated state at time t into the record arrays' ``row``."""
     J = z.shape[0]
     rec_t[row] = t
-    for i in range(q.shape[0]):  # loops, not slices: a slice's assignment checks for overlap and may copy
+    # loops, not slices: a slice's assignment may copy into a temporary, which needs the runtime
+    for i in range(q.shape[0]):
         rec_q[row, i] = q[i]
         rec_v[row, i] = v[i]
     for i in range(J):
