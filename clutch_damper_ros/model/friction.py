@@ -97,6 +97,37 @@ def stepped_friction(normal_force_abs, z0, v, h, g, dg, decay, bristle_stiffness
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def bristle_after_travel(z0, travel, g):
+    """z after sliding a distance ``travel`` (m, signed) with g held: Eq. 5 in the travel s,
+    dz/ds = 1 - sign(s) z / g, solved exactly, z = sign(s) g + (z0 - sign(s) g) exp(-|s| / g)."""
+    if travel == 0.0:
+        return z0
+    z_ss = g if travel > 0.0 else -g
+    a = abs(travel) / g
+    return z_ss + (z0 - z_ss) * (math.exp(-a) if a < 40.0 else 0.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def bristle_along_ramp(z0, u0, u1, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
+    """z after a step h over which the sliding velocity goes linearly from u0 to u1: the
+    trapezoid's path, second order where ``stepped_friction`` (v held at u1) is first.
+
+    The travel h (u0 + u1) / 2 is split where v changes sign (at tau = h u0 / (u0 - u1)), so
+    each part slides one way; each is mapped exactly (``bristle_after_travel``) with g at the
+    part's mean velocity (a midpoint rule: g varies along the path only with a Stribeck drop).
+    The error control compares the two (kernel/control.py).
+    """
+    if u0 * u1 >= 0.0:
+        g = stribeck_terms(0.5 * (u0 + u1), mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness)[0]
+        return bristle_after_travel(z0, 0.5 * h * (u0 + u1), g)
+    tau = u0 / (u0 - u1) * h
+    g0 = stribeck_terms(0.5 * u0, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness)[0]
+    g1 = stribeck_terms(0.5 * u1, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness)[0]
+    z_reversal = bristle_after_travel(z0, 0.5 * u0 * tau, g0)
+    return bristle_after_travel(z_reversal, 0.5 * u1 * (h - tau), g1)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def dissipation_rate(normal_force_abs, z, v, inv_g, bristle_stiffness, bristle_damping):
     """Heat from one element's friction at constant |N|, in W (doc/model.md s2):
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.model.friction import (
-    bristle_rate, dissipation_rate, friction_force, sliding_terms, steady_deflection,
+    bristle_along_ramp, bristle_rate, dissipation_rate, friction_force, sliding_terms, steady_deflection,
     steady_friction_coefficient, stepped_friction,
 )
 
@@ -41,6 +41,50 @@ def test_step_solves_the_bristle_equation_exactly(z0, v):
         g2, dg2, e2 = sliding_terms(v + dv, h, MU_S, MU_K, 1 / VC, KS)
         f2, _, _ = stepped_friction(normal, z0, v + dv, h, g2, dg2, e2, KS, KD)
         assert df == pytest.approx((f2 - f) / dv, rel=1e-4, abs=1e-6)
+
+
+def _rk4_bristle_on_ramp(z0, u0, u1, h, n=4000):
+    """z' = v (1 - sign(v) z / g(v)) with v going linearly from u0 to u1 over h, by RK4, split
+    where v changes sign so that each part is smooth."""
+    accel = (u1 - u0) / h
+    parts = [(0.0, -u0 / accel), (-u0 / accel, h)] if u0 * u1 < 0.0 else [(0.0, h)]
+    z = z0
+
+    def rate(t, zz):
+        v = u0 + accel * t
+        return v - abs(v) * zz / steady_deflection(v, MU_S, MU_K, VC, KS)
+
+    for t0, t1 in parts:
+        dt = (t1 - t0) / n
+        for j in range(n):
+            t = t0 + j * dt
+            k1 = rate(t, z)
+            k2 = rate(t + 0.5 * dt, z + 0.5 * dt * k1)
+            k3 = rate(t + 0.5 * dt, z + 0.5 * dt * k2)
+            k4 = rate(t + dt, z + dt * k3)
+            z += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z
+
+
+@pytest.mark.parametrize("reversal", [False, True])
+def test_the_ramp_state_is_an_order_above_the_held_step(reversal):
+    """The error control's bristle term is |held step - ramp state| (kernel/control.py): that is
+    the held step's own error only if the ramp state's error is of higher order.  Local errors
+    on a velocity ramp of 40 m/s^2 (through zero at a third of the step, or from 4 mm/s)."""
+    accel, z0 = 40.0, -3e-7
+    errors = []
+    for h in (5e-5, 2.5e-5):
+        u0 = -accel * h / 3.0 if reversal else 0.004
+        u1 = u0 + accel * h
+        exact = _rk4_bristle_on_ramp(z0, u0, u1, h)
+        g, dg, decay = sliding_terms(u1, h, MU_S, MU_K, 1 / VC, KS)
+        held = stepped_friction(100.0, z0, u1, h, g, dg, decay, KS, KD)[2]
+        ramp = bristle_along_ramp(z0, u0, u1, h, MU_S, MU_K, 1 / VC, KS)
+        errors.append((abs(held - exact), abs(ramp - exact)))
+        assert abs(ramp - exact) < 0.01 * abs(held - exact)
+    (held_coarse, ramp_coarse), (held_fine, ramp_fine) = errors
+    assert 3.0 < held_coarse / held_fine < 5.0  # local error h^2: first order
+    assert ramp_coarse / ramp_fine > 6.0  # h^3: second order
 
 
 @pytest.mark.parametrize("v", [0.003, 0.01, 0.05, -0.2])

@@ -9,9 +9,11 @@ with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimate
 
 * ``divided_differences`` (the default): no extra solve.  From the velocities at the last three
   accepted points and after the substep, the trapezoid's local error h^3/12 x (third
-  derivative) of every angle and speed, and from the bristle states the backward-Euler error
-  h^2/2 z'' (times ``BRISTLE_SAFETY``: the friction's kinks are where the trapezoid's estimate
-  says least).  After a substep with e < ``COARSEN_DIFFERENCES`` the next may be twice as long
+  derivative) of every angle and speed; for the bristle states, the difference between the
+  state the step keeps (v held at its end value: first order) and the one along the
+  trapezoid's path, the velocity going linearly from start to end with a reversal located
+  (friction.bristle_along_ramp: second order).  After a substep with e <
+  ``COARSEN_DIFFERENCES`` the next may be twice as long
   where the grid of that level allows.  Where the history does not lead to the present state
   (the run's start, a state set from outside, an input that changed at the grid point: its jump
   is exact there and differences across it would refuse good steps) the substep is estimated by
@@ -50,8 +52,10 @@ from ..layout import (
     S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
     ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE,
     S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
-    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
+    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_MU_K, P_MU_S,
+    P_STRIBECK_VELOCITY,
 )
+from ..friction import bristle_along_ramp
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
@@ -68,12 +72,9 @@ FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit),
 # stay calls: inlining them too took the first compile from 36 s to 600 s
 
 COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double (second order: e grows 8-fold)
-# divided differences: the bristle term's h^2 estimate grows 4-fold when the step doubles, and a
-# refused substep costs a whole solve (0.1 refused 22 % of the 6000 rpm loop's substeps, 0.02
-# 8 %); the bristle term x 4 (x 1: the 6000 rpm, mu = 0.07 loop 0.62 % off at rtol 1e-3, x 4:
-# 0.04 %; doc/integrator.md)
+# divided differences: the bristle term (a first-order state against a second-order one) grows
+# 4-fold when the step doubles, and a refused substep costs a whole solve
 COARSEN_DIFFERENCES = 0.02
-BRISTLE_SAFETY = 4.0
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
@@ -153,17 +154,18 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight):
-    """max over the state of weight x the trapezoidal rule's local error, in N*m, from the
-    velocities at the last three accepted points and after the step just taken (t0 < t1 < t2 <
-    t3, steps h_older, h_old, h).  The trapezoid's local error is h^3/12 of the third derivative:
-    for an angle or displacement that is v'' (twice the second divided difference of v over
-    t1, t2, t3), for a speed v''' (six times the third divided difference over all four).  A
-    bristle state z_i (friction.stepped_friction, first order) has h^2/2 z'' (z at t1, t2, t3),
-    weighed with n_s R K_s |N_i| as in the doubling's estimate, x BRISTLE_SAFETY."""
+def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight, p):
+    """max over the state of weight x the substep's local error, in N*m, from the velocities at
+    the last three accepted points and after the step just taken (t0 < t1 < t2 < t3, steps
+    h_older, h_old, h).  The trapezoid's local error is h^3/12 of the third derivative: for an
+    angle or displacement that is v'' (twice the second divided difference of v over t1, t2,
+    t3), for a speed v''' (six times the third divided difference over all four).  A bristle
+    state z_i (friction.stepped_friction, first order) against the same state taken along the
+    trapezoid's path from the substep's start (friction.bristle_along_ramp, second order),
+    weighed with n_s R K_s |N_i| as in the doubling's estimate."""
     n = q.shape[0]
     J = n - 6
-    older, old, last = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST]
+    older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
     c_q = h * h * h / 6.0
     c_v = h * h * h / 2.0
     i01, i12, i23 = 1.0 / h_older, 1.0 / h_old, 1.0 / h  # no divisions in the loop: it runs every substep
@@ -183,11 +185,12 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
             b = 0 if i == 0 else i - J
             w_q, w_v = weights[2 + b], weights[8 + b]
         worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
-    c_z = BRISTLE_SAFETY * h * h
-    for i in range(J):
-        z1, z2, z3 = old[2 * n + i], last[2 * n + i], z[i]
-        dd = ((z3 - z2) * i23 - (z2 - z1) * i12) * i123
-        worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * c_z * abs(dd))
+    if p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
+        mu_s, mu_k, ks = p[P_MU_S], p[P_MU_K], p[P_BRISTLE_STIFFNESS]
+        inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
+        for i in range(J):
+            z_path = bristle_along_ramp(start[2 * n + i], start[n + 1 + i], v[1 + i], h, mu_s, mu_k, inv_vc, ks)
+            worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - z_path))
     return worst
 
 
@@ -369,7 +372,7 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     err = math.inf
     if st == STATUS_OK:
         err = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
-                                  bristle_weight)
+                                  bristle_weight, p)
         if pulsing:
             err = max(err, excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl))
         err /= tol
