@@ -124,6 +124,8 @@ clutch_damper:
                                         # now, or (damper_torque) the damper's alone (doc/integrator.md)
       hold_at_zero_windup: grid_step    # where the consistent chain's wind-up crosses 0, what is kept at 0.25 ms
                                         # whatever its estimate: the rest of the grid step or the substep alone
+      bristle_estimate: ramp            # the bristle states' error in divided_differences: the kept state against
+                                        # the one along the velocity's ramp (ramp), or h^2/2 z'' x 4 (second_difference)
       friction_passes: 2                # solves per step at most for the friction: another pass, linearised at the
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...

@@ -162,6 +162,7 @@ INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.absolute_tolerance_nm": Spec(*_POS),
     "integrator.relative_to": Spec("str", choices=("damper_or_engine_torque", "damper_torque")),
     "integrator.hold_at_zero_windup": Spec("str", choices=("grid_step", "substep")),
+    "integrator.bristle_estimate": Spec("str", choices=("ramp", "second_difference")),
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
 }
@@ -473,6 +474,7 @@ ADDED_KEYS: dict[str, Any] = {
     "integrator.error_estimate": "step_doubling",  # before: every substep estimated by step doubling
     "integrator.relative_to": "damper_torque",  # before: the tolerance relative to the damper torque of the moment
     "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
+    "integrator.bristle_estimate": "second_difference",  # before: the bristles' h^2/2 z'' x 4 from divided differences
 }
 
 

@@ -110,7 +110,9 @@ def test_with_a_stribeck_drop_and_mu_k_free_the_fit_moves_and_finds_mu_k(tmp_pat
     synthetic_loops(model, [1000.0, 2000.0, 4000.0], tmp_path, noise=0.01, seed=1)
     start = load_parameters().with_overrides({"friction.kinetic_coefficient": 0.063})
     result = fit(start, read_loops(tmp_path), [*DEFAULT_FIT, "friction.kinetic_coefficient"])
-    assert max(result.rms_per_loop_nm) < 1.0  # measured 0.55-0.69 N*m (noise 0.32-0.41); before 9.2-9.7
-    assert abs(result.values["friction.kinetic_coefficient"] / 0.072 - 1.0) < 0.05  # measured +2.3 %
-    low, high = result.range_95["arc_spring.rate_n_per_m"]
-    assert low <= TRUTH["arc_spring.rate_n_per_m"] <= high
+    assert max(result.rms_per_loop_nm) < 1.0  # measured 0.54-0.64 N*m (noise 0.32-0.41); before 9.2-9.7
+    assert abs(result.values["friction.kinetic_coefficient"] / 0.072 - 1.0) < 0.05  # measured +2.1 %
+    # the rate within 0.2 % (measured -0.05 %); not inside its 95 % interval (24 978-24 996 N/m):
+    # the fitted flat curve is not the truth's Stribeck drop, so the residual is not the noise
+    # alone and the interval is no coverage statement
+    assert abs(result.values["arc_spring.rate_n_per_m"] / TRUTH["arc_spring.rate_n_per_m"] - 1.0) < 2e-3

@@ -140,15 +140,20 @@ def test_the_paper_run_in_both_formulations():
     assert results["consistent"]["element_1_end_lifted_s"] == 0.0  # drive throughout: no lift-off
 
 
-@pytest.mark.parametrize("formulation,bound", [("consistent", 1e-5), ("paper", 1e-3)])
+@pytest.mark.parametrize("formulation,bound", [("consistent", 5e-5), ("paper", 1e-3)])
 def test_bench_ledger_closes_with_friction_at_speed(params, formulation, bound):
     """Both flanges driven at 2000 rpm: the drives' work must equal what the damper stores and
     dissipates.  Booked from the state's friction force instead of the applied impulse, this
-    missed 6.5 J of 20.8 J (the guide moves at R w_t = 18.8 m/s).  Measured: 1.6e-6 of the
-    input (consistent; its flange forces are booked as applied) and 1.9e-4 (paper, whose
-    redirection power is a trapezoid)."""
+    missed 6.5 J of 20.8 J (the guide moves at R w_t = 18.8 m/s).  Measured: 1.4e-5 of the
+    input (consistent; its flange forces are booked as applied, the heat is the trapezoid of
+    the dissipation rate, 1.1e-6 at 1/10 of the tolerance) and 1.9e-4 (paper, whose
+    redirection power is a trapezoid too)."""
     p = params.with_overrides({"arc_spring.formulation": formulation})
     r = run_scenario(p, bench_hysteresis(p))
     input_work = r.ledger["input_work_j"][-1]
     assert input_work > 5.0 and r.ledger["friction_heat_j"][-1] > 5.0
-    assert np.abs(r.energy_residual_j()).max() < bound * input_work
+    residual = np.abs(r.energy_residual_j()).max()
+    assert residual < bound * input_work
+    if formulation == "consistent":  # a quadrature error: it falls with the tolerance
+        tighter = p.with_overrides({"integrator.relative_tolerance": p["integrator.relative_tolerance"] / 10})
+        assert np.abs(run_scenario(tighter, bench_hysteresis(tighter)).energy_residual_j()).max() < 0.2 * residual

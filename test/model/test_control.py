@@ -142,13 +142,14 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
     ([], None),
     # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure exactly
     (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
-      "integrator.friction_tolerance=1e-6"], 140_073),
+      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 140_073),
 ])
 def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends
     change flange edges and no step converges (control.KINK_LEVEL).  The substeps crossing it
     are kept at H / 4 and counted, and so are the rest of their grid step's, instead of 256 per
-    ms at the finest levels."""
+    ms at the finest levels (1 040 733 substeps to 34 s, session 8).  Between crossings the
+    bristle term refines the chatter's jumps (about 39 substeps per ms of the coast)."""
     from clutch_damper_ros.inputs.scenarios import from_profile
 
     p = load_parameters(overrides=["road.rolling_resistance_coefficient=0.012", "road.drag_area_m2=0.65", *settings])
@@ -156,7 +157,7 @@ def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(setti
     stats = result.stats
     assert stats["substeps_kept_at_zero_windup_over_tolerance"] > 100
     if measured is None:
-        assert stats["substeps"] < 60_000  # measured 42 923 (140 073 when only the crossing substep was kept)
+        assert stats["substeps"] < 100_000  # measured 71 270 (42 923 with bristle_estimate: second_difference)
     else:
         assert stats["substeps"] == measured
     assert stats["largest_error_estimate"] <= 1.0  # the others still within their tolerance

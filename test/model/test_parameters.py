@@ -151,12 +151,14 @@ def test_plant_integrator_scenarios_and_node_keys_are_apart(params):
 
 
 @pytest.mark.parametrize("key, old_meaning", [("error_estimate", "step_doubling"), ("relative_to", "damper_torque"),
-                                              ("hold_at_zero_windup", "substep")])
+                                              ("hold_at_zero_windup", "substep"),
+                                              ("bristle_estimate", "second_difference")])
 def test_a_recorded_set_without_a_later_key_gets_its_old_meaning_and_a_users_file_does_not(tmp_path, key,
                                                                                           old_meaning):
-    """A bag recorded before integrator.error_estimate (or .relative_to, .hold_at_zero_windup)
-    existed re-simulates as it ran: with step doubling, the tolerance of the damper torque, the
-    crossing substep alone held at zero wind-up (a bag of the commit
+    """A bag recorded before integrator.error_estimate (or .relative_to, .hold_at_zero_windup,
+    .bristle_estimate) existed re-simulates as it ran: with step doubling, the tolerance of the
+    damper torque, the crossing substep alone held at zero wind-up, the bristles' error from
+    their second difference (a bag of the commit
     before issue 20's move replays bit for bit: doc/recording.md); a parameter file of the
     user's must name the key."""
     document = yaml.safe_load(DEFAULT_CONFIG.read_text())
@@ -164,7 +166,7 @@ def test_a_recorded_set_without_a_later_key_gets_its_old_meaning_and_a_users_fil
     filled, added = with_added_keys(document)
     assert added == [f"integrator.{key}"]
     assert set(ADDED_KEYS) == {"integrator.error_estimate", "integrator.relative_to",
-                               "integrator.hold_at_zero_windup"}
+                               "integrator.hold_at_zero_windup", "integrator.bristle_estimate"}
     assert parse_parameters(filled, "bag")[f"integrator.{key}"] == old_meaning
     assert key not in document["clutch_damper"]["ros__parameters"]["integrator"]  # a copy
     path = tmp_path / "old.yaml"

@@ -53,7 +53,7 @@ from ..layout import (
     ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE,
     S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_MU_K, P_MU_S,
-    P_STRIBECK_VELOCITY,
+    P_STRIBECK_VELOCITY, P_BRISTLE_ON_RAMP,
 )
 from ..friction import bristle_along_ramp
 from ..powertrain import engine_pulsation_torque
@@ -75,6 +75,9 @@ COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double 
 # divided differences: the bristle term (a first-order state against a second-order one) grows
 # 4-fold when the step doubles, and a refused substep costs a whole solve
 COARSEN_DIFFERENCES = 0.02
+# integrator.bristle_estimate: second_difference (the estimate before the ramp, for old bags): the
+# bristle term h^2/2 z'' x 4 (x 1 left the 6000 rpm, mu = 0.07 loop 0.62 % off at rtol 1e-3)
+BRISTLE_SAFETY = 4.0
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
@@ -162,7 +165,8 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     t3), for a speed v''' (six times the third divided difference over all four).  A bristle
     state z_i (friction.stepped_friction, first order) against the same state taken along the
     trapezoid's path from the substep's start (friction.bristle_along_ramp, second order),
-    weighed with n_s R K_s |N_i| as in the doubling's estimate."""
+    weighed with n_s R K_s |N_i| as in the doubling's estimate (``integrator.bristle_estimate:
+    second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY)."""
     n = q.shape[0]
     J = n - 6
     older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
@@ -185,7 +189,13 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
             b = 0 if i == 0 else i - J
             w_q, w_v = weights[2 + b], weights[8 + b]
         worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
-    if p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
+    if p[P_BRISTLE_ON_RAMP] == 0.0:
+        c_z = BRISTLE_SAFETY * h * h
+        for i in range(J):
+            z1, z2, z3 = old[2 * n + i], last[2 * n + i], z[i]
+            dd = ((z3 - z2) * i23 - (z2 - z1) * i12) * i123
+            worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * c_z * abs(dd))
+    elif p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
         mu_s, mu_k, ks = p[P_MU_S], p[P_MU_K], p[P_BRISTLE_STIFFNESS]
         inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
         for i in range(J):
