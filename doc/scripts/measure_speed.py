@@ -1,11 +1,14 @@
 """The speed table of doc/integrator.md: the paper run's first 0.2 s (the step and the first
-swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at an
-earlier default and at issue 19's baseline:
+swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at two
+earlier defaults and at issue 19's baseline:
 
 * the default now;
-* session 8's default: the tolerance relative to the damper torque alone, a friction pass
-  wherever the line misses by 1e-6 mu_s |N| (``integrator.relative_to: damper_torque``,
-  ``friction_tolerance: 1e-6``);
+* session 13's default: the bristles' error from their second difference
+  (``integrator.bristle_estimate: second_difference``);
+* session 8's default: besides, the tolerance relative to the damper torque alone, a friction
+  pass wherever the line misses by 1e-6 mu_s |N| and the crossing substep alone held at zero
+  wind-up (``relative_to: damper_torque``, ``friction_tolerance: 1e-6``,
+  ``hold_at_zero_windup: substep``);
 * fixed 0.25 ms steps, friction_tolerance 1e-6: the settings issue 19 measured, in today's kernel;
 * issue 19's kernel itself: the tree of commit 2d01e59 (the last before the issue's first commit;
   RTF 233 consistent and 408 paper at J = 10 on a quiet machine), taken from git into the cache.
@@ -36,7 +39,9 @@ from pathlib import Path
 
 SETTINGS = {
     "default": [],
-    "session 8's default": ["integrator.relative_to=damper_torque", "integrator.friction_tolerance=1e-6"],
+    "session 13's default": ["integrator.bristle_estimate=second_difference"],
+    "session 8's default": ["integrator.bristle_estimate=second_difference", "integrator.relative_to=damper_torque",
+                            "integrator.friction_tolerance=1e-6", "integrator.hold_at_zero_windup=substep"],
     "fixed 0.25 ms, today's kernel": ["integrator.error_control=false", "integrator.time_step_s=0.00025",
                                       "integrator.friction_tolerance=1e-6"],
 }
@@ -139,8 +144,11 @@ def main() -> int:
                   f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; the default's paper "
                   f"formulation at ×{rtf['default', f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} its.")
     for elements in (10, 40):
-        ratio = rtf["default", f"{elements} consistent"] / rtf["session 8's default", f"{elements} consistent"]
-        print(f"- J = {elements}: the default, consistent, at ×{ratio:.2f} session 8's default.")
+        ratios = [rtf["default", f"{elements} {formulation}"] / rtf[earlier, f"{elements} {formulation}"]
+                  for earlier in ("session 13's default", "session 8's default")
+                  for formulation in ("consistent", "paper")]
+        print(f"- J = {elements}: the default at ×{ratios[0]:.2f} (consistent) and ×{ratios[1]:.2f} (paper) "
+              f"session 13's default, ×{ratios[2]:.2f} and ×{ratios[3]:.2f} session 8's.")
     return 0
 
 

@@ -82,13 +82,13 @@ BRISTLE_SAFETY = 4.0
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
 # while the torque lies between them.  No stepping here converges on it: over 31-34 s of the
-# coast fixed 1/32 ms steps give a mean of -19.6 N*m, 1/128 ms -17.9, the controlled step -13.7
+# coast fixed 1/32 ms steps give a mean of -19.6 N*m, 1/128 ms -17.9, the controlled step -17.2
 # at the default tolerance and -13.1 at 1/10 of it (doc/integrator.md, "Where it does not
 # converge", doc/scripts/measure_coast.py); refining every substep there took 256 per ms.
 # Substeps whose history crosses 0 are kept at this level (H / 4, the old fixed step) or finer
 # whatever their estimate, and (integrator.hold_at_zero_windup: grid_step) so are the later
 # substeps of their grid step, the jump's transient being the same contact's: the same chatter
-# in 72 228 substeps over the 34 s against 1 040 733 refined.
+# in 189 334 substeps over the 34 s against 1 040 733 refined.
 KINK_LEVEL = 2
 
 
