@@ -1,5 +1,5 @@
 """The robustness figures of doc/closed-loop.md: the shipped `robustness` study (500 plants, about
-10 minutes on 2 workers here), its robustness.md, the shift's torque step case by case against
+2 minutes on 2 workers here), its robustness.md, the shift's torque step case by case against
 the open loop's, and doc/images/robustness_distributions.png (the study's distributions.png).
 
     .venv/bin/python doc/scripts/measure_robustness.py [OUT]     # OUT: default out/robustness

@@ -12,7 +12,8 @@ with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimate
   derivative) of every angle and speed; for the bristle states, the difference between the
   state the step keeps (v held at its end value: first order) and the one along the
   trapezoid's path, the velocity going linearly from start to end with a reversal located
-  (friction.bristle_along_ramp: second order).  After a substep with e <
+  (friction.bristle_along_ramp: second order; ``integrator.bristle_estimate: ramp``, or
+  ``second_difference``, the estimate before, for old bags).  After a substep with e <
   ``COARSEN_DIFFERENCES`` the next may be twice as long
   where the grid of that level allows.  Where the history does not lead to the present state
   (the run's start, a state set from outside, an input that changed at the grid point: its jump
