@@ -128,6 +128,14 @@ def bristle_along_ramp(z0, u0, u1, h, mu_s, mu_k, inv_stribeck_velocity, bristle
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def ramp_reach(z0, u0, u1, h, g_max, inv_g_min):
+    """A bound of |bristle_along_ramp(z0, u0, u1, h, ...) - z0|, with no exponential: the travel
+    is at most h max(|u0|, |u1|), and along it |dz/ds| <= 1 + |z| / g, where |z| <= max(|z0|,
+    g_max) (z relaxes towards +-g) and g >= g_min (``inv_g_min`` = 1 / g_min)."""
+    return h * max(abs(u0), abs(u1)) * (1.0 + max(abs(z0), g_max) * inv_g_min)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def dissipation_rate(normal_force_abs, z, v, inv_g, bristle_stiffness, bristle_damping):
     """Heat from one element's friction at constant |N|, in W (doc/model.md s2):
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.model.friction import (
-    bristle_along_ramp, bristle_rate, dissipation_rate, friction_force, sliding_terms, steady_deflection,
+    bristle_along_ramp, bristle_rate, dissipation_rate, ramp_reach, friction_force, sliding_terms, steady_deflection,
     steady_friction_coefficient, stepped_friction,
 )
 
@@ -85,6 +85,24 @@ def test_the_ramp_state_is_an_order_above_the_held_step(reversal):
     (held_coarse, ramp_coarse), (held_fine, ramp_fine) = errors
     assert 3.0 < held_coarse / held_fine < 5.0  # local error h^2: first order
     assert ramp_coarse / ramp_fine > 6.0  # h^3: second order
+
+
+@pytest.mark.parametrize("mu_k", [MU_S, MU_K])
+def test_the_ramp_state_stays_within_its_reach(mu_k):
+    """The error control skips the ramp state of a coil whose bound (ramp_reach) cannot raise the
+    estimate; the bound must hold for every start, velocity pair and step."""
+    rng = np.random.default_rng(3)
+    g_max, inv_g_min = max(MU_S, mu_k) / KS, KS / min(MU_S, mu_k)
+    closest = 0.0
+    for _ in range(20000):
+        h = 10.0 ** rng.uniform(-6, -3)
+        u0, u1 = rng.choice([-1.0, 1.0], 2) * 10.0 ** rng.uniform(-5, 0, 2)
+        z0 = rng.uniform(-1.0, 1.0) * g_max
+        moved = abs(bristle_along_ramp(z0, u0, u1, h, MU_S, mu_k, 1 / VC, KS) - z0)
+        reach = ramp_reach(z0, u0, u1, h, g_max, inv_g_min)
+        assert moved <= reach
+        closest = max(closest, moved / reach)
+    assert closest > 0.3  # a bound, not a wild one
 
 
 @pytest.mark.parametrize("v", [0.003, 0.01, 0.05, -0.2])

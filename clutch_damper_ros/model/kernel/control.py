@@ -56,7 +56,7 @@ from ..layout import (
     S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_MU_K, P_MU_S,
     P_STRIBECK_VELOCITY, P_BRISTLE_ON_RAMP,
 )
-from ..friction import bristle_along_ramp
+from ..friction import bristle_along_ramp, ramp_reach
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
@@ -199,9 +199,15 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     elif p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
         mu_s, mu_k, ks = p[P_MU_S], p[P_MU_K], p[P_BRISTLE_STIFFNESS]
         inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
+        g_max, inv_g_min = max(mu_s, mu_k) / ks, ks / min(mu_s, mu_k)
         for i in range(J):
-            z_path = bristle_along_ramp(start[2 * n + i], start[n + 1 + i], v[1 + i], h, mu_s, mu_k, inv_vc, ks)
-            worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - z_path))
+            z0, u0, u1 = start[2 * n + i], start[n + 1 + i], v[1 + i]
+            w = bristle_weight * abs(elem[EL_N, i])
+            # where even the bound stays below the worst so far, max() would not change: the
+            # ramp's exponentials are skipped (the paper run -3 % at J = 10 and 40, bit for bit)
+            if 1.001 * w * (abs(z[i] - z0) + ramp_reach(z0, u0, u1, h, g_max, inv_g_min)) <= worst:
+                continue
+            worst = max(worst, w * abs(z[i] - bristle_along_ramp(z0, u0, u1, h, mu_s, mu_k, inv_vc, ks)))
     return worst
 
 
