@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.model.friction import (
-    bristle_along_ramp, bristle_rate, dissipation_rate, ramp_reach, friction_force, sliding_terms, steady_deflection,
+    bristle_along_ramp, bristle_rate, dissipation_rate, friction_force, ramp_reach, sliding_terms, steady_deflection,
     steady_friction_coefficient, stepped_friction,
 )
 
