@@ -69,3 +69,26 @@ def test_the_6000_rpm_loop_at_the_default_tolerance(params):
     error = bench_loop(params, 6000.0).area_j / reference - 1.0
     (percent,) = quoted(r"bench loop is within (\d\.\d\d) % of a converged reference")
     assert abs(error) <= float(percent) / 100.0
+
+
+def test_the_speed_is_the_integrator_pages_table():
+    """Speed is not measured here (timed unit tests on a shared machine say nothing): the README's
+    figures must be the ones doc/scripts/measure_speed.py printed into doc/integrator.md."""
+    page = (Path(__file__).resolve().parents[1] / "doc" / "integrator.md").read_text(encoding="utf-8")
+
+    def rtf(stepping: str, elements: int, formulation: str) -> str:
+        match = re.search(rf"^\| {re.escape(stepping)} \| {elements} \| {formulation} \| (\d+) \|", page, re.M)
+        assert match, f"doc/integrator.md has no speed row {stepping!r}, J = {elements}, {formulation}"
+        return match.group(1)
+
+    assert quoted(r"real-time factor (\d+) \(consistent\) and (\d+) \(paper formulation\) at J = 10, (\d+) and "
+                  r"(\d+) at J = 40") == (rtf("default", 10, "consistent"), rtf("default", 10, "paper"),
+                                          rtf("default", 40, "consistent"), rtf("default", 40, "paper"))
+    ratios = []
+    for j in (10, 40):
+        match = re.search(rf"against issue 19's kernel \(2d01e59, fixed 0.25 ms\), J = {j}: the default, consistent, runs "
+                          rf"at ×(\d\.\d\d) its consistent .* the default's paper formulation at ×(\d\.\d\d) its", page)
+        assert match, f"doc/integrator.md no longer compares J = {j} with issue 19's kernel"
+        ratios += match.groups()
+    assert quoted(r"measured in the same run: ×(\d\.\d\d) and ×(\d\.\d\d) at J = 10, ×(\d\.\d\d) and ×(\d\.\d\d) "
+                  r"at J = 40") == tuple(ratios)
