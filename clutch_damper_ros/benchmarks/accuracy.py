@@ -14,7 +14,10 @@ Two benchmarks, both printed by ``clutch-damper bench`` (and the docs' tables ma
                     peak torque and the largest difference sample by sample.  With a Stribeck
                     drop one cycle's area scatters by 0.5-1 % from cycle to cycle at any
                     stepping (the stick-slip is irregular: doc/integrator.md), so there the
-                    figures are means over cycles 2 to ``STRIBECK_CYCLES``, with their scatter.
+                    figures are means over cycles 2 to ``STRIBECK_CYCLES``, with their scatter;
+                    and 1/100 of the tolerance has not converged there (it moves by up to 1 %
+                    from 1/100 to 1/1000), so the reference is 1/1000 of it, and how far 1/100
+                    lies from it is reported.
 ``radau_check``     a bench loop against ``solve_ivp`` Radau at two tolerances: whether the
                     kernel's reference is the ODE's, and whether the ODE itself is sensitive
                     where the kernel's tolerances disagree (a Stribeck drop).
@@ -46,6 +49,8 @@ OTHER_ESTIMATE_TOLERANCES = (3e-3, 1e-3)  # the estimate the parameter file does
 REFERENCE_STEP_S = 1e-3 / 128
 TARGET = 0.005  # the issue's 0.5 %: loop area and peak torque
 STRIBECK_CYCLES = 12  # a Stribeck drop's grid loops: cycles 2..12 averaged (11 samples of an irregular cycle)
+REFERENCE_SCALE = 1e-2  # the grid's reference: this x the tolerance, ...
+STRIBECK_REFERENCE_SCALE = 1e-3  # ... with a Stribeck drop this (1/100 is up to 1 % off it there; doc/integrator.md)
 
 
 def fixed_steps(step_s: float) -> dict:
@@ -206,9 +211,10 @@ class GridPoint:
     mu_k_over_mu_s: float
     area_j: float
     peak_nm: float
-    area_error_rel: float  # default tolerance against 1/100 of it
+    reference_scale: float  # the reference: the loop at this x the tolerance (REFERENCE_SCALE, STRIBECK_REFERENCE_SCALE)
+    area_error_rel: float  # default tolerance against the reference
     peak_error_rel: float
-    largest_difference_nm: float  # sample by sample against 1/100 of it
+    largest_difference_nm: float  # sample by sample against the reference
     tenth_area_rel: float  # default tolerance against 1/10 of it (convergence)
     tenth_largest_difference_nm: float
     substeps: int
@@ -216,35 +222,45 @@ class GridPoint:
     real_time_factor: float
     cycles_averaged: int  # 1: the last cycle; else the figures are means over cycles 2.. (a Stribeck drop)
     area_scatter_rel: float  # cycle to cycle, at the default tolerance (standard deviation over mean)
-    area_standard_error_rel: float  # of the difference of the two means, default against 1/100
+    area_standard_error_rel: float  # of the difference of the two means, default against the reference
+    # with a Stribeck drop: 1/100 of the tolerance against the reference, area and peak (nan with a flat curve)
+    hundredth_area_rel: float
+    hundredth_peak_rel: float
 
     @property
     def within(self) -> bool:
         return abs(self.area_error_rel) <= TARGET and abs(self.peak_error_rel) <= TARGET
 
-    def as_dict(self) -> dict:
-        return {**asdict(self), "within": self.within}
+    def as_dict(self) -> dict:  # JSON has no NaN: the flat curve's 1/100 columns become null
+        row = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(self).items()}
+        return {**row, "within": self.within}
 
 
 def grid_point(params: Parameters, formulation: str, engine_speed_rpm: float, mu_s: float,
                mu_k_over_mu_s: float, repeats: int = 1, stribeck_cycles: int = STRIBECK_CYCLES) -> GridPoint:
-    """One bench loop of the grid at the default tolerance, 1/10 and 1/100 of it; with a
-    Stribeck drop, the means over cycles 2 to ``stribeck_cycles``."""
+    """One bench loop of the grid at the default tolerance, 1/10 of it and the reference (1/100
+    of it); with a Stribeck drop, the means over cycles 2 to ``stribeck_cycles``, the reference at
+    1/1000 of the tolerance and 1/100 of it against that."""
     over = {"arc_spring.formulation": formulation, "friction.static_coefficient": mu_s,
             "friction.kinetic_coefficient": mu_s * mu_k_over_mu_s}
     p = params.with_overrides(over)
     cycles = stribeck_cycles if mu_k_over_mu_s != 1.0 else None
     loop = bench_loop(p, engine_speed_rpm, repeats, cycles)
     tenth = bench_loop(p.with_overrides(tolerance(p, 0.1)), engine_speed_rpm, cycles=cycles)
-    ref = bench_loop(p.with_overrides(tolerance(p, 0.01)), engine_speed_rpm, cycles=cycles)
+    hundredth = bench_loop(p.with_overrides(tolerance(p, REFERENCE_SCALE)), engine_speed_rpm, cycles=cycles)
+    scale, ref = REFERENCE_SCALE, hundredth
+    if cycles is not None:
+        scale = STRIBECK_REFERENCE_SCALE
+        ref = bench_loop(p.with_overrides(tolerance(p, scale)), engine_speed_rpm, cycles=cycles)
     simulated = loop.result.time_s[-1] - loop.result.time_s[0]
     standard_error = math.hypot(loop.area_standard_error_rel, ref.area_standard_error_rel)
-    return GridPoint(formulation, engine_speed_rpm, mu_s, mu_k_over_mu_s, loop.area_j, loop.peak_nm,
+    coarse = (hundredth.area_j / ref.area_j - 1.0, hundredth.peak_nm / ref.peak_nm - 1.0) if cycles else (math.nan,) * 2
+    return GridPoint(formulation, engine_speed_rpm, mu_s, mu_k_over_mu_s, loop.area_j, loop.peak_nm, scale,
                      loop.area_j / ref.area_j - 1.0, loop.peak_nm / ref.peak_nm - 1.0,
                      float(np.abs(loop.torque_nm - ref.torque_nm).max()),
                      loop.area_j / tenth.area_j - 1.0, float(np.abs(loop.torque_nm - tenth.torque_nm).max()),
                      int(loop.result.stats["substeps"]), float(loop.result.stats["smallest_step_s"]),
-                     simulated / loop.wall_s, loop.cycle_areas_j.size, loop.area_scatter_rel, standard_error)
+                     simulated / loop.wall_s, loop.cycle_areas_j.size, loop.area_scatter_rel, standard_error, *coarse)
 
 
 def accuracy_grid(params: Parameters, speeds_rpm=(1000.0, 2000.0, 4000.0, 6000.0), friction_levels=(0.07, 0.2),

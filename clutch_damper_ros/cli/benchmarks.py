@@ -130,9 +130,10 @@ def _print_work_precision(base: Parameters, repeats: int) -> list[dict]:
 def _print_accuracy_grid(base: Parameters) -> dict:
     from ..benchmarks.accuracy import TARGET, accuracy_grid, radau_check
 
-    print(f"\naccuracy grid: bench loops at the default tolerance against 1/100 of it (within {TARGET:.1%}?) "
-          "and against 1/10 of it; with a Stribeck drop, means over cycles 2.. (cycles, their scatter and the "
-          "difference's standard error)")
+    print(f"\naccuracy grid: bench loops at the default tolerance against a reference, 1/100 of it (within "
+          f"{TARGET:.1%}?), and against 1/10 of it; with a Stribeck drop, means over cycles 2.. (cycles, their "
+          "scatter and the difference's standard error) and the reference at 1/1000 of it, 1/100 against that "
+          "('ref')")
     print(f"{'formulation':<12}{'rpm':>6}{'mu_s':>6}{'mu_k/mu_s':>10}{'area J':>9}{'area err':>10}{'peak err':>10}"
           f"{'diff N*m':>10}{'1/10: area':>12}{'diff N*m':>10}{'cycles':>7}{'scatter':>9}{'s.e.':>7}"
           f"{'substeps':>10}{'RTF':>6}")
@@ -142,7 +143,9 @@ def _print_accuracy_grid(base: Parameters) -> dict:
               f"{g.area_error_rel:>+10.3%}{g.peak_error_rel:>+10.3%}{g.largest_difference_nm:>10.3f}"
               f"{g.tenth_area_rel:>+12.3%}{g.tenth_largest_difference_nm:>10.3f}{g.cycles_averaged:>7d}"
               f"{g.area_scatter_rel:>9.2%}{g.area_standard_error_rel:>7.2%}{g.substeps:>10d}"
-              f"{g.real_time_factor:>6.0f}{'' if g.within else '  outside'}")
+              f"{g.real_time_factor:>6.0f}{'' if g.within else '  outside'}"
+              + (f"  ref 1/{1 / g.reference_scale:.0f}: 1/100 area {g.hundredth_area_rel:+.3%} peak "
+                 f"{g.hundredth_peak_rel:+.3%}" if g.cycles_averaged > 1 else ""))
         sys.stdout.flush()
 
     points = accuracy_grid(base, each=each)
@@ -209,8 +212,9 @@ def register(sub) -> None:
     bench.add_argument("--no-work-precision", action="store_true",
                        help="skip the work-precision table (fixed steps against tolerances, 6000 rpm loop, paper run)")
     bench.add_argument("--accuracy-grid", action="store_true",
-                       help="also the bench-loop grid: 4 speeds x 2 friction levels x 2 Stribeck drops x 2 formulations, "
-                            "default tolerance against 1/100 and 1/10 of it, and two loops against Radau (about 5 minutes)")
+                       help="also the bench-loop grid: 4 speeds x 2 friction levels x 2 Stribeck drops x 2 "
+                            "formulations, default tolerance against 1/100 (a Stribeck drop: 1/1000) and 1/10 of it, "
+                            "and two loops against Radau (about 8 minutes)")
     bench.add_argument("--json", type=Path, default=None)
     bench.set_defaults(func=cmd_bench)
 

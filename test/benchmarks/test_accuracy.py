@@ -13,6 +13,8 @@ from clutch_damper_ros.model import load_parameters
 @pytest.mark.parametrize("formulation, rpm, mu", [("consistent", 2000.0, 0.07), ("paper", 6000.0, 0.2)])
 def test_grid_points_at_the_default_tolerance_are_within_half_a_percent_of_a_hundredth_of_it(formulation, rpm, mu):
     point = grid_point(load_parameters(), formulation, rpm, mu, 1.0)
+    assert point.reference_scale == 1e-2 and math.isnan(point.hundredth_area_rel)
+    assert point.as_dict()["hundredth_area_rel"] is None  # --json writes null, not NaN
     assert point.within  # measured 0.01 % and 0.02 % on area, 0.000 % on peak
     assert abs(point.tenth_area_rel) < TARGET
     assert point.substeps > 0 and 0.0 < point.smallest_step_s <= 1e-3 and point.real_time_factor > 0.0
@@ -20,12 +22,15 @@ def test_grid_points_at_the_default_tolerance_are_within_half_a_percent_of_a_hun
 
 def test_a_stribeck_grid_point_compares_means_over_cycles_with_their_scatter():
     """With a Stribeck drop one cycle's area scatters from cycle to cycle (the stick-slip is
-    irregular), so the grid compares means over cycles 2.. and reports the scatter."""
+    irregular), so the grid compares means over cycles 2.. and reports the scatter; and 1/100 of
+    the tolerance has not converged there, so the reference is 1/1000 of it."""
     point = grid_point(load_parameters(), "consistent", 1000.0, 0.07, 0.8, stribeck_cycles=6)
     assert point.cycles_averaged == 5
-    assert 0.0 < point.area_scatter_rel < 0.02  # measured 0.06 % over cycles 2-12
-    assert 0.0 < point.area_standard_error_rel < point.area_scatter_rel
-    assert point.within  # measured -0.13 % (area) and -0.18 % (peak) over cycles 2-12
+    assert 0.0 < point.area_scatter_rel < 0.02  # measured 0.10 % over cycles 2-6
+    assert 0.0 < point.area_standard_error_rel < 0.02  # measured 0.11 %
+    assert point.reference_scale == 1e-3
+    assert 0.0 < abs(point.hundredth_area_rel) < 0.02  # 1/100 against 1/1000: measured -0.13 %
+    assert point.within  # measured -0.27 % (area) and -0.10 % (peak) against 1/1000 over cycles 2-6
 
 
 def test_a_bench_loop_agrees_with_radau_and_radau_with_itself_where_the_curve_is_flat():
