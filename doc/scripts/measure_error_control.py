@@ -5,7 +5,7 @@ continuity, fixed-step convergence and the isolation gap, from the current defau
 
 The tables come from clutch_damper_ros.benchmarks.accuracy, the functions `clutch-damper bench`
 prints from (`--accuracy-grid` for the grid and Radau).  Wall times: best of 3, on a shared
-2-core machine.  ``--quick`` skips the grid, its Stribeck checks and the Radau runs (about 10 of the 11
+2-core machine.  ``--quick`` skips the grid, its Stribeck checks and the Radau runs (about 11 of the 12
 minutes).
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from clutch_damper_ros.benchmarks.accuracy import (
     STRIBECK_CYCLES, TARGET, accuracy_grid, bench_loop, cheapest_within, fixed_steps, grid_point, radau_check,
-    work_precision,
+    tolerance, work_precision,
 )
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.inputs import paper_step
@@ -57,16 +57,20 @@ def work_precision_tables(base) -> None:
 def grid_table(base) -> list:
     points = accuracy_grid(base)
     print(f"**Accuracy grid**: {sum(p.within for p in points)} of {len(points)} bench loops within "
-          f"{100 * TARGET:.1f} % of 1/100 of the tolerance on loop area and peak torque.\n")
-    table(["formulation", "rpm", "μ_s", "μ_k/μ_s", "area error", "peak error", "largest diff [N·m]",
+          f"{100 * TARGET:.1f} % of the reference on loop area and peak torque (the reference: 1/100 of the "
+          f"tolerance with a flat curve, 1/1000 with a Stribeck drop).\n")
+    table(["formulation", "rpm", "μ_s", "μ_k/μ_s", "reference", "area error", "peak error", "largest diff [N·m]",
            "vs 1/10: area", "vs 1/10: largest diff [N·m]", "cycles", "cycle scatter", "standard error",
-           "substeps", "RTF"],
+           "1/100 vs reference: area, peak", "substeps", "RTF"],
           [[p.formulation, f"{p.engine_speed_rpm:.0f}", f"{p.mu_s:g}", f"{p.mu_k_over_mu_s:g}",
+            f"1/{1 / p.reference_scale:.0f}",
             f"{100 * p.area_error_rel:+.3f} %", f"{100 * p.peak_error_rel:+.3f} %", f"{p.largest_difference_nm:.3f}",
             f"{100 * p.tenth_area_rel:+.3f} %", f"{p.tenth_largest_difference_nm:.3f}",
             "last" if p.cycles_averaged == 1 else f"2–{p.cycles_averaged + 1}",
             "" if p.cycles_averaged == 1 else f"{100 * p.area_scatter_rel:.2f} %",
             "" if p.cycles_averaged == 1 else f"{100 * p.area_standard_error_rel:.2f} %",
+            "" if p.cycles_averaged == 1
+            else f"{100 * p.hundredth_area_rel:+.2f} %, {100 * p.hundredth_peak_rel:+.2f} %",
             str(p.substeps), f"{p.real_time_factor:.0f}"] for p in points])
     flat = [p for p in points if p.mu_k_over_mu_s == 1.0]
     drop = [p for p in points if p.mu_k_over_mu_s != 1.0]
@@ -80,7 +84,7 @@ def grid_table(base) -> list:
           f"area scatters by {100 * min(p.area_scatter_rel for p in drop):.2f}–"
           f"{100 * max(p.area_scatter_rel for p in drop):.2f} % from cycle to cycle; last-cycle sample differences "
           f"{min(p.largest_difference_nm for p in drop):.1f}–{max(p.largest_difference_nm for p in drop):.1f} N·m "
-          f"against 1/100 and {min(p.tenth_largest_difference_nm for p in drop):.1f}–"
+          f"against 1/1000 and {min(p.tenth_largest_difference_nm for p in drop):.1f}–"
           f"{max(p.tenth_largest_difference_nm for p in drop):.1f} N·m against 1/10.\n")
     return points
 
@@ -107,6 +111,35 @@ def outside_lines(base, points) -> None:
     print(f"- consistent, 1000 rpm, μ_s 0.2, μ_k 0.8 μ_s, stroke 0 → 0.3 rad, fixed 1 ms / 512 and / 2048: "
           f"{fine[0].area_j:.3f} and {fine[1].area_j:.3f} J over cycles 2–7, cycle to cycle "
           f"{100 * fine[0].area_scatter_rel:.2f} and {100 * fine[1].area_scatter_rel:.2f} %.")
+    print()
+
+
+def reference_convergence_lines(base, points) -> None:
+    """Whether the reference has converged where the Stribeck curve drops: 1/100 of the tolerance
+    against the grid's 1/1000."""
+    drop = [p for p in points if p.mu_k_over_mu_s != 1.0]
+    moves = [max(abs(p.hundredth_area_rel), abs(p.hundredth_peak_rel)) for p in drop]
+    worst = drop[int(np.argmax(moves))]
+    print(f"- 1/100 of the tolerance against 1/1000 of it, Stribeck drop: up to {100 * max(moves):.2f} % on area or "
+          f"peak (median {100 * float(np.median(moves)):.2f} %; the largest: {worst.formulation}, "
+          f"{worst.engine_speed_rpm:.0f} rpm, μ_s {worst.mu_s:g}, area {100 * worst.hundredth_area_rel:+.2f} %, peak "
+          f"{100 * worst.hundredth_peak_rel:+.2f} %); {sum(m <= TARGET for m in moves)} of {len(drop)} within "
+          f"{100 * TARGET:.1f} %.")
+    print()
+
+
+def tolerance_sequence_lines(base) -> None:
+    """One Stribeck loop (consistent, 1000 rpm, mu_s 0.2) from the default tolerance down to
+    1/10 000, with mu_k = 0.2 x 0.8 as the grid has it and with mu_k = 0.16, 3e-17 less."""
+    for mu_k, label in ((0.2 * 0.8, "0.2 × 0.8 (the grid's)"), (0.16, "0.16")):
+        q = base.with_overrides({"arc_spring.formulation": "consistent", "friction.static_coefficient": 0.2,
+                                 "friction.kinetic_coefficient": mu_k})
+        cells = []
+        for scale in (1.0, 0.1, 0.01, 0.001, 3e-4, 1e-4):
+            loop = bench_loop(q.with_overrides(tolerance(q, scale)), 1000.0, cycles=STRIBECK_CYCLES)
+            cells.append(f"{scale:g}: {loop.area_j:.4f} J ({int(loop.result.stats['substeps'])} substeps)")
+        print(f"- consistent, 1000 rpm, μ_s 0.2, μ_k {label}, the mean area over cycles 2–{STRIBECK_CYCLES} at the "
+              "tolerance × " + ", ".join(cells) + ".")
     print()
 
 
@@ -191,6 +224,8 @@ def main() -> None:
         points = grid_table(base)
         stribeck_scatter_lines(base)
         outside_lines(base, points)
+        reference_convergence_lines(base, points)
+        tolerance_sequence_lines(base)
         radau_lines(base)
     print(f"({time.perf_counter() - started:.0f} s)")
 
