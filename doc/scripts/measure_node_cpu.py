@@ -1,0 +1,57 @@
+"""The node's CPU at 1 kHz (doc/node.md): today's default against issue 19's tree (commit 2d01e59,
+the last before the issue's first commit; measure_speed.py extracts it), `clutch-damper
+node-bench` on each in turn, ``--rounds`` times.
+
+    .venv/bin/python doc/scripts/measure_node_cpu.py [--rounds 3] [--duration 20]
+
+node-bench starts the node as a process of its own (`python -m clutch_damper_ros.ros.node`),
+so with issue 19's tree on PYTHONPATH it measures that tree's node.  The machines are shared:
+read the two within one run, taking turns, not across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from measure_speed import FILING_COMMIT, filing_tree  # noqa: E402
+
+
+def node_cpu(duration_s: float, env: dict | None, cwd: Path | None) -> float:
+    """The node's CPU over one node-bench run, as a fraction of one core."""
+    with tempfile.TemporaryDirectory() as folder:
+        report = Path(folder) / "node_bench.json"
+        subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "node-bench", "--duration", str(duration_s),
+                        "--json", str(report)], check=True, capture_output=True, env=env, cwd=cwd)
+        return float(json.loads(report.read_text())["node_cpu_fraction_of_one_core"])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=20.0)
+    args = parser.parse_args()
+    tree = filing_tree()
+    if tree is None:
+        return 1
+    filing_env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
+    today, filing = [], []
+    for _ in range(args.rounds):
+        today.append(node_cpu(args.duration, None, None))
+        filing.append(node_cpu(args.duration, filing_env, tree))
+    median = lambda values: sorted(values)[len(values) // 2]  # noqa: E731
+    print(f"- node CPU at 1 kHz, J = 10, {args.rounds} × {args.duration:.0f} s taking turns: the default "
+          f"{', '.join(f'{100 * c:.1f}' for c in today)} % of one core, issue 19's tree ({FILING_COMMIT}) "
+          f"{', '.join(f'{100 * c:.1f}' for c in filing)} %; medians {100 * median(today):.1f} and "
+          f"{100 * median(filing):.1f} % (×{median(today) / median(filing):.2f}).")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
