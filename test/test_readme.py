@@ -86,9 +86,26 @@ def test_the_speed_is_the_integrator_pages_table():
                                           rtf("default", 40, "consistent"), rtf("default", 40, "paper"))
     ratios = []
     for j in (10, 40):
-        match = re.search(rf"against issue 19's kernel \(2d01e59, fixed 0.25 ms\), J = {j}: the default, consistent, runs "
-                          rf"at ×(\d\.\d\d) its consistent .* the default's paper formulation at ×(\d\.\d\d) its", page)
+        match = re.search(rf"against issue 19's kernel \(2d01e59, fixed 0.25 ms\), J = {j}: the default, "
+                          rf"consistent, runs at ×(\d\.\d\d) its consistent .* the default's paper formulation at "
+                          rf"×(\d\.\d\d) its", page)
         assert match, f"doc/integrator.md no longer compares J = {j} with issue 19's kernel"
         ratios += match.groups()
     assert quoted(r"measured in the same run: ×(\d\.\d\d) and ×(\d\.\d\d) at J = 10, ×(\d\.\d\d) and ×(\d\.\d\d) "
                   r"at J = 40") == tuple(ratios)
+
+
+def test_the_grid_is_the_integrator_pages():
+    """The accuracy grid takes 10 minutes (doc/scripts/measure_error_control.py): the README's
+    count and its two worst loops must be the page's."""
+    page = (Path(__file__).resolve().parents[1] / "doc" / "integrator.md").read_text(encoding="utf-8")
+    page = re.sub(r"\s+", " ", page)
+    within = re.search(r"\*\*Accuracy grid\*\*: (\d+) of (\d+) bench loops within 0\.5 %", page)
+    assert within, "doc/integrator.md no longer counts the grid"
+    assert quoted(r"Over the grid of (\d+) bench loops") == (within.group(2),)
+    assert quoted(r"(\d+) are within 0\.5 % on area and peak; the (\w+) outside") == (
+        within.group(1), {1: "one", 2: "two", 3: "three", 4: "four"}[int(within.group(2)) - int(within.group(1))])
+    shortfalls = sorted(abs(float(a)) for a in re.findall(
+        r"\| (?:consistent|paper) \| 1000 \| 0\.2 \| 0\.8 \| 1/1000 \| (-\d\.\d+) % \|", page))
+    assert quoted(r"are (\d\.\d\d) and (\d\.\d\d) % short of the converged area") == tuple(
+        f"{a:.2f}" for a in shortfalls)
