@@ -114,7 +114,7 @@ def outside_lines(base, points) -> None:
     print()
 
 
-def reference_convergence_lines(base, points) -> None:
+def reference_convergence_lines(points) -> None:
     """Whether the reference has converged where the Stribeck curve drops: 1/100 of the tolerance
     against the grid's 1/1000."""
     drop = [p for p in points if p.mu_k_over_mu_s != 1.0]
@@ -224,7 +224,7 @@ def main() -> None:
         points = grid_table(base)
         stribeck_scatter_lines(base)
         outside_lines(base, points)
-        reference_convergence_lines(base, points)
+        reference_convergence_lines(points)
         tolerance_sequence_lines(base)
         radau_lines(base)
     print(f"({time.perf_counter() - started:.0f} s)")

@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from statistics import median
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from measure_speed import FILING_COMMIT, filing_tree  # noqa: E402
@@ -45,7 +46,6 @@ def main() -> int:
     for _ in range(args.rounds):
         today.append(node_cpu(args.duration, None, None))
         filing.append(node_cpu(args.duration, filing_env, tree))
-    median = lambda values: sorted(values)[len(values) // 2]  # noqa: E731
     print(f"- node CPU at 1 kHz, J = 10, {args.rounds} × {args.duration:.0f} s taking turns: the default "
           f"{', '.join(f'{100 * c:.1f}' for c in today)} % of one core, issue 19's tree ({FILING_COMMIT}) "
           f"{', '.join(f'{100 * c:.1f}' for c in filing)} %; medians {100 * median(today):.1f} and "
