@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 import subprocess
@@ -111,7 +112,52 @@ def test_the_top_level_help_and_every_command_help_print(capsys):
         with pytest.raises(SystemExit) as done:
             main([name, "--help"])
         assert done.value.code == 0
+    capsys.readouterr()
+    for name, shown in (("simulate", "drive_cycle_3rd"), ("simulate", "(default out/simulate)"),
+                        ("hysteresis", "(default 1000 2000 4000)"), ("hysteresis", "bench.cycles"),
+                        ("fmu", "(default 2)")):
+        with pytest.raises(SystemExit):
+            main([name, "--help"])
+        assert shown in capsys.readouterr().out, (name, shown)
 
+
+def _numeric_options():
+    """(command, option, checker, nargs) of every option of every command that takes a number."""
+    from clutch_damper_ros.cli import build_parser
+    from clutch_damper_ros.cli.numbers import Number
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    found = []
+    for command, parser in sub.choices.items():
+        for action in parser._actions:
+            assert action.type not in (int, float) or action.choices, f"{command} {action.option_strings}: unchecked"
+            if isinstance(action.type, Number):
+                found.append((command, action.option_strings[-1], action.type, action.nargs))
+    return found
+
+
+def test_every_numeric_option_of_every_command_refuses_a_bad_value_with_exit_2(capsys):
+    options = _numeric_options()
+    assert len(options) > 50 and len({c for c, *_ in options}) >= 14
+    for command, option, checker, nargs in options:
+        count = nargs if isinstance(nargs, int) else 1
+        for bad in {checker.bad, "nan", "inf", "x"}:
+            with pytest.raises(SystemExit) as done:
+                main([command, option, *[bad] * count])
+            assert done.value.code == 2, (command, option, bad)
+            err = capsys.readouterr().err
+            assert f"argument {option}" in err and bad in err, (command, option, bad, err)
+
+
+def test_the_numbers_a_new_user_tried_are_refused_in_a_fresh_process_without_a_traceback(tmp_path):
+    for args in (["simulate", "--duration", "-1"], ["simulate", "--duration", "0"], ["hysteresis", "--cycles", "0"],
+                 ["hysteresis", "--frequency-hz", "-2", "--cycles", "1"], ["hysteresis", "--amplitude-rad", "-0.3"],
+                 ["hysteresis", "--engine-speed-rpm", "-1000"], ["modes", "--vehicle-speed-kmh", "-40"]):
+        done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", *args, "--out", str(tmp_path / "o")],
+                              capture_output=True, text=True)
+        assert done.returncode == 2 and "Traceback" not in done.stderr, (args, done.stderr)
+        assert f"argument {args[1]}: {args[2]}: must be" in done.stderr, (args, done.stderr)
+    assert not (tmp_path / "o").exists()
 
 
 def test_design_controller_writes_the_schedule_the_closed_loop_takes_and_refuses_a_blind_observer(tmp_path, capsys):

@@ -14,6 +14,7 @@ from .. import __version__
 from ..model.parameters import ParameterError
 from ..model.simulation import DivergenceError
 from ..recording.bag import BagError
+from .numbers import show_defaults
 from . import benchmarks, closed_loop, fmu, loops, runs, studies, vibration
 
 # the families, in the order `clutch-damper --help` lists their commands
@@ -28,6 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for family in FAMILIES:
         family.register(sub)
+    for command in sub.choices.values():
+        show_defaults(command)
     return parser
 
 

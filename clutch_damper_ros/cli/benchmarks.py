@@ -14,6 +14,7 @@ from ..inputs.scenarios import paper_step
 from ..units import rpm_to_rad_per_s
 from ..model.simulation import Result, compile_kernel
 from .common import add_model_options, out_dir, parameters_from, write_json
+from .numbers import nonnegative, positive, positive_int
 
 
 def _timed_run(params: Parameters, scenario, repeats: int) -> Result:
@@ -199,13 +200,13 @@ def register(sub) -> None:
     """This family's commands on the ``clutch-damper`` parser."""
     bench = sub.add_parser("bench", help="real-time factor and accuracy against solve_ivp")
     add_model_options(bench, None)
-    bench.add_argument("--elements-list", type=int, nargs="+", default=[10, 20, 40])
-    bench.add_argument("--speeds-rpm", type=float, nargs="+", default=[2354.0, 6000.0],
+    bench.add_argument("--elements-list", type=positive_int, nargs="+", default=[10, 20, 40])
+    bench.add_argument("--speeds-rpm", type=nonnegative, nargs="+", default=[2354.0, 6000.0],
                        help="initial engine speeds; 2354 rpm is the paper's 40 km/h in 3rd")
-    bench.add_argument("--duration", type=float, default=0.2)
-    bench.add_argument("--repeats", type=int, default=3)
-    bench.add_argument("--reference-rtol", type=float, default=1e-8)
-    bench.add_argument("--baseline-rtol", type=float, default=1e-6)
+    bench.add_argument("--duration", type=positive, default=0.2)
+    bench.add_argument("--repeats", type=positive_int, default=3)
+    bench.add_argument("--reference-rtol", type=positive, default=1e-8)
+    bench.add_argument("--baseline-rtol", type=positive, default=1e-6)
     bench.add_argument("--no-baseline", action="store_true")
     bench.add_argument("--formulations", nargs="+", choices=["consistent", "paper"], default=["consistent", "paper"],
                        help="arc_spring.formulation values, each timed in this run (doc/model.md s6 against s1)")
@@ -221,17 +222,17 @@ def register(sub) -> None:
     bs = sub.add_parser("bench-scale", help="long runs (wall time, peak memory) and studies (per-case overhead, "
                                             "1 against 2 workers)")
     bs.add_argument("what", nargs="?", choices=("long", "studies", "both"), default="both")
-    bs.add_argument("--durations", type=float, nargs="+", default=[600.0, 3600.0],
+    bs.add_argument("--durations", type=positive, nargs="+", default=[600.0, 3600.0],
                     help="simulated seconds of the drive cycle, each in its own process (and a 1 s baseline)")
     bs.add_argument("--study", default="paper_design", help="the study timed on 1 and on 2 workers")
-    bs.add_argument("--worker-counts", type=int, nargs="+", default=[1, 2])
+    bs.add_argument("--worker-counts", type=positive_int, nargs="+", default=[1, 2])
     bs.add_argument("--out", type=Path, default=Path("out/bench_scale"))
     bs.set_defaults(func=cmd_bench_scale)
 
     nb = sub.add_parser("node-bench", help="the live ROS node measured from a separate subscriber process")
-    nb.add_argument("--duration", type=float, default=None,
+    nb.add_argument("--duration", type=positive, default=None,
                     help="measured wall seconds (default 60); with --lockstep, simulated seconds (default 5)")
-    nb.add_argument("--publish-rate-hz", type=float, default=1000.0)
+    nb.add_argument("--publish-rate-hz", type=positive, default=1000.0)
     nb.add_argument("--json", type=Path, default=None)
     nb.add_argument("--record", action="store_true",
                     help="measure the recording instead: the node without and with it, bag size, replay timing")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..control.controllers import LAWS, PROFILES
 from .common import add_model_options, out_dir, parameters_from
+from .numbers import positive, positive_int
 
 
 def cmd_closed_loop(args: argparse.Namespace) -> int:
@@ -48,8 +49,8 @@ def register(sub) -> None:
                                             "summary.json, open/closed-loop figure")
     cl.add_argument("--controller", default="anti_jerk", choices=LAWS)
     cl.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"))
-    cl.add_argument("--period-ticks", type=int, default=1, help="controller period in 1 ms ticks")
-    cl.add_argument("--duration", type=float, default=0.6, help="simulated seconds")
+    cl.add_argument("--period-ticks", type=positive_int, default=1, help="controller period in 1 ms ticks")
+    cl.add_argument("--duration", type=positive, default=0.6, help="simulated seconds")
     cl.add_argument("--profile", default="tip_in", choices=PROFILES)
     cl.add_argument("--schedule", type=Path, default=None,
                     help="--controller designed: the gain schedule (DIR/schedule.json of design-controller)")
@@ -64,16 +65,16 @@ def register(sub) -> None:
     dc = sub.add_parser("design-controller", help="controllers designed from the linearised plant, one per gear: "
                                                   "schedule.json, report.md, step_responses.png")
     add_model_options(dc, "out/design")
-    dc.add_argument("--gears", type=int, nargs="+", default=[1, 2, 3, 4, 5])
-    dc.add_argument("--period-ticks", type=int, default=1, help="controller period in 1 ms ticks")
+    dc.add_argument("--gears", type=positive_int, nargs="+", default=[1, 2, 3, 4, 5])
+    dc.add_argument("--period-ticks", type=positive_int, default=1, help="controller period in 1 ms ticks")
     dc.add_argument("--measure", nargs="+", default=list(DEFAULT_MEASUREMENTS), choices=MEASUREMENTS,
                     help="the speeds the observer reads (default: engine wheels, what an ECU measures)")
-    dc.add_argument("--engine-torque-weight", type=float, default=DEFAULT_ENGINE_TORQUE_WEIGHT,
+    dc.add_argument("--engine-torque-weight", type=positive, default=DEFAULT_ENGINE_TORQUE_WEIGHT,
                     help="r of the LQR: cost (T_1 - T_1*)^2 + r (T_e - T_e*)^2, N*m")
-    dc.add_argument("--reference-time-constant", type=float, default=DEFAULT_REFERENCE_TIME_CONSTANT_S,
+    dc.add_argument("--reference-time-constant", type=positive, default=DEFAULT_REFERENCE_TIME_CONSTANT_S,
                     help="s, the first-order filter the demand goes through")
     dc.add_argument("--limit", default="sliding", choices=LIMITS,
                     help="linearise with the coils sliding (no friction stiffness) or sticking on their bristles")
-    dc.add_argument("--cutoff-hz", type=float, default=DEFAULT_CUTOFF_HZ, help="keep the modes below this")
+    dc.add_argument("--cutoff-hz", type=positive, default=DEFAULT_CUTOFF_HZ, help="keep the modes below this")
     dc.add_argument("--no-figure", action="store_true")
     dc.set_defaults(func=cmd_design_controller)

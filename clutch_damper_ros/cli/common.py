@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_parameters
+from .numbers import port, positive, positive_int
 
 
 # --- shared plumbing ------------------------------------------------------------------------------
@@ -20,8 +21,8 @@ def add_model_options(p: argparse.ArgumentParser, out_default: str | None) -> No
                    help="a partial parameter file laid over --config (repeatable), e.g. identify's fitted.yaml")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override one parameter, e.g. --set friction.static_coefficient=0.08")
-    p.add_argument("--elements", type=int, default=None, help="J, coil elements per spring")
-    p.add_argument("--dt", type=float, default=None, help="integrator step in s")
+    p.add_argument("--elements", type=positive_int, default=None, help="J, coil elements per spring")
+    p.add_argument("--dt", type=positive, default=None, help="integrator step in s")
     if out_default is not None:
         p.add_argument("--out", type=Path, default=Path(out_default), help="output folder")
 
@@ -78,7 +79,7 @@ def out_dir(path: Path) -> Path:
 def add_rerun_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="off | save (OUT/run.rrd) | serve (gRPC on loopback) | spawn | save+serve | save+spawn")
-    p.add_argument("--rerun-port", type=int, default=9876, help="gRPC port for serve / spawn")
+    p.add_argument("--rerun-port", type=port, default=9876, help="gRPC port for serve / spawn")
 
 
 def open_view(args: argparse.Namespace, rrd: Path, elements, roots=None, name: str = "clutch damper"):
@@ -120,8 +121,10 @@ def scenario_from_args(args: argparse.Namespace, params: Parameters):
     if name not in SCENARIOS:
         raise ParameterError(f"--scenario {name!r}: known scenarios are {', '.join(SCENARIOS)}")
     if name == "profile" and not args.profile:
+        from ..inputs.profiles import shipped_profile_names
+
         raise ParameterError("--scenario profile needs --profile PATH (a CSV or YAML profile, or a shipped one: "
-                             "paper_tip_in, tip_in_tip_out, launch_1_2_3)")
+                             f"{', '.join(shipped_profile_names())})")
     try:
         return named(params, name, args.duration, profile=args.profile)
     except ProfileError as exc:

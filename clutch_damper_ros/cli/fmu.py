@@ -6,6 +6,7 @@ import argparse
 
 from ..model.parameters import ParameterError
 from .common import add_model_options, out_dir, parameters_from
+from .numbers import positive
 
 
 def cmd_fmu(args: argparse.Namespace) -> int:
@@ -34,11 +35,12 @@ def cmd_fmu(args: argparse.Namespace) -> int:
 
 def register(sub) -> None:
     """This family's commands on the ``clutch-damper`` parser."""
-    fm = sub.add_parser("fmu", help="an FMI 2.0 co-simulation FMU of the damper in its powertrain (pythonfmu)")
+    fm = sub.add_parser("fmu", help="an FMI 2.0 or 3.0 co-simulation FMU of the damper in its powertrain (the "
+                                    "project's own binary, fmu/native)")
     add_model_options(fm, "out/fmu")
-    fm.add_argument("--communication-step", type=float, default=1e-3,
+    fm.add_argument("--communication-step", type=positive, default=1e-3,
                     help="s; a whole number of integrator steps (the FMU's parameter communication_step_s)")
-    fm.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3)")
+    fm.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version: 2 or 3")
     fm.add_argument("--damper-only", action="store_true",
                     help="the arc springs alone: pump and turbine speeds in, both damper torques out")
     fm.add_argument("--measure", action="store_true",

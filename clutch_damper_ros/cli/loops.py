@@ -13,6 +13,7 @@ from ..analyses.calibration import CALIBRATION_KEY, CALIBRATION_TARGET_NM, calib
 from ..analyses.loops import run_loops
 from .common import (add_model_options, add_rerun_option, close_view, open_view, out_dir, parameters_from,
                      progress_printer, write_json)
+from .numbers import finite, nonnegative, positive, positive_int
 
 
 def cmd_hysteresis(args: argparse.Namespace) -> int:
@@ -134,11 +135,13 @@ def register(sub) -> None:
     hyst = sub.add_parser("hysteresis", help="test-bench loops for both models (Figs. 9-10)")
     add_model_options(hyst, "out/hysteresis")
     hyst.add_argument("--model", choices=("discrete", "conventional"), default=None, help="default: both")
-    hyst.add_argument("--engine-speed-rpm", type=float, nargs="+", default=[1000.0, 2000.0, 4000.0])
-    hyst.add_argument("--amplitude-rad", type=float, default=None)
-    hyst.add_argument("--frequency-hz", type=float, default=None)
-    hyst.add_argument("--mean-windup-rad", type=float, default=None)
-    hyst.add_argument("--cycles", type=int, default=None)
+    hyst.add_argument("--engine-speed-rpm", type=nonnegative, nargs="+", default=[1000.0, 2000.0, 4000.0])
+    hyst.add_argument("--amplitude-rad", type=positive, default=None,
+                      help="the stroke's half amplitude (default: bench.amplitude_rad of --config)")
+    hyst.add_argument("--frequency-hz", type=positive, default=None, help="default: bench.frequency_hz of --config")
+    hyst.add_argument("--mean-windup-rad", type=finite, default=None, help="default: bench.mean_windup_rad of --config")
+    hyst.add_argument("--cycles", type=positive_int, default=None,
+                      help="the last one is measured (default: bench.cycles of --config)")
     add_rerun_option(hyst)
     hyst.set_defaults(func=cmd_hysteresis)
 
@@ -148,7 +151,7 @@ def register(sub) -> None:
     idn.add_argument("--fit", nargs="+", default=None, metavar="KEY",
                      help="parameters to fit (default: friction.static_coefficient, arc_spring.rate_n_per_m, "
                           "arc_spring.mass_kg, friction.stiffness_per_m, arc_spring.damping_ns_per_m)")
-    idn.add_argument("--hold-out", type=float, nargs="+", default=[], metavar="RPM",
+    idn.add_argument("--hold-out", type=positive, nargs="+", default=[], metavar="RPM",
                      help="loops at these speeds are not fitted, only predicted")
     idn.add_argument("--residual", choices=("binned", "samples"), default="binned",
                      help="the torque mismatch fitted: cycle-averaged in phase bins, or sample by sample")
@@ -159,9 +162,9 @@ def register(sub) -> None:
     cal = sub.add_parser("calibrate", help="fit one parameter so the paper run peaks at 145 N*m")
     add_model_options(cal, None)
     cal.add_argument("--key", default=CALIBRATION_KEY)
-    cal.add_argument("--target-nm", type=float, default=CALIBRATION_TARGET_NM)
-    cal.add_argument("--low", type=float, default=20.0)
-    cal.add_argument("--high", type=float, default=400.0)
-    cal.add_argument("--duration", type=float, default=0.4)
+    cal.add_argument("--target-nm", type=positive, default=CALIBRATION_TARGET_NM)
+    cal.add_argument("--low", type=positive, default=20.0)
+    cal.add_argument("--high", type=positive, default=400.0)
+    cal.add_argument("--duration", type=positive, default=0.4)
     cal.add_argument("--write", type=Path, default=None, help="write the value into this parameter file")
     cal.set_defaults(func=cmd_calibrate)

@@ -12,6 +12,7 @@ from ..model.simulation import Result
 from ..analyses.run import simulate_streamed
 from .common import (add_model_options, add_rerun_option, close_view, open_view, out_dir, parameters_from,
                      progress_printer, scenario_from_args, write_json)
+from .numbers import nonnegative, positive
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -43,9 +44,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ends = np.array([0.0, summary["duration_s"]])
         view.log_status(StatusFrames(ends, np.full(2, float(scenario.initial_gear)), np.full(2, np.nan), np.zeros(2),
                                      np.full(2, summary["real_time_factor"])))
+    output_s = summary["wall_time_s"] - summary["simulation_wall_time_s"]
     print(f"peak damper torque {summary['peak_damper_torque_nm']:.2f} N*m at {summary['peak_time_s']:.4f} s; "
-          f"real-time factor {summary['real_time_factor']:.1f} ({summary['real_time_factor_with_output']:.1f} with "
-          f"writing the table)")
+          f"real-time factor {summary['real_time_factor']:.1f} ({summary['simulation_wall_time_s']:.3f} s simulating; "
+          f"{output_s:.3f} s more for the table and the figures' series, most of it once per process: pyarrow "
+          f"loads pandas on the first write)")
     print(f"wrote {out / 'summary.json'}, run.parquet ({summary['rows_written']} rows) and "
           f"{', '.join(f.name for f in figures)} in {out}")
     if args.record:
@@ -121,13 +124,15 @@ def register(sub) -> None:
     add_model_options(sim, "out/simulate")
     sim.add_argument("--scenario", default="paper_step",
                      help="paper_step (doc/model.md s5, experiment 1) | tip_in_tip_out (s6) | profile (with --profile)")
+    from ..inputs.profiles import shipped_profile_names
+
     sim.add_argument("--profile", default=None, metavar="PATH",
                      help="an input profile (CSV or YAML; doc/profiles.md), or a shipped one by name: "
-                          "paper_tip_in, tip_in_tip_out, launch_1_2_3")
+                          + ", ".join(shipped_profile_names()))
     sim.add_argument("--model", choices=("discrete", "conventional"), default=None)
-    sim.add_argument("--duration", type=float, default=None,
+    sim.add_argument("--duration", type=positive, default=None,
                      help="simulated seconds (default: the scenario's, e.g. paper_step.duration_s)")
-    sim.add_argument("--record-interval", type=float, default=None,
+    sim.add_argument("--record-interval", type=positive, default=None,
                      help="output interval in s (default: the node's publish interval, 1 / publish_rate_hz)")
     add_rerun_option(sim)
     sim.add_argument("--record", action="store_true",
@@ -142,13 +147,13 @@ def register(sub) -> None:
     add_rerun_option(rp)
     rp.add_argument("--out", type=Path, default=None,
                     help="--rerun save: write OUT/run.rrd (default: BAG.rrd beside the bag)")
-    rp.add_argument("--rate", type=float, default=1.0, help="--publish: time scale (2 = twice as fast)")
+    rp.add_argument("--rate", type=positive, default=1.0, help="--publish: time scale (2 = twice as fast)")
     rp.add_argument("--loop", action="store_true", help="--publish: play again and again until interrupted")
     rp.add_argument("--topics", nargs="+", default=None, help="--publish: only these topics")
-    rp.add_argument("--clock", type=float, nargs="?", const=100.0, default=0.0, metavar="HZ",
+    rp.add_argument("--clock", type=nonnegative, nargs="?", const=100.0, default=0.0, metavar="HZ",
                     help="--publish: publish /clock from the bag time at HZ (default 100)")
-    rp.add_argument("--delay", type=float, default=1.0, help="--publish: seconds to wait for discovery first")
-    rp.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+    rp.add_argument("--delay", type=nonnegative, default=1.0, help="--publish: seconds to wait for discovery first")
+    rp.add_argument("--wait-for-subscribers", type=nonnegative, default=0.0, metavar="S",
                     help="--publish: then wait up to S seconds until every played topic has a subscriber")
     rp.set_defaults(func=cmd_replay)
 

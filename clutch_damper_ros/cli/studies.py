@@ -10,6 +10,7 @@ import numpy as np
 
 from ..model.parameters import ParameterError
 from .common import out_dir, write_json
+from .numbers import positive_int
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -70,8 +71,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"  feasible {summary['feasible']}, on the Pareto front {summary['pareto']}; "
               f"lowest feasible {study.design['minimise'][0]}:")
         for best in summary["lowest_feasible"]:
-            print("    " + (", ".join(f"{k} = {v:g}" for k, v in best.items() if k != "case_id") if best["case_id"]
-                            else f"none feasible at {best}"))
+            rest = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}"
+                             for k, v in best.items() if k != "case_id")
+            print("    " + (rest if best["case_id"] is not None
+                            else "no case meets the study's constraints" + (f" at {rest}" if rest else "")))
     if study.closed_loop is not None:
         print((out / "robustness.md").read_text())
     print(f"wrote {out / RESULTS}, summary.json" + (", robustness.md" if study.closed_loop is not None else "")
@@ -87,5 +90,5 @@ def register(sub) -> None:
                     help="output folder; a rerun with the same folder skips the finished cases")
     sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                     help="an existing Dask scheduler (dask scheduler / dask worker); default: a LocalCluster")
-    sw.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    sw.add_argument("--workers", type=positive_int, default=2, help="LocalCluster worker processes (default 2)")
     sw.set_defaults(func=cmd_sweep)

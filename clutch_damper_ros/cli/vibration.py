@@ -10,6 +10,7 @@ import numpy as np
 from ..model.parameters import ParameterError
 from ..units import kmh_to_m_per_s
 from .common import add_model_options, out_dir, parameters_from, write_json
+from .numbers import finite, nonnegative, nonnegative_int, positive, positive_int
 
 
 def _variants(args: argparse.Namespace) -> tuple[str, ...]:
@@ -154,37 +155,37 @@ def register(sub) -> None:
     """This family's commands on the ``clutch-damper`` parser."""
     md = sub.add_parser("modes", help="linearise about a steady operating point: frequency, damping, shape")
     add_model_options(md, "out/modes")
-    md.add_argument("--gear", type=int, default=3)
-    md.add_argument("--vehicle-speed-kmh", type=float, default=40.0)
-    md.add_argument("--engine-rpm", type=float, default=None, help="instead of --vehicle-speed-kmh")
-    md.add_argument("--mean-torque", type=float, default=100.0, help="N*m, balanced by a road resistance")
+    md.add_argument("--gear", type=nonnegative_int, default=3)
+    md.add_argument("--vehicle-speed-kmh", type=positive, default=40.0)
+    md.add_argument("--engine-rpm", type=positive, default=None, help="instead of --vehicle-speed-kmh")
+    md.add_argument("--mean-torque", type=finite, default=100.0, help="N*m, balanced by a road resistance")
     md.add_argument("--model", choices=("both", "conventional", "discrete"), default="both",
                     help="conventional, the discrete model's sticking and sliding limits, or all three")
-    md.add_argument("--max-frequency-hz", type=float, default=300.0)
+    md.add_argument("--max-frequency-hz", type=positive, default=300.0)
     md.set_defaults(func=cmd_modes)
 
     cb = sub.add_parser("campbell", help="mode frequencies against engine speed with engine orders: critical speeds")
     add_model_options(cb, "out/campbell")
-    cb.add_argument("--gear", type=int, default=3)
-    cb.add_argument("--rpm", type=float, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
-    cb.add_argument("--points", type=int, default=21)
-    cb.add_argument("--orders", type=float, nargs="+", default=[2.0, 4.0],
+    cb.add_argument("--gear", type=nonnegative_int, default=3)
+    cb.add_argument("--rpm", type=positive, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
+    cb.add_argument("--points", type=positive_int, default=21)
+    cb.add_argument("--orders", type=positive, nargs="+", default=[2.0, 4.0],
                     help="engine orders (2: a four-cylinder four-stroke's firing order)")
-    cb.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
+    cb.add_argument("--mean-torque", type=finite, default=50.0, help="N*m, balanced by a road resistance")
     cb.add_argument("--model", choices=("both", "conventional", "discrete"), default="both")
     cb.set_defaults(func=cmd_campbell)
 
     iso = sub.add_parser("isolation", help="engine-order isolation over a speed range: steady points, time domain "
                                            "and linear, both models")
     add_model_options(iso, "out/isolation")
-    iso.add_argument("--orders", type=float, nargs="+", default=None, help="default: engine.orders")
-    iso.add_argument("--amplitudes-nm", type=float, nargs="+", default=None, help="default: engine.amplitudes_nm")
-    iso.add_argument("--rpm", type=float, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
-    iso.add_argument("--points", type=int, default=26, help="steady engine speeds in the range")
-    iso.add_argument("--gear", type=int, default=3)
-    iso.add_argument("--mean-torque", type=float, default=50.0, help="N*m, balanced by a road resistance")
+    iso.add_argument("--orders", type=positive, nargs="+", default=None, help="default: engine.orders")
+    iso.add_argument("--amplitudes-nm", type=nonnegative, nargs="+", default=None, help="default: engine.amplitudes_nm")
+    iso.add_argument("--rpm", type=positive, nargs=2, default=[1000.0, 6000.0], metavar=("LOW", "HIGH"))
+    iso.add_argument("--points", type=positive_int, default=26, help="steady engine speeds in the range")
+    iso.add_argument("--gear", type=nonnegative_int, default=3)
+    iso.add_argument("--mean-torque", type=finite, default=50.0, help="N*m, balanced by a road resistance")
     iso.add_argument("--model", choices=("both", "discrete", "conventional"), default="both")
     iso.add_argument("--no-linear", action="store_true", help="skip the linear frequency response")
-    iso.add_argument("--run-up", type=float, default=None, metavar="RPM_PER_S",
+    iso.add_argument("--run-up", type=positive, default=None, metavar="RPM_PER_S",
                      help="a slow run-up at this rate instead of steady points (order-tracked in 0.25 s windows)")
     iso.set_defaults(func=cmd_isolation)

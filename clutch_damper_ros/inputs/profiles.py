@@ -144,8 +144,13 @@ def resolve_profile_path(text: str | Path) -> Path:
     for candidate in (shipped / path.name, shipped / f"{path.name}.csv", shipped / f"{path.name}.yaml"):
         if candidate.is_file() and path.parent == Path("."):
             return candidate
-    known = sorted(p.stem for p in shipped.glob("*.csv")) + sorted(p.stem for p in shipped.glob("*.yaml"))
-    raise ProfileError(f"{text}: no such profile file (shipped profiles: {', '.join(known) or 'none'})")
+    raise ProfileError(f"{text}: no such profile file (shipped profiles: {', '.join(shipped_profile_names()) or 'none'})")
+
+
+def shipped_profile_names() -> list[str]:
+    """The profiles in config/profiles, by the names ``--profile`` takes."""
+    shipped = packaged_profiles_dir()
+    return sorted(p.stem for p in shipped.glob("*.csv")) + sorted(p.stem for p in shipped.glob("*.yaml"))
 
 
 def load_profile(path: str | Path, params: Parameters) -> Profile:

@@ -86,7 +86,7 @@ class DamperNode(PacedLoop, Node):
         self.releases = LockstepQueue()
         self._awaited_ns = 0  # stamp of the state the node waits at
         self._waiting_since: float | None = None  # steady clock, while it waits
-        self._offered_to = 0  # subscribers of powertrain/joint_states when that state was last published
+        self._offered_to: tuple[int, ...] = ()  # subscribers of each output topic when the awaited state was published
         self._timeout_warned = False
         self._lockstep_time = {"waiting": 0.0, "ticking": 0.0, "periods": 0}  # where a round trip goes [s]
 

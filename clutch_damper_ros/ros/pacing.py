@@ -23,11 +23,12 @@ class PacedLoop:
     def _wait_here(self, publish: bool) -> None:
         """The state now is the one the next command must answer; publish it (at t = 0 and after
         a reset: recorded, as the bag's first message of the run)."""
+        offered_to = self._subscriber_counts()  # before publishing: a subscriber matched in between gets it again
         with self.sim_lock:
             if publish:
                 self._publish_outputs(time.monotonic(), record=True)
             self._awaited_ns = self.live.time_ns
-        self._offered_to = self.pub_powertrain.get_subscription_count()
+        self._offered_to = offered_to
         self._waiting_since = time.monotonic()
         self._timeout_warned = False
 
@@ -40,12 +41,14 @@ class PacedLoop:
         if self._lockstep_time["periods"]:  # not the wait for the controller to start
             self._lockstep_time["waiting"] += now - waited_from
         if release is None:
-            count = self.pub_powertrain.get_subscription_count()
-            if count > self._offered_to:  # a controller (re)joined: offer it the state it must answer (not recorded)
+            counts = self._subscriber_counts()
+            if any(c > o for c, o in zip(counts, self._offered_to)):
+                # a controller (re)joined on any output topic, or matched after the state was
+                # published: offer it the state it must answer (not recorded)
                 with self.sim_lock:
                     self._publish_outputs(now, record=False)
                 self.stats["lockstep: state offered again to a new subscriber"] += 1
-            self._offered_to = count
+            self._offered_to = counts
             waited = now - self._waiting_since if self._waiting_since is not None else 0.0
             if waited > self.params["lockstep_timeout_s"] and not self._timeout_warned:
                 self._timeout_warned = True
@@ -63,6 +66,11 @@ class PacedLoop:
         self._waiting_since = None
         self._lockstep_time["periods"] += 1
         return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear)
+
+    def _subscriber_counts(self) -> tuple[int, ...]:
+        """Matched subscriptions of every output topic a controller may answer from."""
+        return tuple(p.get_subscription_count() for p in (self.pub_torque, self.pub_torque_turbine,
+                                                          self.pub_elements, self.pub_powertrain, self.pub_clock))
 
     def _waiting_text(self, now: float) -> str:
         waited = now - self._waiting_since if self._waiting_since is not None else 0.0
