@@ -161,3 +161,54 @@ def test_the_designed_controller_in_lockstep_equals_the_in_process_loop_through_
     assert summary["closed_loop"]["peak_damper_torque_nm"] <= 102.0  # the tip-in before the shift
     gears = [cdr.decode_joint_state(m.data)[3][-1] for m in read_bag(summary["bag"], {"/clutch_damper/applied_inputs"})]
     assert 3.0 in gears and 4.0 in gears  # the shift is in the run
+
+
+class _TorqueOnlyController:
+    """A controller as a new user writes one: it subscribes to ``damper/torque`` alone, and answers
+    each state on its period once (by stamp) with ``engine_torque_cmd``, ``periods`` of them; it
+    leaves once it has seen the state after its last answer (so that answer was not lost)."""
+
+    def __init__(self, ros, name: str, period_ns: int, periods: int):
+        from geometry_msgs.msg import WrenchStamped
+
+        from clutch_damper_ros.ros.node import COMMAND_QOS
+
+        self.node = ros.create_node(name)
+        self.period_ns, self.periods, self.answered, self.held, self.latest = period_ns, periods, [], [], -1
+        self.node.create_subscription(WrenchStamped, "damper/torque", self._on_torque, QOS)
+        self.pub = self.node.create_publisher(Float64, "engine_torque_cmd", COMMAND_QOS)
+
+    def _on_torque(self, msg) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.latest = max(self.latest, stamp)
+        if stamp % self.period_ns == 0 and stamp not in self.answered and len(self.answered) < self.periods:
+            self.answered.append(stamp)
+            self.held.append(Float64(data=20.0))
+        while self.held and self.pub.get_subscription_count() > 0:
+            self.pub.publish(self.held.pop(0))
+
+    def served(self, timeout: float) -> bool:
+        def done():
+            while self.held and self.pub.get_subscription_count() > 0:
+                self.pub.publish(self.held.pop(0))
+            return len(self.answered) == self.periods and self.latest > self.answered[-1]
+        return spin_until(self.node, done, timeout)
+
+
+@pytest.mark.parametrize("period", [1, 10])
+def test_a_controller_that_listens_to_one_topic_only_and_joins_late_is_served_every_time(ros, start_node, period):
+    """The first joins right after the node started (the t = 0 state may go out before discovery
+    matched); each next one joins while the node waits at the state its predecessor left."""
+    served = []
+    for run in range(2):
+        node = start_node("lockstep:=true", f"lockstep_period_ticks:={period}", "real_time_factor:=0.0")
+        stamps = []
+        for k in range(3):
+            controller = _TorqueOnlyController(ros, f"torque_only_{period}_{run}_{k}", period * 1_000_000, 4)
+            served.append(controller.served(60.0 if k == 0 else 15.0))  # the first waits for the node to start
+            stamps += controller.answered
+            controller.node.destroy_node()
+        assert node.stop(signal.SIGINT) == 0
+        step = period * 1_000_000
+        assert stamps == [j * step for j in range(len(stamps))]  # every awaited state answered once, in order
+    assert served == [True] * 6
