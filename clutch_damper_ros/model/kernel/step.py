@@ -1,11 +1,11 @@
 """One integrator step, in the order a reader checks it against doc/model.md.
 
-``evaluate_state``  the forces at a state (s1 chain or s6 consistent chain, s2 friction, s3
-                    damper torques, s4 shafts and road) and the ledger's powers there;
-``step_rates``      what depends on the step size at that state (the friction's decay over the
-                    step, the firing harmonics' mean over it);
-``book_point``      the energy ledger at the state (trapezoid over the step that led there);
-``solve_and_update`` the step itself.
+* ``evaluate_state``: the forces at a state (s1 chain or s6 consistent chain, s2 friction, s3
+  damper torques, s4 shafts and road) and the ledger's powers there;
+* ``step_rates``: what depends on the step size at that state (the friction's decay over the
+  step, the firing harmonics' mean over it);
+* ``book_point``: the energy ledger at the state (trapezoid over the step that led there);
+* ``solve_and_update``: the step itself.
 
 Scheme (doc/integrator.md):
 
