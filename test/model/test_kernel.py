@@ -8,7 +8,7 @@ from test.conftest import paper_reference, paper_run
 
 
 def test_energy_ledger_closes_and_improves_as_the_step_shrinks():
-    closures = []
+    closures, heat_gaps = [], []
     for h in (2.5e-4, 1.25e-4):
         r = paper_run(h, 0.6)
         input_work = r.ledger["input_work_j"][-1]
@@ -19,8 +19,12 @@ def test_energy_ledger_closes_and_improves_as_the_step_shrinks():
         assert np.all(np.diff(r.friction_dissipation_j) >= -1e-6 * input_work)
         assert np.all(np.diff(r.ledger["viscous_dissipation_j"]) >= 0.0)
         assert heat[-1] > 1.0  # the friction does work in this run
+        # the heat booked from the dissipation rate (friction.dissipation_rate) against the work the
+        # friction force did less the bristle energy it stores: two routes to one number
+        heat_gaps.append(abs(heat[-1] / r.friction_dissipation_j[-1] - 1.0))
     assert closures[0] < 1e-4
     assert closures[1] < closures[0]
+    assert heat_gaps[0] < 5e-3 and heat_gaps[1] < heat_gaps[0] / 1.6  # measured 0.11 % and 0.058 %: first order
 
 
 def test_peak_converges_to_the_reference_as_the_step_halves():
