@@ -45,6 +45,7 @@ SINGULAR_RATIO = 1e-6
 # back to 1.5e-8
 DIFF_STEP = 1e-2
 CORRELATION_LIMIT = 0.99
+Z_95 = 1.96  # the standard normal quantile at 0.975, to the digits the intervals were published with
 PHASE_BINS = 100
 
 
@@ -162,6 +163,26 @@ def residuals(params: Parameters, loops: list[MeasuredLoop], kind: str = "binned
     return np.concatenate([pick(loop, model_torque(params, loop) - loop.torque_nm) for loop in loops])
 
 
+def covariance(jac: np.ndarray, residual: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """C = s^2 (J^T J)^-1 with s^2 = RSS / (m - p), in the fit's coordinates, from the directions
+    J determines only (a singular value below ``SINGULAR_RATIO`` of the largest adds nothing):
+    C, J's singular values, its right singular vectors (rows) and which of them are weak."""
+    m, p = jac.shape
+    s2 = float(np.sum(residual ** 2)) / max(m - p, 1)
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    weak = sv < SINGULAR_RATIO * sv[0]
+    inv = np.zeros_like(sv)
+    inv[~weak] = 1.0 / sv[~weak] ** 2
+    return s2 * (vt.T * inv) @ vt, sv, vt, weak
+
+
+def range_95(value: float, sd_log: float) -> tuple[float, float]:
+    """The 95 % interval of a parameter fitted as the logarithm of its value, with that
+    logarithm's standard error: value * exp(-+Z_95 sd) (the normal quantile: m - p is in the
+    hundreds for measured loops, where Student's t differs by under 1 %)."""
+    return value * math.exp(-Z_95 * sd_log), value * math.exp(Z_95 * sd_log)
+
+
 def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[str, ...] = DEFAULT_FIT,
         max_evaluations: int = 400, residual: str = "binned") -> FitResult:
     """Least squares from ``params``'s values as the start (module docstring); ``residual``:
@@ -218,14 +239,8 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
                              bounds=(np.full(len(keys), -math.inf), upper), xtol=1e-10, ftol=1e-12,
                              max_nfev=max_evaluations)
     wall = time.perf_counter() - started
-    jac = solution.jac
     rss = float(np.sum(solution.fun ** 2))
-    s2 = rss / max(m - len(keys), 1)
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
-    weak = sv < SINGULAR_RATIO * sv[0]
-    inv = np.zeros_like(sv)
-    inv[~weak] = 1.0 / sv[~weak] ** 2
-    cov = s2 * (vt.T * inv) @ vt  # in log coordinates, from the well-determined directions only
+    cov, sv, vt, weak = covariance(solution.jac, solution.fun)
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
@@ -245,8 +260,7 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
     values = _with(params, keys, x)
     final = {k: float(values[k]) for k in keys}
     tied = {k: float(values[k]) for k in ("friction.kinetic_coefficient",) if k not in keys and values[k] != params[k]}
-    ranges = {k: (None if k in vague else (float(x[i] * math.exp(-1.96 * sd[i])), float(x[i] * math.exp(1.96 * sd[i]))))
-              for i, k in enumerate(keys)}
+    ranges = {k: (None if k in vague else range_95(float(x[i]), float(sd[i]))) for i, k in enumerate(keys)}
     interval = {k: (None if r is None else 0.5 * (r[1] - r[0])) for k, r in ranges.items()}
     rms = [float(np.sqrt(np.mean((model_torque(values, loop) - loop.torque_nm) ** 2))) for loop in loops]
     return FitResult(keys=keys, start={k: float(params[k]) for k in keys}, values=final, interval_95=interval,

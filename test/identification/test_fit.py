@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from clutch_damper_ros.cli import main
@@ -116,3 +117,40 @@ def test_with_a_stribeck_drop_and_mu_k_free_the_fit_moves_and_finds_mu_k(tmp_pat
     # the fitted flat curve is not the truth's Stribeck drop, so the residual is not the noise
     # alone and the interval is no coverage statement
     assert abs(result.values["arc_spring.rate_n_per_m"] / TRUTH["arc_spring.rate_n_per_m"] - 1.0) < 2e-3
+
+
+START, TRUE = np.array([1.0, 2.0, 10.0]), np.array([1.5, 0.8, 30.0])
+
+
+def _linear_fits(draws: int, noise: float, seed: int = 7):
+    """Least squares on a problem linear in the logarithms of three parameters, as fit() moves
+    them; per draw the intervals from ``covariance`` and ``range_95``, the design and the data."""
+    from clutch_damper_ros.identification.fit import covariance, range_95
+
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(200, 3))  # m - p = 197: the normal quantile covers 94.9 %, as in a measured fit
+    clean = x @ np.log(TRUE / START)
+    for _ in range(draws):
+        measured = clean + noise * rng.normal(size=clean.size)
+        y = np.linalg.lstsq(x, measured, rcond=None)[0]
+        cov, *_ = covariance(x, x @ y - measured)
+        value = START * np.exp(y)
+        yield [range_95(float(v), float(np.sqrt(c))) for v, c in zip(value, np.diag(cov))], x, measured
+
+
+def test_the_intervals_have_the_closed_form_width_of_a_linear_problem():
+    (ranges, x, measured), = _linear_fits(1, 0.122)
+    # the textbook interval of linear least squares in y = log(p / p0): y +- 1.96 s sqrt((X^T X)^-1_ii)
+    beta, rss, *_ = np.linalg.lstsq(x, measured, rcond=None)
+    s = float(np.sqrt(rss[0] / (200 - 3)))
+    half = 1.96 * s * np.sqrt(np.diag(np.linalg.inv(x.T @ x)))
+    for (low, high), h, b, start in zip(ranges, half, beta, START):
+        assert np.log(high / low) / 2.0 == pytest.approx(h, rel=1e-9)
+        assert np.sqrt(low * high) == pytest.approx(start * np.exp(b), rel=1e-9)
+
+
+def test_95_percent_intervals_cover_the_truth_in_95_percent_of_seeded_fits():
+    covered = [low <= t <= high for ranges, _, _ in _linear_fits(400, 0.122) for (low, high), t in zip(ranges, TRUE)]
+    # 1200 intervals: 95 % +- 0.63 % (one binomial standard error); 1.645 for 1.96 gives 90 %,
+    # a covariance without s^2 (s = 0.122) gives 100 %
+    assert 0.93 <= np.mean(covered) <= 0.97, np.mean(covered)
