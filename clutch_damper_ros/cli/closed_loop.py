@@ -59,8 +59,8 @@ def register(sub) -> None:
                     help="also OUT/closed_loop.rrd: open and closed loop on the same axes, and the closed loop's view")
     cl.set_defaults(func=cmd_closed_loop)
 
-    from ..control.design import (DEFAULT_CUTOFF_HZ, DEFAULT_ENGINE_TORQUE_WEIGHT, DEFAULT_MEASUREMENTS,
-                                  DEFAULT_REFERENCE_TIME_CONSTANT_S, LIMITS, MEASUREMENTS)
+    from ..control.design import DEFAULT_ENGINE_TORQUE_WEIGHT, DEFAULT_REFERENCE_TIME_CONSTANT_S
+    from ..control.plant import DEFAULT_CUTOFF_HZ, DEFAULT_MEASUREMENTS, LIMITS, MEASUREMENTS
 
     dc = sub.add_parser("design-controller", help="controllers designed from the linearised plant, one per gear: "
                                                   "schedule.json, report.md, step_responses.png")

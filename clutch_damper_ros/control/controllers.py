@@ -36,6 +36,7 @@ import numpy as np
 from ..model.parameters import Parameters
 from ..inputs.scenarios import TorqueStep, paper_step, step_at
 from .driveline import TwoInertiaDriveline, two_inertia_driveline
+from .plant import measurement_rows, observer_model
 
 DESIGN_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
 LAWS = ("open_loop", "feedback", "shaping", "anti_jerk", "designed")
@@ -245,8 +246,6 @@ class DesignedLaw:
 
     def __init__(self, design, reference_nm: float | None = None):
         """``reference_nm``: where the demand's filter starts (None: at the first demand)."""
-        from .design import measurement_rows, observer_model
-
         self.design = design
         arrays = design.arrays()
         self.c, self.c_torque = arrays["c_measured"], arrays["c_torque"]

@@ -18,7 +18,8 @@ import numpy as np
 from ..model.parameters import Parameters
 from .closed_loop import run_closed_loop, tip_in_metrics
 from .controllers import DrivelineController
-from .design import GainSchedule, design_schedule, linear_tip_in, loop_margins
+from .design import GainSchedule, design_schedule
+from .loop_checks import linear_tip_in, loop_margins
 
 SETTLING_BAND = 0.02  # settled: within 2 % of the demand from then on
 AGREEMENT = 0.10  # the linear prediction's peak and settling time against the nonlinear loop's

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.control import DrivelineController, demand_profile, run_closed_loop, tip_in_metrics
-from clutch_damper_ros.control.design import (DesignError, ReducedPlant, design_feedback, design_schedule, linear_tip_in,
-                                              load_schedule, loop_margins)
+from clutch_damper_ros.control.design import DesignError, ReducedPlant, design_feedback, design_schedule, load_schedule
+from clutch_damper_ros.control.loop_checks import linear_tip_in, loop_margins
 from clutch_damper_ros.control.design_report import settling_time_s
 from clutch_damper_ros.control.settings import load_controller_settings
 from clutch_damper_ros.model import ParameterError
