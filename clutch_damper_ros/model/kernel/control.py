@@ -1,4 +1,5 @@
-"""Step-size control: each grid step of the run is covered by substeps the error estimate allows.
+"""Step-size control: each grid step of the run is covered by substeps the error estimate allows
+(the estimates themselves: kernel/estimate.py).
 
 The grid step H (``integrator.time_step_s``) is where inputs change and outputs are recorded;
 it is also the longest substep.  A substep of level L has h = H / 2^L.  Its local error e, in
@@ -44,26 +45,22 @@ from numba import njit
 
 from ..layout import (
     IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_GEARBOX_TORQUE, IN_OVERALL_RATIO, IN_WHEEL_TORQUE,
-    N_LEDGER,
-    B_ON, P_ABSOLUTE_TOLERANCE_NM, P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_ERROR_CONTROL,
-    P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE,
-    P_PULSE_AMPLITUDE, P_PULSE_COUNT, P_PULSE_ORDER, P_RADIUS, P_RELATIVE_TOLERANCE, P_SEGMENT_STIFFNESS, P_SPRINGS,
-    S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MAX_ERROR, S_MAX_ITERATIONS,
-    S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME, S_PEAK_TORQUE, S_REFUSED,
-    S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS,
-    ESTIMATE_DIVIDED_DIFFERENCES, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE,
-    S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_GEAR,
-    S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_MU_K, P_MU_S,
-    P_STRIBECK_VELOCITY, P_BRISTLE_ON_RAMP,
+    N_LEDGER, B_ON, P_ABSOLUTE_TOLERANCE_NM, P_BRISTLE_STIFFNESS, P_DISCRETE, P_ERROR_CONTROL, P_PULSE_COUNT,
+    P_RADIUS, P_RELATIVE_TOLERANCE, P_SPRINGS, S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
+    S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
+    P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
+    S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
-from ..friction import bristle_along_ramp, ramp_reach
 from ..powertrain import engine_pulsation_torque
 from .driveline import driveline_matrices
+from .estimate import (
+    crosses_zero_windup, difference_estimate, error_estimate, error_weights, excitation_estimate, torque_scale,
+)
 from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
     DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
-    N_WEIGHTS,
-    SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
+    N_WEIGHTS, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -76,9 +73,6 @@ COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double 
 # divided differences: the bristle term (a first-order state against a second-order one) grows
 # 4-fold when the step doubles, and a refused substep costs a whole solve
 COARSEN_DIFFERENCES = 0.02
-# integrator.bristle_estimate: second_difference (the estimate before the ramp, for old bags): the
-# bristle term h^2/2 z'' x 4 (x 1 left the 6000 rpm, mu = 0.07 loop 0.62 % off at rtol 1e-3)
-BRISTLE_SAFETY = 4.0
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
@@ -119,122 +113,6 @@ def load_state(saved, row, q, v, z, ledger):
         z[i] = src[2 * n + i]
     for i in range(ledger.shape[0]):
         ledger[i] = src[2 * n + J + i]
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def error_weights(p, ratio, J, weights):
-    """N*m per unit of error of each state component: the torque an error of that size would
-    change.  Element displacement: n_s R k (the segment force k dx at radius R, both springs);
-    element velocity: n_s R sqrt(k m) (the same energy at the coil's frequency sqrt(k / m));
-    a body's angle: the stiffness of the springs attached to it; its speed: sqrt(that x its
-    inertia).  The bristle state z_i is weighed with n_s R K_s |N_i| in ``error_estimate``."""
-    R, ns, k, m = p[P_RADIUS], p[P_SPRINGS], p[P_SEGMENT_STIFFNESS], p[P_ELEMENT_MASS]
-    discrete = p[P_DISCRETE] != 0.0 and J > 0
-    k_damper = ns * R * R * k / (J + 1) if discrete else p[P_CONV_STIFFNESS]
-    weights[0] = ns * R * k if discrete else 0.0
-    weights[1] = ns * R * math.sqrt(k * m) if discrete else 0.0
-    k_ts, k_ds, k_tyre = p[P_K_TURBINE_SHAFT], p[P_K_DRIVE_SHAFT], p[P_K_TYRE]
-    k_ds_geared = 2.0 * k_ds / (ratio * ratio) if ratio != 0.0 else 0.0
-    stiff = (k_damper, k_damper + k_ts, k_ts + k_ds_geared, k_ds + k_tyre, k_ds + k_tyre, 2.0 * k_tyre)
-    inertia = (p[P_I_PUMP], p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL], p[P_I_WHEEL], p[P_I_VEHICLE])
-    for b in range(6):
-        weights[2 + b] = stiff[b]
-        weights[8 + b] = math.sqrt(stiff[b] * inertia[b])
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
-    """max over the state of weight x |half-step solution - whole-step solution|, in N*m."""
-    n = q.shape[0]
-    J = z.shape[0]
-    worst = 0.0
-    for b in range(6):
-        i = 0 if b == 0 else J + b
-        worst = max(worst, weights[2 + b] * abs(q[i] - whole[i]), weights[8 + b] * abs(v[i] - whole[n + i]))
-    for i in range(J):
-        worst = max(worst, weights[0] * abs(q[1 + i] - whole[1 + i]), weights[1] * abs(v[1 + i] - whole[n + 1 + i]),
-                    bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - whole[2 * n + i]))
-    return worst
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight, p):
-    """max over the state of weight x the substep's local error, in N*m, from the velocities at
-    the last three accepted points and after the step just taken (t0 < t1 < t2 < t3, steps
-    h_older, h_old, h).  The trapezoid's local error is h^3/12 of the third derivative: for an
-    angle or displacement that is v'' (twice the second divided difference of v over t1, t2,
-    t3), for a speed v''' (six times the third divided difference over all four).  A bristle
-    state z_i (friction.stepped_friction, first order) against the same state taken along the
-    trapezoid's path from the substep's start (friction.bristle_along_ramp, second order),
-    weighed with n_s R K_s |N_i| as in the doubling's estimate (``integrator.bristle_estimate:
-    second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY)."""
-    n = q.shape[0]
-    J = n - 6
-    older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
-    c_q = h * h * h / 6.0
-    c_v = h * h * h / 2.0
-    i01, i12, i23 = 1.0 / h_older, 1.0 / h_old, 1.0 / h  # no divisions in the loop: it runs every substep
-    i012, i123, i0123 = 1.0 / (h_older + h_old), 1.0 / (h_old + h), 1.0 / (h_older + h_old + h)
-    worst = 0.0
-    for i in range(n):
-        v0, v1, v2, v3 = older[n + i], old[n + i], last[n + i], v[i]
-        d01 = (v1 - v0) * i01
-        d12 = (v2 - v1) * i12
-        d23 = (v3 - v2) * i23
-        dd012 = (d12 - d01) * i012
-        dd123 = (d23 - d12) * i123
-        ddd = (dd123 - dd012) * i0123
-        if 1 <= i <= J:
-            w_q, w_v = weights[0], weights[1]
-        else:
-            b = 0 if i == 0 else i - J
-            w_q, w_v = weights[2 + b], weights[8 + b]
-        worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
-    if p[P_BRISTLE_ON_RAMP] == 0.0:
-        c_z = BRISTLE_SAFETY * h * h
-        for i in range(J):
-            z1, z2, z3 = old[2 * n + i], last[2 * n + i], z[i]
-            dd = ((z3 - z2) * i23 - (z2 - z1) * i12) * i123
-            worst = max(worst, bristle_weight * abs(elem[EL_N, i]) * c_z * abs(dd))
-    elif p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
-        mu_s, mu_k, ks = p[P_MU_S], p[P_MU_K], p[P_BRISTLE_STIFFNESS]
-        inv_vc = 1.0 / p[P_STRIBECK_VELOCITY]
-        g_max, inv_g_min = max(mu_s, mu_k) / ks, ks / min(mu_s, mu_k)
-        for i in range(J):
-            z0, u0, u1 = start[2 * n + i], start[n + 1 + i], v[1 + i]
-            w = bristle_weight * abs(elem[EL_N, i])
-            # where even the bound stays below the worst so far, max() would not change: the
-            # ramp's exponentials are skipped (the paper run -3 % at J = 10 and 40, bit for bit)
-            if 1.001 * w * (abs(z[i] - z0) + ramp_reach(z0, u0, u1, h, g_max, inv_g_min)) <= worst:
-                continue
-            worst = max(worst, w * abs(z[i] - bristle_along_ramp(z0, u0, u1, h, mu_s, mu_k, inv_vc, ks)))
-    return worst
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def excitation_estimate(p, crank_speed, h):
-    """N*m: how far a substep of size h flattens the engine's firing harmonics.  The step applies
-    each harmonic's mean over the step (powertrain.engine_pulsation_torque), held: a boxcar
-    mean, then a hold, whose response at the order's frequency w is A_k sinc^2(w h / 2), short of
-    A_k by A_k (w h)^2 / 12.  The divided differences do not see it (the input is smooth in the
-    state), step doubling did."""
-    worst = 0.0
-    for k in range(int(p[P_PULSE_COUNT])):
-        wh = p[P_PULSE_ORDER + k] * crank_speed * h
-        worst = max(worst, p[P_PULSE_AMPLITUDE + k] * wh * wh / 12.0)
-    return worst
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def crosses_zero_windup(saved, rows, q):
-    """Whether the wind-up changes sign between the saved points ``rows`` (in order) and the
-    state q: the consistent chain's ends changed flange edges (KINK_LEVEL)."""
-    J = q.shape[0] - 6
-    now = q[0] - q[J + 1] >= 0.0
-    for r in rows:
-        if (saved[r, 0] - saved[r, J + 1] >= 0.0) != now:
-            return True
-    return False
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
@@ -290,16 +168,6 @@ def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_
     stats[S_HISTORY] = 3.0
     stats[S_HIST_TE], stats[S_HIST_EXTRA], stats[S_HIST_RATIO] = te, extra, ratio
     stats[S_HIST_GEAR], stats[S_HIST_WHEEL] = t_gear_extra, t_wheel_extra
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def torque_scale(ev, te, of_engine):
-    """N*m the relative tolerance is of (``integrator.relative_to``): the damper torque now
-    (``damper_torque``), or the larger of it and the engine torque now
-    (``damper_or_engine_torque``): after a torque step from rest the damper's error is held to
-    the torque it is about to carry, not to atol while it is still near 0."""
-    now = max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]))
-    return max(now, abs(te)) if of_engine else now
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
