@@ -37,7 +37,10 @@ clutch_damper:
       path: bags                        # each run: a new bag folder <path>/clutch_damper_<UTC date-time>
       max_bag_size_bytes: 0             # start a new .mcap file beyond this size; 0 = never (rosbag2 max_bag_size)
       max_bag_duration_s: 0.0           # ... or beyond this much bag time; 0 = never (rosbag2 max_bag_duration)
-      flush_interval_s: 1.0             # a chunk reaches the disk at least this often: a crash loses at most this
+      flush_interval_s: 1.0             # s of wall time and of bag time: a chunk reaches the disk at least this often,
+                                        # so a crash loses at most this much of the bag, however fast the run
+      chunk_size_bytes: 786432          # ... or at this size, uncompressed (the mcap library's default chunk size,
+                                        # which rosbag2's MCAP storage uses)
     # --- node: the Rerun view (doc/rerun.md) ---------------------------------------------------
     rerun: "off"                        # off | spawn (a viewer window) | save (.rrd beside the bag) | serve (gRPC on
                                         # loopback) | save+spawn | save+serve;  `make run` uses save

@@ -2,7 +2,8 @@
 
 Each family module parses its commands' options, calls the library and prints; what a command
 computes lives in the packages below (model, analyses, benchmarks, studies, ...).  Every error
-the project raises for bad input ends here as exit code 2 with one line on stderr.
+the project raises for bad input ends here as exit code 2 with one line on stderr; output that
+could not be written (a full disk under ``simulate``) as exit code 3.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from .. import __version__
 from ..model.parameters import ParameterError
 from ..model.simulation import DivergenceError
 from ..recording.bag import BagError
+from .common import EXIT_BAD_INPUT, EXIT_OUTPUT_LOST, OutputError
 from .numbers import show_defaults
 from . import benchmarks, closed_loop, fmu, loops, runs, studies, vibration
 
@@ -38,7 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
+    except OutputError as exc:
+        print(f"clutch-damper: error: {exc}", file=sys.stderr)
+        return EXIT_OUTPUT_LOST
     except (ParameterError, ValueError, DivergenceError, BagError) as exc:
         print(f"clutch-damper: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
 

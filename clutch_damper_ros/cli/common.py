@@ -14,6 +14,13 @@ from ..model.parameters import DEFAULT_CONFIG, ParameterError, Parameters, load_
 from .numbers import port, positive, positive_int
 
 
+class OutputError(RuntimeError):
+    """A run whose output could not be written (a full disk): exit code 3, not 2 (bad input)."""
+
+
+EXIT_BAD_INPUT, EXIT_OUTPUT_LOST = 2, 3
+
+
 # --- shared plumbing ------------------------------------------------------------------------------
 def add_model_options(p: argparse.ArgumentParser, out_default: str | None) -> None:
     p.add_argument("--config", type=Path, default=None, help=f"parameter file (default {DEFAULT_CONFIG})")

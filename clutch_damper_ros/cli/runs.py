@@ -9,8 +9,9 @@ import numpy as np
 
 from ..model.parameters import ParameterError
 from ..model.simulation import Result
+from ..recording.bag import BagError
 from ..analyses.run import simulate_streamed
-from .common import (add_model_options, add_rerun_option, close_view, open_view, out_dir, parameters_from,
+from .common import (OutputError, add_model_options, add_rerun_option, close_view, open_view, out_dir, parameters_from,
                      progress_printer, scenario_from_args, write_json)
 from .numbers import nonnegative, positive
 
@@ -33,7 +34,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary, series, snapshots = simulate_streamed(params, scenario, out, interval, progress=progress_printer("simulate"),
                                                        each=frames_to_view if view is not None else None)
     except TableError as exc:
-        raise ParameterError(str(exc)) from None
+        raise OutputError(str(exc)) from None
     write_json(out / "summary.json", summary)
     long_run = series.time_s.size < summary["rows_written"]
     figures = [speeds_figure(series, out / "speeds.png"), torque_figure(series, out / "damper_torque.png"),
@@ -64,10 +65,26 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             named = {"scenario": "tip_in_tip_out", "tip_out.duration_s": scenario.duration_s}
         else:
             named = {"scenario": "paper_step", "paper_step.duration_s": scenario.duration_s}
-        recorder = record_scenario(params.with_overrides(named), bag, scenario=scenario)
-        print(f"recorded {recorder.writer.message_count} messages to the bag {bag}")
+        try:
+            recorder = record_scenario(params.with_overrides(named), bag, scenario=scenario)
+        except BagError as exc:  # no room to start the bag
+            raise OutputError(f"--record: {exc}") from None
+        kept = recorder.writer.message_count
+        if recorder.error is not None:
+            raise OutputError(f"--record: {recorder.error}; the bag {bag} holds {kept} messages, "
+                              f"{_bag_seconds(bag):.3f} s of the run's {scenario.duration_s:g} s")
+        print(f"recorded {kept} messages to the bag {bag}")
     close_view(view)
     return 0
+
+
+def _bag_seconds(bag: Path) -> float:
+    from ..recording.bag import read_metadata
+
+    try:
+        return read_metadata(bag)["duration"]["nanoseconds"] * 1e-9
+    except (BagError, KeyError, TypeError):
+        return 0.0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:

@@ -206,6 +206,7 @@ NODE_SCHEMA: dict[str, Spec] = {
     "record.max_bag_size_bytes": Spec("int", lambda v: v == 0 or v >= 65536, "must be 0 (no rotation) or >= 65536"),
     "record.max_bag_duration_s": Spec(*_NONNEG),
     "record.flush_interval_s": Spec("float", lambda v: 0.0 < v <= 1.0, "must be in (0, 1]"),
+    "record.chunk_size_bytes": Spec("int", lambda v: 4096 <= v <= 64 * 1024 * 1024, "must be in 4096 ... 67108864"),
     # the Rerun view (clutch_damper_ros.visual.rerun_view), node only; the CLI takes --rerun MODE
     "rerun": Spec("str", choices=("off", "spawn", "save", "serve", "save+spawn", "save+serve")),
     "rerun_grpc_port": Spec("int", lambda v: 1024 <= v <= 65535, "must be a port in [1024, 65535]"),
@@ -475,6 +476,7 @@ ADDED_KEYS: dict[str, Any] = {
     "integrator.relative_to": "damper_torque",  # before: the tolerance relative to the damper torque of the moment
     "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
     "integrator.bristle_estimate": "second_difference",  # before: the bristles' h^2/2 z'' x 4 from divided differences
+    "record.chunk_size_bytes": 786432,  # before: chunks ended by wall time only (recording only: no result moves)
 }
 
 

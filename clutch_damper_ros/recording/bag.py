@@ -53,16 +53,26 @@ def file_entry(name: str, summary) -> dict:
             "message_count": summary.message_count}
 
 
+RESERVE = ".reserve"  # room kept for the files' tails and metadata.yaml, given up when the disk is full
+RESERVE_MIN_BYTES = 64 * 1024
+CHUNK_SIZE_BYTES = 786432  # the mcap library's default chunk size, which rosbag2's MCAP storage uses
+
+
 class BagWriter:
-    """Write one bag folder.  ``write`` is cheap (appends to the chunk in memory); call
-    :meth:`flush` at least once a second so a crash keeps all but the last second.
+    """Write one bag folder.  ``write`` is cheap (appends to the chunk in memory).  A chunk ends
+    when it holds ``chunk_duration_s`` of log time or ``chunk_size_bytes``, whichever comes
+    first, or when the caller calls :meth:`flush` (the recorder does, once a wall-clock
+    interval): a crash keeps all but the chunk in progress, however fast the run.
 
     An OSError while writing (unwritable path, full disk) is raised as :class:`BagError` after
     the files already written are closed where they stand; nothing already flushed is lost.
+    Room for that is kept from the start: a reserve file in the folder, as large as the tails
+    of the open file and metadata.yaml need, is given up when the disk is full.
     """
 
     def __init__(self, folder: str | os.PathLike, *, max_bag_size: int = 0, max_bag_duration_s: float = 0.0,
-                 custom_data: dict[str, str] | None = None, metadata: dict[str, dict[str, str]] | None = None):
+                 custom_data: dict[str, str] | None = None, metadata: dict[str, dict[str, str]] | None = None,
+                 chunk_duration_s: float = 1.0, chunk_size_bytes: int = CHUNK_SIZE_BYTES):
         self.folder = Path(folder)
         try:
             self.folder.mkdir(parents=True, exist_ok=False)
@@ -70,6 +80,15 @@ class BagWriter:
             raise BagError(f"{self.folder}: already exists; a bag is never overwritten") from None
         except OSError as exc:
             raise BagError(f"{self.folder}: cannot create the bag folder: {exc.strerror}") from None
+        self.chunk_duration_ns = int(chunk_duration_s * 1e9)
+        self.chunk_size_bytes = int(chunk_size_bytes)
+        self._reserved = 0
+        try:
+            self._keep_reserve(RESERVE_MIN_BYTES)
+        except OSError as exc:
+            _remove_quietly(self.folder / RESERVE)
+            _remove_quietly(self.folder)
+            raise BagError(f"{self.folder}: no room to start a bag: {_reason(exc)}") from None
         self.max_bag_size = int(max_bag_size)
         self.max_bag_duration_ns = int(max_bag_duration_s * 1e9)
         self.custom_data = dict(custom_data or {})
@@ -81,7 +100,29 @@ class BagWriter:
         self._file_start_ns: int | None = None
         self._channel_ids: list[int] = []
         self.closed = False
-        self._open_next()
+        try:
+            self._open_next()
+        except BagError:
+            self._give_up_reserve()
+            for leftover in self.folder.iterdir():
+                _remove_quietly(leftover)
+            _remove_quietly(self.folder)
+            raise
+
+    # --- the reserve ---------------------------------------------------------------------------
+    def _keep_reserve(self, size: int) -> None:
+        """Grow the reserve file to ``size`` bytes (written, not sparse: the space is taken)."""
+        if size <= self._reserved:
+            return
+        with open(self.folder / RESERVE, "ab") as f:
+            f.write(bytes(size - self._reserved))
+            f.flush()
+            os.fsync(f.fileno())
+        self._reserved = size
+
+    def _give_up_reserve(self) -> None:
+        _remove_quietly(self.folder / RESERVE)
+        self._reserved = 0
 
     # --- files ---------------------------------------------------------------------------------
     def _open_next(self) -> None:
@@ -92,10 +133,10 @@ class BagWriter:
             self._channel_ids = []
             for topic in self.topics:
                 self._channel_ids.append(self._add_channel(topic, schema_ids))
+            self._file_start_ns = None
+            self._write_metadata_yaml(in_progress=True)
         except OSError as exc:
-            raise BagError(f"{path}: cannot write: {exc.strerror}") from None
-        self._file_start_ns = None
-        self._write_metadata_yaml(in_progress=True)
+            raise BagError(f"{path}: cannot write: {_reason(exc)}") from None
 
     def _add_channel(self, topic: Topic, schema_ids: dict[str, int]) -> int:
         assert self._file is not None
@@ -135,6 +176,8 @@ class BagWriter:
         f.add_message(self._channel_ids[handle], log_time_ns, data,
                       log_time_ns if publish_time_ns is None else publish_time_ns, self.topics[handle].count)
         self.topics[handle].count += 1
+        if f.chunk_bytes >= self.chunk_size_bytes or log_time_ns - f.chunk_start_ns >= self.chunk_duration_ns:
+            self.flush()
 
     def flush(self) -> None:
         """End the current chunk and hand it to the OS (rotate first if the file is full)."""
@@ -143,10 +186,14 @@ class BagWriter:
             return
         try:
             f.flush()
+            self._keep_reserve(max(RESERVE_MIN_BYTES, 2 * (f.tail_bytes_estimate + self._metadata_bytes_estimate())))
         except OSError as exc:
             raise self._fail(exc) from None
         if self.max_bag_size and f.size >= self.max_bag_size:
             self._rotate()
+
+    def _metadata_bytes_estimate(self) -> int:
+        return 4096 + 1200 * len(self.topics) + 256 * (len(self.files) + 1)
 
     def _close_file(self) -> None:
         f = self._file
@@ -167,22 +214,26 @@ class BagWriter:
             raise self._fail(exc) from None
 
     def _fail(self, exc: OSError) -> BagError:
-        reason = "disk full" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else exc.strerror
+        reason = _reason(exc)
         path = self._file.path if self._file is not None else self.folder
+        self._give_up_reserve()  # the room the tails need
+        whole = True
         if self._file is not None:
-            self._file.abandon()
+            whole = self._file.abandon()
             self._retire(self._file)
         self.closed = True
         try:
             self._write_metadata_yaml(in_progress=False)
         except OSError:
-            pass  # repair_bag rebuilds it
-        return BagError(f"{path}: recording stopped: {reason}; the data flushed before is kept")
+            whole = False
+        return BagError(f"{path}: recording stopped: {reason}; the data flushed before is kept"
+                        + ("" if whole else " (run `clutch-damper bag repair` once there is room)"))
 
     def close(self) -> None:
         if self.closed:
             return
         try:
+            self._give_up_reserve()
             if self._file is not None:
                 self._close_file()
             self._write_metadata_yaml(in_progress=False)
@@ -238,8 +289,23 @@ def write_metadata_yaml(folder: Path, topics: list[Topic], files: list[dict], cu
         "ros_distro": "jazzy",
     }
     tmp = folder / ".metadata.yaml.tmp"
-    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
-    os.replace(tmp, folder / "metadata.yaml")  # never a half-written metadata.yaml
+    try:
+        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))
+        os.replace(tmp, folder / "metadata.yaml")  # never a half-written metadata.yaml
+    except OSError:
+        _remove_quietly(tmp)
+        raise
+
+
+def _reason(exc: OSError) -> str:
+    return "disk full" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else (exc.strerror or str(exc))
+
+
+def _remove_quietly(path: Path) -> None:
+    try:
+        path.rmdir() if path.is_dir() else path.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 # --- reading ---------------------------------------------------------------------------------
@@ -310,6 +376,8 @@ def repair_bag(folder: str | os.PathLike) -> list[str]:
     paths = sorted(folder.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
     if not paths:
         raise BagError(f"{folder}: no .mcap file to repair")
+    for leftover in (RESERVE, ".metadata.yaml.tmp"):  # a recorder killed mid-run: room given back first
+        _remove_quietly(folder / leftover)
     report, files = [], []
     topics: dict[str, Topic] = {}
     custom: dict[str, str] = {}
@@ -322,8 +390,11 @@ def repair_bag(folder: str | os.PathLike) -> list[str]:
         try:
             before = scan_file(path)
             result = repair_file(path)
-        except (McapError, OSError) as exc:
+        except McapError as exc:
             raise BagError(f"{path}: cannot repair: {exc}") from None
+        except OSError as exc:
+            raise BagError(f"{path}: cannot repair: {_reason(exc)}; the file is left as it was up to its last "
+                           f"complete chunk (make room and repair again)") from None
         s = result.summary
         report.append(f"{path.name}: " + ("already whole" if before.complete else
                                           f"repaired, {s.message_count} messages kept, {before.torn_bytes} torn bytes dropped"))
@@ -336,7 +407,8 @@ def repair_bag(folder: str | os.PathLike) -> list[str]:
     try:
         write_metadata_yaml(folder, list(topics.values()), files, custom)
     except OSError as exc:
-        raise BagError(f"{folder / 'metadata.yaml'}: cannot write: {exc.strerror}") from None
+        raise BagError(f"{folder / 'metadata.yaml'}: cannot write: {_reason(exc)}; the .mcap files are whole "
+                       f"(make room and repair again)") from None
     return report
 
 

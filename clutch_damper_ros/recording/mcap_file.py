@@ -12,6 +12,7 @@ needs a few kB of free space, not a second copy.  Record encoding uses ``mcap.re
 
 from __future__ import annotations
 
+import errno
 import io
 import os
 import struct
@@ -123,6 +124,27 @@ class McapFile:
         """Messages on disk (complete chunks); the chunk in progress is not counted until flushed."""
         return self._summary.message_count
 
+    @property
+    def chunk_bytes(self) -> int:
+        """Uncompressed bytes of the chunk in progress."""
+        return len(self._chunk)
+
+    @property
+    def chunk_start_ns(self) -> int | None:
+        """Earliest log time in the chunk in progress (None: empty)."""
+        return self._chunk_start if self._chunk else None
+
+    @property
+    def tail_bytes_estimate(self) -> int:
+        """An upper bound on what :meth:`close` appends: DataEnd, the summary (its chunk index
+        grows with every chunk), Footer and magic."""
+        s = self._summary
+        channels = sum(len(c.topic) + 64 + sum(len(k) + len(v) + 8 for k, v in c.metadata.items())
+                       for c in s.channels.values())
+        schemas = sum(len(x.name) + len(x.data) + 32 for x in s.schemas.values())
+        indexes = len(s.chunk_indexes) * (64 + 10 * max(len(s.channels), 1))
+        return 4096 + channels + schemas + indexes + 32 * len(s.metadata_indexes) + 16 * len(s.channels)
+
     def _write(self, data: bytes) -> None:
         self._stream.write(data)
 
@@ -229,17 +251,21 @@ class McapFile:
             self.closed = True
             self._stream.close()
 
-    def abandon(self) -> None:
-        """After a write error: drop the torn tail, try to make the file whole where it stands."""
+    def abandon(self) -> bool:
+        """After a write error: drop the torn tail, try to make the file whole where it stands
+        (True if it is: readable without a repair)."""
         if self.closed:
-            return
+            return True
         self.closed = True
         self._chunk = bytearray()
+        whole = True
         try:
             self._stream.seek(self.good_offset)
             self._stream.truncate()
             self._summary.write_tail(self._stream, self.good_offset)
+            self._stream.flush()
         except OSError:
+            whole = False
             try:  # no room even for the summary: leave the complete chunks for `bag repair`
                 self._stream.truncate(self.good_offset)
             except OSError:
@@ -248,7 +274,8 @@ class McapFile:
             try:
                 self._stream.close()
             except OSError:
-                pass
+                whole = False
+        return whole
 
     @property
     def summary(self) -> _Summary:
@@ -372,19 +399,58 @@ def repair_file(path: str | os.PathLike) -> ScanResult:
     result = scan_file(path)
     if result.complete:
         return result
-    end = result.data_end
-    with open(path, "r+b") as f:
-        f.truncate(end)
-        if result.missing_indexes:
-            last = result.summary.chunk_indexes[-1]
-            b = RecordBuilder()
-            for channel_id, records in result.missing_indexes.items():
-                last.message_index_offsets[channel_id] = end + b.count
-                MessageIndex(channel_id=channel_id, records=records).write(b)
-            indexes = b.end()
-            last.message_index_length = len(indexes)
-            f.seek(end)
-            f.write(indexes)
-            end += len(indexes)
-        result.summary.write_tail(f, end)
+    end = good_end = result.data_end
+    with open(path, "r+b", buffering=0) as raw:  # unbuffered: a full disk is met here, where it can be undone
+        raw.truncate(end)
+        f = _WriteAll(raw)
+        try:
+            _append_tail(f, result, end)
+        except OSError:
+            f.truncate(good_end)  # no room: the complete chunks as they were, for a repair with room
+            raise
     return result
+
+
+class _WriteAll:
+    """An unbuffered file whose ``write`` writes everything or raises (a raw write may write
+    part and return the count: the disk full)."""
+
+    def __init__(self, raw):
+        self.raw = raw
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            n = self.raw.write(view)
+            if not n:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            view = view[n:]
+        return len(data)
+
+    def seek(self, *args) -> int:
+        return self.raw.seek(*args)
+
+    def tell(self) -> int:
+        return self.raw.tell()
+
+    def truncate(self, *args) -> int:
+        return self.raw.truncate(*args)
+
+    def flush(self) -> None:
+        pass  # nothing is held back
+
+
+def _append_tail(f, result: ScanResult, end: int) -> None:
+    """The message indexes a torn last chunk lacks, then the summary, from ``end`` on."""
+    if result.missing_indexes:
+        last = result.summary.chunk_indexes[-1]
+        b = RecordBuilder()
+        for channel_id, records in result.missing_indexes.items():
+            last.message_index_offsets[channel_id] = end + b.count
+            MessageIndex(channel_id=channel_id, records=records).write(b)
+        indexes = b.end()
+        last.message_index_length = len(indexes)
+        f.seek(end)
+        f.write(indexes)
+        end += len(indexes)
+    result.summary.write_tail(f, end)

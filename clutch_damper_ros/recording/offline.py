@@ -28,7 +28,9 @@ def offline_diagnostics(live: LiveRun, stamp_ns: int, ticks: int, resets: int) -
 def record_scenario(params: Parameters, folder: Path, source: str = "clutch-damper simulate",
                     progress: Callable[[float, float], None] | None = None, scenario: Scenario | None = None) -> Recorder:
     """Run ``scenario`` (default: ``params['scenario']``, a built-in one or a profile) to its
-    end into a bag at ``folder``."""
+    end into a bag at ``folder``.  A write error (a full disk) ends the run there: the
+    recorder's ``error`` says why, and the bag keeps what was flushed before (the caller must
+    check it)."""
     live = LiveRun(params, scenario)
     if live.scenario is None:
         raise ValueError("record_scenario needs a scenario (the parameter 'scenario' is none)")
@@ -38,7 +40,7 @@ def record_scenario(params: Parameters, folder: Path, source: str = "clutch-damp
     flush_ns = int(params["record.flush_interval_s"] * 1e9)
     bag_ns, next_flush, next_diagnostics, ticks = 0, flush_ns, 1_000_000_000, 0
     try:
-        while not live.scenario_done:
+        while not live.scenario_done and recorder.error is None:
             inputs = live.scenario_inputs()
             recorder.applied(bag_ns, live.time_ns, inputs)
             trouble = live.tick(inputs)

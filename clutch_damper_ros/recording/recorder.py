@@ -34,7 +34,7 @@ from typing import Callable
 from .. import __version__, cache_dir
 from ..model.parameters import Parameters
 from . import cdr
-from .bag import BagError, BagWriter, qos_profile
+from .bag import CHUNK_SIZE_BYTES, BagError, BagWriter, qos_profile
 
 DAMPER_FRAME = "damper"
 INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
@@ -190,19 +190,22 @@ class RecordSettings:
     folder: Path
     max_bag_size_bytes: int = 0
     max_bag_duration_s: float = 0.0
-    flush_interval_s: float = 1.0
+    flush_interval_s: float = 1.0  # of wall time and of bag time, whichever comes first
+    chunk_size_bytes: int = CHUNK_SIZE_BYTES
 
     @classmethod
     def from_parameters(cls, params: Parameters, folder: Path | None = None) -> "RecordSettings":
         return cls(folder or Path(params["record.path"]) / default_bag_name(), params["record.max_bag_size_bytes"],
-                   params["record.max_bag_duration_s"], params["record.flush_interval_s"])
+                   params["record.max_bag_duration_s"], params["record.flush_interval_s"],
+                   params["record.chunk_size_bytes"])
 
 
 class Recorder:
     """Writes a run to a bag from a background thread; never blocks or fails the caller.
 
     The caller hands over bytes (``put``); a writer thread drains them every 20 ms and ends a
-    chunk every ``flush_interval_s``.  A write error (full disk, unwritable path) stops the
+    chunk every ``flush_interval_s`` of wall time; the bag writer ends one sooner, at that much
+    bag time or ``chunk_size_bytes`` (a run faster than real time).  A write error (full disk, unwritable path) stops the
     recording, keeps everything flushed before, and is reported once through ``log_error``
     and in :attr:`error`; the caller goes on.
     """
@@ -221,6 +224,7 @@ class Recorder:
         self.origin_ns = time.time_ns()
         self.writer = BagWriter(settings.folder, max_bag_size=settings.max_bag_size_bytes,
                                 max_bag_duration_s=settings.max_bag_duration_s,
+                                chunk_duration_s=settings.flush_interval_s, chunk_size_bytes=settings.chunk_size_bytes,
                                 custom_data={"clutch_damper_ros.version": __version__,
                                              "clutch_damper_ros.source": source},
                                 metadata={"clutch_damper_ros": run})

@@ -152,11 +152,79 @@ def test_a_full_disk_stops_the_bag_and_keeps_what_was_flushed(small_disk):
         except BagError as exc:
             error = str(exc)
             break
-    assert error is not None and "disk full" in error and "kept" in error
+    assert error is not None and "disk full" in error and "kept" in error and "repair" not in error
     assert written > 0
     with pytest.raises(BagError, match="closed"):
         w.write(topic, T0, cdr.encode_joint_state(0, names, x, x, x))
-    filler.unlink()  # the user makes room, then repairs (a no-op for an MCAP file already whole)
-    repair_bag(folder)
+    # readable as it stands, with the disk still full: the reserve gave the tails their room
+    assert sorted(p.name for p in folder.iterdir()) == ["bag_0.mcap", "metadata.yaml"]
     msgs = _rosbags_messages(folder)
     assert len(msgs) >= written and all(np.isfinite(m.position).all() for _, _, _, m in msgs)
+    info = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["topics_with_message_count"][0]["message_count"] == len(msgs) == info["message_count"]
+    filler.unlink()  # the user makes room, then repairs: a no-op for an MCAP file already whole
+    assert repair_bag(folder) == ["bag_0.mcap: already whole"]
+
+
+def _fill(mount: Path) -> None:
+    """Take every free byte of the small disk."""
+    with open(mount / "fill", "wb", buffering=0) as f:
+        for size in (65536, 4096, 512, 1):
+            try:
+                while True:
+                    f.write(bytes(size))
+            except OSError:
+                pass
+
+
+def test_a_disk_full_from_the_start_gets_a_clear_error_and_leaves_no_folder(small_disk):
+    mount = small_disk("256k")
+    _fill(mount)
+    with pytest.raises(BagError, match="no room to start a bag: disk full"):
+        BagWriter(mount / "bag")
+    assert not (mount / "bag").exists()
+
+
+def test_a_chunk_ends_by_log_time_and_by_size_without_a_flush(tmp_path):
+    """What a crash leaves of a run faster than the wall clock: the file as it stands, never
+    flushed by the caller, repaired."""
+    enc = cdr.WrenchStampedEncoder("damper")
+    for name, kwargs, most_lost_s in (("by_time", {"chunk_duration_s": 0.25}, 0.25),
+                                      ("by_size", {"chunk_duration_s": 1.0, "chunk_size_bytes": 8192}, 0.1)):
+        folder = tmp_path / name
+        w = BagWriter(folder, **kwargs)
+        torque = w.add_topic("/damper/torque", "geometry_msgs/msg/WrenchStamped")
+        for i in range(5000):  # 5 s of log time at 1 kHz
+            w.write(torque, T0 + i * 1_000_000, enc.encode(i * 1_000_000, float(i)))
+        crashed = tmp_path / f"{name}_crashed"
+        crashed.mkdir()
+        (crashed / "bag_0.mcap").write_bytes((folder / f"{name}_0.mcap").read_bytes())  # no tail: as SIGKILL left it
+        repair_bag(crashed)
+        kept = [t for _, _, t, _ in _rosbags_messages(crashed)]
+        assert kept == [T0 + i * 1_000_000 for i in range(len(kept))]
+        assert (T0 + 4_999_000_000 - kept[-1]) * 1e-9 <= most_lost_s, (name, len(kept))
+        w.close()
+
+
+def test_a_repair_without_room_leaves_the_file_as_it_was(small_disk):
+    mount = small_disk("512k")
+    folder = mount / "bag"
+    enc = cdr.WrenchStampedEncoder("damper")
+    w = BagWriter(folder, chunk_duration_s=0.1)
+    torque = w.add_topic("/damper/torque", "geometry_msgs/msg/WrenchStamped")
+    for i in range(2000):
+        w.write(torque, T0 + i * 1_000_000, enc.encode(i * 1_000_000, float(i)))
+    path = folder / "bag_0.mcap"
+    os.truncate(path, path.stat().st_size - 100)  # torn, as a crash leaves it
+    (folder / ".reserve").unlink()  # the killed recorder's room: fill it all, and the disk besides
+    _fill(mount)
+    size = path.stat().st_size
+    with pytest.raises(BagError, match="make room and repair again"):
+        repair_bag(folder)
+    # the file either kept as it was (no room for its summary) or made whole (room for that, not for
+    # metadata.yaml): never grown by a torn summary
+    assert path.stat().st_size <= size or scan_file(path).complete
+    (mount / "fill").unlink()
+    assert "repaired" in repair_bag(folder)[0]
+    kept = [t for _, _, t, _ in _rosbags_messages(folder)]
+    assert len(kept) >= 1800 and kept == [T0 + i * 1_000_000 for i in range(len(kept))]
