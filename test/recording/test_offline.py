@@ -122,3 +122,23 @@ def test_a_profile_run_carries_its_profile_and_resimulates_from_elsewhere_after_
     again = resimulate(here / "bag")
     assert again.identical and again.ticks > 0, again.report()
     assert "my_tip_in.csv" in again.report()
+
+
+def test_simulate_record_on_a_full_disk_says_so_exits_3_and_leaves_a_readable_bag(small_disk):
+    import subprocess
+    import sys
+
+    mount = small_disk("1m")
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--duration", "5",
+                           "--record-interval", "0.1", "--record", "--out", str(mount / "run")],
+                          capture_output=True, text=True)
+    assert done.returncode == 3, done.stderr
+    assert "--record:" in done.stderr and "recording stopped: disk full" in done.stderr and "Traceback" not in done.stderr
+    assert "of the run's 5 s" in done.stderr
+    folder = mount / "run" / "bag"
+    assert sorted(p.name for p in folder.iterdir()) == ["bag_0.mcap", "metadata.yaml"]
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:  # no repair needed
+        conns = [c for c in reader.connections if c.topic == "/damper/torque"]
+        stamps = [reader.deserialize(raw, c.msgtype).header.stamp for c, _, raw in reader.messages(connections=conns)]
+    ticks = [s.sec * 1000 + s.nanosec // 1_000_000 for s in stamps]
+    assert 100 < len(ticks) < 5000 and ticks == list(range(1, len(ticks) + 1))  # from the start, no gap, cut short

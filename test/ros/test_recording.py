@@ -114,6 +114,29 @@ def test_a_recording_killed_with_sigkill_keeps_all_but_its_last_second(probe, st
     assert sum(1 for _ in read_bag(folder)) > 4 * len(recorded)
 
 
+def test_a_recording_as_fast_as_possible_killed_with_sigkill_loses_at_most_a_second_of_bag_time(ros, start_node,
+                                                                                               tmp_path):
+    """At real_time_factor 0 the bag fills several bag seconds per wall second: a chunk ends by
+    bag time (record.flush_interval_s) as well, not by the wall clock alone."""
+    from rosgraph_msgs.msg import Clock
+
+    node = start_node("real_time_factor:=0.0", "record.enabled:=true", f"record.path:={tmp_path}")
+    watcher = ros.create_node("clock_watcher")
+    clock: list[float] = []
+    watcher.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
+    assert spin_until(watcher, lambda: clock and clock[-1] >= 4.0, 60.0)
+    node.proc.kill()
+    node.proc.wait(timeout=10)
+    last_seen = clock[-1]
+    watcher.destroy_node()
+    folder = bag_in(tmp_path)
+    repair_bag(folder)
+    stamps = [_t(m) for _, m in read_topic(folder, "/damper/torque")]
+    assert stamps == [pytest.approx(1e-3 * (i + 1), abs=1e-9) for i in range(len(stamps))]
+    # 1 s of bag time in the chunk in progress, and what the writer had not drained (20 ms of wall time)
+    assert stamps[-1] >= last_seen - 1.3, (stamps[-1], last_seen)
+
+
 def test_a_full_disk_stops_the_recording_with_an_error_and_the_simulation_goes_on(probe, start_node, small_disk):
     mount = small_disk("1m")
     node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={mount}",
