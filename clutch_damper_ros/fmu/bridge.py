@@ -39,9 +39,30 @@ def slave_class(module, fmi_version: int = 2):
     return max(found, key=lambda c: len(c.__mro__))
 
 
-def instantiate(resources: str, instance_name: str, visible: int, fmi_version: int = 2):
+def check_token(folder: Path, token: str, fmi_version: int) -> None:
+    """The GUID (FMI 2.0) or instantiation token (FMI 3.0) the host passed must be this FMU's,
+    as its modelDescription.xml beside the resources gives it (a host that passes another
+    FMU's description would set the wrong variables)."""
+    import xml.etree.ElementTree as ET
+
+    description = folder.parent / "modelDescription.xml"
+    if not description.is_file():
+        return  # a host that unpacked the resources alone: nothing to hold the token against
+    attribute = "instantiationToken" if fmi_version == 3 else "guid"
+    expected = ET.parse(description).getroot().get(attribute)
+    if expected is not None and token != expected:
+        what = "instantiation token" if fmi_version == 3 else "GUID"
+        raise ValueError(f"the {what} {token!r} is not this FMU's ({expected!r} in {description})")
+
+
+def instantiate(resources: str, instance_name: str, visible: int, fmi_version: int = 2, token: str | None = None):
     """The slave object of fmi2Instantiate / fmi3InstantiateCoSimulation (and of a reset)."""
     folder = Path(resources)
+    if not (folder / "slavemodule.txt").is_file():
+        raise FileNotFoundError(f"the resource location {resources!r} holds no slavemodule.txt: not this FMU's "
+                                f"resources folder")
+    if token is not None:
+        check_token(folder, token, fmi_version)
     if str(folder) not in sys.path:  # as pythonfmu does: the slave may import files beside it
         sys.path.insert(0, str(folder))
     cls = slave_class(_module(folder), fmi_version)

@@ -51,8 +51,8 @@ def run_fmpy(path: str, step: float, starts: dict[str, float], twice: bool = Fal
             fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
             out.append(fmu.getReal([vr[TORQUE]])[0])
         runs.append({"torque": out, "stepping_wall_s": time.perf_counter() - started})
-        fmu.reset()
-    fmu.terminate()
+        fmu.terminate()
+        fmu.reset()  # from terminated: the state right after instantiation (FMI 2.0 s4.2.4)
     fmu.freeInstance()
     return {"runs": runs}
 

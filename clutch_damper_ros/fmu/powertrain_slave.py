@@ -7,11 +7,11 @@ start values, written by `clutch-damper fmu`); the importing machine runs it in 
 which must have clutch_damper_ros installed (doc/fmu.md).
 
 Each communication step runs the model's own `LiveRun` a 1 ms tick at a time (the node's
-tick: gear requests shift as in the node), or an integrator step at a time when the
-communication step is not a whole number of milliseconds; the damper alone runs the bench mode
-with both flange speeds held over the step (`Simulation.hold_flange_speeds`).  A communication step that is not a
-whole number of integrator steps, or that differs from the parameter ``communication_step_s``,
-is refused.
+tick: gear requests shift as in the node), or an integrator step at a time when the parameter
+``communication_step_s`` is not a whole number of milliseconds; the damper alone runs the bench
+mode with both flange speeds held over the step (`Simulation.hold_flange_speeds`).  Steps may
+vary (canHandleVariableCommunicationStepSize) in whole ticks; another step is refused.  So are a
+non-finite input and a fixed parameter set after initialisation, each naming what it refused.
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ class ClutchDamper(Slave):
         # with only a stop time) then take the one step this FMU accepts
         self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.6, step_size=self.communication_step_s)
         self.live = None
+        self.initialized = False  # fixed parameters may change until exit_initialization_mode
         if self.fmi3:  # FMI 3.0 wants its independent variable declared
             self.time = 0.0
             self.register_variable(Real("time", causality=Causality.independent, variability=Variability.continuous),
@@ -64,7 +65,7 @@ class ClutchDamper(Slave):
         self.register_variable(Real("communication_step_s", causality=Causality.parameter,
                                     variability=Variability.fixed, start=self.communication_step_s,
                                     getter=lambda: self.communication_step_s,
-                                    setter=lambda v: setattr(self, "communication_step_s", v)), nested=False)
+                                    setter=self._set_step), nested=False)
         for name in self.inputs:
             self.register_variable(Real(name, causality=Causality.input, variability=Variability.continuous,
                                         start=self.inputs[name], getter=self._get_input(name),
@@ -89,23 +90,81 @@ class ClutchDamper(Slave):
     def _get_param(self, key):
         return lambda: self.parameter_values[key]
 
+    def _fixed(self, key: str, value) -> float:
+        if self.initialized:
+            now = self.communication_step_s if key == "communication_step_s" else self.parameter_values[key]
+            raise ValueError(f"{key} is a fixed parameter: set it before exit_initialization_mode, not after "
+                             f"(got {value!r}; it stays {now!r})")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"{key} = {value}: must be finite")
+        return value
+
     def _set_param(self, key):
         def setter(value):
-            self.parameter_values[key] = float(value)
+            self.parameter_values[key] = self._fixed(key, value)
         return setter
+
+    def _set_step(self, value) -> None:
+        value = self._fixed("communication_step_s", value)
+        if not value > 0.0:
+            raise ValueError(f"communication_step_s = {value}: must be > 0")
+        self.communication_step_s = value
 
     def _get_input(self, name):
         return lambda: self.inputs[name]
 
     def _set_input(self, name):
         def setter(value):
-            self.inputs[name] = float(value)
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"{name} = {value}: refused, inputs must be finite (it stays {self.inputs[name]!r})")
+            self.inputs[name] = value
         return setter
 
     def _get_output(self, name):
         return lambda: self.outputs[name]
 
     # --- FMI ---------------------------------------------------------------------------------------
+    def _known(self, vrs) -> None:
+        unknown = [vr for vr in vrs if vr not in self.vars]
+        if unknown:
+            raise ValueError(f"no variable has the value reference {unknown[0]} (this FMU's are 0 ... "
+                             f"{len(self.vars) - 1}: modelDescription.xml)")
+
+    # the accessors of both pythonfmu (FMI 2.0) and pythonfmu3 (FMI 3.0), a reference checked first
+    def get_real(self, vrs):
+        self._known(vrs)
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        self._known(vrs)
+        return super().set_real(vrs, values)
+
+    def get_integer(self, vrs):
+        self._known(vrs)
+        return super().get_integer(vrs)
+
+    def set_integer(self, vrs, values):
+        self._known(vrs)
+        return super().set_integer(vrs, values)
+
+    def get_float64(self, vrs):
+        self._known(vrs)
+        return super().get_float64(vrs)
+
+    def set_float64(self, vrs, values):
+        self._known(vrs)
+        return super().set_float64(vrs, values)
+
+    def get_int32(self, vrs):
+        self._known(vrs)
+        return super().get_int32(vrs)
+
+    def set_int32(self, vrs, values):
+        self._known(vrs)
+        return super().set_int32(vrs, values)
+
     def exit_initialization_mode(self):
         from clutch_damper_ros.runs.live import LiveRun
         from clutch_damper_ros.model.parameters import load_parameters
@@ -122,11 +181,11 @@ class ClutchDamper(Slave):
         millis = self.communication_step_s / 1e-3
         tick = 1e-3 if abs(millis - round(millis)) < 1e-9 and round(millis) >= 1 else h
         self.params = base.with_overrides({"publish_rate_hz": 1.0 / tick, "scenario": "none"}, origin="FMU")
-        self.ticks_per_step = int(round(self.communication_step_s / tick))
+        self.tick_s, self.h = tick, h
+        self.initialized = True
         if self.damper_only:
             from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
 
-            self.steps_per_step = int(round(steps))
             self.sim = Simulation(self.params)
             self.sim.set_bench(self.inputs["turbine_speed_rad_per_s"], 0.0, 0.0, 0.0)  # unwound, coils at rest
             self.sim.hold_flange_speeds(self.inputs["pump_speed_rad_per_s"], self.inputs["turbine_speed_rad_per_s"])
@@ -142,16 +201,20 @@ class ClutchDamper(Slave):
 
         self.time = current_time + step_size
 
-        if abs(step_size - self.communication_step_s) > 1e-12 * max(1.0, step_size):
-            raise ValueError(f"communication step {step_size:g} s: this FMU was initialised for "
-                             f"communication_step_s = {self.communication_step_s:g} s")
+        unit = self.h if self.damper_only else self.tick_s
+        count = step_size / unit
+        if abs(count - round(count)) > 1e-9 * max(1.0, count) or round(count) < 1:
+            raise ValueError(f"communication step {step_size:g} s: steps may vary, in whole {unit * 1e3:g} ms "
+                             f"{'integrator steps' if self.damper_only else 'ticks'} (communication_step_s = "
+                             f"{self.communication_step_s:g} s set the tick)")
+        count = int(round(count))
         if self.damper_only:  # both flange speeds held over the step, from where the flanges are
             self.sim.hold_flange_speeds(self.inputs["pump_speed_rad_per_s"], self.inputs["turbine_speed_rad_per_s"])
             self.buffer.rows = 0
-            self.sim.advance(self.steps_per_step, self.buffer, 0, True)
+            self.sim.advance(count, self.buffer, 0, True)
             self._publish_damper()
             return True
-        for _ in range(self.ticks_per_step):
+        for _ in range(count):
             trouble = self.live.tick(TickInputs(self.inputs["engine_torque_nm"], self.inputs["extra_resistance_nm"],
                                                 self.gear))
             if trouble is not None:

@@ -33,7 +33,7 @@ def test_the_fmu_validates_in_fmpy(fmu):
     assert names["arc_spring.rate_n_per_m"].causality == "parameter"
     assert float(names["arc_spring.rate_n_per_m"].start) == load_parameters()["arc_spring.rate_n_per_m"]
     # an importer's defaults take the one communication step the FMU accepts (fmpy's own was
-    # stop_time / 500, refused with a fatal status)
+    # stop_time / 500, refused)
     experiment = read_model_description(str(fmu)).defaultExperiment
     assert float(experiment.stepSize) == 1e-3 and float(experiment.stopTime) == 0.6
 

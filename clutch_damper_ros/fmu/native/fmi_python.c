@@ -25,6 +25,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -69,9 +70,11 @@ typedef struct {
     PyObject* strings;    /* owned list: the last fmi2GetString's bytes */
     char* name;
     char* resources;
+    char* token;          /* the GUID (FMI 2.0) or instantiation token (FMI 3.0) the host passed */
     int visible;
     int logging;
     int fatal;            /* after a fatal status only fmi2FreeInstance is served */
+    int state;            /* where the instance is in the co-simulation state machine (ST_*) */
     int terminated_by_slave;
     double last_successful_time;
     fmi2CallbackLogger logger;
@@ -79,6 +82,25 @@ typedef struct {
     int fmi3;                       /* an FMI 3.0 instance: logs through logger3 */
     fmi3LogMessageCallback logger3;
 } Instance;
+
+/* The co-simulation state machine (FMI 2.0 section 4.2.4, FMI 3.0 section 4.2.1): a call outside
+ * the states that allow it is the host's mistake, answered with Error (not Fatal: the model's
+ * computations are fine, and reset and free still work), after which the instance is in the
+ * error state: get calls, reset and free only. */
+enum { ST_INSTANTIATED = 1, ST_INITIALIZATION = 2, ST_STEP = 4, ST_TERMINATED = 8, ST_ERROR = 16 };
+#define ST_GET (ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR)
+#define ST_SET (ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP)
+
+static const char* state_name(int state)
+{
+    switch (state) {
+        case ST_INSTANTIATED: return "instantiated";
+        case ST_INITIALIZATION: return "initialization mode";
+        case ST_STEP: return "step mode";
+        case ST_TERMINATED: return "terminated";
+        default: return "error";
+    }
+}
 
 /* ---------------------------------------------------------------------------------------------- */
 
@@ -133,7 +155,8 @@ static void drain_log(Instance* inst)
     Py_DECREF(queue);
 }
 
-/* After a call into Python (the GIL held): fmi2OK, or the pending exception reported as fatal. */
+/* After a call into Python (the GIL held): fmi2OK, or the pending exception reported as Error
+ * (the instance then in the error state: the host may still reset or free it). */
 static fmi2Status finish(Instance* inst, PyObject* result, const char* what)
 {
     if (result != NULL) {
@@ -144,19 +167,37 @@ static fmi2Status finish(Instance* inst, PyObject* result, const char* what)
     PyObject *type, *value, *traceback;
     PyErr_Fetch(&type, &value, &traceback);
     PyErr_NormalizeException(&type, &value, &traceback);
-    PyObject* text = value != NULL ? PyObject_Repr(value) : NULL;
+    PyObject* text = value != NULL ? PyObject_Str(value) : NULL;
     const char* utf8 = text != NULL ? PyUnicode_AsUTF8(text) : NULL;
+    const char* kind = type != NULL ? ((PyTypeObject*)type)->tp_name : "error";
     char message[2048];
-    snprintf(message, sizeof message, "%s: %s", what, utf8 != NULL ? utf8 : "unknown Python error");
+    snprintf(message, sizeof message, "%s: %s: %s", what, kind, utf8 != NULL ? utf8 : "unknown Python error");
     if (PyErr_Occurred()) PyErr_Clear();
     Py_XDECREF(text);
     Py_XDECREF(type);
     Py_XDECREF(value);
     Py_XDECREF(traceback);
     drain_log(inst);
-    host_log(inst, fmi2Fatal, "logStatusFatal", message);
-    inst->fatal = 1;
-    return fmi2Fatal;
+    host_log(inst, fmi2Error, "logStatusError", message);
+    inst->state = ST_ERROR;
+    return fmi2Error;
+}
+
+/* The host's mistake, said in the log: Error, and the instance in the error state. */
+static fmi2Status refuse(Instance* inst, const char* what, const char* why)
+{
+    char message[1024];
+    snprintf(message, sizeof message, "%s: %s", what, why);
+    host_log(inst, fmi2Error, "logStatusError", message);
+    inst->state = ST_ERROR;
+    return fmi2Error;
+}
+
+static fmi2Status out_of_order(Instance* inst, const char* what)
+{
+    char why[256];
+    snprintf(why, sizeof why, "not allowed in the state '%s' (the co-simulation state machine)", state_name(inst->state));
+    return refuse(inst, what, why);
 }
 
 static int ensure_python(void)
@@ -202,13 +243,13 @@ static char* resource_path(const char* uri)
     return out;
 }
 
-/* The slave object: clutch_damper_ros.fmu.bridge.instantiate(resources, name, visible, version). */
+/* The slave object: clutch_damper_ros.fmu.bridge.instantiate(resources, name, visible, version, token). */
 static PyObject* create_slave(Instance* inst)
 {
     PyObject* bridge = PyImport_ImportModule("clutch_damper_ros.fmu.bridge");
     if (bridge == NULL) return NULL;
-    PyObject* slave = PyObject_CallMethod(bridge, "instantiate", "ssii", inst->resources, inst->name, inst->visible,
-                                          inst->fmi3 ? 3 : 2);
+    PyObject* slave = PyObject_CallMethod(bridge, "instantiate", "ssiis", inst->resources, inst->name, inst->visible,
+                                          inst->fmi3 ? 3 : 2, inst->token);
     Py_DECREF(bridge);
     return slave;
 }
@@ -217,6 +258,7 @@ static void free_instance(Instance* inst)
 {
     free(inst->name);
     free(inst->resources);
+    free(inst->token);
     free(inst);
 }
 
@@ -230,6 +272,7 @@ EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, si
 {
     (void)nCategories;
     (void)categories;
+    if (c == NULL) return fmi2Error;
     ((Instance*)c)->logging = loggingOn != 0;
     return fmi2OK;
 }
@@ -238,7 +281,6 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    (void)fmuGUID;
     fmi2CallbackLogger logger = functions != NULL ? functions->logger : NULL;
     fmi2ComponentEnvironment environment = functions != NULL ? functions->componentEnvironment : NULL;
     const char* name = instanceName != NULL ? instanceName : "";
@@ -254,11 +296,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (inst == NULL) return NULL;
     inst->name = copy_string(name);
     inst->resources = resource_path(fmuResourceLocation);
+    inst->token = copy_string(fmuGUID != NULL ? fmuGUID : "");
     inst->visible = visible != 0;
     inst->logging = loggingOn != 0;
     inst->logger = logger;
     inst->environment = environment;
-    if (inst->name == NULL || inst->resources == NULL) {
+    inst->state = ST_INSTANTIATED;
+    if (inst->name == NULL || inst->resources == NULL || inst->token == NULL) {
         free_instance(inst);
         return NULL;
     }
@@ -295,17 +339,18 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
     free_instance(inst);
 }
 
-#define SERVED(inst)                                                                               \
+#define SERVED(inst, states, what)                                                                 \
     do {                                                                                           \
         if ((inst) == NULL) return fmi2Error;                                                      \
         if ((inst)->fatal) return fmi2Fatal;                                                       \
+        if (!((inst)->state & (states))) return out_of_order((inst), (what));                      \
     } while (0)
 
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                       fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     Instance* inst = (Instance*)c;
-    SERVED(inst);
+    SERVED(inst, ST_INSTANTIATED, "fmi2SetupExperiment");
     inst->last_successful_time = startTime;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject* stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : (Py_INCREF(Py_None), Py_None);
@@ -318,35 +363,39 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
     return status;
 }
 
-static fmi2Status call_no_args(Instance* inst, const char* method, const char* what)
+/* slave.<method>() in one of ``states``; the instance in ``next`` after it. */
+static fmi2Status call_no_args(Instance* inst, const char* method, const char* what, int states, int next)
 {
-    SERVED(inst);
+    SERVED(inst, states, what);
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = finish(inst, PyObject_CallMethod(inst->slave, method, NULL), what);
     PyGILState_Release(gil);
+    if (status == fmi2OK) inst->state = next;
     return status;
 }
 
 EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    return call_no_args((Instance*)c, "enter_initialization_mode", "fmi2EnterInitializationMode");
+    return call_no_args((Instance*)c, "enter_initialization_mode", "fmi2EnterInitializationMode", ST_INSTANTIATED,
+                        ST_INITIALIZATION);
 }
 
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    return call_no_args((Instance*)c, "exit_initialization_mode", "fmi2ExitInitializationMode");
+    return call_no_args((Instance*)c, "exit_initialization_mode", "fmi2ExitInitializationMode", ST_INITIALIZATION,
+                        ST_STEP);
 }
 
 EXPORT fmi2Status fmi2Terminate(fmi2Component c)
 {
-    return call_no_args((Instance*)c, "terminate", "fmi2Terminate");
+    return call_no_args((Instance*)c, "terminate", "fmi2Terminate", ST_STEP, ST_TERMINATED);
 }
 
 /* A new slave object in place of the old: the state right after fmi2Instantiate. */
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance* inst = (Instance*)c;
-    SERVED(inst);
+    SERVED(inst, ST_INSTANTIATED | ST_INITIALIZATION | ST_STEP | ST_TERMINATED | ST_ERROR, "fmi2Reset");
     PyGILState_STATE gil = PyGILState_Ensure();
     drain_log(inst);
     PyObject* fresh = create_slave(inst);
@@ -356,6 +405,8 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
     } else {
         Py_SETREF(inst->slave, fresh);
         inst->terminated_by_slave = 0;
+        inst->state = ST_INSTANTIATED;
+        inst->last_successful_time = 0.0;
         drain_log(inst);
     }
     PyGILState_Release(gil);
@@ -381,7 +432,8 @@ static PyObject* references(const fmi2ValueReference vr[], size_t nvr)
 static fmi2Status get_values(Instance* inst, const char* method, const char* what, const fmi2ValueReference vr[],
                              size_t nvr, void (*convert)(PyObject*, void*, size_t), void* out)
 {
-    SERVED(inst);
+    SERVED(inst, ST_GET, what);
+    if (nvr > 0 && (vr == NULL || out == NULL)) return refuse(inst, what, "a NULL array");
     if (nvr == 0) return fmi2OK;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject* vrs = references(vr, nvr);
@@ -442,7 +494,7 @@ EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[],
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
     Instance* inst = (Instance*)c;
-    SERVED(inst);
+    SERVED(inst, ST_GET, "fmi2GetString");
     PyGILState_STATE gil = PyGILState_Ensure();
     PyList_SetSlice(inst->strings, 0, PyList_GET_SIZE(inst->strings), NULL); /* the last call's strings */
     PyGILState_Release(gil);
@@ -454,7 +506,8 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
 static fmi2Status set_values(Instance* inst, const char* method, const char* what, const fmi2ValueReference vr[],
                              size_t nvr, PyObject* (*make)(const void*, size_t), const void* in)
 {
-    SERVED(inst);
+    SERVED(inst, ST_SET, what);
+    if (nvr > 0 && (vr == NULL || in == NULL)) return refuse(inst, what, "a NULL array");
     if (nvr == 0) return fmi2OK;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject* vrs = references(vr, nvr);
@@ -504,12 +557,32 @@ EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], 
     return set_values((Instance*)c, "set_string", "fmi2SetString", vr, nvr, from_string, value);
 }
 
+/* A step from where the instance is, of a finite positive size (else refused, saying which). */
+static int step_is_sound(Instance* inst, const char* what, double current, double step)
+{
+    char why[256];
+    if (!isfinite(step) || !(step > 0.0)) {
+        snprintf(why, sizeof why, "communication step size %g s: must be a finite number > 0", step);
+        refuse(inst, what, why);
+        return 0;
+    }
+    double at = inst->last_successful_time;
+    if (!isfinite(current) || fabs(current - at) > 1e-9 * fmax(1.0, fabs(at))) {
+        snprintf(why, sizeof why, "current communication point %.9g s, but the FMU is at %.9g s: time may neither "
+                 "go back nor jump ahead", current, at);
+        refuse(inst, what, why);
+        return 0;
+    }
+    return 1;
+}
+
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                              fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     Instance* inst = (Instance*)c;
-    SERVED(inst);
+    SERVED(inst, ST_STEP, "fmi2DoStep");
+    if (!step_is_sound(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize)) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject* result = PyObject_CallMethod(inst->slave, "do_step", "dd", currentCommunicationPoint, communicationStepSize);
     int accepted = result != NULL ? PyObject_IsTrue(result) : 0;
@@ -693,10 +766,11 @@ typedef void (*fmi3UnlockPreemptionCallback)(void);
  * reference is an unsigned 32-bit integer in both. */
 static fmi3Status status3(fmi2Status status) { return (fmi3Status)status; }
 
-#define SERVED3(inst)                                                                              \
+#define SERVED3(inst, states, what)                                                                \
     do {                                                                                           \
         if ((inst) == NULL) return fmi3Error;                                                      \
         if ((inst)->fatal) return fmi3Fatal;                                                       \
+        if (!((inst)->state & (states))) return status3(out_of_order((inst), (what)));             \
     } while (0)
 
 EXPORT const char* fmi3GetVersion(void) { return "3.0"; }
@@ -759,7 +833,6 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3Str
                                                 fmi3LogMessageCallback logMessage,
                                                 fmi3IntermediateUpdateCallback intermediateUpdate)
 {
-    (void)instantiationToken;
     (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables;
     (void)nRequiredIntermediateVariables;
@@ -777,11 +850,13 @@ EXPORT fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3Str
     inst->fmi3 = 1;
     inst->name = copy_string(instanceName != NULL ? instanceName : "");
     inst->resources = resource_path(resourcePath); /* a plain path in FMI 3.0; the trailing '/' dropped */
+    inst->token = copy_string(instantiationToken != NULL ? instantiationToken : "");
     inst->visible = visible;
     inst->logging = loggingOn;
     inst->logger3 = logMessage;
     inst->environment = instanceEnvironment;
-    if (inst->name == NULL || inst->resources == NULL) {
+    inst->state = ST_INSTANTIATED;
+    if (inst->name == NULL || inst->resources == NULL || inst->token == NULL) {
         free_instance(inst);
         return NULL;
     }
@@ -814,7 +889,7 @@ EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean
     (void)stopTimeDefined;
     (void)stopTime;
     Instance* inst = (Instance*)instance;
-    SERVED3(inst);
+    SERVED3(inst, ST_INSTANTIATED, "fmi3EnterInitializationMode");
     inst->last_successful_time = startTime;
     PyGILState_STATE gil = PyGILState_Ensure();
     fmi2Status status = finish(inst, PyObject_CallMethod(inst->slave, "setup_experiment", "d", startTime),
@@ -823,12 +898,14 @@ EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean
         status = finish(inst, PyObject_CallMethod(inst->slave, "enter_initialization_mode", NULL),
                         "fmi3EnterInitializationMode");
     PyGILState_Release(gil);
+    if (status == fmi2OK) inst->state = ST_INITIALIZATION;
     return status3(status);
 }
 
 EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
 {
-    return status3(call_no_args((Instance*)instance, "exit_initialization_mode", "fmi3ExitInitializationMode"));
+    return status3(call_no_args((Instance*)instance, "exit_initialization_mode", "fmi3ExitInitializationMode",
+                                ST_INITIALIZATION, ST_STEP));
 }
 
 EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance instance)
@@ -838,7 +915,7 @@ EXPORT fmi3Status fmi3EnterEventMode(fmi3Instance instance)
 
 EXPORT fmi3Status fmi3Terminate(fmi3Instance instance)
 {
-    return status3(call_no_args((Instance*)instance, "terminate", "fmi3Terminate"));
+    return status3(call_no_args((Instance*)instance, "terminate", "fmi3Terminate", ST_STEP, ST_TERMINATED));
 }
 
 EXPORT fmi3Status fmi3Reset(fmi3Instance instance) { return status3(fmi2Reset(instance)); }
@@ -908,7 +985,7 @@ EXPORT fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference 
 {
     SCALARS((Instance*)instance, nvr, nValues, "fmi3GetString");
     Instance* inst = (Instance*)instance;
-    SERVED3(inst);
+    SERVED3(inst, ST_GET, "fmi3GetString");
     PyGILState_STATE gil = PyGILState_Ensure();
     PyList_SetSlice(inst->strings, 0, PyList_GET_SIZE(inst->strings), NULL); /* the last call's strings */
     PyGILState_Release(gil);
@@ -1277,7 +1354,7 @@ EXPORT fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueRef
 EXPORT fmi3Status fmi3EnterStepMode(fmi3Instance instance)
 {
     Instance* inst = (Instance*)instance;
-    SERVED3(inst);
+    SERVED3(inst, ST_STEP, "fmi3EnterStepMode");
     return fmi3OK;
 }
 
@@ -1299,7 +1376,11 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunica
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     Instance* inst = (Instance*)instance;
-    SERVED3(inst);
+    SERVED3(inst, ST_STEP, "fmi3DoStep");
+    if (!step_is_sound(inst, "fmi3DoStep", currentCommunicationPoint, communicationStepSize)) {
+        if (lastSuccessfulTime != NULL) *lastSuccessfulTime = inst->last_successful_time;
+        return fmi3Error;
+    }
     PyGILState_STATE gil = PyGILState_Ensure();
     PyObject* result = PyObject_CallMethod(inst->slave, "do_step", "dd", currentCommunicationPoint,
                                            communicationStepSize);
