@@ -116,14 +116,18 @@ def test_the_discrete_model_lies_between_its_sliding_and_sticking_limits(params)
 
 @pytest.mark.parametrize("argv, message", [
     (["isolation", "--rpm", "6000", "1000"], "needs 0 < low < high"),
-    (["isolation", "--orders", "-2"], "engine orders must be > 0"),
+    (["isolation", "--orders", "-2"], "argument --orders: -2: must be > 0"),  # where argparse reads it
     (["isolation", "--orders", "3"], "no amplitude for order 3"),
     (["isolation", "--orders", "2", "4", "--amplitudes-nm", "60"], "one amplitude > 0 per order"),
     (["isolation", "--gear", "0"], "neutral ties no engine speed"),
-    (["isolation", "--run-up", "0"], "the rate must be > 0"),
+    (["isolation", "--run-up", "0"], "argument --run-up: 0: must be > 0"),
 ])
 def test_bad_isolation_inputs_are_refused_with_a_clear_message(tmp_path, capsys, argv, message):
-    assert main([*argv, "--out", str(tmp_path)]) == 2
+    try:
+        code = main([*argv, "--out", str(tmp_path)])
+    except SystemExit as refused:  # argparse's own exit, for a number it refuses as it parses
+        code = refused.code
+    assert code == 2
     assert message in capsys.readouterr().err
 
 

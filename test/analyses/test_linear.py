@@ -125,12 +125,16 @@ def test_campbell_crossings_lie_on_the_order_lines(params):
 
 @pytest.mark.parametrize("argv, message", [
     (["campbell", "--rpm", "3000", "1000"], "needs 0 < low < high"),
-    (["campbell", "--orders", "2", "0"], "engine orders must be > 0"),
+    (["campbell", "--orders", "2", "0"], "argument --orders: 0: must be > 0"),  # where argparse reads it
     (["campbell", "--gear", "0"], "neutral ties no engine speed"),
     (["campbell", "--points", "1"], "needs at least 2"),
     (["modes", "--gear", "9"], "unknown gear 9"),
-    (["modes", "--engine-rpm", "-5"], "must be > 0"),
+    (["modes", "--engine-rpm", "-5"], "argument --engine-rpm: -5: must be > 0"),
 ])
 def test_bad_vibration_inputs_are_refused_with_a_clear_message(tmp_path, capsys, argv, message):
-    assert main([*argv, "--out", str(tmp_path)]) == 2
+    try:
+        code = main([*argv, "--out", str(tmp_path)])
+    except SystemExit as refused:  # argparse's own exit, for a number it refuses as it parses
+        code = refused.code
+    assert code == 2
     assert message in capsys.readouterr().err
