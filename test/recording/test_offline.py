@@ -142,3 +142,14 @@ def test_simulate_record_on_a_full_disk_says_so_exits_3_and_leaves_a_readable_ba
         stamps = [reader.deserialize(raw, c.msgtype).header.stamp for c, _, raw in reader.messages(connections=conns)]
     ticks = [s.sec * 1000 + s.nanosec // 1_000_000 for s in stamps]
     assert 100 < len(ticks) < 5000 and ticks == list(range(1, len(ticks) + 1))  # from the start, no gap, cut short
+
+
+def test_simulate_whose_table_meets_a_full_disk_exits_3_naming_what_was_kept(small_disk):
+    import subprocess
+    import sys
+
+    mount = small_disk("256k")
+    done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--duration", "20",
+                           "--out", str(mount / "run")], capture_output=True, text=True)
+    assert done.returncode == 3, done.stderr
+    assert "writing stopped after" in done.stderr and "stay readable" in done.stderr and "Traceback" not in done.stderr
