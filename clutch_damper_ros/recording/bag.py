@@ -111,9 +111,11 @@ class BagWriter:
 
     # --- the reserve ---------------------------------------------------------------------------
     def _keep_reserve(self, size: int) -> None:
-        """Grow the reserve file to ``size`` bytes (written, not sparse: the space is taken)."""
+        """Grow the reserve file to at least ``size`` bytes, in whole RESERVE_MIN_BYTES (written,
+        not sparse: the space is taken; grown a few times an hour, not at every chunk)."""
         if size <= self._reserved:
             return
+        size = -(-size // RESERVE_MIN_BYTES) * RESERVE_MIN_BYTES
         with open(self.folder / RESERVE, "ab") as f:
             f.write(bytes(size - self._reserved))
             f.flush()
@@ -186,7 +188,7 @@ class BagWriter:
             return
         try:
             f.flush()
-            self._keep_reserve(max(RESERVE_MIN_BYTES, 2 * (f.tail_bytes_estimate + self._metadata_bytes_estimate())))
+            self._keep_reserve(2 * (f.tail_bytes_estimate + self._metadata_bytes_estimate()))
         except OSError as exc:
             raise self._fail(exc) from None
         if self.max_bag_size and f.size >= self.max_bag_size:
