@@ -260,9 +260,21 @@ class DamperNode(PacedLoop, Node):
             return None
         return self.params["tick_budget_fraction"] * self.tick_ns * 1e-9 / rtf
 
-    def _publish_outputs(self, now: float, record: bool) -> None:
-        """Publish the state after the last tick (caller holds sim_lock); record it if ``record``."""
+    def _publish_outputs(self, now: float, record: bool, topics: tuple[bool, ...] | None = None) -> None:
+        """Publish the state after the last tick (caller holds sim_lock); record it if ``record``.
+        ``topics``: only these of (torque, torque_turbine, elements, powertrain, clock), for a
+        state offered again in lockstep."""
         live = self.live
+        if topics is not None:
+            element_states, body_states = live.element_states(), live.body_states()
+            parts = self.encoder.rest(live, element_states, body_states)
+            messages = (self.encoder.damper_torque(live), parts[0], parts[1], parts[2], parts[3])
+            publishers = (self.pub_torque, self.pub_torque_turbine, self.pub_elements, self.pub_powertrain,
+                          self.pub_clock)
+            for wanted, publisher, data in zip(topics, publishers, messages):
+                if wanted:
+                    publisher.publish(data)
+            return
         rec = self.recorder if record else None
         torque_bytes = self.encoder.damper_torque(live)
         self.pub_torque.publish(torque_bytes)

@@ -42,11 +42,13 @@ class PacedLoop:
             self._lockstep_time["waiting"] += now - waited_from
         if release is None:
             counts = self._subscriber_counts()
-            if any(c > o for c, o in zip(counts, self._offered_to)):
-                # a controller (re)joined on any output topic, or matched after the state was
-                # published: offer it the state it must answer (not recorded)
+            joined = tuple(c > o for c, o in zip(counts, self._offered_to))
+            if any(joined):
+                # a controller (re)joined an output topic, or matched it after the state was
+                # published: offer that topic's state again (not recorded); the others' subscribers
+                # have it already
                 with self.sim_lock:
-                    self._publish_outputs(now, record=False)
+                    self._publish_outputs(now, record=False, topics=joined)
                 self.stats["lockstep: state offered again to a new subscriber"] += 1
             self._offered_to = counts
             waited = now - self._waiting_since if self._waiting_since is not None else 0.0
@@ -68,7 +70,8 @@ class PacedLoop:
         return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear)
 
     def _subscriber_counts(self) -> tuple[int, ...]:
-        """Matched subscriptions of every output topic a controller may answer from."""
+        """Matched subscriptions of every output topic a controller may answer from, in the
+        order of ``_publish_outputs``' ``topics``."""
         return tuple(p.get_subscription_count() for p in (self.pub_torque, self.pub_torque_turbine,
                                                           self.pub_elements, self.pub_powertrain, self.pub_clock))
 
