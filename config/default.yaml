@@ -114,6 +114,22 @@ clutch_damper:
       amplitudes_nm: [60.0]             # plausible, not from a measured engine: part load, 60 % of the paper's 100 N*m;
                                         # a four-cylinder's 2nd-order gas torque is of the order of its mean torque
       phases_rad: [0.0]                 # rad, phi_k of each order at theta_p = 0
+      # the engine's own torque (model/engine.py, doc/model.md s7), per 1 ms tick from the crank speed
+      model: torque_source              # torque_source: the command is the torque (as in the paper) | combustion
+      drag_nm: 10.0                     # N*m, motoring drag's constant part: FMEP ~0.6 bar x 2.0 l / 4 pi
+                                        # (Heywood, Internal Combustion Engine Fundamentals, ch. 13); ASSUMED
+      drag_nms_per_rad: 0.02            # N*m*s/rad: +12.6 N*m at 6000 rpm (FMEP ~1.4 bar there); ASSUMED
+      full_load_speed_rpm: [0.0, 1000.0, 1750.0, 4500.0, 6000.0, 6500.0]  # rpm, the full-load curve's speeds
+      full_load_torque_nm: [120.0, 200.0, 320.0, 320.0, 260.0, 200.0]     # N*m: a 2.0 l turbo four of 320 N*m
+                                        # (issue 36's engine), plausible shape, not a measured one; ASSUMED
+      idle_speed_rpm: 800.0             # rpm, the idle governor's target
+      governor_kp_nms_per_rad: 2.0      # N*m per rad/s: with ~0.22 kg*m^2 in neutral, ~0.1 s; ASSUMED
+      governor_ki_nm_per_rad: 10.0      # N*m per rad of integrated speed error (Ti = kp / ki = 0.2 s); ASSUMED
+      starter_torque_nm: 60.0           # N*m at the crank at standstill (pinion torque x ring-gear ratio ~12); ASSUMED
+      starter_free_speed_rpm: 300.0     # rpm, where the starter's linear torque-speed line reaches 0
+      firing_speed_rpm: 200.0           # rpm, fuel and ignition from this crank speed on
+      starter_cutout_rpm: 500.0         # rpm, the starter disengages once the running engine passes this
+      stall_speed_rpm: 300.0            # rpm, a running engine below this (starter out) stalls
     # --- integrator: how the model is solved, not what it is ------------------------------------
     integrator:
       time_step_s: 0.001                # the grid step: inputs change and outputs are recorded on it, and no
@@ -145,6 +161,11 @@ clutch_damper:
       time_s: 0.35                      # the tip-in's transient has settled by then
       engine_torque_nm: -50.0           # engine braking, as in issue 14's tip-out
       duration_s: 0.7                   # s, the run's length, tip-in and tip-out
+    engine_start:                       # neutral, from rest: starter, first firings, the governor to idle
+      key_on_s: 0.1                     # s, when the start is requested (engine.model combustion is implied)
+      duration_s: 2.0                   # s, the run's length
+    idle:                               # neutral, idling at engine.idle_speed_rpm under the governor
+      duration_s: 2.0                   # s, the run's length (engine.pulsation: true for the firing pulses)
     bench:                              # doc/model.md s5 experiment 2, test bench
       engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
       amplitude_rad: 0.15               # half stroke of the prescribed wind-up

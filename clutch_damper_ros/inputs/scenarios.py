@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from ..model.parameters import Parameters
+from ..units import rpm_to_rad_per_s
 from .profiles import Profile, load_profile
 
 
@@ -51,6 +52,12 @@ class Scenario:
     steps: tuple[TorqueStep, ...] = field(default_factory=tuple)
     bench: Bench | None = None
     profile: Profile | None = None  # inputs from a file (profiles.py) instead of steps
+    # the engine's own torque (model/engine.py) whatever engine.model says; its speed at the
+    # start (neutral only: in gear the vehicle speed sets it) and when its start is requested
+    combustion: bool = False
+    initial_engine_speed_rad_per_s: float | None = None
+    key_on_s: float | None = None
+    pulsation: bool = False  # the firing pulsation (engine.orders) on, whatever engine.pulsation says
 
 
 def from_profile(params: Parameters, path, duration_s: float | None = None) -> Scenario:
@@ -117,6 +124,22 @@ def bench_hysteresis(
     return Scenario(name="bench_hysteresis", duration_s=bench.cycles / bench.frequency_hz, bench=bench)
 
 
+def engine_start(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """In neutral, from rest: the key turned at ``engine_start.key_on_s``, the starter cranking,
+    firing from engine.firing_speed_rpm, the idle governor taking it to idle."""
+    v = params.values
+    return Scenario(name="engine_start", duration_s=duration_s or v["engine_start.duration_s"], initial_gear=0,
+                    combustion=True, initial_engine_speed_rad_per_s=0.0, key_on_s=v["engine_start.key_on_s"])
+
+
+def idle(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """In neutral, idling at engine.idle_speed_rpm under the governor, no demand, with the
+    firing pulsation on (engine.orders, amplitudes_nm)."""
+    v = params.values
+    return Scenario(name="idle", duration_s=duration_s or v["idle.duration_s"], initial_gear=0, combustion=True,
+                    initial_engine_speed_rad_per_s=rpm_to_rad_per_s(v["engine.idle_speed_rpm"]), pulsation=True)
+
+
 def named(params: Parameters, name: str, duration_s: float | None = None, profile=None) -> Scenario:
     """A scenario by name: paper_step, tip_in_tip_out, hysteresis (or bench_hysteresis: the
     test bench), or profile (the file ``profile``; ProfileError if it is bad).  ``duration_s``
@@ -130,7 +153,12 @@ def named(params: Parameters, name: str, duration_s: float | None = None, profil
         return scenario if duration_s is None else replace(scenario, duration_s=duration_s)
     if name == "profile":
         return from_profile(params, profile, duration_s)
-    raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis or profile")
+    if name == "engine_start":
+        return engine_start(params, duration_s)
+    if name == "idle":
+        return idle(params, duration_s)
+    raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis, engine_start, idle or "
+                     f"profile")
 
 
 

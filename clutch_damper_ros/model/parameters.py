@@ -153,6 +153,22 @@ PLANT_SCHEMA: dict[str, Spec] = {
                           "must be a list of 1 to 4 engine orders > 0"),
     "engine.amplitudes_nm": Spec("floats", lambda v: all(a >= 0 for a in v), "must be a list of amplitudes >= 0"),
     "engine.phases_rad": Spec("floats"),
+    # model/engine.py: the engine's own torque, per tick (combustion), or the command as it is
+    "engine.model": Spec("str", choices=("torque_source", "combustion")),
+    "engine.drag_nm": Spec(*_NONNEG),
+    "engine.drag_nms_per_rad": Spec(*_NONNEG),
+    "engine.full_load_speed_rpm": Spec("floats", lambda v: len(v) >= 2 and all(b > a for a, b in zip(v, v[1:]))
+                                       and v[0] >= 0.0, "must be a list of 2 or more rising speeds >= 0"),
+    "engine.full_load_torque_nm": Spec("floats", lambda v: len(v) >= 2 and all(t > 0 for t in v),
+                                       "must be a list of torques > 0, one per full-load speed"),
+    "engine.idle_speed_rpm": Spec(*_POS),
+    "engine.governor_kp_nms_per_rad": Spec(*_NONNEG),
+    "engine.governor_ki_nm_per_rad": Spec(*_NONNEG),
+    "engine.starter_torque_nm": Spec(*_POS),
+    "engine.starter_free_speed_rpm": Spec(*_POS),
+    "engine.firing_speed_rpm": Spec(*_POS),
+    "engine.starter_cutout_rpm": Spec(*_POS),
+    "engine.stall_speed_rpm": Spec(*_POS),
 }
 INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
@@ -176,6 +192,9 @@ SCENARIO_SCHEMA: dict[str, Spec] = {
     "tip_out.time_s": Spec(*_NONNEG),
     "tip_out.engine_torque_nm": Spec("float"),
     "tip_out.duration_s": Spec(*_POS),
+    "engine_start.key_on_s": Spec(*_NONNEG),
+    "engine_start.duration_s": Spec(*_POS),
+    "idle.duration_s": Spec(*_POS),
     "bench.engine_speed_rad_per_s": Spec(*_NONNEG),
     "bench.amplitude_rad": Spec(*_POS),
     "bench.mean_windup_rad": Spec("float"),
@@ -189,7 +208,8 @@ NODE_SCHEMA: dict[str, Spec] = {
     "real_time_factor": Spec("float", lambda v: 0.0 <= v <= 1000.0, "must be in [0, 1000] (0: as fast as possible)"),
     "command_timeout_s": Spec(*_POS),
     "stale_command_policy": Spec("str", choices=("zero", "hold")),
-    "scenario": Spec("str", choices=("none", "paper_step", "tip_in_tip_out", "hysteresis", "profile")),
+    "scenario": Spec("str", choices=("none", "paper_step", "tip_in_tip_out", "hysteresis", "profile", "engine_start",
+                                     "idle")),
     "profile.path": Spec("str"),
     "max_engine_torque_nm": Spec(*_POS),
     "max_resistance_torque_nm": Spec(*_NONNEG),
@@ -419,6 +439,14 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
         raise ParameterError(f"{source}: 'engine.orders', 'engine.amplitudes_nm' and 'engine.phases_rad' must have "
                              f"the same length ({len(values['engine.orders'])}, {len(values['engine.amplitudes_nm'])}, "
                              f"{len(values['engine.phases_rad'])})")
+    if len(values["engine.full_load_speed_rpm"]) != len(values["engine.full_load_torque_nm"]):
+        raise ParameterError(f"{source}: 'engine.full_load_speed_rpm' and 'engine.full_load_torque_nm' must have the "
+                             f"same length ({len(values['engine.full_load_speed_rpm'])}, "
+                             f"{len(values['engine.full_load_torque_nm'])})")
+    if not (values["engine.stall_speed_rpm"] < values["engine.idle_speed_rpm"]
+            and values["engine.firing_speed_rpm"] < values["engine.starter_free_speed_rpm"]):
+        raise ParameterError(f"{source}: 'engine.stall_speed_rpm' must be below 'engine.idle_speed_rpm', and "
+                             f"'engine.firing_speed_rpm' below 'engine.starter_free_speed_rpm' (the starter must reach it)")
     if values["end_stop.enabled"] and values["inner_damper.enabled"]:
         if values["end_stop.angle_rad"] <= values["inner_damper.engage_angle_rad"]:
             raise ParameterError(f"{source}: 'end_stop.angle_rad' must exceed 'inner_damper.engage_angle_rad'")
@@ -477,6 +505,15 @@ ADDED_KEYS: dict[str, Any] = {
     "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
     "integrator.bristle_estimate": "second_difference",  # before: the bristles' h^2/2 z'' x 4 from divided differences
     "record.chunk_size_bytes": 786432,  # before: chunks ended by wall time only (recording only: no result moves)
+    # before model/engine.py the command was the torque; the rest are the engine's, unused then
+    "engine.model": "torque_source",
+    "engine.drag_nm": 10.0, "engine.drag_nms_per_rad": 0.02,
+    "engine.full_load_speed_rpm": [0.0, 1000.0, 1750.0, 4500.0, 6000.0, 6500.0],
+    "engine.full_load_torque_nm": [120.0, 200.0, 320.0, 320.0, 260.0, 200.0],
+    "engine.idle_speed_rpm": 800.0, "engine.governor_kp_nms_per_rad": 2.0, "engine.governor_ki_nm_per_rad": 10.0,
+    "engine.starter_torque_nm": 60.0, "engine.starter_free_speed_rpm": 300.0, "engine.firing_speed_rpm": 200.0,
+    "engine.starter_cutout_rpm": 500.0, "engine.stall_speed_rpm": 300.0,
+    "engine_start.key_on_s": 0.1, "engine_start.duration_s": 2.0, "idle.duration_s": 2.0,
 }
 
 

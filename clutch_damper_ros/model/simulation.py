@@ -239,7 +239,8 @@ class Simulation:
 
     def start(self, scenario) -> None:
         """The scenario's initial state (scenarios.Scenario): on its bench, with the bench's
-        stroke harmonics, or rolling at its initial speed in its initial gear.  The one set-up
+        stroke harmonics, or rolling at its initial speed in its initial gear (in neutral, the
+        engine side at the scenario's engine speed; its firing pulses on if it asks).  The one set-up
         of the offline run (runner) and the live one (live)."""
         if scenario.bench is not None:
             b = scenario.bench
@@ -247,6 +248,12 @@ class Simulation:
                            np.array(b.harmonics) if b.harmonics else None)
         else:
             self.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
+            if getattr(scenario, "pulsation", False) and not self.params["engine.pulsation"]:  # idle's firing pulses
+                self.packed[:] = pack_parameters(self.params.with_overrides({"engine.pulsation": True}))
+            w_engine = getattr(scenario, "initial_engine_speed_rad_per_s", None)
+            if w_engine is not None and scenario.initial_gear == 0:  # in neutral: engine, damper and input shaft
+                J = self.elements
+                self.v[0] = self.v[J + 1] = self.v[J + 2] = w_engine
 
     def hold_flange_speeds(self, pump_speed_rad_per_s: float, turbine_speed_rad_per_s: float) -> None:
         """Both flanges prescribed from here on at these speeds, continuing from the present

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.engine import engine_for, engine_tick
 from ..model.gearshift import GearShift
 from ..model.kernel import row_is_finite
 from ..model.layout import IN_OVERALL_RATIO, pack_parameters
@@ -87,6 +88,7 @@ class LiveRun:
         self._body_q, self._body_v, self._effort = np.zeros(6), np.zeros(6), np.zeros(6)
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
+        self.engine = engine_for(p, self.scenario)
 
     def apply_parameters(self, params: Parameters) -> None:
         """New values that keep the state layout (the node refuses the others), from the next tick."""
@@ -114,7 +116,10 @@ class LiveRun:
         gear = inputs.gear_request
         if gear is not None and gear != (self.shift.target if self.shift.shifting else sim.gear):
             self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
-        sim.engine_torque_nm = self.shift.engine_torque(inputs.engine_torque_nm)
+        torque = self.shift.engine_torque(inputs.engine_torque_nm)
+        if self.engine is not None:  # the engine's own torque for the demand (model/engine.py)
+            torque = engine_tick(self.engine, self.scenario, sim, torque, self.tick_s)
+        sim.engine_torque_nm = torque
         sim.extra_resistance_nm = inputs.resistance_torque_nm
         buf = self.buffer
         buf.rows = 0

@@ -14,6 +14,7 @@ import time
 from typing import Callable, Iterator
 
 
+from ..model.engine import engine_for, engine_tick
 from ..model.gearshift import GearShift
 from .live import steps_per_tick
 from ..model.parameters import Parameters
@@ -49,6 +50,7 @@ class ScenarioRun:
             self._changes = [(int(round(s.time_s / h)), s.engine_torque_nm, s.gear) for s in scenario.steps]
         self._changes.sort(key=lambda c: c[0])
         self._commanded = 0.0
+        self.engine = engine_for(params, scenario)
 
     def _next_change(self, at: int) -> int:
         return min((c[0] for c in self._changes if c[0] > at), default=self.total_steps)
@@ -79,12 +81,15 @@ class ScenarioRun:
             if scenario.bench is None and at > 0:
                 self._apply_changes(at)
             shifting = self.shift.shifting or self.shift.phase == "ramp"
-            if shifting:  # a tick at a time with the shift's inputs, as the node does
+            if shifting or self.engine is not None:  # a tick at a time, as the node does
                 n = min(self.steps_per_tick, self._next_change(at) - at)  # never past an input change
                 commanded = self._commanded
                 if profile is not None:
                     commanded, sim.extra_resistance_nm = profile.over(at * h, n * h)
-                sim.engine_torque_nm = self.shift.engine_torque(commanded)
+                commanded = self.shift.engine_torque(commanded)
+                if self.engine is not None:
+                    commanded = engine_tick(self.engine, scenario, sim, commanded, n * h)
+                sim.engine_torque_nm = commanded
                 sim.advance(n, buf, every, record_last=(at + n == total))
             else:
                 n = min(chunk_end, self._next_change(at)) - at
