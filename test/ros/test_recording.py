@@ -138,7 +138,9 @@ def test_a_recording_as_fast_as_possible_killed_with_sigkill_loses_at_most_a_sec
 
 
 def test_a_full_disk_stops_the_recording_with_an_error_and_the_simulation_goes_on(probe, start_node, small_disk):
-    mount = small_disk("1m")
+    # 3 MiB: the disk fills seconds after the probe is connected (it must see some of
+    # what the bag keeps); 1 MiB less the bag's reserve filled before a slow start connected it
+    mount = small_disk("3m")
     node = start_node("real_time_factor:=1.0", "record.enabled:=true", f"record.path:={mount}",
                       "record.flush_interval_s:=0.25")
     probe.connect()
