@@ -45,6 +45,7 @@ from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, lo
 from ..recording import cdr
 from ..recording.bag import BagError
 from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name
+from ..units import rad_per_s_to_rpm
 from ..visual.rerun_view import (FrameBuffer, RerunError, RerunView, StatusFrames, ViewScales, ViewWorker,
                                  status_from_diagnostics)
 from .commands import CommandGate, LockstepQueue, Release
@@ -385,6 +386,12 @@ class DamperNode(PacedLoop, Node):
             over_budget, self._over_budget_now = self._over_budget_now, 0
             shift = self.live.shift
             gear = sim.gear if not shift.shifting else f"shifting to {shift.target}"
+            engine = self.live.engine  # model/engine.py, when the engine gives its own torque
+            engine_values = {} if engine is None else {
+                "engine state": engine.state, "engine speed [rpm]": f"{rad_per_s_to_rpm(float(sim.v[0])):.1f}",
+                "engine starts": len(engine.log.starts), "engine stalls": len(engine.log.stalls),
+                "engine demand clamped by full load [ticks]": engine.log.clamped_ticks}
+            stalled = engine is not None and engine.state == "stalled"
         last_wall, last_sim = self._achieved
         self._achieved = (now, sim_time)
         achieved = (sim_time - last_sim) / (now - last_wall) if now > last_wall else 0.0
@@ -402,6 +409,7 @@ class DamperNode(PacedLoop, Node):
             "smallest substep [s]": f"{smallest:.3e}",
             "ticks over budget since the last report": over_budget,
             "gear": gear,
+            **engine_values,
             **{k: v for k, v in self.stats.items()},
             **{f"rejected {reason}": count for reason, count in self.gate.rejected.items()},
             **{f"command age {name} [s]": ("never received" if age is None else f"{age:.3f}")
@@ -421,11 +429,12 @@ class DamperNode(PacedLoop, Node):
                           f"{rec.folder} ({rec.written} messages written)" if rec is not None else "off"),
         }
         trouble = (stale or waiting or self.stats.get("integrator divergences (reset)") or self.gate.rejected
-                   or over_budget)
+                   or over_budget or stalled)
         level = 2 if record_error else (1 if trouble else 0)
         message = ("recording stopped" if record_error else self._waiting_text(now) if waiting
                    else "stale: " + ", ".join(stale) if stale else "inputs rejected" if self.gate.rejected
-                   else f"{over_budget} ticks needed more than their compute budget" if over_budget else "running")
+                   else f"{over_budget} ticks needed more than their compute budget" if over_budget
+                   else "engine stalled" if stalled else "running")
         status = cdr.Status(level, "clutch_damper: simulation", message, "clutch_damper_ros",
                             tuple((k, str(v)) for k, v in values.items()))
         data = cdr.encode_diagnostic_array(time.time_ns(), [status])

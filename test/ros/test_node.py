@@ -287,6 +287,24 @@ def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node, tmp_pa
     assert probe.torque  # and it went out over DDS
 
 
+def test_the_engine_start_runs_in_the_node_reports_the_engine_and_re_simulates(probe, start_node, tmp_path):
+    from clutch_damper_ros.recording.replay import resimulate
+
+    node = start_node("scenario:=engine_start", "real_time_factor:=0.0", "start_paused:=true", "record.enabled:=true",
+                      f"record.path:={tmp_path}")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    assert node.proc.wait(timeout=60) == 0
+    folder = bag_in(tmp_path)
+    speeds = np.array([m.velocity[0] for _, m in read_topic(folder, "/powertrain/joint_states")])
+    params = load_parameters()
+    assert speeds.size == 2000 and speeds[:100].max() == 0.0  # at rest until the key turns at 0.1 s
+    assert abs(speeds[-1] * 30.0 / np.pi - params["engine.idle_speed_rpm"]) < 2.0
+    final = dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
+    assert final["engine state"] == "running" and final["engine starts"] == "1" and final["engine stalls"] == "0"
+    assert resimulate(folder).identical
+
+
 def _can_take_sched_fifo(priority: int) -> bool:
     """Whether a process of this user may run at SCHED_FIFO ``priority`` (tried in a child)."""
     import subprocess
