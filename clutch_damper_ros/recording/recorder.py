@@ -234,8 +234,13 @@ class Recorder:
                         for key, _, msgtype in ALL_TOPICS}
         self._queue: collections.deque = collections.deque()
         self._stop = threading.Event()
+        self._wake = threading.Event()  # the caller is waiting for the writer: drain now
         self._last_applied = None
         self.written = 0
+        self._written_log_ns = self.origin_ns  # log time of the last message written
+        # the queue may lag the caller by this much bag time: a SIGKILL loses the queue and the
+        # chunk in progress, so at most 1.25 flush intervals of the bag in all
+        self._max_lag_ns = int(0.25 * settings.flush_interval_s * 1e9)
         self._thread = threading.Thread(target=self._drain_loop, name="clutch_damper_recorder", daemon=True) \
             if threaded else None
         if self._thread is not None:
@@ -252,13 +257,16 @@ class Recorder:
         if self.error is not None:
             return
         queue = self._queue
-        queue.append((self.handles[key], self.origin_ns + bag_time_ns, data,
-                      self.origin_ns + bag_time_ns if wall_ns is None else wall_ns))
-        if len(queue) > self.MAX_QUEUED:
+        log_ns = self.origin_ns + bag_time_ns
+        queue.append((self.handles[key], log_ns, data, log_ns if wall_ns is None else wall_ns))
+        behind = log_ns - self._written_log_ns > self._max_lag_ns
+        if len(queue) > self.MAX_QUEUED or behind:
             if self._thread is None:
                 self._drain()
-            else:  # as fast as possible (real_time_factor 0): wait for the writer rather than grow
-                while len(queue) > self.MAX_QUEUED // 5 and self.error is None and self._thread.is_alive():
+            else:  # faster than the writer (real_time_factor 0, a loaded machine): wait for it
+                self._wake.set()
+                while ((len(queue) > self.MAX_QUEUED // 5 or log_ns - self._written_log_ns > self._max_lag_ns // 2)
+                       and self.error is None and self._thread.is_alive()):
                     time.sleep(0.001)
 
     def applied(self, bag_time_ns: int, stamp_ns: int, inputs) -> None:
@@ -285,6 +293,7 @@ class Recorder:
                 handle, log_ns, data, pub_ns = queue.popleft()
                 writer.write(handle, log_ns, data, pub_ns)
                 self.written += 1
+                self._written_log_ns = log_ns
         except BagError as exc:
             self._failed(str(exc))
 
@@ -298,7 +307,8 @@ class Recorder:
         last_flush = time.monotonic()
         interval = self.settings.flush_interval_s
         while not self._stop.is_set() and self.error is None:
-            self._stop.wait(0.02)
+            self._wake.wait(0.02)
+            self._wake.clear()
             if time.monotonic() - last_flush >= interval:
                 last_flush = time.monotonic()
                 self.flush()
@@ -318,6 +328,7 @@ class Recorder:
     def close(self) -> None:
         """Write what is queued, close the bag (summary, metadata.yaml).  Safe to call twice."""
         self._stop.set()
+        self._wake.set()
         if self._thread is not None and self._thread.is_alive():
             self._thread.join(timeout=10.0)
         if self.error is None:
