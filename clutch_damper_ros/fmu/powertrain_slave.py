@@ -132,39 +132,6 @@ class ClutchDamper(Slave):
             raise ValueError(f"no variable has the value reference {unknown[0]} (this FMU's are 0 ... "
                              f"{len(self.vars) - 1}: modelDescription.xml)")
 
-    # the accessors of both pythonfmu (FMI 2.0) and pythonfmu3 (FMI 3.0), a reference checked first
-    def get_real(self, vrs):
-        self._known(vrs)
-        return super().get_real(vrs)
-
-    def set_real(self, vrs, values):
-        self._known(vrs)
-        return super().set_real(vrs, values)
-
-    def get_integer(self, vrs):
-        self._known(vrs)
-        return super().get_integer(vrs)
-
-    def set_integer(self, vrs, values):
-        self._known(vrs)
-        return super().set_integer(vrs, values)
-
-    def get_float64(self, vrs):
-        self._known(vrs)
-        return super().get_float64(vrs)
-
-    def set_float64(self, vrs, values):
-        self._known(vrs)
-        return super().set_float64(vrs, values)
-
-    def get_int32(self, vrs):
-        self._known(vrs)
-        return super().get_int32(vrs)
-
-    def set_int32(self, vrs, values):
-        self._known(vrs)
-        return super().set_int32(vrs, values)
-
     def exit_initialization_mode(self):
         from clutch_damper_ros.runs.live import LiveRun
         from clutch_damper_ros.model.parameters import load_parameters
@@ -248,3 +215,19 @@ class ClutchDamper(Slave):
             out[f"element_{i + 1}_normal_force_n"] = float(normal[i])
         if not all(math.isfinite(v) for v in out.values()):
             raise RuntimeError("non-finite output")
+
+
+def _checked(name: str):
+    """ClutchDamper's ``name`` (an accessor of pythonfmu's or pythonfmu3's slave): the value
+    references checked first, then the base class's own."""
+    def accessor(self, vrs, *values):
+        self._known(vrs)
+        return getattr(super(ClutchDamper, self), name)(vrs, *values)
+
+    accessor.__name__ = name
+    return accessor
+
+
+for _name in ("get_real", "set_real", "get_integer", "set_integer",  # FMI 2.0
+              "get_float64", "set_float64", "get_int32", "set_int32"):  # FMI 3.0
+    setattr(ClutchDamper, _name, _checked(_name))

@@ -7,7 +7,7 @@ the command as the torque, as before).
 
 * **Drag** (motoring friction, pumping): T_drag = (c_0 + c_1 w) min(1, w / w_r), w >= 0, with
   c_0, c_1 from the friction mean effective pressure of a 2.0 l four-cylinder (FMEP about
-  0.8 bar at idle to 1.6 bar at 6000 rpm, Heywood, *Internal Combustion Engine Fundamentals*,
+  0.7 bar at idle to 1.4 bar at 6000 rpm, Heywood, *Internal Combustion Engine Fundamentals*,
   2nd ed., ch. 13: T = FMEP V_d / 4 pi) and ramped to 0 at standstill over w_r = 5 rad/s, so
   that a stopped engine stays stopped instead of rocking on a held Coulomb torque.
 * **Combustion** (running only): the larger of the driver's demand and the idle governor's,
@@ -34,7 +34,6 @@ import numpy as np
 from ..units import rpm_to_rad_per_s
 from .parameters import Parameters
 
-STATES = ("off", "cranking", "running", "stalled")
 DRAG_RAMP_RAD_PER_S = 5.0
 
 
@@ -120,9 +119,8 @@ def engine_for(params: Parameters, scenario) -> Engine | None:
         return Engine(params, "running") if params["engine.model"] == "combustion" else None
     if scenario.bench is not None or not (scenario.combustion or params["engine.model"] == "combustion"):
         return None
-    idling = scenario.key_on_s is None and (scenario.initial_engine_speed_rad_per_s or 0.0) > 0.0
-    running = idling or (scenario.key_on_s is None and scenario.initial_vehicle_speed_m_per_s > 0.0)
-    return Engine(params, "running" if running else "off")
+    at_speed = (scenario.initial_engine_speed_rad_per_s or 0.0) > 0.0 or scenario.initial_vehicle_speed_m_per_s > 0.0
+    return Engine(params, "running" if scenario.key_on_s is None and at_speed else "off")
 
 
 def engine_tick(engine: Engine, scenario, sim, demand_nm: float, dt: float) -> float:

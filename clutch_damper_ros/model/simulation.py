@@ -248,9 +248,9 @@ class Simulation:
                            np.array(b.harmonics) if b.harmonics else None)
         else:
             self.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
-            if getattr(scenario, "pulsation", False) and not self.params["engine.pulsation"]:  # idle's firing pulses
+            if scenario.pulsation and not self.params["engine.pulsation"]:  # idle's firing pulses
                 self.packed[:] = pack_parameters(self.params.with_overrides({"engine.pulsation": True}))
-            w_engine = getattr(scenario, "initial_engine_speed_rad_per_s", None)
+            w_engine = scenario.initial_engine_speed_rad_per_s
             if w_engine is not None and scenario.initial_gear == 0:  # in neutral: engine, damper and input shaft
                 J = self.elements
                 self.v[0] = self.v[J + 1] = self.v[J + 2] = w_engine

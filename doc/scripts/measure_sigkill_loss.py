@@ -42,9 +42,8 @@ def loss_s(rclpy, cwd: Path, rtf: float, at_s: float) -> tuple[float, float]:
     """(bag seconds lost, last stamp seen) of one run killed at ``at_s`` of simulated time."""
     from geometry_msgs.msg import WrenchStamped
 
-    from clutch_damper_ros.recording.bag import repair_bag
     from clutch_damper_ros.recording import cdr
-    from clutch_damper_ros.recording.bag import read_bag
+    from clutch_damper_ros.recording.bag import read_bag, repair_bag
 
     with tempfile.TemporaryDirectory() as folder:
         env = {**os.environ, "PYTHONPATH": str(cwd)}

@@ -29,7 +29,7 @@ def _spinning_inertia(params) -> float:
     """Engine, damper (both sides and the coils at their radius), input shaft: all of it turns
     together in neutral."""
     v = params.values
-    coils = v["arc_spring.count"] * params.elements * (v["arc_spring.mass_kg"] / params.elements) * v["arc_spring.radius_m"] ** 2
+    coils = v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
     return v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"] + coils
 
 
