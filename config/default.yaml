@@ -86,6 +86,20 @@ clutch_damper:
       turbine_kg_m2: 0.05               # damper output side + input shaft
       gearbox_kg_m2: 0.03               # gearbox, referred to its input
       wheel_kg_m2: 1.2                  # each driven wheel: rim, tyre, brake disc
+    clutch:                             # the friction clutch between flywheel and disc (model/clutch.py, doc/model.md s8)
+      enabled: true                     # false: no clutch, the pump one inertia whatever the torque (before issue 35)
+      disc_inertia_kg_m2: 0.005         # J_d, disc, facings and damper input plates: part of inertia.pump_kg_m2,
+                                        # which leaves J_e = 0.195 for engine and flywheel; 240 mm disc, ASSUMED
+      engagement: [0.0, 0.1, 0.5, 1.0]  # command, 0 open ... 1 closed (pedal travel inverted)
+      clamp_load_n: [0.0, 0.0, 2500.0, 8000.0]  # N, diaphragm spring load at each engagement: free travel to
+                                        # 0.1, 8 kN closed, typical of a 240 mm clutch (LuK); ASSUMED
+      slip_speed_rad_per_s: [0.0, 100.0]  # rad/s, where friction_coefficient is given (linear between)
+      friction_coefficient: [0.27, 0.30]  # mu_c, organic facings 0.25-0.35 (INSTALLATIONS.md), rising with
+                                        # slip: no judder
+      static_peak: 1.0                  # locked capacity / sliding capacity at zero slip (Modelica's peak)
+      effective_radius_m: 0.1013        # r_eff = 2/3 (r_o^3 - r_i^3)/(r_o^2 - r_i^2), r_o 120 mm, r_i 80 mm
+      faces: 2                          # single dry plate; capacity closed 0.27 x 8 kN x 0.1013 m x 2 = 437.6 N*m
+      lock_tolerance_rad_per_s: 1.0e-3  # rad/s, a slip this small at a step's end locks (the crossing located)
     vehicle:
       mass_kg: 1400.0                   # I_c = M r^2 at the wheels
       tyre_radius_m: 0.30               # rolling radius, 195/65 R15
@@ -125,6 +139,8 @@ clutch_damper:
       idle_speed_rpm: 800.0             # rpm, the idle governor's target
       governor_kp_nms_per_rad: 2.0      # N*m per rad/s: with ~0.22 kg*m^2 in neutral, ~0.1 s; ASSUMED
       governor_ki_nm_per_rad: 10.0      # N*m per rad of integrated speed error (Ti = kp / ki = 0.2 s); ASSUMED
+      governor_max_torque_nm: 60.0      # N*m, the idle controller's torque reserve (air and ignition at idle),
+                                        # not the full load: a clutch let in fast at idle stalls; ASSUMED
       starter_torque_nm: 60.0           # N*m at the crank at standstill (pinion torque x ring-gear ratio ~12); ASSUMED
       starter_free_speed_rpm: 300.0     # rpm, where the starter's linear torque-speed line reaches 0
       firing_speed_rpm: 200.0           # rpm, fuel and ignition from this crank speed on
@@ -166,6 +182,16 @@ clutch_damper:
       duration_s: 2.0                   # s, the run's length
     idle:                               # neutral, idling at engine.idle_speed_rpm under the governor
       duration_s: 2.0                   # s, the run's length (engine.pulsation: true for the firing pulses)
+    launch:                             # standstill in 1st, the engine idling, clutch open: pedal and clutch ramps
+      gear: 1
+      start_s: 0.2                      # s, when both ramps begin
+      clutch_time_s: 1.5                # s, the engagement's ramp from 0 to 1
+      pedal: 0.5                        # of full load, where the pedal ramp ends
+      pedal_time_s: 0.5                 # s, the pedal's ramp from 0
+      duration_s: 2.0                   # s, the run's length
+    stall:                              # the launch's start with too fast a release and no pedal
+      clutch_time_s: 0.1                # s, the engagement's ramp from 0 to 1
+      duration_s: 1.5                   # s, the run's length
     bench:                              # doc/model.md s5 experiment 2, test bench
       engine_speed_rad_per_s: 209.44    # 2000 rpm, held on both sides
       amplitude_rad: 0.15               # half stroke of the prescribed wind-up

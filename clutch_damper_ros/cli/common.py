@@ -116,7 +116,7 @@ def close_view(view) -> None:
         print(f"rerun: wrote {view.rrd_path}")
 
 
-SCENARIOS = ("paper_step", "tip_in_tip_out", "engine_start", "idle", "profile")
+SCENARIOS = ("paper_step", "tip_in_tip_out", "engine_start", "idle", "idle_in_gear", "launch", "stall", "profile")
 
 
 def scenario_from_args(args: argparse.Namespace, params: Parameters):

@@ -63,8 +63,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             named = {"scenario": "profile", "profile.path": str(Path(scenario.profile.path).resolve())}
         elif scenario.name == "tip_in_tip_out":
             named = {"scenario": "tip_in_tip_out", "tip_out.duration_s": scenario.duration_s}
-        elif scenario.name in ("engine_start", "idle"):
+        elif scenario.name in ("engine_start", "idle", "launch", "stall"):
             named = {"scenario": scenario.name, f"{scenario.name}.duration_s": scenario.duration_s}
+        elif scenario.name == "idle_in_gear":
+            named = {"scenario": scenario.name, "idle.duration_s": scenario.duration_s}
         else:
             named = {"scenario": "paper_step", "paper_step.duration_s": scenario.duration_s}
         try:
@@ -143,7 +145,8 @@ def register(sub) -> None:
     add_model_options(sim, "out/simulate")
     sim.add_argument("--scenario", default="paper_step",
                      help="paper_step (doc/model.md s5, experiment 1) | tip_in_tip_out (s6) | engine_start | idle "
-                          "(s7: in neutral, the engine's own torque) | profile (with --profile)")
+                          "(s7: in neutral, the engine's own torque) | idle_in_gear | launch | stall (s8: the clutch "
+                          "let in from standstill in launch.gear) | profile (with --profile)")
     from ..inputs.profiles import shipped_profile_names
 
     sim.add_argument("--profile", default=None, metavar="PATH",

@@ -58,6 +58,27 @@ class Scenario:
     initial_engine_speed_rad_per_s: float | None = None
     key_on_s: float | None = None
     pulsation: bool = False  # the firing pulsation (engine.orders) on, whatever engine.pulsation says
+    # the clutch's engagement (0 open ... 1 closed) and the pedal (of full load) against time:
+    # (t, value) points, linear between them, held beyond; none: closed, and the torque commands
+    clutch: tuple[tuple[float, float], ...] = ()
+    pedal: tuple[tuple[float, float], ...] = ()
+
+    def engagement_at(self, t: float) -> float:
+        return _between(self.clutch, t) if self.clutch else 1.0
+
+    def pedal_at(self, t: float) -> float | None:
+        return _between(self.pedal, t) if self.pedal else None
+
+
+def _between(points: tuple[tuple[float, float], ...], t: float) -> float:
+    times = [p[0] for p in points]
+    values = [p[1] for p in points]
+    if t <= times[0]:
+        return values[0]
+    for (t0, v0), (t1, v1) in zip(points, points[1:]):
+        if t <= t1:
+            return v0 + (v1 - v0) * (t - t0) / (t1 - t0) if t1 > t0 else v1
+    return values[-1]
 
 
 def from_profile(params: Parameters, path, duration_s: float | None = None) -> Scenario:
@@ -140,6 +161,41 @@ def idle(params: Parameters, duration_s: float | None = None) -> Scenario:
                     initial_engine_speed_rad_per_s=rpm_to_rad_per_s(v["engine.idle_speed_rpm"]), pulsation=True)
 
 
+def launch(params: Parameters, duration_s: float | None = None, clutch_time_s: float | None = None,
+           pedal: float | None = None, pedal_time_s: float | None = None) -> Scenario:
+    """From standstill in ``launch.gear``, the engine idling under its governor and the clutch
+    open: from ``launch.start_s`` the engagement ramps 0 -> 1 over ``clutch_time_s`` and the
+    pedal 0 -> ``pedal`` over ``pedal_time_s`` (unset arguments from ``launch.*``)."""
+    v = params.values
+    gear = v["launch.gear"]
+    params.overall_ratio(gear)
+    start = v["launch.start_s"]
+    clutch_time = v["launch.clutch_time_s"] if clutch_time_s is None else clutch_time_s
+    pedal_to = v["launch.pedal"] if pedal is None else pedal
+    pedal_time = v["launch.pedal_time_s"] if pedal_time_s is None else pedal_time_s
+    return Scenario(name="launch", duration_s=duration_s or v["launch.duration_s"], initial_gear=gear, combustion=True,
+                    initial_engine_speed_rad_per_s=rpm_to_rad_per_s(v["engine.idle_speed_rpm"]),
+                    clutch=((0.0, 0.0), (start, 0.0), (start + clutch_time, 1.0)),
+                    pedal=((0.0, 0.0), (start, 0.0), (start + pedal_time, pedal_to)))
+
+
+def stall(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """The launch's start with the clutch let in over ``stall.clutch_time_s`` and no pedal."""
+    v = params.values
+    base = launch(params, duration_s or v["stall.duration_s"], clutch_time_s=v["stall.clutch_time_s"], pedal=0.0)
+    return replace(base, name="stall")
+
+
+def idle_in_gear(params: Parameters, duration_s: float | None = None) -> Scenario:
+    """Idling in ``launch.gear`` at standstill with the clutch open, the firing pulsation on."""
+    v = params.values
+    gear = v["launch.gear"]
+    params.overall_ratio(gear)
+    return Scenario(name="idle_in_gear", duration_s=duration_s or v["idle.duration_s"], initial_gear=gear,
+                    combustion=True, initial_engine_speed_rad_per_s=rpm_to_rad_per_s(v["engine.idle_speed_rpm"]),
+                    pulsation=True, clutch=((0.0, 0.0),), pedal=((0.0, 0.0),))
+
+
 def named(params: Parameters, name: str, duration_s: float | None = None, profile=None) -> Scenario:
     """A scenario by name: paper_step, tip_in_tip_out, hysteresis (or bench_hysteresis: the
     test bench), or profile (the file ``profile``; ProfileError if it is bad).  ``duration_s``
@@ -157,8 +213,13 @@ def named(params: Parameters, name: str, duration_s: float | None = None, profil
         return engine_start(params, duration_s)
     if name == "idle":
         return idle(params, duration_s)
-    raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis, engine_start, idle or "
-                     f"profile")
+    if name in SCENARIOS_WITH_CLUTCH:
+        return SCENARIOS_WITH_CLUTCH[name](params, duration_s)
+    raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis, engine_start, idle, "
+                     f"idle_in_gear, launch, stall or profile")
+
+
+SCENARIOS_WITH_CLUTCH = {"launch": launch, "stall": stall, "idle_in_gear": idle_in_gear}
 
 
 

@@ -15,7 +15,9 @@ the command as the torque, as before).
   beyond them). A demand below 0 is a fuel cut: combustion 0, the drag alone brakes. Ticks
   clamped by the full-load curve are counted.
 * **Idle governor**: PI on the speed error, T_gov = k_p (w_idle - w) + k_i \\int (w_idle - w) dt,
-  the integral held while the output is clamped (conditional integration, against wind-up).
+  within [0, T_gov,max] (the idle controller's torque reserve: what air and ignition can add at
+  idle, not the full load), the integral held while the output is clamped (conditional
+  integration, against wind-up).
 * **Starter**: from a start request, T_starter = T_s0 (1 - w / w_free), w < w_free, the usual
   linear torque-speed line of a DC starter motor, until the engine runs above the cut-out
   speed.  Fuel is injected from the firing speed on: the engine is then running.
@@ -56,6 +58,7 @@ class Engine:
         self.full_torque = np.asarray(v["engine.full_load_torque_nm"], dtype=float)
         self.idle = rpm_to_rad_per_s(v["engine.idle_speed_rpm"])
         self.kp, self.ki = v["engine.governor_kp_nms_per_rad"], v["engine.governor_ki_nm_per_rad"]
+        self.governor_max = v["engine.governor_max_torque_nm"]
         self.starter_torque = v["engine.starter_torque_nm"]
         self.starter_free = rpm_to_rad_per_s(v["engine.starter_free_speed_rpm"])
         self.firing = rpm_to_rad_per_s(v["engine.firing_speed_rpm"])
@@ -97,14 +100,15 @@ class Engine:
         combustion = 0.0
         if self.state == "running":
             error = self.idle - w
-            governor = self.kp * error + self.ki * self.integral
-            wanted = max(demand_nm, governor) if demand_nm >= 0.0 else 0.0
             limit = self.full_load(w)
+            unclamped = self.kp * error + self.ki * self.integral
+            governor = min(unclamped, self.governor_max)
+            wanted = max(demand_nm, governor) if demand_nm >= 0.0 else 0.0
             combustion = min(max(wanted, 0.0), limit)
             if wanted > limit:
                 self.log.clamped_ticks += 1
             in_charge = governor >= demand_nm  # the governor, not the driver, sets the torque
-            clamped_low, clamped_high = governor <= 0.0, governor >= limit
+            clamped_low, clamped_high = unclamped <= 0.0, unclamped >= min(limit, self.governor_max)
             if in_charge and (not (clamped_low or clamped_high) or (clamped_low and error > 0.0)
                               or (clamped_high and error < 0.0)):
                 self.integral += error * dt  # conditional integration: never further into a clamp
@@ -123,11 +127,17 @@ def engine_for(params: Parameters, scenario) -> Engine | None:
     return Engine(params, "running" if scenario.key_on_s is None and at_speed else "off")
 
 
-def engine_tick(engine: Engine, scenario, sim, demand_nm: float, dt: float) -> float:
+def engine_tick(engine: Engine, scenario, sim, demand_nm: float, dt: float, speed: float | None = None,
+                pedal: float | None = None) -> float:
     """The engine's net torque for the tick of ``dt`` that ``sim`` (model.simulation.Simulation)
-    starts now; the scenario's key turned at its ``key_on_s``."""
+    starts now, at crank ``speed`` (default the pump's: no clutch slipping); the scenario's key
+    turned at its ``key_on_s``.  A ``pedal`` (0 ... 1 of full load at the speed) replaces the
+    torque demand."""
     t = sim.time_s
     key_on = scenario.key_on_s if scenario is not None else None
     if key_on is not None and t + 1e-12 >= key_on and engine.state == "off":
         engine.request_start()
-    return engine.torque(float(sim.v[0]), demand_nm, dt, t)
+    w = float(sim.v[0]) if speed is None else speed
+    if pedal is not None:
+        demand_nm = min(max(pedal, 0.0), 1.0) * engine.full_load(w)
+    return engine.torque(w, demand_nm, dt, t)

@@ -34,7 +34,12 @@ PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
 P_PULSE_AMPLITUDE = P_PULSE_ORDER + PULSE_MAX
 P_PULSE_PHASE = P_PULSE_AMPLITUDE + PULSE_MAX
-N_PARAMS = P_PULSE_PHASE + PULSE_MAX
+# the friction clutch (model/clutch.py) while locked: its capacity now (0: no clutch, never
+# checked) and the disc's share J_d / (J_e + J_d) of the pump inertia; a grid point where the
+# torque that keeps it locked, J_d/J T_e + J_e/J T_pump, exceeds the capacity ends the call
+P_CLUTCH_CAPACITY = P_PULSE_PHASE + PULSE_MAX
+P_CLUTCH_DISC_SHARE = P_CLUTCH_CAPACITY + 1
+N_PARAMS = P_CLUTCH_DISC_SHARE + 1
 
 # inputs held over a call -----------------------------------------------------------------------
 IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE, N_INPUTS = range(7)
@@ -142,4 +147,5 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         p[P_PULSE_COUNT] = len(orders)
         for k, (order, amplitude, phase) in enumerate(zip(orders, v["engine.amplitudes_nm"], v["engine.phases_rad"])):
             p[P_PULSE_ORDER + k], p[P_PULSE_AMPLITUDE + k], p[P_PULSE_PHASE + k] = order, amplitude, phase
+    p[P_CLUTCH_DISC_SHARE] = v["clutch.disc_inertia_kg_m2"] / v["inertia.pump_kg_m2"]  # capacity 0: model/clutch.py sets it
     return p

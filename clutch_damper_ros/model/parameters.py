@@ -164,11 +164,26 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "engine.idle_speed_rpm": Spec(*_POS),
     "engine.governor_kp_nms_per_rad": Spec(*_NONNEG),
     "engine.governor_ki_nm_per_rad": Spec(*_NONNEG),
+    "engine.governor_max_torque_nm": Spec(*_POS),
     "engine.starter_torque_nm": Spec(*_POS),
     "engine.starter_free_speed_rpm": Spec(*_POS),
     "engine.firing_speed_rpm": Spec(*_POS),
     "engine.starter_cutout_rpm": Spec(*_POS),
     "engine.stall_speed_rpm": Spec(*_POS),
+    # model/clutch.py: the friction clutch between flywheel and disc
+    "clutch.enabled": Spec("bool"),
+    "clutch.disc_inertia_kg_m2": Spec(*_POS),
+    "clutch.engagement": Spec("floats", lambda v: len(v) >= 2 and v[0] == 0.0 and v[-1] == 1.0
+                              and all(b > a for a, b in zip(v, v[1:])), "must rise from 0 to 1"),
+    "clutch.clamp_load_n": Spec("floats", lambda v: all(f >= 0 for f in v) and all(b >= a for a, b in zip(v, v[1:])),
+                                "must be loads >= 0 that never fall"),
+    "clutch.slip_speed_rad_per_s": Spec("floats", lambda v: len(v) >= 1 and v[0] == 0.0
+                                        and all(b > a for a, b in zip(v, v[1:])), "must rise from 0"),
+    "clutch.friction_coefficient": Spec("floats", lambda v: all(0.0 < m < 2.0 for m in v), "must be in (0, 2)"),
+    "clutch.static_peak": Spec("float", lambda v: v >= 1.0, "must be >= 1"),
+    "clutch.effective_radius_m": Spec(*_POS),
+    "clutch.faces": Spec("int", lambda v: v >= 1, "must be >= 1"),
+    "clutch.lock_tolerance_rad_per_s": Spec(*_POS),
 }
 INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.time_step_s": Spec("float", lambda v: 0.0 < v <= 1e-2, "must be in (0, 0.01]"),
@@ -195,6 +210,14 @@ SCENARIO_SCHEMA: dict[str, Spec] = {
     "engine_start.key_on_s": Spec(*_NONNEG),
     "engine_start.duration_s": Spec(*_POS),
     "idle.duration_s": Spec(*_POS),
+    "launch.gear": Spec("int"),
+    "launch.start_s": Spec(*_NONNEG),
+    "launch.clutch_time_s": Spec(*_POS),
+    "launch.pedal": Spec("float", lambda v: 0.0 <= v <= 1.0, "must be in [0, 1]"),
+    "launch.pedal_time_s": Spec(*_POS),
+    "launch.duration_s": Spec(*_POS),
+    "stall.clutch_time_s": Spec(*_POS),
+    "stall.duration_s": Spec(*_POS),
     "bench.engine_speed_rad_per_s": Spec(*_NONNEG),
     "bench.amplitude_rad": Spec(*_POS),
     "bench.mean_windup_rad": Spec("float"),
@@ -209,7 +232,7 @@ NODE_SCHEMA: dict[str, Spec] = {
     "command_timeout_s": Spec(*_POS),
     "stale_command_policy": Spec("str", choices=("zero", "hold")),
     "scenario": Spec("str", choices=("none", "paper_step", "tip_in_tip_out", "hysteresis", "profile", "engine_start",
-                                     "idle")),
+                                     "idle", "idle_in_gear", "launch", "stall")),
     "profile.path": Spec("str"),
     "max_engine_torque_nm": Spec(*_POS),
     "max_resistance_torque_nm": Spec(*_NONNEG),
@@ -439,6 +462,14 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
         raise ParameterError(f"{source}: 'engine.orders', 'engine.amplitudes_nm' and 'engine.phases_rad' must have "
                              f"the same length ({len(values['engine.orders'])}, {len(values['engine.amplitudes_nm'])}, "
                              f"{len(values['engine.phases_rad'])})")
+    for a, b in (("clutch.engagement", "clutch.clamp_load_n"),
+                 ("clutch.slip_speed_rad_per_s", "clutch.friction_coefficient")):
+        if len(values[a]) != len(values[b]):
+            raise ParameterError(f"{source}: '{a}' and '{b}' must have the same length ({len(values[a])}, "
+                                 f"{len(values[b])})")
+    if not values["clutch.disc_inertia_kg_m2"] < values["inertia.pump_kg_m2"]:
+        raise ParameterError(f"{source}: 'clutch.disc_inertia_kg_m2' ({values['clutch.disc_inertia_kg_m2']:g}) must be "
+                             f"below 'inertia.pump_kg_m2' ({values['inertia.pump_kg_m2']:g}): the disc is part of it")
     if len(values["engine.full_load_speed_rpm"]) != len(values["engine.full_load_torque_nm"]):
         raise ParameterError(f"{source}: 'engine.full_load_speed_rpm' and 'engine.full_load_torque_nm' must have the "
                              f"same length ({len(values['engine.full_load_speed_rpm'])}, "
@@ -514,6 +545,14 @@ ADDED_KEYS: dict[str, Any] = {
     "engine.starter_torque_nm": 60.0, "engine.starter_free_speed_rpm": 300.0, "engine.firing_speed_rpm": 200.0,
     "engine.starter_cutout_rpm": 500.0, "engine.stall_speed_rpm": 300.0,
     "engine_start.key_on_s": 0.1, "engine_start.duration_s": 2.0, "idle.duration_s": 2.0,
+    "engine.governor_max_torque_nm": 1.0e9,  # before: the full-load curve alone limited the governor
+    # before model/clutch.py there was no clutch: the pump one inertia whatever the torque
+    "clutch.enabled": False, "clutch.disc_inertia_kg_m2": 0.005, "clutch.engagement": [0.0, 0.1, 0.5, 1.0],
+    "clutch.clamp_load_n": [0.0, 0.0, 2500.0, 8000.0], "clutch.slip_speed_rad_per_s": [0.0, 100.0],
+    "clutch.friction_coefficient": [0.27, 0.30], "clutch.static_peak": 1.0, "clutch.effective_radius_m": 0.1013,
+    "clutch.faces": 2, "clutch.lock_tolerance_rad_per_s": 1.0e-3,
+    "launch.gear": 1, "launch.start_s": 0.2, "launch.clutch_time_s": 1.5, "launch.pedal": 0.5,
+    "launch.pedal_time_s": 0.5, "launch.duration_s": 2.0, "stall.clutch_time_s": 0.1, "stall.duration_s": 1.5,
 }
 
 

@@ -13,7 +13,7 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
 )
@@ -44,9 +44,16 @@ class Result:
     element_friction_force_n: np.ndarray  # (n, J) f_i
     damper_torque_pump_side_nm: np.ndarray
     damper_torque_turbine_side_nm: np.ndarray
-    engine_torque_nm: np.ndarray
+    engine_torque_nm: np.ndarray  # the engine's net torque on the crank (firing harmonics included)
     ledger: dict[str, np.ndarray]
     overall_ratio: np.ndarray  # G of the gear engaged at each row (0: neutral, also while a shift synchronises)
+    # the clutch (model/clutch.py): crank angle and speed (the pump's while locked), slip speed
+    # w_e - w_p, the torque it transmits (locked: what keeps it locked), 1 locked / 0 slipping
+    crank_angle_rad: np.ndarray = None
+    crank_speed_rad_per_s: np.ndarray = None
+    clutch_slip_rad_per_s: np.ndarray = None
+    clutch_torque_nm: np.ndarray = None
+    clutch_locked: np.ndarray = None
     stats: dict[str, float] = field(default_factory=dict)
     wall_time_s: float = 0.0
 
@@ -87,7 +94,7 @@ class Result:
         stored = stored + (lg["bristle_energy_j"] - first["bristle_energy_j"])
         heat = lg["friction_work_j"] - (lg["bristle_energy_j"] - first["bristle_energy_j"])
         dissipated = heat + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
-        dissipated = dissipated + lg["shift_release_j"]
+        dissipated = dissipated + lg["shift_release_j"] + lg.get("clutch_heat_j", 0.0)
         return lg["input_work_j"] - lg["road_work_j"] - stored - dissipated
 
     @property
@@ -98,7 +105,9 @@ class Result:
 
 _ROW_FIELDS = ("time_s", "angles_rad", "speeds_rad_per_s", "element_displacement_m", "element_velocity_m_per_s",
                "element_bristle_m", "element_normal_force_n", "element_friction_force_n", "damper_torque_pump_side_nm",
-               "damper_torque_turbine_side_nm", "engine_torque_nm", "overall_ratio")
+               "damper_torque_turbine_side_nm", "engine_torque_nm", "overall_ratio", "crank_angle_rad",
+               "crank_speed_rad_per_s", "clutch_slip_rad_per_s", "clutch_torque_nm", "clutch_locked")
+CLUTCH_HEAT = "clutch_heat_j"  # a ledger entry kept beside the kernel's (model/clutch.py)
 _COMPILED = False
 _NO_SCHEDULE = np.zeros(0)  # inputs held over the call
 
@@ -119,6 +128,8 @@ def compile_kernel() -> float:
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
                        *kernel.new_workspace(J))
         kernel.row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0)  # LiveRun's check of every tick
+        buf.rows = 1
+        buf.fill_locked_clutch(0, 0.0)
         _COMPILED = True
     return time.perf_counter() - start
 
@@ -146,6 +157,8 @@ class Simulation:
         self.inputs = np.zeros(N_INPUTS)
         self.bench = np.zeros(N_BENCH)
         self.gear = 0
+        self.last_steps = 0  # grid steps the last advance took (fewer where a locked clutch could not hold)
+        self.clutch_cannot_hold = False  # the last advance stopped there (model/clutch.py lets it slip)
 
     # --- inputs --------------------------------------------------------------------------------
     @property
@@ -297,7 +310,8 @@ class Simulation:
         torque = _NO_SCHEDULE if torque_per_step is None else np.ascontiguousarray(torque_per_step, dtype=np.float64)
         resistance = (_NO_SCHEDULE if resistance_per_step is None
                       else np.ascontiguousarray(resistance_per_step, dtype=np.float64))
-        rows, status = kernel.advance(
+        r0 = buf.rows
+        rows, status, steps = kernel.advance(
             self.q, self.v, self.z, self.step_count, n_steps, self.time_step_s, self.packed,
             self.inputs, self.bench, record_every, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
@@ -309,11 +323,47 @@ class Simulation:
             self.inputs[IN_EXTRA_RESISTANCE] = resistance[-1]
         buf.ratio[buf.rows:buf.rows + rows] = self.inputs[IN_OVERALL_RATIO]  # held over the call
         buf.rows += rows
-        if status != kernel.STATUS_OK:
+        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE])
+        if status == kernel.STATUS_DIVERGED:
             raise DivergenceError(f"integrator diverged near t = {self.time_s:.6f} s")
-        self.step_count += n_steps
+        self.last_steps = steps
+        self.clutch_cannot_hold = status == kernel.STATUS_CLUTCH_SLIPS
+        self.step_count += steps
         self.time_s = self.step_count * self.time_step_s
+        if status == kernel.STATUS_CLUTCH_SLIPS and steps == n_steps and record_last:
+            rows += self.advance(0, buf, record_last=True)  # the end row, which the kernel left unrecorded
+            self.last_steps = steps
         return rows
+
+    def advance_part(self, h: float, buf: "RecordBuffers", record: bool, record_last: bool, t_start: float) -> None:
+        """One step of h (a part of a grid step, model/clutch.py) from ``t_start``, the held
+        inputs; the start row if ``record``, the end row if ``record_last``; the step count is the
+        caller's to advance.  The error estimate's history does not lead across it."""
+        self.forget_history()
+        r0 = buf.rows
+        rows, status, _ = kernel.advance(
+            self.q, self.v, self.z, 0, 1, h, self.packed, self.inputs, self.bench, 1 if record else 0, record_last,
+            buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
+            self.ledger, self.stats, _NO_SCHEDULE, _NO_SCHEDULE, *self.workspace)
+        times = ([t_start] if record else []) + ([t_start + h] if record_last else [])
+        buf.t[r0:r0 + rows] = times[:rows]
+        buf.ratio[r0:r0 + rows] = self.inputs[IN_OVERALL_RATIO]
+        buf.rows += rows
+        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE])
+        self.forget_history()
+        if status == kernel.STATUS_DIVERGED:
+            raise DivergenceError(f"integrator diverged near t = {t_start:.6f} s")
+
+    def snapshot(self, buf: "RecordBuffers") -> dict:
+        """The state, ledger, statistics and kernel scratch, to take a step again (model/clutch.py)."""
+        return {"arrays": [a.copy() for a in (self.q, self.v, self.z, self.ledger, self.stats, self.inputs,
+                                              self.packed, *self.workspace)], "rows": buf.rows}
+
+    def restore(self, snap: dict, buf: "RecordBuffers") -> None:
+        for target, saved in zip((self.q, self.v, self.z, self.ledger, self.stats, self.inputs, self.packed,
+                                  *self.workspace), snap["arrays"]):
+            target[...] = saved
+        buf.rows = snap["rows"]
 
     @property
     def error_controlled(self) -> bool:
@@ -367,6 +417,7 @@ class RecordBuffers:
     torque: np.ndarray
     ledger: np.ndarray
     ratio: np.ndarray
+    clutch: np.ndarray  # (rows, 6): crank angle, crank speed, slip, clutch torque, locked, clutch heat
     rows: int = 0
 
     @classmethod
@@ -374,7 +425,14 @@ class RecordBuffers:
         n = elements + 6
         return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, elements)),
                    np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
-                   np.zeros((rows, N_LEDGER)), np.zeros(rows))
+                   np.zeros((rows, N_LEDGER)), np.zeros(rows), np.zeros((rows, 6)))
+
+    def fill_locked_clutch(self, start: int, disc_share: float, slip_angle: float = 0.0, heat_j: float = 0.0) -> None:
+        """The clutch columns of the rows from ``start``, locked: the crank is the pump (ahead of
+        it by ``slip_angle``), the torque what keeps it locked (model/clutch.py)."""
+        if self.rows > start:
+            kernel.fill_locked_clutch(self.q, self.v, self.torque, self.clutch, start, self.rows, disc_share,
+                                      slip_angle, heat_j)
 
     @classmethod
     def empty(cls, elements: int) -> "RecordBuffers":
@@ -394,7 +452,11 @@ class RecordBuffers:
             damper_torque_pump_side_nm=self.torque[:r, 0].copy(),
             damper_torque_turbine_side_nm=self.torque[:r, 1].copy(),
             engine_torque_nm=self.torque[:r, 2].copy(),
-            ledger={name: self.ledger[:r, i].copy() for i, name in enumerate(LEDGER_NAMES)},
+            ledger={**{name: self.ledger[:r, i].copy() for i, name in enumerate(LEDGER_NAMES)},
+                    CLUTCH_HEAT: self.clutch[:r, 5].copy()},
             overall_ratio=self.ratio[:r].copy(),
+            crank_angle_rad=self.clutch[:r, 0].copy(), crank_speed_rad_per_s=self.clutch[:r, 1].copy(),
+            clutch_slip_rad_per_s=self.clutch[:r, 2].copy(), clutch_torque_nm=self.clutch[:r, 3].copy(),
+            clutch_locked=self.clutch[:r, 4].copy(),
             stats=sim.statistics(), wall_time_s=wall,
         )

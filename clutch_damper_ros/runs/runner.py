@@ -14,6 +14,7 @@ import time
 from typing import Callable, Iterator
 
 
+from ..model.clutch import clutch_for
 from ..model.engine import engine_for, engine_tick
 from ..model.gearshift import GearShift
 from .live import steps_per_tick
@@ -51,6 +52,7 @@ class ScenarioRun:
         self._changes.sort(key=lambda c: c[0])
         self._commanded = 0.0
         self.engine = engine_for(params, scenario)
+        self.clutch = clutch_for(sim, scenario)
 
     def _next_change(self, at: int) -> int:
         return min((c[0] for c in self._changes if c[0] > at), default=self.total_steps)
@@ -81,16 +83,22 @@ class ScenarioRun:
             if scenario.bench is None and at > 0:
                 self._apply_changes(at)
             shifting = self.shift.shifting or self.shift.phase == "ramp"
-            if shifting or self.engine is not None:  # a tick at a time, as the node does
+            clutch = self.clutch
+            clutch_moves = clutch is not None and (bool(scenario.clutch) or not clutch.locked or sim.clutch_cannot_hold)
+            if shifting or self.engine is not None or clutch_moves:  # a tick at a time, as the node does
                 n = min(self.steps_per_tick, self._next_change(at) - at)  # never past an input change
                 commanded = self._commanded
                 if profile is not None:
                     commanded, sim.extra_resistance_nm = profile.over(at * h, n * h)
                 commanded = self.shift.engine_torque(commanded)
                 if self.engine is not None:
-                    commanded = engine_tick(self.engine, scenario, sim, commanded, n * h)
-                sim.engine_torque_nm = commanded
-                sim.advance(n, buf, every, record_last=(at + n == total))
+                    commanded = engine_tick(self.engine, scenario, sim, commanded, n * h,
+                                            clutch.engine_speed if clutch is not None else None, scenario.pedal_at(at * h))
+                if clutch is not None:
+                    clutch.tick(commanded, scenario.engagement_at(at * h), n, buf, every, record_last=(at + n == total))
+                else:
+                    sim.engine_torque_nm = commanded
+                    sim.advance(n, buf, every, record_last=(at + n == total))
             else:
                 n = min(chunk_end, self._next_change(at)) - at
                 if profile is not None:
@@ -100,6 +108,7 @@ class ScenarioRun:
                 else:
                     sim.engine_torque_nm = self._commanded
                     sim.advance(n, buf, every, record_last=(at + n == total))
+                n = sim.last_steps  # fewer where the locked clutch could not hold: slipping from there
             at += n
             if at >= chunk_end or at == total:
                 part = buf.to_result(sim, scenario.name, self.wall_time_s + time.perf_counter() - start)

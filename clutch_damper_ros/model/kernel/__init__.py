@@ -8,8 +8,9 @@
 ``control``       the step-size control over each grid step, and ``advance``.
 """
 
-from .control import advance, row_is_finite
-from .step import STATUS_DIVERGED, STATUS_OK
+from .control import advance, fill_locked_clutch, row_is_finite
+from .step import STATUS_CLUTCH_SLIPS, STATUS_DIVERGED, STATUS_OK
 from .workspace import LEDGER_SIZE, new_ledger, new_workspace
 
-__all__ = ["advance", "row_is_finite", "new_ledger", "new_workspace", "LEDGER_SIZE", "STATUS_OK", "STATUS_DIVERGED"]
+__all__ = ["advance", "fill_locked_clutch", "row_is_finite", "new_ledger", "new_workspace", "LEDGER_SIZE", "STATUS_OK", "STATUS_DIVERGED",
+           "STATUS_CLUTCH_SLIPS"]

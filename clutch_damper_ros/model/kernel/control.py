@@ -49,7 +49,7 @@ from ..layout import (
     P_RADIUS, P_RELATIVE_TOLERANCE, P_SPRINGS, S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
-    P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
+    P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
@@ -57,7 +57,7 @@ from .driveline import driveline_matrices
 from .estimate import (
     crosses_zero_windup, difference_estimate, error_estimate, error_weights, excitation_estimate, torque_scale,
 )
-from .step import STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
+from .step import STATUS_CLUTCH_SLIPS, STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
     DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
     N_WEIGHTS, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
@@ -442,7 +442,9 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     (step_offset + s) is a multiple of ``record_every`` (0: none) is written to the record
     arrays from row ``rec_start``; the final state too if ``record_last``.  rec_torque columns:
     damper torque pump side, turbine side, engine torque (N*m).
-    Returns (rows written, status); on divergence the state is left at the last finite substep.
+    Returns (rows written, status, grid steps taken); on divergence the state is left at the
+    last finite substep.  With a locked clutch (P_CLUTCH_CAPACITY > 0) a grid point after the
+    first where it cannot hold ends the call there, unrecorded (STATUS_CLUTCH_SLIPS).
     """
     J = z.shape[0]
     ws = (seg, elem, system, vec, saved, ev, drive)
@@ -461,6 +463,8 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     kinks = p[P_CONSISTENT] != 0.0 and p[P_DISCRETE] != 0.0 and J > 0
     kink_holds_grid_step = p[P_HOLD_GRID_STEP_AT_KINK] != 0.0
     h_last = h  # the substep that led to the grid point
+    capacity = p[P_CLUTCH_CAPACITY]
+    disc_share = p[P_CLUTCH_DISC_SHARE]
 
     rows = 0
     status = STATUS_OK
@@ -475,6 +479,11 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         held = (te, extra, ratio, inputs[IN_DIFF_OFFSET], inputs[IN_GEARBOX_TORQUE], inputs[IN_WHEEL_TORQUE])
         # the grid point: evaluate, book, record
         evaluate_and_book(q, v, z, ledger, stats, t0, h_last, s > 0, held, p, bench, ws)
+        if capacity > 0.0 and s > 0:
+            t_engine = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
+            if abs(disc_share * t_engine + (1.0 - disc_share) * ev[EV_T_PUMP]) > capacity:
+                status = STATUS_CLUTCH_SLIPS
+                break
         due = until_record == 0
         if record_every > 0:
             until_record = record_every - 1 if due else until_record - 1
@@ -500,4 +509,17 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
             break
         stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], substeps)
     stats[S_LEVEL] = level
-    return rows, status
+    return rows, status, s
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+def fill_locked_clutch(rec_q, rec_v, rec_torque, rec_clutch, start, stop, disc_share, slip_angle, heat):
+    """The clutch columns of recorded rows with the clutch locked (model/clutch.py): crank angle
+    and speed, slip 0, T_lock = J_d/J T_e + J_e/J T_pump, locked, the heat so far."""
+    for row in range(start, stop):
+        rec_clutch[row, 0] = rec_q[row, 0] + slip_angle
+        rec_clutch[row, 1] = rec_v[row, 0]
+        rec_clutch[row, 2] = 0.0
+        rec_clutch[row, 3] = disc_share * rec_torque[row, 2] + (1.0 - disc_share) * rec_torque[row, 0]
+        rec_clutch[row, 4] = 1.0
+        rec_clutch[row, 5] = heat

@@ -85,6 +85,7 @@ FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit),
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1
+STATUS_CLUTCH_SLIPS = 2  # the locked clutch cannot hold at a grid point: the caller lets it slip from there
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
