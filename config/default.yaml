@@ -183,7 +183,7 @@ clutch_damper:
     idle:                               # neutral, idling at engine.idle_speed_rpm under the governor
       duration_s: 2.0                   # s, the run's length (engine.pulsation: true for the firing pulses)
     launch:                             # standstill in 1st, the engine idling, clutch open: pedal and clutch ramps
-      gear: 1
+      gear: 1                           # the launch gear (1st)
       start_s: 0.2                      # s, when both ramps begin
       clutch_time_s: 1.5                # s, the engagement's ramp from 0 to 1
       pedal: 0.5                        # of full load, where the pedal ramp ends

@@ -33,7 +33,7 @@ def run_summary(result: Result, stats: dict, first: dict, duration_s: float, res
         "final_damper_torque_nm": float(result.damper_torque_pump_side_nm[-1]),
         "final_damper_torque_turbine_side_nm": float(result.damper_torque_turbine_side_nm[-1]),
         "engine_speed_rpm_initial": rad_per_s_to_rpm(first["engine_speed_rad_per_s"]),
-        "engine_speed_rpm_final": rad_per_s_to_rpm(float(result.speeds_rad_per_s[-1, 0])),
+        "engine_speed_rpm_final": rad_per_s_to_rpm(float(result.crank_speed_rad_per_s[-1])),
         "vehicle_speed_kmh_initial": m_per_s_to_kmh(first["vehicle_speed_rad_per_s"] * params["vehicle.tyre_radius_m"]),
         "vehicle_speed_kmh_final": m_per_s_to_kmh(float(result.speeds_rad_per_s[-1, 5]) * params["vehicle.tyre_radius_m"]),
         "real_time_factor": duration_s / wall_s if wall_s > 0 else float("inf"),
@@ -58,12 +58,12 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
     run = ScenarioRun(params, scenario, record_interval_s, chunk_s=chunk_s)
     started = time.perf_counter()
     decimator = Decimator(run.total_steps // run.record_every + 2)
-    writer, first, last, residual = None, None, None, 0.0
+    writer, first, last, residual, lowest_rpm = None, None, None, 0.0, float("inf")
     try:
         for chunk in run.chunks(progress):
             if first is None:
                 first = {"ledger": {k: float(v[0]) for k, v in chunk.ledger.items()},
-                         "engine_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 0]),
+                         "engine_speed_rad_per_s": float(chunk.crank_speed_rad_per_s[0]),
                          "vehicle_speed_rad_per_s": float(chunk.speeds_rad_per_s[0, 5])}
                 writer = TableWriter(out / "run.parquet", chunk, scenario.name, replace=True)
             writer.write(chunk)
@@ -71,6 +71,7 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
                 each(chunk)
             decimator.add(chunk)
             residual = max(residual, float(np.max(np.abs(chunk.energy_residual_j(first["ledger"])))))
+            lowest_rpm = min(lowest_rpm, rad_per_s_to_rpm(float(chunk.crank_speed_rad_per_s.min())))
             last = chunk
     finally:
         if writer is not None:
@@ -83,4 +84,11 @@ def simulate_streamed(params: Parameters, scenario, out: Path, record_interval_s
     summary["simulation_wall_time_s"] = run.wall_time_s
     summary["rows_written"] = writer.rows
     summary["output_interval_s"] = run.record_every * run.sim.time_step_s
+    summary["engine_speed_rpm_lowest"] = lowest_rpm
+    if run.engine is not None:
+        summary["engine"] = {"state": run.engine.state, "starts_s": run.engine.log.starts,
+                             "stalls_s": run.engine.log.stalls, "full_load_clamped_ticks": run.engine.log.clamped_ticks}
+    if run.clutch is not None:
+        summary["clutch"] = {"locks_s": run.clutch.log.locks, "unlocks_s": run.clutch.log.unlocks,
+                             "energy_kj": run.clutch.heat_j * 1e-3, "locked_at_end": run.clutch.locked}
     return summary, decimator.result(), decimator.snapshots()

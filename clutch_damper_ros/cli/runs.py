@@ -18,7 +18,7 @@ from .numbers import nonnegative, positive
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from ..recording.table import TableError
-    from ..visual.figures import elements_figure, speeds_figure, torque_figure
+    from ..visual.figures import clutch_figure, elements_figure, speeds_figure, torque_figure
 
     params = parameters_from(args, args.model)
     scenario = scenario_from_args(args, params)
@@ -39,6 +39,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     long_run = series.time_s.size < summary["rows_written"]
     figures = [speeds_figure(series, out / "speeds.png"), torque_figure(series, out / "damper_torque.png"),
                elements_figure(series, out / "element_displacements.png", snapshots if long_run else None)]
+    clutch = summary.get("clutch")
+    if clutch is not None and (clutch["locks_s"] or clutch["unlocks_s"] or not clutch["locked_at_end"]):
+        figures.append(clutch_figure(series, out / "clutch.png", max(params["engine.full_load_torque_nm"])))
     if view is not None:
         from ..visual.rerun_view import StatusFrames
 
@@ -50,6 +53,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
           f"real-time factor {summary['real_time_factor']:.1f} ({summary['simulation_wall_time_s']:.3f} s simulating; "
           f"{output_s:.3f} s more for the table and the figures' series, most of it once per process: pyarrow "
           f"loads pandas on the first write)")
+    if clutch is not None and figures[-1].name == "clutch.png":
+        locks = ", ".join(f"{t:.3f}" for t in clutch["locks_s"]) or "none"
+        print(f"clutch: {clutch['energy_kj']:.3f} kJ of heat; locks at {locks} s, {len(clutch['unlocks_s'])} unlocks; "
+              f"engine speed at least {summary['engine_speed_rpm_lowest']:.0f} rpm"
+              + (f"; the engine stalled at {summary['engine']['stalls_s'][0]:.3f} s" if summary.get("engine", {}).get("stalls_s") else ""))
     print(f"wrote {out / 'summary.json'}, run.parquet ({summary['rows_written']} rows) and "
           f"{', '.join(f.name for f in figures)} in {out}")
     if args.record:

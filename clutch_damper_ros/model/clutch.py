@@ -189,6 +189,18 @@ class Clutch:
             self.engagement = engagement
             if self.locked:
                 self._use_locked()
+        if n_steps == 0:  # the present state's row only
+            if record_last:
+                rows0 = buf.rows
+                sim.advance(0, buf, every, record_last=True)
+                if self.locked:
+                    self._fill_locked(buf, rows0)
+                elif buf.rows > rows0:
+                    row = buf.rows - 1
+                    buf.clutch[row] = (self.engine_angle, self.w_e, self.slip_speed, self.torque_nm, 0.0, self.heat_j)
+                    buf.torque[row, 2] = engine_torque
+                    buf.ledger[row, L_KINETIC] += 0.5 * self.engine_side * self.w_e * self.w_e
+            return
         done = 0
         while done < n_steps:
             last = record_last and done == n_steps - 1

@@ -341,6 +341,7 @@ class Simulation:
         caller's to advance.  The error estimate's history does not lead across it."""
         self.forget_history()
         r0 = buf.rows
+        extremes = self.stats[S_PEAK_TORQUE], self.stats[S_MIN_TORQUE]
         rows, status, _ = kernel.advance(
             self.q, self.v, self.z, 0, 1, h, self.packed, self.inputs, self.bench, 1 if record else 0, record_last,
             buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction, buf.torque, buf.ledger, buf.rows,
@@ -350,6 +351,11 @@ class Simulation:
         buf.ratio[r0:r0 + rows] = self.inputs[IN_OVERALL_RATIO]
         buf.rows += rows
         buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE])
+        # the kernel timed the part from 0: a new extreme's time from the part's start
+        if self.stats[S_PEAK_TORQUE] != extremes[0]:
+            self.stats[S_PEAK_TIME] += t_start
+        if self.stats[S_MIN_TORQUE] != extremes[1]:
+            self.stats[S_MIN_TIME] += t_start
         self.forget_history()
         if status == kernel.STATUS_DIVERGED:
             raise DivergenceError(f"integrator diverged near t = {t_start:.6f} s")

@@ -10,12 +10,13 @@ commands, at their arrival); offline it equals log_time.
 
 Recorded besides the published topics:
 - the commands as received (``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``,
-  ``powertrain_cmd``);
+  ``powertrain_cmd``, ``clutch_cmd``);
 - ``/clutch_damper/rejected_commands`` (diagnostic_msgs/DiagnosticStatus): one per command the
   input gate refused or changed, name = topic, message = why, values = value and arrival time;
 - ``/clutch_damper/applied_inputs`` (sensor_msgs/JointState): the inputs handed to the model,
   whenever they change, stamped with the tick's start; names ``engine_torque_cmd``,
-  ``resistance_torque_cmd`` and, once a gear was requested, ``gear_cmd`` (positions = values);
+  ``resistance_torque_cmd`` and, once a gear or a clutch engagement was requested, ``gear_cmd``
+  and ``clutch_cmd`` (positions = values);
 - ``/clutch_damper/events`` (std_msgs/String): ``reset`` (~/reset, before the first tick after
   it), ``reset (integrator divergence)`` (after the tick that diverged and published nothing)
   and ``parameters`` + the new YAML (before the first tick that uses them).
@@ -30,6 +31,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
+
+import numpy as np
 
 from .. import __version__, cache_dir
 from ..model.parameters import Parameters
@@ -57,6 +60,7 @@ COMMAND_TOPICS = (
     ("resistance_torque_cmd", "/resistance_torque_cmd", "std_msgs/msg/Float64"),
     ("gear_cmd", "/gear_cmd", "std_msgs/msg/Int32"),
     ("powertrain_cmd", "/powertrain_cmd", JOINTS),  # several inputs at once, stamped (lockstep, doc/closed-loop.md)
+    ("clutch_cmd", "/clutch_cmd", "std_msgs/msg/Float64"),  # engagement 0 open ... 1 closed (model/clutch.py)
 )
 RECORD_TOPICS = (
     ("rejected", f"{NODE_NAMESPACE}/rejected_commands", "diagnostic_msgs/msg/DiagnosticStatus"),
@@ -143,11 +147,14 @@ def element_names(elements: int) -> list[str]:
 class TickEncoder:
     """The bytes of one tick's outputs, from a `model.live.LiveRun` (published and recorded as they are)."""
 
-    def __init__(self, elements: int):
+    def __init__(self, elements: int, clutch: bool = False):
+        """``clutch``: powertrain/joint_states has a joint ``clutch`` after the inertias: the slip
+        angle taken up, the slip speed (crank - disc) and the torque it transmits."""
         self.torque = cdr.WrenchStampedEncoder(DAMPER_FRAME)
         self.torque_turbine = cdr.WrenchStampedEncoder(DAMPER_FRAME)
         self.elements = cdr.JointStateEncoder(element_names(elements), DAMPER_FRAME)
-        self.powertrain = cdr.JointStateEncoder(list(INERTIA_NAMES))
+        self.powertrain = cdr.JointStateEncoder(list(INERTIA_NAMES) + (["clutch"] if clutch else []))
+        self._joints = np.zeros((3, 7)) if clutch else None
         self.clock = cdr.ClockEncoder()
 
     def damper_torque(self, live) -> bytes:
@@ -160,6 +167,11 @@ class TickEncoder:
         t = live.time_ns
         x, xdot, normal = elements if elements is not None else live.element_states()
         q, w, effort = bodies if bodies is not None else live.body_states()
+        if self._joints is not None:
+            joints = self._joints
+            joints[0, :6], joints[1, :6], joints[2, :6] = q, w, effort
+            joints[:, 6] = live.clutch_state()
+            q, w, effort = joints
         return (self.torque_turbine.encode(t, live.damper_torque_turbine_side_nm),
                 self.elements.encode(t, x, xdot, normal),
                 self.powertrain.encode(t, q, w, effort),
@@ -172,6 +184,9 @@ def applied_inputs_message(stamp_ns: int, inputs) -> bytes:
     if inputs.gear_request is not None:
         names.append("gear_cmd")
         values.append(float(inputs.gear_request))
+    if inputs.clutch_engagement is not None:
+        names.append("clutch_cmd")
+        values.append(inputs.clutch_engagement)
     return cdr.encode_joint_state(stamp_ns, names, values)
 
 
@@ -271,7 +286,7 @@ class Recorder:
 
     def applied(self, bag_time_ns: int, stamp_ns: int, inputs) -> None:
         """The inputs of the tick starting now, if they differ from the last ones recorded."""
-        key = (inputs.engine_torque_nm, inputs.resistance_torque_nm, inputs.gear_request)
+        key = (inputs.engine_torque_nm, inputs.resistance_torque_nm, inputs.gear_request, inputs.clutch_engagement)
         if key != self._last_applied:
             self._last_applied = key
             self.put("applied", bag_time_ns, applied_inputs_message(stamp_ns, inputs))

@@ -76,15 +76,15 @@ def _values(key: str, data: bytes) -> np.ndarray:
 def _inputs(data: bytes) -> TickInputs:
     _, _, names, position, _, _ = cdr.decode_joint_state(data)
     values = dict(zip(names, position))
-    gear = values.get("gear_cmd")
+    gear, clutch = values.get("gear_cmd"), values.get("clutch_cmd")
     return TickInputs(float(values["engine_torque_cmd"]), float(values["resistance_torque_cmd"]),
-                      None if gear is None else int(gear))
+                      None if gear is None else int(gear), None if clutch is None else float(clutch))
 
 
 def resimulate(folder: str | Path) -> Resimulation:
     run, params = recorded_run(folder)
     live = LiveRun(params)
-    encoder = TickEncoder(live.sim.elements)
+    encoder = TickEncoder(live.sim.elements, live.clutch is not None)
     result = Resimulation(recorded_version=run.get("version", "?"), added_keys=run.get("added_keys", ""),
                           profile=(f"{run['profile_name']} (SHA-256 {run['profile_sha256'][:12]})"
                                    if "profile_text" in run else ""))

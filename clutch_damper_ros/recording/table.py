@@ -21,12 +21,16 @@ import yaml
 
 from ..model.layout import LEDGER_NAMES
 from ..model.parameters import parse_parameters
-from ..model.simulation import INERTIA_NAMES, Result
+from ..model.simulation import CLUTCH_HEAT, INERTIA_NAMES, Result
 
 ELEMENT_FIELDS = (("element_displacement_m", "displacement_m"), ("element_velocity_m_per_s", "velocity_m_per_s"),
                   ("element_bristle_m", "bristle_m"), ("element_normal_force_n", "normal_force_n"),
                   ("element_friction_force_n", "friction_force_n"))
 SCALAR_FIELDS = ("damper_torque_pump_side_nm", "damper_torque_turbine_side_nm", "engine_torque_nm", "overall_ratio")
+# the clutch (model/clutch.py; tables before it have none: read back as locked, the crank the pump)
+CLUTCH_FIELDS = ("crank_angle_rad", "crank_speed_rad_per_s", "clutch_slip_rad_per_s", "clutch_torque_nm",
+                 "clutch_locked")
+LEDGER_COLUMNS = LEDGER_NAMES + (CLUTCH_HEAT,)
 
 
 class TableError(OSError):
@@ -38,7 +42,7 @@ def column_names(elements: int) -> list[str]:
     names += [f"{body}_angle_rad" for body in INERTIA_NAMES] + [f"{body}_speed_rad_per_s" for body in INERTIA_NAMES]
     for _, suffix in ELEMENT_FIELDS:
         names += [f"element_{i}_{suffix}" for i in range(1, elements + 1)]
-    return names + list(SCALAR_FIELDS) + list(LEDGER_NAMES)
+    return names + list(SCALAR_FIELDS) + list(CLUTCH_FIELDS) + list(LEDGER_COLUMNS)
 
 
 def _columns(result: Result) -> list[np.ndarray]:
@@ -47,8 +51,8 @@ def _columns(result: Result) -> list[np.ndarray]:
     for field, _ in ELEMENT_FIELDS:
         values = getattr(result, field)
         cols += [values[:, i] for i in range(values.shape[1])]
-    cols += [getattr(result, name) for name in SCALAR_FIELDS]
-    return cols + [result.ledger[name] for name in LEDGER_NAMES]
+    cols += [getattr(result, name) for name in SCALAR_FIELDS + CLUTCH_FIELDS]
+    return cols + [result.ledger[name] for name in LEDGER_COLUMNS]
 
 
 class TableWriter:
@@ -117,10 +121,15 @@ def read_table(path: Path) -> Result:
     col = {name: table.column(name).to_numpy() for name in table.column_names}
     element = {field: np.column_stack([col[f"element_{i}_{suffix}"] for i in range(1, J + 1)]) if J else
                np.zeros((table.num_rows, 0)) for field, suffix in ELEMENT_FIELDS}
+    n = table.num_rows
+    locked = {"crank_angle_rad": col["engine_angle_rad"], "crank_speed_rad_per_s": col["engine_speed_rad_per_s"],
+              "clutch_slip_rad_per_s": np.zeros(n), "clutch_torque_nm": col["damper_torque_pump_side_nm"],
+              "clutch_locked": np.ones(n), CLUTCH_HEAT: np.zeros(n)}  # a table from before the clutch
     return Result(
         params=params, scenario=run["scenario"], time_step_s=run["time_step_s"], time_s=col["time_s"],
         angles_rad=np.column_stack([col[f"{b}_angle_rad"] for b in INERTIA_NAMES]),
         speeds_rad_per_s=np.column_stack([col[f"{b}_speed_rad_per_s"] for b in INERTIA_NAMES]),
         **element, **{name: col[name] for name in SCALAR_FIELDS},
-        ledger={name: col[name] for name in LEDGER_NAMES},
+        **{name: col.get(name, locked[name]) for name in CLUTCH_FIELDS},
+        ledger={name: col.get(name, locked.get(name)) for name in LEDGER_COLUMNS},
     )

@@ -12,9 +12,12 @@ that diagnostics can say what was rejected; nothing refused ever reaches the mod
   ramps it linearly to 0 over a further ``timeout_s`` (not in lockstep: there the inputs are
   what the last command said, whatever the wall clock).
 
+- a clutch engagement (``clutch_cmd``) that is not finite or outside [0, 1]: refused, the
+  previous value is kept; a clutch command is held however old (it never ramps to 0).
+
 ``powertrain_cmd`` (sensor_msgs/JointState) carries several inputs at once: names among
-``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``, values in ``position``, and the
-header stamp of the state it answers.  `LockstepQueue` holds the periods that commands release.
+``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``, ``clutch_cmd`` (or ``clutch``),
+values in ``position``, and the header stamp of the state it answers.  `LockstepQueue` holds the periods that commands release.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 
-COMBINED_NAMES = ("engine_torque_cmd", "resistance_torque_cmd", "gear_cmd")
+COMBINED_NAMES = ("engine_torque_cmd", "resistance_torque_cmd", "gear_cmd", "clutch_cmd", "clutch")
 
 
 @dataclass
@@ -55,6 +58,7 @@ class CommandGate:
     _engine: _Latest = field(default_factory=_Latest)
     _resistance: _Latest = field(default_factory=_Latest)
     gear: int | None = None
+    clutch: float | None = None  # engagement 0 ... 1; None: none commanded yet
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def _flooded(self, latest: _Latest, now_s: float, topic: str) -> bool:
@@ -122,6 +126,13 @@ class CommandGate:
         if not math.isfinite(given["engine_torque_cmd"]) or not math.isfinite(given.get("resistance_torque_cmd", 0.0)):
             self.rejected["powertrain_cmd: non-finite"] += 1
             return [f"powertrain_cmd: non-finite value in {given!r}; refused"]
+        if "clutch" in given and "clutch_cmd" in given:
+            self.rejected["powertrain_cmd: malformed"] += 1
+            return ["powertrain_cmd: both clutch and clutch_cmd given; refused"]
+        clutch = given.get("clutch_cmd", given.get("clutch"))
+        if clutch is not None and not 0.0 <= clutch <= 1.0:  # NaN fails this too
+            self.rejected["powertrain_cmd: clutch outside [0, 1]"] += 1
+            return [f"powertrain_cmd: clutch engagement {clutch!r} is not in [0, 1]; refused"]
         if gear is not None:  # checked before anything is applied: all or nothing
             try:
                 self.gear_ratio(int(gear))
@@ -133,7 +144,24 @@ class CommandGate:
             notes.append(self.resistance_torque(given["resistance_torque_cmd"], now_s, flood_check))
         if gear is not None:
             notes.append(self.gear_command(int(gear), now_s))
+        if clutch is not None:
+            notes.append(self.clutch_command(clutch, now_s))
         return [n for n in notes if n]
+
+    def clutch_command(self, value: float, now_s: float) -> str | None:
+        """Offer a clutch engagement, 0 open ... 1 closed; returns why if it was refused."""
+        with self._lock:
+            if not math.isfinite(value):
+                self.rejected["clutch_cmd: non-finite"] += 1
+                return f"clutch_cmd: non-finite value {value!r} refused; keeping {self._clutch_text()}"
+            if not 0.0 <= value <= 1.0:
+                self.rejected["clutch_cmd: outside [0, 1]"] += 1
+                return f"clutch_cmd: {value:g} is not an engagement in [0, 1]; refused, keeping {self._clutch_text()}"
+            self.clutch = float(value)
+            return None
+
+    def _clutch_text(self) -> str:
+        return "the clutch closed (none commanded yet)" if self.clutch is None else f"{self.clutch:g}"
 
     def gear_command(self, gear: int, now_s: float) -> str | None:
         with self._lock:
@@ -153,10 +181,11 @@ class CommandGate:
             return latest.value
         return latest.value * max(0.0, 1.0 - (age - self.timeout_s) / self.timeout_s)
 
-    def snapshot(self, now_s: float) -> tuple[float, float, int | None]:
-        """(engine torque, resistance torque, requested gear) to apply now."""
+    def snapshot(self, now_s: float) -> tuple[float, float, int | None, float | None]:
+        """(engine torque, resistance torque, requested gear, clutch engagement) to apply now."""
         with self._lock:
-            return self._effective(self._engine, now_s), self._effective(self._resistance, now_s), self.gear
+            return (self._effective(self._engine, now_s), self._effective(self._resistance, now_s), self.gear,
+                    self.clutch)
 
     def ages(self, now_s: float) -> dict[str, float | None]:
         with self._lock:
@@ -171,6 +200,7 @@ class CommandGate:
             self._engine = _Latest()
             self._resistance = _Latest()
             self.gear = None
+            self.clutch = None
 
 
 @dataclass(frozen=True)
@@ -182,6 +212,7 @@ class Release:
     resistance_torque_nm: float
     gear: int | None
     answers_ns: int | None
+    clutch: float | None = None
 
 
 class LockstepQueue:

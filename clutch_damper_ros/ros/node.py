@@ -6,8 +6,9 @@ publishes.  Commands go through `commands.CommandGate`; messages are built in `m
 
 Topics (relative, so namespaces and remapping work):
   in   engine_torque_cmd (std_msgs/Float64, N*m), resistance_torque_cmd (Float64, N*m at the
-       wheels), gear_cmd (std_msgs/Int32: 0 neutral, 1..N, -1 reverse), powertrain_cmd
-       (sensor_msgs/JointState: several of these at once, stamped with the state answered)
+       wheels), gear_cmd (std_msgs/Int32: 0 neutral, 1..N, -1 reverse), clutch_cmd (Float64,
+       engagement 0 open ... 1 closed), powertrain_cmd (sensor_msgs/JointState: several of
+       these at once, stamped with the state answered)
   out  damper/torque (WrenchStamped, torque.z = pump side), damper/torque_turbine_side
        (WrenchStamped, torque.z = turbine side), damper/elements and powertrain/joint_states
        (JointState), /clock (when real_time_factor is 0 or in lockstep), /diagnostics (1 Hz)
@@ -77,7 +78,7 @@ class DamperNode(PacedLoop, Node):
         self.stats = Counter()
         self._over_budget_now = 0  # ticks over their compute budget since the last diagnostics
         self.live = LiveRun(self.params)
-        self.encoder = TickEncoder(self.live.sim.elements)
+        self.encoder = TickEncoder(self.live.sim.elements, self.live.clutch is not None)
         self.tick_ns = int(round(1e9 / self.params["publish_rate_hz"]))
         self.bag_time_ns = 0  # simulated time since start, across resets: the recording's clock
         self._pending_event: str | None = None
@@ -101,7 +102,8 @@ class DamperNode(PacedLoop, Node):
                 self.create_subscription(Float64, "resistance_torque_cmd", self._on_resistance_torque, COMMAND_QOS,
                                          raw=True),
                 self.create_subscription(Int32, "gear_cmd", self._on_gear, COMMAND_QOS, raw=True),
-                self.create_subscription(JointState, "powertrain_cmd", self._on_powertrain_cmd, COMMAND_QOS, raw=True)]
+                self.create_subscription(JointState, "powertrain_cmd", self._on_powertrain_cmd, COMMAND_QOS, raw=True),
+                self.create_subscription(Float64, "clutch_cmd", self._on_clutch, COMMAND_QOS, raw=True)]
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -166,7 +168,7 @@ class DamperNode(PacedLoop, Node):
                  "clock": self.pub_clock.topic_name, "diagnostics": self.pub_diagnostics.topic_name,
                  "engine_torque_cmd": subscriptions[0].topic_name,
                  "resistance_torque_cmd": subscriptions[1].topic_name, "gear_cmd": subscriptions[2].topic_name,
-                 "powertrain_cmd": subscriptions[3].topic_name}
+                 "powertrain_cmd": subscriptions[3].topic_name, "clutch_cmd": subscriptions[4].topic_name}
         base = self.get_fully_qualified_name()
         names.update({"rejected": f"{base}/rejected_commands", "applied": f"{base}/applied_inputs",
                       "events": f"{base}/events"})
@@ -320,8 +322,8 @@ class DamperNode(PacedLoop, Node):
 
     def _release(self, arrival: float, answers_ns: int | None) -> str | None:
         """In lockstep: the inputs as the gate now holds them release one period."""
-        torque, resistance, gear = self.gate.snapshot(arrival)
-        if self.releases.put(Release(torque, resistance, gear, answers_ns)):
+        torque, resistance, gear, clutch = self.gate.snapshot(arrival)
+        if self.releases.put(Release(torque, resistance, gear, answers_ns, clutch)):
             return None
         self.gate.rejected["lockstep: queue full"] += 1
         return f"lockstep: {self.releases.capacity} commands already wait to release periods; dropped"
@@ -356,6 +358,10 @@ class DamperNode(PacedLoop, Node):
         value = cdr.decode_int32(data)
         self._command("gear_cmd", data, value, self.gate.gear_command(value, time.monotonic()))
 
+    def _on_clutch(self, data: bytes) -> None:
+        value = cdr.decode_float64(data)
+        self._command("clutch_cmd", data, value, self.gate.clutch_command(value, time.monotonic()))
+
     def _on_reset(self, request, response):
         self.reset_requested.set()
         response.success = True
@@ -387,10 +393,20 @@ class DamperNode(PacedLoop, Node):
             shift = self.live.shift
             gear = sim.gear if not shift.shifting else f"shifting to {shift.target}"
             engine = self.live.engine  # model/engine.py, when the engine gives its own torque
+            clutch = self.live.clutch  # model/clutch.py
+            crank = clutch.engine_speed if clutch is not None else float(sim.v[0])
             engine_values = {} if engine is None else {
-                "engine state": engine.state, "engine speed [rpm]": f"{rad_per_s_to_rpm(float(sim.v[0])):.1f}",
+                "engine state": engine.state, "engine speed [rpm]": f"{rad_per_s_to_rpm(crank):.1f}",
                 "engine starts": len(engine.log.starts), "engine stalls": len(engine.log.stalls),
                 "engine demand clamped by full load [ticks]": engine.log.clamped_ticks}
+            if clutch is not None:
+                engine_values.update({
+                    "clutch": "locked" if clutch.locked else "slipping",
+                    "clutch engagement": f"{clutch.engagement:.3f}",
+                    "clutch slip speed [rpm]": f"{rad_per_s_to_rpm(clutch.slip_speed):.2f}",
+                    "clutch torque [N*m]": f"{clutch.torque_nm:.2f}",
+                    "clutch energy [kJ]": f"{1e-3 * clutch.heat_j:.4f}",
+                    "clutch locks": len(clutch.log.locks), "clutch unlocks": len(clutch.log.unlocks)})
             stalled = engine is not None and engine.state == "stalled"
         last_wall, last_sim = self._achieved
         self._achieved = (now, sim_time)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.clutch import clutch_for
 from ..model.engine import engine_for, engine_tick
 from ..model.gearshift import GearShift
 from ..model.kernel import row_is_finite
@@ -52,6 +53,7 @@ class TickInputs:
     engine_torque_nm: float
     resistance_torque_nm: float
     gear_request: int | None  # None: no gear requested yet
+    clutch_engagement: float | None = None  # 0 open ... 1 closed; None: none commanded (the scenario's, or closed)
 
 
 class LiveRun:
@@ -89,12 +91,18 @@ class LiveRun:
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
         self.engine = engine_for(p, self.scenario)
+        self.clutch = clutch_for(self.sim, self.scenario)
+        if self.clutch is not None:  # the initial outputs with the crank's own speed
+            self.buffer.rows = 0
+            self.clutch.tick(0.0, self.clutch.engagement, 0, self.buffer, 0, record_last=True)
 
     def apply_parameters(self, params: Parameters) -> None:
         """New values that keep the state layout (the node refuses the others), from the next tick."""
         self.params = params
         self.sim.params = params
         self.sim.packed[:] = pack_parameters(params)
+        if self.clutch is not None:
+            self.clutch.reload(self.sim.packed)
 
     # --- inputs --------------------------------------------------------------------------------
     def scenario_inputs(self) -> TickInputs:
@@ -117,16 +125,25 @@ class LiveRun:
         if gear is not None and gear != (self.shift.target if self.shift.shifting else sim.gear):
             self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
         torque = self.shift.engine_torque(inputs.engine_torque_nm)
+        clutch, scenario = self.clutch, self.scenario
         if self.engine is not None:  # the engine's own torque for the demand (model/engine.py)
-            torque = engine_tick(self.engine, self.scenario, sim, torque, self.tick_s)
-        sim.engine_torque_nm = torque
+            torque = engine_tick(self.engine, scenario, sim, torque, self.tick_s,
+                                 clutch.engine_speed if clutch is not None else None,
+                                 scenario.pedal_at(sim.time_s) if scenario is not None else None)
         sim.extra_resistance_nm = inputs.resistance_torque_nm
         buf = self.buffer
         buf.rows = 0
         substeps_before = sim.substeps
         start = time.perf_counter()
         try:
-            sim.advance(self.steps_per_tick, buf, record_every=0, record_last=True)  # the end state only
+            if clutch is not None:
+                engagement = inputs.clutch_engagement
+                if engagement is None:
+                    engagement = scenario.engagement_at(sim.time_s) if scenario is not None else 1.0
+                clutch.tick(torque, engagement, self.steps_per_tick, buf, 0, record_last=True)
+            else:
+                sim.engine_torque_nm = torque
+                sim.advance(self.steps_per_tick, buf, record_every=0, record_last=True)  # the end state only
         except DivergenceError as exc:
             return self._reset(f"{exc}")
         # what the error control spent on this tick (the node compares it with the tick's budget)
@@ -184,4 +201,12 @@ class LiveRun:
         effort[2], effort[3], effort[4], effort[5] = t_ts, t_lds, t_rds, t_tl + t_tr
         np.take(self.buffer.q[0], self._body, out=self._body_q)
         np.take(self.buffer.v[0], self._body, out=self._body_v)
+        if self.clutch is not None:  # the engine is the crank, ahead of the disc by the slip
+            self._body_q[0], self._body_v[0] = self.buffer.clutch[0, 0], self.buffer.clutch[0, 1]
         return self._body_q, self._body_v, effort
+
+    def clutch_state(self) -> tuple[float, float, float] | None:
+        """The clutch now: slip angle taken up [rad], slip speed [rad/s], torque [N*m]; None without one."""
+        if self.clutch is None:
+            return None
+        return self.clutch.slip_angle, float(self.buffer.clutch[0, 2]), float(self.buffer.clutch[0, 3])

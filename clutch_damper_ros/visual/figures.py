@@ -239,3 +239,39 @@ def fit_figures(loops: list, fitted: dict, folder: Path) -> list[Path]:
     axes2[0][0].legend(fontsize=7)
     axes2[-1][0].set_xlabel("time [s]")
     return [_finish(fig, folder / "loops_fitted.png"), _finish(fig2, folder / "residuals.png")]
+
+
+def clutch_figure(result: Result, path: Path, engine_max_torque_nm: float | None = None) -> Path:
+    """A run with the clutch slipping (a launch, doc/model.md s8): speeds, slip, torques and the
+    clutch's energy."""
+    t = result.time_s
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    ax = axes[0]
+    ax.plot(t, result.crank_speed_rad_per_s * RAD_S_TO_RPM, label="engine (crank)")
+    ax.plot(t, result.speeds_rad_per_s[:, 0] * RAD_S_TO_RPM, label="clutch disc (damper input)")
+    ax.plot(t, result.speeds_rad_per_s[:, 1] * RAD_S_TO_RPM, label="hub + input shaft")
+    ax.plot(t, result.speeds_rad_per_s[:, 5] * RAD_S_TO_RPM * np.where(result.overall_ratio != 0.0,
+                                                                        result.overall_ratio, np.nan),
+            label="vehicle (x G)")
+    ax.set_ylabel("speed [rpm]")
+    ax.legend(fontsize=7, loc="upper left")
+    locked = np.flatnonzero(np.diff(result.clutch_locked) > 0.5)
+    for k in locked:
+        for a in axes:
+            a.axvline(t[k + 1], color="0.6", lw=0.8, ls=":")
+    ax = axes[1]
+    ax.plot(t, result.engine_torque_nm, label="engine (net)")
+    ax.plot(t, result.clutch_torque_nm, label="clutch")
+    ax.plot(t, result.damper_torque_pump_side_nm, label="damper, disc side")
+    if engine_max_torque_nm is not None:
+        ax.axhline(engine_max_torque_nm, color="0.5", lw=0.8, ls="--", label=f"engine maximum {engine_max_torque_nm:g} N·m")
+    ax.set_ylabel("torque [N·m]")
+    ax.legend(fontsize=7, loc="upper left")
+    ax = axes[2]
+    ax.plot(t, result.ledger["clutch_heat_j"] * 1e-3, color="C3", label="clutch energy")
+    ax.set_ylabel("clutch energy [kJ]", color="C3")
+    twin = ax.twinx()
+    twin.plot(t, result.clutch_slip_rad_per_s * RAD_S_TO_RPM, color="C4", lw=0.9, label="slip")
+    twin.set_ylabel("slip [rpm]", color="C4")
+    ax.set_xlabel("time [s]" + ("; dotted: the clutch locks" if locked.size else ""))
+    return _finish(fig, path)

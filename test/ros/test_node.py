@@ -70,6 +70,8 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     probe.resistance.publish(Float64(data=math.nan))
     probe.gear.publish(Int32(data=9))
     probe.gear.publish(Int32(data=4))
+    for value in (math.nan, -0.1, 1.5, 0.0):  # the last one opens the clutch: the engine runs away from the disc
+        probe.clutch.publish(Float64(data=value))
     spin_until(probe.node, lambda: False, 0.5)  # delivered before the flood overwrites the history
     end = time.monotonic() + 1.5
     while time.monotonic() < end:  # a flood, as fast as Python publishes (several kHz)
@@ -92,6 +94,10 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     assert int(values["rejected engine_torque_cmd: beyond limit, clamped"]) == 1
     assert int(values["rejected resistance_torque_cmd: non-finite"]) == 1
     assert int(values["rejected gear_cmd: unknown gear"]) == 1
+    assert int(values["rejected clutch_cmd: non-finite"]) == 1
+    assert int(values["rejected clutch_cmd: outside [0, 1]"]) == 2
+    assert values["clutch"] == "slipping" and values["clutch engagement"] == "0.000"
+    assert probe.powertrain[-1].name[-1] == "clutch" and probe.powertrain[-1].velocity[-1] > 10.0
     assert node.proc.poll() is None  # still running
     outputs = [m.wrench.torque.z for m in probe.torque] + [x for m in probe.elements for x in (*m.position, *m.velocity, *m.effort)]
     outputs += [x for m in probe.powertrain for x in (*m.position, *m.velocity, *m.effort)]
@@ -302,6 +308,25 @@ def test_the_engine_start_runs_in_the_node_reports_the_engine_and_re_simulates(p
     assert abs(speeds[-1] * 30.0 / np.pi - params["engine.idle_speed_rpm"]) < 2.0
     final = dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
     assert final["engine state"] == "running" and final["engine starts"] == "1" and final["engine stalls"] == "0"
+    assert resimulate(folder).identical
+
+
+def test_a_launch_runs_in_the_node_reports_the_clutch_and_re_simulates(probe, start_node, tmp_path):
+    from clutch_damper_ros.recording.replay import resimulate
+
+    node = start_node("scenario:=launch", "launch.duration_s:=1.2", "real_time_factor:=0.0", "start_paused:=true",
+                      "record.enabled:=true", f"record.path:={tmp_path}")
+    probe.connect()
+    probe.call(probe.pause, SetBool.Request(data=False))
+    assert node.proc.wait(timeout=60) == 0
+    folder = bag_in(tmp_path)
+    joints = [m for _, m in read_topic(folder, "/powertrain/joint_states")]
+    assert len(joints) == 1200 and list(joints[0].name)[-1] == "clutch"
+    slip = np.array([m.velocity[6] for m in joints])
+    assert slip[0] == pytest.approx(800.0 * np.pi / 30.0) and slip[-1] == 0.0  # slipping from idle, then locked
+    final = dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
+    assert final["clutch"] == "locked" and final["clutch locks"] == "1" and float(final["clutch energy [kJ]"]) > 0.5
+    assert final["engine state"] == "running"
     assert resimulate(folder).identical
 
 
