@@ -20,9 +20,14 @@ A profile is a CSV file, or a YAML file with the same content::
         - [0.0, 0.0, 3]
         - [0.05, 100.0, 3]
 
-Columns: ``time_s`` and ``engine_torque_nm`` (T_e, doc/model.md s5) are required; ``gear`` (held)
-and ``extra_resistance_nm`` (a torque against the vehicle, at the wheels, like the node's
-resistance command) are optional.  Interpolation: ``linear`` (between rows; the kernel gets the
+Columns: ``time_s`` and ``engine_torque_nm`` (T_e, doc/model.md s5) or ``pedal`` are required;
+``gear`` (held), ``extra_resistance_nm`` (a torque against the vehicle, at the wheels, like the
+node's resistance command), ``clutch`` (the engagement, 0 open ... 1 closed, doc/model.md s8)
+and ``pedal`` (0 ... 1 of the engine's full load at its speed: the engine gives its own torque,
+s7) are optional; ``clutch`` and ``pedal`` are linear between rows and go with no ``repeat``.
+``initial_engine_speed_rpm`` sets the engine's speed at the start when it differs from what
+the vehicle speed and gear make it (a launch: the engine idling, the car at rest, the clutch
+open).  Interpolation: ``linear`` (between rows; the kernel gets the
 value at each step's midpoint, exact for the step's mean) or ``held`` (a row's value from its
 time on, changes at the nearest integrator step).  Defaults: torque linear, resistance held,
 gear held (the only choice).  Before the first row the first row's values hold, after the last
@@ -48,11 +53,13 @@ import yaml
 
 from ..model.parameters import Parameters
 
-COLUMNS = ("time_s", "engine_torque_nm", "gear", "extra_resistance_nm")
-REQUIRED_COLUMNS = ("time_s", "engine_torque_nm")
+COLUMNS = ("time_s", "engine_torque_nm", "gear", "extra_resistance_nm", "clutch", "pedal")
+REQUIRED_COLUMNS = ("time_s",)
+FRACTION_COLUMNS = ("clutch", "pedal")  # in [0, 1]
 INTERPOLATIONS = {"engine_torque_nm": ("linear", "held"), "extra_resistance_nm": ("linear", "held"), "gear": ("held",)}
 DEFAULT_INTERPOLATION = {"engine_torque_nm": "linear", "extra_resistance_nm": "held", "gear": "held"}
-METADATA = ("initial_vehicle_speed_m_per_s", "initial_gear", "duration_s", "repeat", "description",
+METADATA = ("initial_vehicle_speed_m_per_s", "initial_gear", "initial_engine_speed_rpm", "duration_s", "repeat",
+            "description",
             *(f"interpolation.{c}" for c in INTERPOLATIONS))
 _META_LINE = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_.]*)\s*:\s*(.*?)\s*$")
 
@@ -84,6 +91,9 @@ class Profile:
     duration_s: float
     description: str = ""
     repeat: bool = False  # a cycle: after duration_s it starts again from its first row
+    clutch: np.ndarray | None = None  # engagement per row (None: no column)
+    pedal: np.ndarray | None = None
+    initial_engine_speed_rpm: float | None = None
 
     def _local(self, time_s: np.ndarray) -> np.ndarray:
         return np.mod(time_s, self.duration_s) if self.repeat else time_s
@@ -285,6 +295,8 @@ def _validate(source: str, meta: dict, header_line: int, columns: list[str], row
     for name in REQUIRED_COLUMNS:
         if name not in columns:
             raise ProfileError(f"{header}: missing column '{name}'")
+    if "engine_torque_nm" not in columns and "pedal" not in columns:
+        raise ProfileError(f"{header}: missing column 'engine_torque_nm' (or 'pedal')")
     if not rows:
         raise ProfileError(f"{source}: no data rows after the header (line {header_line})")
     interpolation = dict(DEFAULT_INTERPOLATION)
@@ -309,6 +321,8 @@ def _validate(source: str, meta: dict, header_line: int, columns: list[str], row
                 values[name].append(gear)
             else:
                 values[name].append(_number(text, where, name))
+                if name in FRACTION_COLUMNS and not 0.0 <= values[name][-1] <= 1.0:
+                    raise ProfileError(f"{where}, column '{name}': {values[name][-1]:g} is not in [0, 1]")
         t = values["time_s"][-1]
         if t < 0.0:
             raise ProfileError(f"{where}, column 'time_s': {t:g} is before 0")
@@ -342,15 +356,24 @@ def _validate(source: str, meta: dict, header_line: int, columns: list[str], row
         line = meta["duration_s"][0] if "duration_s" in meta else meta["repeat"][0]
         raise ProfileError(f"{source}, line {line}, column 'duration_s': a repeated profile's period ({duration:g} s) "
                            f"must not end before its last row ({time_s[-1]:g} s)")
+    if repeat and (values["clutch"] or values["pedal"]):
+        raise ProfileError(f"{source}, line {meta['repeat'][0]}, column 'repeat': a profile with a 'clutch' or "
+                           f"'pedal' column cannot repeat")
+    engine_rpm = meta_value("initial_engine_speed_rpm", _number, None)
+    if engine_rpm is not None and engine_rpm < 0.0:
+        raise ProfileError(f"{source}, line {meta['initial_engine_speed_rpm'][0]}, column 'initial_engine_speed_rpm': "
+                           f"{engine_rpm:g} is below 0")
     if duration <= 0.0:
         where = f"{source}, line {meta['duration_s'][0]}" if "duration_s" in meta else f"{source}, line {rows[-1][0]}"
         raise ProfileError(f"{where}, column 'duration_s': the run must last more than 0 s (got {duration:g})")
     return Profile(
-        path=source, time_s=time_s, engine_torque_nm=np.array(values["engine_torque_nm"]),
+        path=source, time_s=time_s, engine_torque_nm=np.array(values["engine_torque_nm"] or [0.0] * n),
         gear=np.array(gears if gears else [initial_gear] * n, dtype=int),
         extra_resistance_nm=np.array(values["extra_resistance_nm"] or [0.0] * n),
         torque_interpolation=interpolation["engine_torque_nm"],
         resistance_interpolation=interpolation["extra_resistance_nm"],
         initial_vehicle_speed_m_per_s=speed, initial_gear=int(initial_gear), duration_s=float(duration),
         description=meta.get("description", (0, ""))[1], repeat=bool(repeat),
+        clutch=np.array(values["clutch"]) if values["clutch"] else None,
+        pedal=np.array(values["pedal"]) if values["pedal"] else None, initial_engine_speed_rpm=engine_rpm,
     )

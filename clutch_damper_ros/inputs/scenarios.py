@@ -84,12 +84,16 @@ def _between(points: tuple[tuple[float, float], ...], t: float) -> float:
 def from_profile(params: Parameters, path, duration_s: float | None = None) -> Scenario:
     """A scenario driven by an input profile file (profiles.py; ProfileError if it is bad)."""
     profile = load_profile(path, params)
+    points = (lambda values: tuple(zip(profile.time_s.tolist(), values.tolist())) if values is not None else ())
+    engine_rpm = profile.initial_engine_speed_rpm
     return Scenario(
         name=f"profile:{profile.name}",
         duration_s=duration_s if duration_s is not None else profile.duration_s,
         initial_vehicle_speed_m_per_s=profile.initial_vehicle_speed_m_per_s,
         initial_gear=profile.initial_gear,
         profile=profile,
+        clutch=points(profile.clutch), pedal=points(profile.pedal), combustion=profile.pedal is not None,
+        initial_engine_speed_rad_per_s=None if engine_rpm is None else rpm_to_rad_per_s(engine_rpm),
     )
 
 

@@ -40,10 +40,23 @@ def test_the_shipped_paper_profile_is_the_built_in_scenario_to_the_bit(params):
 
 def test_every_shipped_profile_loads(params):
     names = sorted(p.stem for p in packaged_profiles_dir().glob("*.csv"))
-    assert {"paper_tip_in", "tip_in_tip_out", "launch_1_2_3", "drive_cycle_3rd"} <= set(names)
+    assert {"paper_tip_in", "tip_in_tip_out", "launch_1_2_3", "drive_cycle_3rd", "clutch_launch"} <= set(names)
     for name in names:
         profile = load_profile(name, params)
         assert profile.duration_s > 0 and profile.time_s.size >= 2
+
+
+def test_the_shipped_clutch_launch_is_the_launch_scenario(params):
+    from clutch_damper_ros.inputs.scenarios import launch
+    from clutch_damper_ros.runs.runner import ScenarioRun
+    from clutch_damper_ros.model.simulation import Result
+
+    runs = [ScenarioRun(params, scenario, chunk_s=1.0) for scenario in (launch(params), from_profile(params, "clutch_launch"))]
+    built_in, from_file = (Result.concatenate(list(run.chunks())) for run in runs)
+    assert [len(run.clutch.log.locks) for run in runs] == [1, 1]
+    assert runs[1].clutch.log.locks[0] == pytest.approx(runs[0].clutch.log.locks[0], abs=1e-6)
+    assert from_file.ledger["clutch_heat_j"][-1] == pytest.approx(built_in.ledger["clutch_heat_j"][-1], rel=1e-6)
+    assert np.allclose(from_file.crank_speed_rad_per_s, built_in.crank_speed_rad_per_s, rtol=1e-6)
 
 
 def test_a_linear_torque_ramp_gives_the_closed_form_impulse(tmp_path, params):
@@ -134,6 +147,12 @@ def test_a_launch_shifts_through_the_gears_without_a_jump(params):
     (GOOD.replace("0.0,0.0,3", "-0.1,0.0,3"), "line 5, column 'time_s': -0.1 is before 0"),
     ("# initial_vehicle_speed_m_per_s: 1\n", "no header line"),
     (GOOD.split("0.0,0.0,3")[0], "no data rows after the header (line 4)"),
+    (GOOD.replace("time_s,engine_torque_nm,gear\n0.0,0.0,3", "time_s,engine_torque_nm,gear,clutch\n0.0,0.0,3,1.5")
+     .replace("0.1,50.0,3\n", "0.1,50.0,3,1.0\n"), "line 5, column 'clutch': 1.5 is not in [0, 1]"),
+    (GOOD.replace("time_s,engine_torque_nm,gear\n0.0,0.0,3", "time_s,pedal,gear\n0.0,-0.2,3"),
+     "line 5, column 'pedal': -0.2 is not in [0, 1]"),
+    (GOOD.replace("time_s,engine_torque_nm,gear\n0.0,0.0,3", "time_s,engine_torque_nm,gear,clutch\n0.0,0.0,3,0.5")
+     .replace("0.1,50.0,3\n", "0.1,50.0,3,1.0\n# repeat: true\n"), "a profile with a 'clutch' or 'pedal' column cannot repeat"),
 ])
 def test_a_bad_profile_is_refused_naming_file_line_and_column(tmp_path, params, text, message):
     path = write(tmp_path, text)
