@@ -10,7 +10,8 @@ releases its interpreter holder twice at exit: doc/fmu.md, "Known defect").
 With ``--twice`` (fmpy) the FMU is reset after the run and run again; both runs are printed.
 ``fmpy-cycles FMU STEP N``: N load-simulate-free cycles in one process; ``fmpy-pair FMU STEP``:
 two instances at once, stepped alternately, then each alone; ``fmpy-then-libcosim FMU STEP``:
-both importers in one process, one after the other.
+both importers in one process, one after the other; ``fmpy-clutch FMU STEP``: the clutch opened
+and closed at rest in 1st.
 """
 
 from __future__ import annotations
@@ -216,6 +217,35 @@ def run_fmpy_pair(path: str, step: float, demands=(100.0, 60.0)) -> dict:
     return {"together": together, "alone": alone}
 
 
+def run_fmpy_clutch(path: str, step: float, engine_torque_nm: float = 30.0) -> dict:
+    """At rest in 1st: the clutch open for 0.2 s under ``engine_torque_nm``, then closed for
+    0.3 s; the clutch's outputs at every communication point."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    description = read_model_description(path)
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="clutch")
+    fmu.instantiate(loggingOn=True)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["communication_step_s"], vr["paper_step.initial_vehicle_speed_m_per_s"]], [step, 0.0])
+    fmu.setInteger([vr["gear"]], [1])
+    fmu.exitInitializationMode()
+    names = ["engine_speed_rad_per_s", "clutch_slip_rad_per_s", "clutch_torque_nm", "clutch_energy_j", "clutch_locked"]
+    out = {name: [] for name in ["time_s"] + names}
+    for k in range(int(round(0.5 / step))):
+        fmu.setReal([vr["engine_torque_nm"], vr["clutch_engagement"]], [engine_torque_nm, 0.0 if k * step < 0.2 - 1e-12 else 1.0])
+        fmu.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+        out["time_s"].append((k + 1) * step)
+        for name, value in zip(names, fmu.getReal([vr[n] for n in names])):
+            out[name].append(value)
+    fmu.terminate()
+    fmu.freeInstance()
+    return out
+
+
 def main(argv: list[str]) -> int:
     tool, path, step = argv[0], argv[1], float(argv[2])
     twice = "--twice" in argv
@@ -230,6 +260,8 @@ def main(argv: list[str]) -> int:
         result = run_fmpy_speeds(path, step, argv[3])
     elif tool == "fmpy-simulate":
         result = run_fmpy_simulate(path, step)
+    elif tool == "fmpy-clutch":
+        result = run_fmpy_clutch(path, step)
     else:
         result = run_fmpy(path, step, starts, twice) if tool == "fmpy" else run_libcosim(path, step, starts)
     print("RESULT " + json.dumps(result), flush=True)

@@ -45,7 +45,7 @@ class ClutchDamper(Slave):
         self.parameter_values = dict(config["parameters"])  # dotted key -> value
         self.inputs = ({"pump_speed_rad_per_s": config["initial_speed_rad_per_s"],
                         "turbine_speed_rad_per_s": config["initial_speed_rad_per_s"]} if self.damper_only
-                       else {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0})
+                       else {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0, "clutch_engagement": 1.0, "pedal": -1.0})
         self.gear = int(config["initial_gear"])
         self.outputs = {name: 0.0 for name in self._output_names()}
         self.communication_step_s = float(config["communication_step_s"])
@@ -83,6 +83,7 @@ class ClutchDamper(Slave):
         names = ["damper_torque_pump_side_nm", "damper_torque_turbine_side_nm", "windup_rad"]
         if not self.damper_only:
             names += [f"{body}_speed_rad_per_s" for body in SPEEDS] + ["vehicle_speed_m_per_s"]
+            names += ["clutch_slip_rad_per_s", "clutch_torque_nm", "clutch_energy_j", "clutch_locked"]
         names += [f"element_{i}_displacement_m" for i in range(1, self.elements + 1)]
         names += [f"element_{i}_normal_force_n" for i in range(1, self.elements + 1)]
         return names
@@ -119,6 +120,11 @@ class ClutchDamper(Slave):
             value = float(value)
             if not math.isfinite(value):
                 raise ValueError(f"{name} = {value}: refused, inputs must be finite (it stays {self.inputs[name]!r})")
+            if name == "clutch_engagement" and not 0.0 <= value <= 1.0:
+                raise ValueError(f"clutch_engagement = {value}: refused, not in [0, 1] (it stays {self.inputs[name]!r})")
+            if name == "pedal" and value > 1.0:
+                raise ValueError(f"pedal = {value}: refused, above 1 (it stays {self.inputs[name]!r}; below 0: "
+                                 f"engine_torque_nm is the demand)")
             self.inputs[name] = value
         return setter
 
@@ -182,8 +188,10 @@ class ClutchDamper(Slave):
             self._publish_damper()
             return True
         for _ in range(count):
-            trouble = self.live.tick(TickInputs(self.inputs["engine_torque_nm"], self.inputs["extra_resistance_nm"],
-                                                self.gear))
+            inputs = self.inputs
+            pedal = inputs["pedal"] if inputs["pedal"] >= 0.0 else None
+            trouble = self.live.tick(TickInputs(inputs["engine_torque_nm"], inputs["extra_resistance_nm"], self.gear,
+                                                inputs["clutch_engagement"], pedal))
             if trouble is not None:
                 raise RuntimeError(f"t = {current_time:.6f} s: {trouble}")
         self._publish()
@@ -209,6 +217,11 @@ class ClutchDamper(Slave):
         for name, value in zip(SPEEDS, speeds):
             out[f"{name}_speed_rad_per_s"] = float(value)
         out["vehicle_speed_m_per_s"] = float(speeds[5]) * self.params["vehicle.tyre_radius_m"]
+        clutch = live.clutch  # model/clutch.py; without one the pump is one inertia, always "locked"
+        slip, torque = (live.clutch_state()[1:] if clutch is not None else (0.0, live.damper_torque_pump_side_nm))
+        out["clutch_slip_rad_per_s"], out["clutch_torque_nm"] = slip, torque
+        out["clutch_energy_j"] = clutch.heat_j if clutch is not None else 0.0
+        out["clutch_locked"] = 1.0 if clutch is None or clutch.locked else 0.0
         x, _, normal = live.element_states()
         for i in range(self.elements):
             out[f"element_{i + 1}_displacement_m"] = float(x[i])

@@ -77,7 +77,7 @@ class Engine:
         return (self.c0 + self.c1 * w) * min(1.0, w / DRAG_RAMP_RAD_PER_S)
 
     def full_load(self, w: float) -> float:
-        return float(np.interp(w, self.full_speed, self.full_torque))
+        return float(np.interp(w, self.full_speed, self.full_torque))  # as full_load_torque()
 
     def request_start(self) -> None:
         """Turn the key: crank an engine that is off or stalled (a running one ignores it)."""
@@ -141,3 +141,9 @@ def engine_tick(engine: Engine, scenario, sim, demand_nm: float, dt: float, spee
     if pedal is not None:
         demand_nm = min(max(pedal, 0.0), 1.0) * engine.full_load(w)
     return engine.torque(w, demand_nm, dt, t)
+
+
+def full_load_torque(params: Parameters, w: float) -> float:
+    """The full-load curve at crank speed ``w`` [rad/s] (engine.full_load_*), N*m."""
+    return float(np.interp(w, rpm_to_rad_per_s(np.asarray(params["engine.full_load_speed_rpm"], dtype=float)),
+                           np.asarray(params["engine.full_load_torque_nm"], dtype=float)))

@@ -114,7 +114,7 @@ def bag_run(folder: Path) -> tuple[LoopRun, np.ndarray]:
         key = keys[m.topic]
         if key == "powertrain":
             stamp, _, _, _, w, e = cdr.decode_joint_state(m.data)
-            powertrain[stamp] = (w, e[0])
+            powertrain[stamp] = (w[:6], e[0])  # the six inertias (a clutch joint may follow)
         else:
             stamp, _, _, t = cdr.decode_wrench_stamped(m.data)
             (torque if key == "torque" else turbine)[stamp] = t[2]

@@ -75,7 +75,7 @@ class ControllerNode(Node):
             self.controller.reset()  # the plant was reset
             self.last_gear = None
         self.last_answered = stamp
-        command = self.controller.step(stamp, speeds, float(efforts[0]))  # effort 0: the engine torque applied
+        command = self.controller.step(stamp, speeds[:6], float(efforts[0]))  # effort 0: the engine torque applied
         if self.pub_combined is not None:
             self._send(self.pub_combined, cdr.encode_joint_state(stamp, COMBINED, [command.engine_torque_nm,
                                                                                      float(command.gear)]))

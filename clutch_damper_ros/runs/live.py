@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.clutch import clutch_for
-from ..model.engine import engine_for, engine_tick
+from ..model.engine import engine_for, engine_tick, full_load_torque
 from ..model.gearshift import GearShift
 from ..model.kernel import row_is_finite
 from ..model.layout import IN_OVERALL_RATIO, pack_parameters
@@ -54,6 +54,7 @@ class TickInputs:
     resistance_torque_nm: float
     gear_request: int | None  # None: no gear requested yet
     clutch_engagement: float | None = None  # 0 open ... 1 closed; None: none commanded (the scenario's, or closed)
+    pedal: float | None = None  # 0 ... 1 of full load, instead of the torque (the FMU's input); None: the torque
 
 
 class LiveRun:
@@ -126,10 +127,12 @@ class LiveRun:
             self.shift.request(gear)  # torque cut, synchroniser, re-engagement: no jump
         torque = self.shift.engine_torque(inputs.engine_torque_nm)
         clutch, scenario = self.clutch, self.scenario
+        pedal = inputs.pedal if inputs.pedal is not None else scenario.pedal_at(sim.time_s) if scenario is not None else None
+        crank = clutch.engine_speed if clutch is not None else float(sim.v[0])
         if self.engine is not None:  # the engine's own torque for the demand (model/engine.py)
-            torque = engine_tick(self.engine, scenario, sim, torque, self.tick_s,
-                                 clutch.engine_speed if clutch is not None else None,
-                                 scenario.pedal_at(sim.time_s) if scenario is not None else None)
+            torque = engine_tick(self.engine, scenario, sim, torque, self.tick_s, crank, pedal)
+        elif pedal is not None:  # a torque source: the pedal's share of full load
+            torque = self.shift.engine_torque(min(max(pedal, 0.0), 1.0) * full_load_torque(self.params, crank))
         sim.extra_resistance_nm = inputs.resistance_torque_nm
         buf = self.buffer
         buf.rows = 0

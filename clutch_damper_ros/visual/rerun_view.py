@@ -440,7 +440,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
             elements.append((x, normal))
         elif key == "powertrain":
             _, _, _, q, w, effort = cdr.decode_joint_state(m.data)
-            powertrain.append((q[0] - q[1], w, effort[0]))
+            powertrain.append((q[0] - q[1], w[:6], effort[0]))  # the six inertias (a clutch joint may follow)
             ratios.append(ratio)
         elif key == "applied":
             _, _, names, values, _, _ = cdr.decode_joint_state(m.data)

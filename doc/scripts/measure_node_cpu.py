@@ -37,8 +37,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--baseline", default=FILING_COMMIT, metavar="COMMIT",
+                        help=f"the tree to compare with (default {FILING_COMMIT}, issue 19's)")
     args = parser.parse_args()
-    tree = filing_tree()
+    tree = filing_tree(args.baseline)
     if tree is None:
         return 1
     filing_env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
@@ -47,7 +49,7 @@ def main() -> int:
         today.append(node_cpu(args.duration, None, None))
         filing.append(node_cpu(args.duration, filing_env, tree))
     print(f"- node CPU at 1 kHz, J = 10, {args.rounds} × {args.duration:.0f} s taking turns: the default "
-          f"{', '.join(f'{100 * c:.1f}' for c in today)} % of one core, issue 19's tree ({FILING_COMMIT}) "
+          f"{', '.join(f'{100 * c:.1f}' for c in today)} % of one core, the tree of {args.baseline} "
           f"{', '.join(f'{100 * c:.1f}' for c in filing)} %; medians {100 * median(today):.1f} and "
           f"{100 * median(filing):.1f} % (×{median(today) / median(filing):.2f}).")
     return 0

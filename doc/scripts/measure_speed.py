@@ -79,18 +79,19 @@ from clutch_damper_ros.model.scenarios import paper_step
 from clutch_damper_ros.model.simulation import compile_kernel""")
 
 
-def filing_tree() -> Path | None:
-    """Commit 2d01e59's clutch_damper_ros and config, extracted once into the cache."""
+def filing_tree(commit: str = FILING_COMMIT) -> Path | None:
+    """A commit's clutch_damper_ros and config (issue 19's 2d01e59 by default), extracted once
+    into the cache."""
     from clutch_damper_ros import cache_dir
 
     repo = Path(__file__).resolve().parents[2]
-    tree = cache_dir() / f"issue19-kernel-{FILING_COMMIT}"
+    tree = cache_dir() / f"tree-{commit}"
     if not (tree / "clutch_damper_ros").is_dir():
         try:
-            archive = subprocess.run(["git", "-C", str(repo), "archive", FILING_COMMIT, "clutch_damper_ros", "config"],
+            archive = subprocess.run(["git", "-C", str(repo), "archive", commit, "clutch_damper_ros", "config"],
                                      check=True, capture_output=True).stdout
         except (OSError, subprocess.CalledProcessError) as error:
-            print(f"issue 19's kernel left out: no git archive of {FILING_COMMIT} in {repo} ({error})")
+            print(f"the tree of {commit} left out: no git archive of it in {repo} ({error})")
             return None
         tree.mkdir(parents=True, exist_ok=True)
         with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
@@ -111,8 +112,18 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=6)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--baseline", default=FILING_COMMIT, metavar="COMMIT",
+                        help=f"the tree to compare with (default {FILING_COMMIT}, issue 19's; a later one runs "
+                             f"today's settings on its own default)")
+    parser.add_argument("--today-only", action="store_true", help="only the default now, no earlier settings")
     args = parser.parse_args()
-    tree = filing_tree()
+    global FILING, AT_FILING
+    if args.baseline != FILING_COMMIT:
+        FILING, AT_FILING = f"the tree of {args.baseline}", TODAY
+    if args.today_only:
+        for name in [n for n in SETTINGS if n != next(iter(SETTINGS))]:
+            del SETTINGS[name]
+    tree = filing_tree(args.baseline)
     filing_env = None
     if tree is not None:
         filing_env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(tree / "numba-cache"))
@@ -137,13 +148,15 @@ def main() -> int:
               f"| {row['solves']:.2f} | {row['peak']:.2f} |")
     print()
     for baseline in ([FILING] if tree is not None else []) + ["fixed 0.25 ms, today's kernel"]:
+        if (baseline, "10 consistent") not in rows:
+            continue
         for elements in (10, 40):
             now = rtf["default", f"{elements} consistent"]
             print(f"- against {baseline}, J = {elements}: the default, consistent, runs at "
                   f"×{now / rtf[baseline, f'{elements} consistent']:.2f} its consistent and "
                   f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; the default's paper "
                   f"formulation at ×{rtf['default', f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} its.")
-    for elements in (10, 40):
+    for elements in (10, 40) if ("session 8's default", "10 paper") in rows else ():
         ratios = [rtf["default", f"{elements} {formulation}"] / rtf[earlier, f"{elements} {formulation}"]
                   for earlier in ("session 13's default", "session 8's default")
                   for formulation in ("consistent", "paper")]

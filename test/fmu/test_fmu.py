@@ -61,6 +61,20 @@ def test_a_parameter_set_through_fmi_changes_the_run_as_in_the_model(fmu):
     assert np.abs(np.array(run["torque"]) - default).max() > 1.0
 
 
+def test_the_clutch_inputs_open_and_close_the_clutch_in_fmpy(fmu):
+    # open at rest in 1st: nothing holds the engine side, so it gains T_e / J_e while the disc stays
+    run = run_importer("fmpy-clutch", fmu, 1e-3)
+    params = load_parameters()
+    J_e = params["inertia.pump_kg_m2"] - params["clutch.disc_inertia_kg_m2"]
+    t, slip = np.array(run["time_s"]), np.array(run["clutch_slip_rad_per_s"])
+    opened = t <= 0.2 + 1e-9
+    assert np.allclose(slip[opened], 30.0 / J_e * t[opened], rtol=1e-9)
+    assert np.all(np.array(run["clutch_locked"])[opened] == 0.0) and run["clutch_locked"][-1] == 1.0
+    # closed at 0.2 s: some of the engine side's 0.5 J_e w^2 (92 J) goes into heat, the rest on
+    assert 0.0 == run["clutch_energy_j"][0] < run["clutch_energy_j"][-1] < 0.5 * J_e * slip[opened][-1] ** 2
+    assert slip[-1] == 0.0
+
+
 def test_a_reset_fmu_runs_the_same_again(fmu):
     first, second = run_importer("fmpy", fmu, 1e-2, twice=True)["runs"]
     assert first["torque"] == second["torque"]

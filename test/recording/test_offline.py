@@ -52,7 +52,8 @@ def test_recorded_outputs_are_the_model_run_offline_at_every_tick(paper_bag):
     assert np.allclose(result.time_s[rows], stamps, atol=1e-12, rtol=0)
     bag_torque = np.array([m.wrench.torque.z for m in torque])
     np.testing.assert_allclose(bag_torque, result.damper_torque_pump_side_nm[rows], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.array([m.velocity for m in states]), result.speeds_rad_per_s[rows], rtol=0, atol=1e-9)
+    assert list(states[0].name)[6:] == ["clutch"] and all(m.velocity[6] == 0.0 for m in states)  # locked throughout
+    np.testing.assert_allclose(np.array([m.velocity[:6] for m in states]), result.speeds_rad_per_s[rows], rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.array([m.position for m in elements]), result.element_displacement_m[rows],
                                rtol=0, atol=1e-12)
     assert abs(bag_torque.max() - 145.0) < 0.5  # the paper's overshoot, sampled at 1 kHz

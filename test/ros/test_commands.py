@@ -58,9 +58,20 @@ def test_stale_commands_ramp_to_zero_or_hold(gate):
     assert gate.snapshot(2.0)[0] == 100.0
 
 
+def test_a_clutch_engagement_outside_zero_to_one_is_refused_and_the_last_kept(gate):
+    assert gate.clutch_command(0.4, 0.0) is None and gate.snapshot(0.0)[3] == 0.4
+    for value in (math.nan, -0.1, 1.5, math.inf):
+        assert "refused" in gate.clutch_command(value, 0.0)
+    assert gate.snapshot(100.0)[3] == 0.4  # held however old: a clutch never ramps to 0
+    assert gate.rejected["clutch_cmd: non-finite"] == 2 and gate.rejected["clutch_cmd: outside [0, 1]"] == 2
+    assert gate.combined(["engine_torque_cmd", "clutch"], [10.0, 0.7], 0.0) == [] and gate.snapshot(0.0)[3] == 0.7
+    assert gate.combined(["engine_torque_cmd", "clutch_cmd"], [10.0, 1.2], 0.0)[0].endswith("refused")
+    assert gate.snapshot(0.0)[3] == 0.7
+
+
 def test_a_combined_command_is_applied_whole_or_refused_whole(gate):
     assert gate.combined(["engine_torque_cmd", "gear_cmd"], [60.0, 4.0], 0.0) == []
-    assert gate.snapshot(0.0) == (60.0, 0.0, 4)
+    assert gate.snapshot(0.0) == (60.0, 0.0, 4, None)  # no clutch commanded
     for names, values, reason in ((["engine_torque_cmd", "gear_cmd"], [70.0, 9.0], "unknown gear"),
                                   (["engine_torque_cmd", "gear_cmd"], [70.0, 3.5], "gear not a whole number"),
                                   (["engine_torque_cmd", "resistance_torque_cmd"], [70.0, math.nan], "non-finite"),
@@ -69,7 +80,7 @@ def test_a_combined_command_is_applied_whole_or_refused_whole(gate):
         notes = gate.combined(names, values, 0.1)
         assert len(notes) == 1 and notes[0].endswith("refused"), notes
         assert gate.rejected[f"powertrain_cmd: {reason}"] >= 1
-        assert gate.snapshot(0.1) == (60.0, 0.0, 4)  # nothing of it applied
+        assert gate.snapshot(0.1) == (60.0, 0.0, 4, None)  # nothing of it applied
     assert "clamped" in gate.combined(["engine_torque_cmd"], [1e6], 0.2)[0]  # clamped, not refused
     assert gate.snapshot(0.2)[0] == 400.0
 

@@ -53,8 +53,8 @@ def test_paper_scenario_over_dds_matches_the_offline_model(probe, start_node, tm
     assert np.allclose(elements.position, offline.element_displacement_m[row], atol=1e-12)
     assert np.allclose(elements.effort, offline.element_normal_force_n[row], rtol=1e-9)
     first = probe.powertrain[0]
-    assert list(first.name) == ["engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle"]
-    assert np.allclose(first.velocity, offline.speeds_rad_per_s[rows([first])[0]], rtol=1e-12)
+    assert list(first.name) == ["engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle", "clutch"]
+    assert np.allclose(first.velocity[:6], offline.speeds_rad_per_s[rows([first])[0]], rtol=1e-12)
     wheel = 40 / 3.6 / params["vehicle.tyre_radius_m"]
     assert offline.speeds_rad_per_s[1, 3] == pytest.approx(wheel, rel=1e-6)  # 40 km/h in 3rd
     assert offline.speeds_rad_per_s[1, 0] == pytest.approx(wheel * params.overall_ratio(3), rel=1e-6)
