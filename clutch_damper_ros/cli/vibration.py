@@ -47,9 +47,17 @@ def cmd_modes(args: argparse.Namespace) -> int:
         print(f"{variant}: gear {args.gear}, {point.engine_speed_rpm:.0f} rpm, {args.mean_torque:g} N*m")
         for m in found:
             print("  " + m.describe())
+    report["clutch"] = _clutch_note(params)
     write_json(out / "modes.json", report)
-    print(f"wrote {out / 'modes.json'}")
+    print(f"{report['clutch']}; wrote {out / 'modes.json'}")
     return 0
+
+
+def _clutch_note(params) -> str:
+    """What the analysis assumes of the clutch (model/clutch.py): it holds, whatever its capacity."""
+    if not params["clutch.enabled"]:
+        return "no clutch: the pump is engine, flywheel and disc as one inertia"
+    return "the clutch locked throughout: engine, flywheel and disc as one inertia, whatever its capacity"
 
 
 def cmd_campbell(args: argparse.Namespace) -> int:
@@ -74,7 +82,8 @@ def cmd_campbell(args: argparse.Namespace) -> int:
     write_json(out / "campbell.json", {
         "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": args.orders, "engine_speed_rpm": list(rpm),
         "modes_hz": {v: [[None if not np.isfinite(x) else float(x) for x in row] for row in f] for v, f in table.items()},
-        "critical_speeds": [c.__dict__ for c in crossings]})
+        "critical_speeds": [c.__dict__ for c in crossings], "clutch": _clutch_note(params)})
+    print(_clutch_note(params))
     for c in crossings:
         print(f"{c.variant:>18}: mode {c.mode_index + 1} meets order {c.order:g} at {c.engine_speed_rpm:6.0f} rpm "
               f"({c.frequency_hz:.2f} Hz)")
@@ -131,6 +140,7 @@ def cmd_isolation(args: argparse.Namespace) -> int:
         "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": orders, "amplitudes_nm": amplitudes,
         "elements": params.elements, "time_step_s": params["integrator.time_step_s"], "wall_time_s": wall,
         "method": f"run-up {args.run_up:g} rpm/s" if args.run_up is not None else "steady points",
+        "clutch": _clutch_note(params),
         "models": {variant: [{"engine_speed_rpm": r.engine_speed_rpm,
                               "speed_amplitude_rad_per_s": r.speed_amplitude_rad_per_s,
                               "linear_speed_amplitude_rad_per_s": r.linear_speed_amplitude_rad_per_s,
@@ -145,7 +155,7 @@ def cmd_isolation(args: argparse.Namespace) -> int:
             print(f"{variant:>12}, order {order:g}: transmissibility {min(tr):.4f} .. {max(tr):.4f}, "
                   f"highest at {rows[i].engine_speed_rpm:.0f} rpm")
     what = (f"a run-up at {args.run_up:g} rpm/s" if args.run_up is not None else f"{args.points} speeds") + \
-        f" x {len(variants)} models"
+        f" x {len(variants)} models ({_clutch_note(params)})"
     print(f"{what} in {wall:.1f} s; wrote {out / 'isolation.json'} and "
           f"{', '.join(f.name for f in figures)} in {out}")
     return 0

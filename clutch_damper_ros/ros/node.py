@@ -298,7 +298,7 @@ class DamperNode(PacedLoop, Node):
             q, w, _ = body_states
             if self.frames.add(live.time_ns * 1e-9, time.time_ns(), live.damper_torque_pump_side_nm,
                                live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1],
-                               live.overall_ratio, w, x, normal):
+                               live.overall_ratio, w, x, normal, live.clutch_state()[1:] if live.clutch is not None else None):
                 self._flush_view()
         if rec is not None:
             wall = time.time_ns()

@@ -92,6 +92,7 @@ class LiveRun:
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
         self.engine = engine_for(p, self.scenario)
+        self._applied_torque = 0.0
         self.clutch = clutch_for(self.sim, self.scenario)
         if self.clutch is not None:  # the initial outputs with the crank's own speed
             self.buffer.rows = 0
@@ -134,6 +135,7 @@ class LiveRun:
         elif pedal is not None:  # a torque source: the pedal's share of full load
             torque = self.shift.engine_torque(min(max(pedal, 0.0), 1.0) * full_load_torque(self.params, crank))
         sim.extra_resistance_nm = inputs.resistance_torque_nm
+        self._applied_torque = torque
         buf = self.buffer
         buf.rows = 0
         substeps_before = sim.substeps
@@ -185,7 +187,8 @@ class LiveRun:
 
     @property
     def applied_engine_torque_nm(self) -> float:
-        return float(self.sim.engine_torque_nm)
+        """The engine's torque of the last tick (firing harmonics apart; slipping, not the clutch's)."""
+        return float(self._applied_torque)
 
     def element_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i [m], x_i' [m/s], N_i [N] for i = 1..J (views into the tick's buffer)."""

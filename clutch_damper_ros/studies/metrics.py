@@ -16,7 +16,10 @@ Every metric is in SI units with the unit in its name:
 - ``far_end_compression_ratio``: at the peak, the compression of the segment at the unloaded
   end over the one at the loaded end (1: even; the paper's "end coil partly inactive" is < 1);
   ``far_end_share``: the far-end segment's compression over the mean (analysis.compression_evenness);
-- ``engine_speed_rpm_initial``, ``energy_residual_relative`` (the ledger's closure, a check).
+- ``engine_speed_rpm_initial``, ``energy_residual_relative`` (the ledger's closure, a check);
+- ``clutch_energy_j``: the clutch's heat over the run (doc/model.md s8; 0 if it never slipped);
+  ``lowest_engine_speed_rpm``: the crank's lowest speed (a launch's dip; below the stall speed
+  the engine stalled).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ METRICS = (
     "peak_damper_torque_nm", "peak_time_s", "lowest_damper_torque_nm", "max_windup_rad", "end_stop_margin_rad",
     "loop_area_j", "equivalent_stiffness_nm_per_rad", "equivalent_damping_nms_per_rad", "loop_shape_ratio",
     "settling_time_s", "max_normal_force_n", "friction_heat_j", "far_end_compression_ratio", "far_end_share",
-    "engine_speed_rpm_initial", "energy_residual_relative",
+    "engine_speed_rpm_initial", "energy_residual_relative", "clutch_energy_j", "lowest_engine_speed_rpm",
 )
 SETTLING_BAND = 0.02
 SETTLING_FLOOR_NM = 1.0
@@ -50,6 +53,7 @@ class MetricsAccumulator:
         self.max_normal = 0.0
         self.residual = 0.0
         self.engine_speed0 = math.nan
+        self.lowest_engine_speed = math.inf
         self.peak_torque = -math.inf
         self.peak_state: tuple[np.ndarray, float] | None = None
         self.torque_before_change = math.nan
@@ -65,7 +69,8 @@ class MetricsAccumulator:
             return
         if self.first_ledger is None:
             self.first_ledger = {k: float(v[0]) for k, v in chunk.ledger.items()}
-            self.engine_speed0 = rad_per_s_to_rpm(float(chunk.speeds_rad_per_s[0, 0]))
+            self.engine_speed0 = rad_per_s_to_rpm(float(chunk.crank_speed_rad_per_s[0]))
+        self.lowest_engine_speed = min(self.lowest_engine_speed, rad_per_s_to_rpm(float(chunk.crank_speed_rad_per_s.min())))
         torque = chunk.damper_torque_pump_side_nm
         self.max_windup = max(self.max_windup, float(np.abs(chunk.windup_rad).max()))
         if chunk.element_normal_force_n.size:
@@ -112,6 +117,8 @@ class MetricsAccumulator:
         out["max_normal_force_n"] = self.max_normal
         out["friction_heat_j"] = float(last.ledger["friction_heat_j"][-1]) - self.first_ledger["friction_heat_j"]
         out["engine_speed_rpm_initial"] = self.engine_speed0
+        out["lowest_engine_speed_rpm"] = self.lowest_engine_speed
+        out["clutch_energy_j"] = float(last.ledger["clutch_heat_j"][-1]) - self.first_ledger["clutch_heat_j"]
         input_work = float(last.ledger["input_work_j"][-1]) - self.first_ledger["input_work_j"]
         out["energy_residual_relative"] = self.residual / abs(input_work) if input_work else 0.0
         if self.peak_state is not None and params.elements > 0 and params["damper.model"] == "discrete":

@@ -5,7 +5,8 @@
     study:
       name: paper_design
       description: the paper's design question
-      scenario: paper_step            # paper_step | tip_in_tip_out | bench_hysteresis | a profile file
+      scenario: paper_step            # paper_step | tip_in_tip_out | bench_hysteresis | engine_start | idle |
+                                      # idle_in_gear | launch | stall | a profile file
       duration_s: 0.4                 # optional: the scenario's own otherwise
       set:                            # fixed overrides of the parameter set, for every case
         arc_spring.elements: 10
@@ -47,7 +48,8 @@ import numpy as np
 from ..model.parameters import SCHEMA, group_of, read_yaml
 from .metrics import METRICS
 
-SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis")
+SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis", "engine_start", "idle", "idle_in_gear", "launch",
+             "stall")
 SAMPLING = ("sobol", "latin_hypercube", "monte_carlo")
 _TOP = ("name", "description", "scenario", "duration_s", "config", "set", "tie", "axes", "zip", "samples", "metrics",
         "design", "closed_loop")

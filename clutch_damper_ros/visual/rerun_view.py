@@ -76,6 +76,7 @@ class Frames:
     overall_ratio: np.ndarray  # G engaged (0 in neutral or on the bench): wheels are shown times G
     scales: ViewScales
     wall_time_ns: np.ndarray | None = None
+    clutch: np.ndarray | None = None  # (n, 2): slip speed crank - disc [rad/s], clutch torque [N*m]; None: no clutch
 
     def __len__(self) -> int:
         return int(self.sim_time_s.size)
@@ -87,7 +88,8 @@ class Frames:
         s = slice(None, None, k)
         return Frames(self.sim_time_s[s], self.torque_pump_nm[s], self.torque_turbine_nm[s], self.engine_torque_nm[s],
                       self.speeds_rad_per_s[s], self.element_x_m[s], self.element_normal_n[s], self.windup_rad[s],
-                      self.overall_ratio[s], self.scales, None if self.wall_time_ns is None else self.wall_time_ns[s])
+                      self.overall_ratio[s], self.scales, None if self.wall_time_ns is None else self.wall_time_ns[s],
+                      None if self.clutch is None else self.clutch[s])
 
     @classmethod
     def from_result(cls, result, every: int = 1) -> "Frames":
@@ -95,10 +97,16 @@ class Frames:
         s = slice(None, None, every)
         p = result.params
         ratio = np.zeros(result.time_s[s].size) if result.scenario == "bench_hysteresis" else result.overall_ratio[s]
+        speeds = result.speeds_rad_per_s[s]
+        clutch = None
+        if p["clutch.enabled"] and result.scenario != "bench_hysteresis":  # the engine is the crank, as the node shows it
+            speeds = speeds.copy()
+            speeds[:, 0] = result.crank_speed_rad_per_s[s]
+            clutch = np.column_stack([result.clutch_slip_rad_per_s[s], result.clutch_torque_nm[s]])
         return cls(result.time_s[s], result.damper_torque_pump_side_nm[s], result.damper_torque_turbine_side_nm[s],
-                   result.engine_torque_nm[s], result.speeds_rad_per_s[s], result.element_displacement_m[s],
+                   result.engine_torque_nm[s], speeds, result.element_displacement_m[s],
                    result.element_normal_force_n[s], result.windup_rad[s], ratio,
-                   ViewScales.of(p))
+                   ViewScales.of(p), clutch=clutch)
 
 
 @dataclass
@@ -124,10 +132,12 @@ class FrameBuffer:
         self.speeds = np.zeros((rows, 6))
         self.x = np.zeros((rows, elements))
         self.normal = np.zeros((rows, elements))
+        self.clutch = np.zeros((rows, 2))
+        self.has_clutch = False
 
     def add(self, sim_time_s, wall_ns, torque_pump, torque_turbine, engine_torque, windup, overall_ratio, speeds, x,
-            normal) -> bool:
-        """Returns True when full."""
+            normal, clutch=None) -> bool:
+        """Returns True when full.  ``clutch``: (slip speed, clutch torque), if there is one."""
         i = self.n
         self.t[i] = sim_time_s
         self.wall[i] = wall_ns
@@ -136,6 +146,9 @@ class FrameBuffer:
         self.speeds[i] = speeds
         self.x[i] = x
         self.normal[i] = normal
+        if clutch is not None:
+            self.has_clutch = True
+            self.clutch[i, 0], self.clutch[i, 1] = clutch
         self.n = i + 1
         return self.n == self.rows
 
@@ -146,7 +159,8 @@ class FrameBuffer:
         self.n = 0
         return Frames(self.t[:n].copy(), self.scalars[:n, 0].copy(), self.scalars[:n, 1].copy(),
                       self.scalars[:n, 2].copy(), self.speeds[:n].copy(), self.x[:n].copy(), self.normal[:n].copy(),
-                      self.scalars[:n, 3].copy(), self.scalars[:n, 4].copy(), self.scales, self.wall[:n].copy())
+                      self.scalars[:n, 3].copy(), self.scalars[:n, 4].copy(), self.scales, self.wall[:n].copy(),
+                      self.clutch[:n].copy() if self.has_clutch else None)
 
 
 def engine_side_rpm(speeds_rad_per_s: np.ndarray, overall_ratio: np.ndarray) -> np.ndarray:
@@ -211,6 +225,8 @@ def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str
                                plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop)),
             rrb.TimeSeriesView(origin=p("status/real_time_factor"), name="Real-time factor achieved",
                                time_ranges=recent, plot_legend=hidden),
+            rrb.TimeSeriesView(origin=p("clutch"), name="Clutch: slip [rpm] and torque [N·m] (empty without one)",
+                               time_ranges=recent, plot_legend=low),
             rrb.TextLogView(origin=p("events"), name="Events: resets, rejected inputs, recording"),
             name=root or "clutch damper",
         )
@@ -305,6 +321,8 @@ class RerunView:
         }
         for entity, (label, colour) in series.items():
             rec.log(p(entity), rr.SeriesLines(names=[label], colors=[colour]), static=True)
+        rec.log(p("clutch"), rr.SeriesLines(names=["clutch slip, crank - disc [rpm]", "clutch torque [N·m]"],
+                                            colors=[(148, 103, 189), (140, 86, 75)]), static=True)
         if J == 0:
             return
         shades = [tuple(int(c) for c in (40 + 200 * i / max(J - 1, 1), 80, 240 - 200 * i / max(J - 1, 1)))
@@ -339,6 +357,9 @@ class RerunView:
                          columns=rr.Scalars.columns(scalars=engine_side_rpm(frames.speeds_rad_per_s, frames.overall_ratio)))
         rec.send_columns(p("vehicle/speed"), indexes=idx, columns=rr.Scalars.columns(
             scalars=m_per_s_to_kmh(frames.speeds_rad_per_s[:, 5] * frames.scales.tyre_radius_m)))
+        if frames.clutch is not None:
+            rec.send_columns(p("clutch"), indexes=idx, columns=rr.Scalars.columns(
+                scalars=np.column_stack([frames.clutch[:, 0] * RPM_PER_RAD_S, frames.clutch[:, 1]])))
         rec.send_columns(p("hysteresis/loop"), indexes=idx, columns=rr.Points2D.columns(
             positions=np.column_stack([frames.windup_rad * frames.scales.torsional_rate_nm_per_rad,
                                        frames.torque_pump_nm]), radii=np.full(n, 0.5)))
@@ -424,7 +445,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
 
     _, params = recorded_run(folder)
     keys = topic_keys(folder)
-    torque, turbine, elements, powertrain, status, events, ratios = [], [], [], [], [], [], []
+    torque, turbine, elements, powertrain, status, events, ratios, clutch = [], [], [], [], [], [], [], []
     ratio = initial_overall_ratio(params)  # then the gear each tick was given (a shift shows at its request)
     last_time = 0.0
     for m in read_bag(folder):
@@ -441,6 +462,8 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         elif key == "powertrain":
             _, _, _, q, w, effort = cdr.decode_joint_state(m.data)
             powertrain.append((q[0] - q[1], w[:6], effort[0]))  # the six inertias (a clutch joint may follow)
+            if w.size > 6:
+                clutch.append((w[6], effort[6]))
             ratios.append(ratio)
         elif key == "applied":
             _, _, names, values, _, _ = cdr.decode_joint_state(m.data)
@@ -461,7 +484,8 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         np.array([t for t, _ in torque[:n]]), np.array([z for _, z in torque[:n]]), np.array(turbine[:n]),
         np.array([e for _, _, e in powertrain[:n]]), np.array([w for _, w, _ in powertrain[:n]]).reshape(n, 6),
         np.array([x for x, _ in elements[:n]]).reshape(n, J), np.array([nf for _, nf in elements[:n]]).reshape(n, J),
-        np.array([d for d, _, _ in powertrain[:n]]), np.array(ratios[:n]), ViewScales.of(params))
+        np.array([d for d, _, _ in powertrain[:n]]), np.array(ratios[:n]), ViewScales.of(params),
+        clutch=np.array(clutch[:n]).reshape(n, 2) if len(clutch) >= n > 0 else None)
     rows = [r for r in status if not math.isnan(r[0])]
     st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
     return frames, st, events, J

@@ -147,3 +147,19 @@ def test_without_friction_the_spring_compresses_evenly_and_at_its_rate(params):
     # with friction the far end lags: the paper's "end coil partly inactive"
     spec["fixed"] = {}
     assert run_case(spec, {"case_id": "y", "values": {}, "sample": -1})["far_end_compression_ratio"] < 0.9
+
+
+def test_a_launch_case_varies_the_clutch_and_reports_its_energy_as_the_run_does(params):
+    """A launch study's case against the same launch run directly: the clutch's energy and the
+    engine's dip; a slower release takes more heat (the clutch slips longer)."""
+    from clutch_damper_ros.inputs.scenarios import launch
+    from clutch_damper_ros.model.simulation import Result
+    from clutch_damper_ros.runs.runner import ScenarioRun
+
+    spec = {"scenario": "launch", "duration_s": None, "config": None, "metrics": list(METRICS), "fixed": {}}
+    rows = [run_case(spec, {"case_id": str(t), "values": {"launch.clutch_time_s": t}, "sample": -1}) for t in (1.0, 1.5)]
+    assert [row["status"] for row in rows] == ["ok", "ok"], [row["reason"] for row in rows]
+    run = Result.concatenate(list(ScenarioRun(params, launch(params), 1e-3).chunks()))
+    assert rows[1]["clutch_energy_j"] == pytest.approx(run.ledger["clutch_heat_j"][-1], rel=1e-12)
+    assert rows[1]["lowest_engine_speed_rpm"] == pytest.approx(run.crank_speed_rad_per_s.min() * 30 / math.pi, rel=1e-12)
+    assert rows[0]["clutch_energy_j"] < rows[1]["clutch_energy_j"]
