@@ -109,3 +109,19 @@ def test_the_grid_is_the_integrator_pages():
         r"\| (?:consistent|paper) \| 1000 \| 0\.2 \| 0\.8 \| 1/1000 \| (-\d\.\d+) % \|", page))
     assert quoted(r"are (\d\.\d\d) and (\d\.\d\d) % short of the converged area") == tuple(
         f"{a:.2f}" for a in shortfalls)
+
+
+def test_the_launch_and_the_stall(params):
+    from clutch_damper_ros.inputs.scenarios import launch, stall
+    from clutch_damper_ros.model.simulation import Result
+    from clutch_damper_ros.runs.runner import ScenarioRun
+
+    run = ScenarioRun(params, launch(params), 1e-3, chunk_s=1.0)
+    heat = Result.concatenate(list(run.chunks())).ledger["clutch_heat_j"][-1]
+    bite = params["launch.start_s"] + 0.1 * params["launch.clutch_time_s"]  # clamp load from engagement 0.1 on
+    slip_s, energy_kj = quoted(r"The default launch in 1st slips for (\d\.\d+) s and puts (\d\.\d+) kJ into the clutch")
+    assert (slip_s, energy_kj) == (f"{run.clutch.log.locks[0] - bite:.3f}", f"{heat / 1e3:.3f}")
+    quick = ScenarioRun(params, stall(params), 1e-3, chunk_s=1.0)
+    list(quick.chunks())
+    assert quoted(r"a (\d\.\d) s release without pedal stalls the engine") == (f"{params['stall.clutch_time_s']:g}",)
+    assert quick.engine.state == "stalled"

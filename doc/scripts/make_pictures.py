@@ -1,7 +1,7 @@
 """The documentation's pictures (doc/images/), made from real runs: `make pictures` (or `python doc/scripts/make_pictures.py`).
 
 - the offline figures of the paper run and the hysteresis loops (`clutch-damper simulate`,
-  `clutch-damper hysteresis`);
+  `clutch-damper hysteresis`), and the launch through the slipping clutch (`simulate --scenario launch`);
 - the closed-loop comparison (`clutch-damper closed-loop`, lockstep, anti_jerk);
 - the designed controller's tip-in per gear (`clutch-damper design-controller`);
 - the Rerun view of the paper run, opened in Rerun's web viewer in headless Chromium
@@ -87,6 +87,12 @@ def identify_pictures(out: Path) -> None:
     shutil.copy(out / "fit" / "loops_fitted.png", IMAGES / "loops_fitted.png")
 
 
+def launch_picture(out: Path) -> None:
+    """The launch through the slipping clutch (clutch-damper simulate --scenario launch; doc/model.md s8)."""
+    _cli("simulate", "--scenario", "launch", "--out", str(out))
+    shutil.copy(out / "clutch.png", IMAGES / "launch.png")
+
+
 def design_pictures(out: Path) -> None:
     """The designed controller's tip-in per gear (clutch-damper design-controller)."""
     _cli("design-controller", "--out", str(out))
@@ -100,6 +106,7 @@ def main() -> int:
         _cli("simulate", "--out", str(out / "paper"), "--rerun", "save")
         for name in ("speeds.png", "damper_torque.png", "element_displacements.png"):
             shutil.copy(out / "paper" / name, IMAGES / name)
+        launch_picture(out / "launch")
         _cli("hysteresis", "--out", str(out / "hysteresis"))
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
         _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")

@@ -176,3 +176,16 @@ def test_no_clutch_without_the_key_and_none_on_the_bench():
     assert clutch_for(sim, named(params, "hysteresis")) is None
     off = params.with_overrides(["clutch.enabled=false"])
     assert clutch_for(Simulation(off), named(off, "paper_step")) is None
+
+
+def test_the_lock_moves_continuously_with_the_inputs_not_by_grid_steps():
+    # the lock is located inside its step: a release 1 us slower locks about that much later,
+    # not a whole 1 ms step later or not at all
+    params = load_parameters()
+    locks = []
+    for ramp in (1.5, 1.5 + 1e-6):
+        p = params.with_overrides({"launch.clutch_time_s": ramp})
+        run = ScenarioRun(p, named(p, "launch"), chunk_s=1.0)
+        list(run.chunks())
+        locks.append(run.clutch.log.locks[0])
+    assert 0.0 < locks[1] - locks[0] < 1e-5
