@@ -10,13 +10,13 @@ commands, at their arrival); offline it equals log_time.
 
 Recorded besides the published topics:
 - the commands as received (``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``,
-  ``powertrain_cmd``, ``clutch_cmd``);
+  ``powertrain_cmd``, ``clutch_cmd``, ``pedal_cmd``);
 - ``/clutch_damper/rejected_commands`` (diagnostic_msgs/DiagnosticStatus): one per command the
   input gate refused or changed, name = topic, message = why, values = value and arrival time;
 - ``/clutch_damper/applied_inputs`` (sensor_msgs/JointState): the inputs handed to the model,
   whenever they change, stamped with the tick's start; names ``engine_torque_cmd``,
-  ``resistance_torque_cmd`` and, once a gear or a clutch engagement was requested, ``gear_cmd``
-  and ``clutch_cmd`` (positions = values);
+  ``resistance_torque_cmd`` and, once a gear, a clutch engagement or a pedal was requested,
+  ``gear_cmd``, ``clutch_cmd`` and ``pedal_cmd`` (positions = values);
 - ``/clutch_damper/events`` (std_msgs/String): ``reset`` (~/reset, before the first tick after
   it), ``reset (integrator divergence)`` (after the tick that diverged and published nothing)
   and ``parameters`` + the new YAML (before the first tick that uses them).
@@ -61,6 +61,7 @@ COMMAND_TOPICS = (
     ("gear_cmd", "/gear_cmd", "std_msgs/msg/Int32"),
     ("powertrain_cmd", "/powertrain_cmd", JOINTS),  # several inputs at once, stamped (lockstep, doc/closed-loop.md)
     ("clutch_cmd", "/clutch_cmd", "std_msgs/msg/Float64"),  # engagement 0 open ... 1 closed (model/clutch.py)
+    ("pedal_cmd", "/pedal_cmd", "std_msgs/msg/Float64"),  # 0 ... 1 of full load, in place of the torque
 )
 RECORD_TOPICS = (
     ("rejected", f"{NODE_NAMESPACE}/rejected_commands", "diagnostic_msgs/msg/DiagnosticStatus"),
@@ -187,6 +188,9 @@ def applied_inputs_message(stamp_ns: int, inputs) -> bytes:
     if inputs.clutch_engagement is not None:
         names.append("clutch_cmd")
         values.append(inputs.clutch_engagement)
+    if inputs.pedal is not None:
+        names.append("pedal_cmd")
+        values.append(inputs.pedal)
     return cdr.encode_joint_state(stamp_ns, names, values)
 
 
@@ -286,7 +290,8 @@ class Recorder:
 
     def applied(self, bag_time_ns: int, stamp_ns: int, inputs) -> None:
         """The inputs of the tick starting now, if they differ from the last ones recorded."""
-        key = (inputs.engine_torque_nm, inputs.resistance_torque_nm, inputs.gear_request, inputs.clutch_engagement)
+        key = (inputs.engine_torque_nm, inputs.resistance_torque_nm, inputs.gear_request, inputs.clutch_engagement,
+               inputs.pedal)
         if key != self._last_applied:
             self._last_applied = key
             self.put("applied", bag_time_ns, applied_inputs_message(stamp_ns, inputs))

@@ -76,9 +76,10 @@ def _values(key: str, data: bytes) -> np.ndarray:
 def _inputs(data: bytes) -> TickInputs:
     _, _, names, position, _, _ = cdr.decode_joint_state(data)
     values = dict(zip(names, position))
-    gear, clutch = values.get("gear_cmd"), values.get("clutch_cmd")
+    gear, clutch, pedal = values.get("gear_cmd"), values.get("clutch_cmd"), values.get("pedal_cmd")
     return TickInputs(float(values["engine_torque_cmd"]), float(values["resistance_torque_cmd"]),
-                      None if gear is None else int(gear), None if clutch is None else float(clutch))
+                      None if gear is None else int(gear), None if clutch is None else float(clutch),
+                      None if pedal is None else float(pedal))
 
 
 def resimulate(folder: str | Path) -> Resimulation:

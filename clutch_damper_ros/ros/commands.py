@@ -12,8 +12,9 @@ that diagnostics can say what was rejected; nothing refused ever reaches the mod
   ramps it linearly to 0 over a further ``timeout_s`` (not in lockstep: there the inputs are
   what the last command said, whatever the wall clock).
 
-- a clutch engagement (``clutch_cmd``) that is not finite or outside [0, 1]: refused, the
-  previous value is kept; a clutch command is held however old (it never ramps to 0).
+- a clutch engagement (``clutch_cmd``) or a pedal (``pedal_cmd``, 0 ... 1 of full load, in place
+  of the torque command) that is not finite or outside [0, 1]: refused, the previous value is
+  kept; a clutch command is held however old, a stale pedal goes as a stale torque does.
 
 ``powertrain_cmd`` (sensor_msgs/JointState) carries several inputs at once: names among
 ``engine_torque_cmd``, ``resistance_torque_cmd``, ``gear_cmd``, ``clutch_cmd`` (or ``clutch``),
@@ -31,6 +32,7 @@ from typing import Callable
 
 
 COMBINED_NAMES = ("engine_torque_cmd", "resistance_torque_cmd", "gear_cmd", "clutch_cmd", "clutch")
+FRACTIONS = {"clutch_cmd": "clutch engagement", "pedal_cmd": "pedal"}  # commands in [0, 1]
 
 
 @dataclass
@@ -59,6 +61,7 @@ class CommandGate:
     _resistance: _Latest = field(default_factory=_Latest)
     gear: int | None = None
     clutch: float | None = None  # engagement 0 ... 1; None: none commanded yet
+    _pedal: _Latest | None = None  # 0 ... 1 of full load; None: the torque command is the demand
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def _flooded(self, latest: _Latest, now_s: float, topic: str) -> bool:
@@ -150,18 +153,27 @@ class CommandGate:
 
     def clutch_command(self, value: float, now_s: float) -> str | None:
         """Offer a clutch engagement, 0 open ... 1 closed; returns why if it was refused."""
-        with self._lock:
-            if not math.isfinite(value):
-                self.rejected["clutch_cmd: non-finite"] += 1
-                return f"clutch_cmd: non-finite value {value!r} refused; keeping {self._clutch_text()}"
-            if not 0.0 <= value <= 1.0:
-                self.rejected["clutch_cmd: outside [0, 1]"] += 1
-                return f"clutch_cmd: {value:g} is not an engagement in [0, 1]; refused, keeping {self._clutch_text()}"
-            self.clutch = float(value)
-            return None
+        return self._fraction("clutch_cmd", "clutch", value, "the clutch closed (none commanded yet)", now_s)
 
-    def _clutch_text(self) -> str:
-        return "the clutch closed (none commanded yet)" if self.clutch is None else f"{self.clutch:g}"
+    def pedal_command(self, value: float, now_s: float) -> str | None:
+        """Offer a pedal, 0 ... 1 of the engine's full load at its speed, in place of the torque."""
+        return self._fraction("pedal_cmd", "pedal", value, "the torque command (no pedal yet)", now_s)
+
+    def _fraction(self, topic: str, attribute: str, value: float, unset: str, now_s: float) -> str | None:
+        with self._lock:
+            kept = self.clutch if attribute == "clutch" else None if self._pedal is None else self._pedal.value
+            kept = unset if kept is None else f"{kept:g}"
+            if not math.isfinite(value):
+                self.rejected[f"{topic}: non-finite"] += 1
+                return f"{topic}: non-finite value {value!r} refused; keeping {kept}"
+            if not 0.0 <= value <= 1.0:
+                self.rejected[f"{topic}: outside [0, 1]"] += 1
+                return f"{topic}: {value:g} is not a {FRACTIONS[topic]} in [0, 1]; refused, keeping {kept}"
+            if attribute == "clutch":
+                self.clutch = float(value)
+            else:
+                self._pedal = _Latest(float(value), now_s)
+            return None
 
     def gear_command(self, gear: int, now_s: float) -> str | None:
         with self._lock:
@@ -181,11 +193,11 @@ class CommandGate:
             return latest.value
         return latest.value * max(0.0, 1.0 - (age - self.timeout_s) / self.timeout_s)
 
-    def snapshot(self, now_s: float) -> tuple[float, float, int | None, float | None]:
-        """(engine torque, resistance torque, requested gear, clutch engagement) to apply now."""
+    def snapshot(self, now_s: float) -> tuple[float, float, int | None, float | None, float | None]:
+        """(engine torque, resistance torque, requested gear, clutch engagement, pedal) to apply now."""
         with self._lock:
             return (self._effective(self._engine, now_s), self._effective(self._resistance, now_s), self.gear,
-                    self.clutch)
+                    self.clutch, None if self._pedal is None else self._effective(self._pedal, now_s))
 
     def ages(self, now_s: float) -> dict[str, float | None]:
         with self._lock:
@@ -201,6 +213,7 @@ class CommandGate:
             self._resistance = _Latest()
             self.gear = None
             self.clutch = None
+            self._pedal = None
 
 
 @dataclass(frozen=True)
@@ -213,6 +226,7 @@ class Release:
     gear: int | None
     answers_ns: int | None
     clutch: float | None = None
+    pedal: float | None = None
 
 
 class LockstepQueue:

@@ -7,8 +7,9 @@ publishes.  Commands go through `commands.CommandGate`; messages are built in `m
 Topics (relative, so namespaces and remapping work):
   in   engine_torque_cmd (std_msgs/Float64, N*m), resistance_torque_cmd (Float64, N*m at the
        wheels), gear_cmd (std_msgs/Int32: 0 neutral, 1..N, -1 reverse), clutch_cmd (Float64,
-       engagement 0 open ... 1 closed), powertrain_cmd (sensor_msgs/JointState: several of
-       these at once, stamped with the state answered)
+       engagement 0 open ... 1 closed), pedal_cmd (Float64, 0 ... 1 of full load, in place of
+       the torque), powertrain_cmd (sensor_msgs/JointState: several of these at once, stamped
+       with the state answered)
   out  damper/torque (WrenchStamped, torque.z = pump side), damper/torque_turbine_side
        (WrenchStamped, torque.z = turbine side), damper/elements and powertrain/joint_states
        (JointState), /clock (when real_time_factor is 0 or in lockstep), /diagnostics (1 Hz)
@@ -103,7 +104,8 @@ class DamperNode(PacedLoop, Node):
                                          raw=True),
                 self.create_subscription(Int32, "gear_cmd", self._on_gear, COMMAND_QOS, raw=True),
                 self.create_subscription(JointState, "powertrain_cmd", self._on_powertrain_cmd, COMMAND_QOS, raw=True),
-                self.create_subscription(Float64, "clutch_cmd", self._on_clutch, COMMAND_QOS, raw=True)]
+                self.create_subscription(Float64, "clutch_cmd", self._on_clutch, COMMAND_QOS, raw=True),
+                self.create_subscription(Float64, "pedal_cmd", self._on_pedal, COMMAND_QOS, raw=True)]
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -168,7 +170,8 @@ class DamperNode(PacedLoop, Node):
                  "clock": self.pub_clock.topic_name, "diagnostics": self.pub_diagnostics.topic_name,
                  "engine_torque_cmd": subscriptions[0].topic_name,
                  "resistance_torque_cmd": subscriptions[1].topic_name, "gear_cmd": subscriptions[2].topic_name,
-                 "powertrain_cmd": subscriptions[3].topic_name, "clutch_cmd": subscriptions[4].topic_name}
+                 "powertrain_cmd": subscriptions[3].topic_name, "clutch_cmd": subscriptions[4].topic_name,
+                 "pedal_cmd": subscriptions[5].topic_name}
         base = self.get_fully_qualified_name()
         names.update({"rejected": f"{base}/rejected_commands", "applied": f"{base}/applied_inputs",
                       "events": f"{base}/events"})
@@ -322,8 +325,8 @@ class DamperNode(PacedLoop, Node):
 
     def _release(self, arrival: float, answers_ns: int | None) -> str | None:
         """In lockstep: the inputs as the gate now holds them release one period."""
-        torque, resistance, gear, clutch = self.gate.snapshot(arrival)
-        if self.releases.put(Release(torque, resistance, gear, answers_ns, clutch)):
+        torque, resistance, gear, clutch, pedal = self.gate.snapshot(arrival)
+        if self.releases.put(Release(torque, resistance, gear, answers_ns, clutch, pedal)):
             return None
         self.gate.rejected["lockstep: queue full"] += 1
         return f"lockstep: {self.releases.capacity} commands already wait to release periods; dropped"
@@ -361,6 +364,10 @@ class DamperNode(PacedLoop, Node):
     def _on_clutch(self, data: bytes) -> None:
         value = cdr.decode_float64(data)
         self._command("clutch_cmd", data, value, self.gate.clutch_command(value, time.monotonic()))
+
+    def _on_pedal(self, data: bytes) -> None:
+        value = cdr.decode_float64(data)
+        self._command("pedal_cmd", data, value, self.gate.pedal_command(value, time.monotonic()))
 
     def _on_reset(self, request, response):
         self.reset_requested.set()

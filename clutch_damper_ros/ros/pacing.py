@@ -67,7 +67,8 @@ class PacedLoop:
             return None
         self._waiting_since = None
         self._lockstep_time["periods"] += 1
-        return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear, release.clutch)
+        return TickInputs(release.engine_torque_nm, release.resistance_torque_nm, release.gear, release.clutch,
+                          release.pedal)
 
     def _subscriber_counts(self) -> tuple[int, ...]:
         """Matched subscriptions of every output topic a controller may answer from, in the

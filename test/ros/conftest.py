@@ -117,6 +117,7 @@ class Probe:
         self.resistance = self.node.create_publisher(Float64, "resistance_torque_cmd", 10)
         self.gear = self.node.create_publisher(Int32, "gear_cmd", 10)
         self.clutch = self.node.create_publisher(Float64, "clutch_cmd", 10)
+        self.pedal = self.node.create_publisher(Float64, "pedal_cmd", 10)
         self.pause = self.node.create_client(SetBool, "clutch_damper/pause")
         self.reset = self.node.create_client(Trigger, "clutch_damper/reset")
 

@@ -67,11 +67,15 @@ def test_a_clutch_engagement_outside_zero_to_one_is_refused_and_the_last_kept(ga
     assert gate.combined(["engine_torque_cmd", "clutch"], [10.0, 0.7], 0.0) == [] and gate.snapshot(0.0)[3] == 0.7
     assert gate.combined(["engine_torque_cmd", "clutch_cmd"], [10.0, 1.2], 0.0)[0].endswith("refused")
     assert gate.snapshot(0.0)[3] == 0.7
+    # a pedal: the same range, and stale as a torque is (policy zero: to 0 over another timeout)
+    assert gate.snapshot(0.0)[4] is None and "refused" in gate.pedal_command(1.5, 0.0)
+    assert gate.pedal_command(0.6, 0.0) is None and gate.snapshot(0.0)[4] == 0.6
+    assert gate.snapshot(gate.timeout_s * 1.5)[4] == pytest.approx(0.3)
 
 
 def test_a_combined_command_is_applied_whole_or_refused_whole(gate):
     assert gate.combined(["engine_torque_cmd", "gear_cmd"], [60.0, 4.0], 0.0) == []
-    assert gate.snapshot(0.0) == (60.0, 0.0, 4, None)  # no clutch commanded
+    assert gate.snapshot(0.0) == (60.0, 0.0, 4, None, None)  # no clutch, no pedal commanded
     for names, values, reason in ((["engine_torque_cmd", "gear_cmd"], [70.0, 9.0], "unknown gear"),
                                   (["engine_torque_cmd", "gear_cmd"], [70.0, 3.5], "gear not a whole number"),
                                   (["engine_torque_cmd", "resistance_torque_cmd"], [70.0, math.nan], "non-finite"),
@@ -80,7 +84,7 @@ def test_a_combined_command_is_applied_whole_or_refused_whole(gate):
         notes = gate.combined(names, values, 0.1)
         assert len(notes) == 1 and notes[0].endswith("refused"), notes
         assert gate.rejected[f"powertrain_cmd: {reason}"] >= 1
-        assert gate.snapshot(0.1) == (60.0, 0.0, 4, None)  # nothing of it applied
+        assert gate.snapshot(0.1) == (60.0, 0.0, 4, None, None)  # nothing of it applied
     assert "clamped" in gate.combined(["engine_torque_cmd"], [1e6], 0.2)[0]  # clamped, not refused
     assert gate.snapshot(0.2)[0] == 400.0
 

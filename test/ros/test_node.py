@@ -72,6 +72,8 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     probe.gear.publish(Int32(data=4))
     for value in (math.nan, -0.1, 1.5, 0.0):  # the last one opens the clutch: the engine runs away from the disc
         probe.clutch.publish(Float64(data=value))
+    for value in (math.nan, 2.0):
+        probe.pedal.publish(Float64(data=value))
     spin_until(probe.node, lambda: False, 0.5)  # delivered before the flood overwrites the history
     end = time.monotonic() + 1.5
     while time.monotonic() < end:  # a flood, as fast as Python publishes (several kHz)
@@ -96,6 +98,7 @@ def test_bad_inputs_are_refused_counted_and_outputs_stay_finite(probe, start_nod
     assert int(values["rejected gear_cmd: unknown gear"]) == 1
     assert int(values["rejected clutch_cmd: non-finite"]) == 1
     assert int(values["rejected clutch_cmd: outside [0, 1]"]) == 2
+    assert int(values["rejected pedal_cmd: non-finite"]) == 1 and int(values["rejected pedal_cmd: outside [0, 1]"]) == 1
     assert values["clutch"] == "slipping" and values["clutch engagement"] == "0.000"
     assert probe.powertrain[-1].name[-1] == "clutch" and probe.powertrain[-1].velocity[-1] > 10.0
     assert node.proc.poll() is None  # still running
