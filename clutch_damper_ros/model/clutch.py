@@ -135,7 +135,13 @@ class Clutch:
         return share * engine_torque + (1.0 - share) * float(self.sim.workspace[5][EV_T_PUMP])
 
     def reload(self, packed: np.ndarray) -> None:
-        """New parameter values (the node's, keeping the layout) from the next step."""
+        """New parameter values (the node's, keeping the layout; ``sim.params`` already the new
+        set) from the next step."""
+        params = self.sim.params
+        self.curve = ClutchCharacteristic.of(params)
+        self.disc = float(params["clutch.disc_inertia_kg_m2"])
+        self.engine_side = float(params["inertia.pump_kg_m2"]) - self.disc
+        self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
         self.locked_packed[:] = packed
         self.slipping_packed[:] = packed
         self.slipping_packed[P_I_PUMP] = self.disc

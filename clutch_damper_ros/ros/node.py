@@ -58,7 +58,7 @@ from .timing import TimingHistogram
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
-RESTART_KEYS = {"damper.model", "arc_spring.elements", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
+RESTART_KEYS = {"damper.model", "arc_spring.elements", "clutch.enabled", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
                 "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port",
                 "rerun_live_rate_hz", "rerun_server_memory_limit", *(k for k in SCHEMA if k.startswith("record."))}
 
