@@ -75,17 +75,9 @@ def run_fmpy_speeds(path: str, step: float, speeds_file: str) -> dict:
     """The damper-only FMU driven by flange speeds held over each step (an .npy of shape (n, 2):
     pump, turbine, rad/s)."""
     import numpy as np
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
 
     speeds = np.load(speeds_file)
-    description = read_model_description(path)
-    vr = {v.name: v.valueReference for v in description.modelVariables}
-    fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
-                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="damper")
-    fmu.instantiate(loggingOn=True)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
+    fmu, vr = _initialising_fmu2(path, "damper")
     fmu.setReal([vr["communication_step_s"], vr["pump_speed_rad_per_s"], vr["turbine_speed_rad_per_s"]],
                 [step, float(speeds[0, 0]), float(speeds[0, 1])])
     fmu.exitInitializationMode()
@@ -217,19 +209,26 @@ def run_fmpy_pair(path: str, step: float, demands=(100.0, 60.0)) -> dict:
     return {"together": together, "alone": alone}
 
 
-def run_fmpy_clutch(path: str, step: float, engine_torque_nm: float = 30.0) -> dict:
-    """At rest in 1st: the clutch open for 0.2 s under ``engine_torque_nm``, then closed for
-    0.3 s; the clutch's outputs at every communication point."""
+def _initialising_fmu2(path: str, name: str):
+    """An FMI 2.0 instance of ``path`` in fmpy, in initialisation mode from t = 0, and its value
+    references by name."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
     description = read_model_description(path)
     vr = {v.name: v.valueReference for v in description.modelVariables}
     fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
-                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="clutch")
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
     fmu.instantiate(loggingOn=True)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
+    return fmu, vr
+
+
+def run_fmpy_clutch(path: str, step: float, engine_torque_nm: float = 30.0) -> dict:
+    """At rest in 1st: the clutch open for 0.2 s under ``engine_torque_nm``, then closed for
+    0.3 s; the clutch's outputs at every communication point."""
+    fmu, vr = _initialising_fmu2(path, "clutch")
     fmu.setReal([vr["communication_step_s"], vr["paper_step.initial_vehicle_speed_m_per_s"]], [step, 0.0])
     fmu.setInteger([vr["gear"]], [1])
     fmu.exitInitializationMode()

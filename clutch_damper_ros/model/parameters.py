@@ -33,7 +33,7 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-NODE_NAME = "clutch_damper"
+from .parameter_history import ADDED_KEYS, NODE_NAME, with_added_keys  # noqa: F401  (re-exported)
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
@@ -525,58 +525,6 @@ def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] |
             raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key, schema)}")
         merged[key] = _coerce(key, schema[key], value, origin)
     return merged
-
-
-# Keys added after runs were recorded with the set, and the value that gives what a set without
-# them meant then: a recorded run re-simulates as it ran (recording.recorder.recorded_run).  A
-# parameter file given by the user must still name every key.
-ADDED_KEYS: dict[str, Any] = {
-    "integrator.error_estimate": "step_doubling",  # before: every substep estimated by step doubling
-    "integrator.relative_to": "damper_torque",  # before: the tolerance relative to the damper torque of the moment
-    "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
-    "integrator.bristle_estimate": "second_difference",  # before: the bristles' h^2/2 z'' x 4 from divided differences
-    "record.chunk_size_bytes": 786432,  # before: chunks ended by wall time only (recording only: no result moves)
-    # before model/engine.py the command was the torque; the rest are the engine's, unused then
-    "engine.model": "torque_source",
-    "engine.drag_nm": 10.0, "engine.drag_nms_per_rad": 0.02,
-    "engine.full_load_speed_rpm": [0.0, 1000.0, 1750.0, 4500.0, 6000.0, 6500.0],
-    "engine.full_load_torque_nm": [120.0, 200.0, 320.0, 320.0, 260.0, 200.0],
-    "engine.idle_speed_rpm": 800.0, "engine.governor_kp_nms_per_rad": 2.0, "engine.governor_ki_nm_per_rad": 10.0,
-    "engine.starter_torque_nm": 60.0, "engine.starter_free_speed_rpm": 300.0, "engine.firing_speed_rpm": 200.0,
-    "engine.starter_cutout_rpm": 500.0, "engine.stall_speed_rpm": 300.0,
-    "engine_start.key_on_s": 0.1, "engine_start.duration_s": 2.0, "idle.duration_s": 2.0,
-    "engine.governor_max_torque_nm": 1.0e9,  # before: the full-load curve alone limited the governor
-    # before model/clutch.py there was no clutch: the pump one inertia whatever the torque
-    "clutch.enabled": False, "clutch.disc_inertia_kg_m2": 0.005, "clutch.engagement": [0.0, 0.1, 0.5, 1.0],
-    "clutch.clamp_load_n": [0.0, 0.0, 2500.0, 8000.0], "clutch.slip_speed_rad_per_s": [0.0, 100.0],
-    "clutch.friction_coefficient": [0.27, 0.30], "clutch.static_peak": 1.0, "clutch.effective_radius_m": 0.1013,
-    "clutch.faces": 2, "clutch.lock_tolerance_rad_per_s": 1.0e-3,
-    "launch.gear": 1, "launch.start_s": 0.2, "launch.clutch_time_s": 1.5, "launch.pedal": 0.5,
-    "launch.pedal_time_s": 0.5, "launch.duration_s": 2.0, "stall.clutch_time_s": 0.1, "stall.duration_s": 1.5,
-}
-
-
-def with_added_keys(document: Any) -> tuple[Any, list[str]]:
-    """``document`` (the ``clutch_damper: ros__parameters:`` form) with each of ADDED_KEYS it
-    lacks set to its old meaning, and the keys so set."""
-    import copy
-
-    if not isinstance(document, Mapping) or not isinstance(document.get(NODE_NAME), Mapping) or \
-            not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
-        return document, []
-    out = copy.deepcopy(document)
-    added = []
-    for key, value in ADDED_KEYS.items():
-        node = out[NODE_NAME]["ros__parameters"]
-        *path, leaf = key.split(".")
-        for part in path:
-            node = node.setdefault(part, {}) if isinstance(node, dict) else None
-            if node is None:
-                break
-        if isinstance(node, dict) and leaf not in node:
-            node[leaf] = value
-            added.append(key)
-    return out, added
 
 
 def parse_parameters(document: Any, source: str) -> Parameters:

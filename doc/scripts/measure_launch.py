@@ -8,20 +8,19 @@ Prints the figures doc/model.md s8 quotes, from the current default.
 
 from __future__ import annotations
 
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from clutch_damper_ros.inputs.scenarios import named
 from clutch_damper_ros.model import load_parameters
-from clutch_damper_ros.model.simulation import Result, compile_kernel
-from clutch_damper_ros.runs.runner import ScenarioRun
+from clutch_damper_ros.model.simulation import compile_kernel
 from clutch_damper_ros.units import rad_per_s_to_rpm
 
-
-def run(params, scenario):
-    r = ScenarioRun(params, scenario, 1e-3, chunk_s=1.0)
-    return Result.concatenate(list(r.chunks())), r
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from measure_engine import run  # noqa: E402  (the run at 1 ms rows, and its ScenarioRun)
 
 
 def main() -> None:
