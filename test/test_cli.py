@@ -86,6 +86,15 @@ def test_bench_prints_and_writes_its_table(tmp_path, capsys):
     assert set(kernel) >= {"integrator", "elements", "engine_speed_rpm", "real_time_factor", "peak_error_rel"}
     assert kernel["real_time_factor"] > 10 * rows[1]["real_time_factor"]
     assert "speed-up" in capsys.readouterr().out
+    scenarios = {row["scenario"]: row for row in json.loads(out.read_text())["scenarios"]}
+    assert set(scenarios) == {"engine_start", "idle", "idle_in_gear", "launch", "stall"}
+    assert scenarios["launch"]["locks"] == 1 and scenarios["launch"]["clutch_energy_j"] > 500.0
+    assert scenarios["engine_start"]["clutch_energy_j"] == 0.0 and all(r["real_time_factor"] > 1.0 for r in scenarios.values())
+
+
+def test_a_launch_key_out_of_range_on_the_command_line_is_refused_by_name(tmp_path, capsys):
+    assert main(["simulate", "--scenario", "launch", "--set", "launch.pedal=1.5", "--out", str(tmp_path / "x")]) == 2
+    assert "launch.pedal" in capsys.readouterr().err
 
 
 def test_an_overlay_on_the_command_line_is_the_same_as_setting_its_keys(tmp_path):

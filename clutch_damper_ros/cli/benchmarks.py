@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .. import __version__
 from ..model.parameters import Parameters
 from ..runs.runner import run_scenario
@@ -88,7 +90,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             lo_j, hi_j = min(by_j), max(by_j)
             print(f"cost growth {lo_j} -> {hi_j} elements at {rpm:.0f} rpm: x{by_j[hi_j] / by_j[lo_j]:.2f} "
                   f"for x{hi_j / lo_j:.1f} elements")
-    extra = {}
+    extra = {"scenarios": _print_scenarios(base, args.repeats)}
     if not args.no_work_precision:
         extra["work_precision"] = _print_work_precision(base, args.repeats)
     if args.accuracy_grid:
@@ -100,6 +102,27 @@ def cmd_bench(args: argparse.Namespace) -> int:
                                 "software_version": __version__, **extra})
         print(f"wrote {args.json}")
     return 0
+
+
+def _print_scenarios(base: Parameters, repeats: int) -> list[dict]:
+    """The engine's and the clutch's scenarios (doc/model.md s7-s8) at the default, a tick at a
+    time, against the paper run's real-time factor in the same session."""
+    from ..inputs.scenarios import named
+
+    print("\nscenarios with the engine and the clutch (the default), best of "
+          f"{repeats}, against the paper run in this session:")
+    paper = _timed_run(base, paper_step(base), repeats).real_time_factor
+    rows = []
+    for name in ("engine_start", "idle", "idle_in_gear", "launch", "stall"):
+        result = _timed_run(base, named(base, name), repeats)
+        heat = float(result.ledger["clutch_heat_j"][-1])
+        locks = int(np.sum(np.diff(result.clutch_locked) > 0.5))
+        rows.append({"scenario": name, "duration_s": float(result.time_s[-1]), "real_time_factor": result.real_time_factor,
+                     "against_paper_run": result.real_time_factor / paper, "clutch_energy_j": heat, "locks": locks})
+        print(f"{name:<14}{result.time_s[-1]:>5.1f} s  RTF {result.real_time_factor:>7.1f}  "
+              f"x{result.real_time_factor / paper:.3f} of the paper run's {paper:.0f}; clutch {heat / 1e3:.3f} kJ, "
+              f"{locks} lock{'s' if locks != 1 else ''}")
+    return rows
 
 
 def _print_work_precision(base: Parameters, repeats: int) -> list[dict]:

@@ -246,7 +246,7 @@ class Clutch:
         pulse = self._pulse(h)
         t_engine = engine_torque + pulse
         accel = (t_engine - t_c) / self.engine_side
-        snapshot = sim.snapshot(buf)
+        snapshot = sim.snapshot(buf) if capacity > 0.0 else None  # open, it cannot lock in this step
         th0, w0, heat0 = self.engine_angle, self.w_e, self.heat_j
         self._slip_part(t_c, t_engine, accel, h, buf, every, record_last)
         s1 = self.w_e - float(sim.v[0])
