@@ -102,7 +102,8 @@ class LiveRun:
         """New values that keep the state layout (the node refuses the others), from the next tick."""
         self.params = params
         self.sim.params = params
-        self.sim.packed[:] = pack_parameters(params)
+        pulsing = self.scenario is not None and self.scenario.pulsation and not params["engine.pulsation"]
+        self.sim.packed[:] = pack_parameters(params.with_overrides({"engine.pulsation": True}) if pulsing else params)
         if self.clutch is not None:
             self.clutch.reload(self.sim.packed)
 

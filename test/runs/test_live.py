@@ -68,3 +68,16 @@ def test_a_bench_with_stroke_harmonics_starts_and_runs_live_as_offline():
     assert np.array_equal(np.array(torque), offline.damper_torque_pump_side_nm)
     assert not np.array_equal(offline.damper_torque_pump_side_nm,
                               run_scenario(p, plain, record_interval_s=1e-3).damper_torque_pump_side_nm)
+
+
+def test_new_parameter_values_keep_the_idle_scenarios_firing_pulses_and_the_clutchs_inertias():
+    from clutch_damper_ros.model.layout import P_I_PUMP, P_PULSE_COUNT
+
+    params = load_parameters(overrides=["scenario=idle"])
+    live = LiveRun(params)
+    for _ in range(5):
+        live.tick(live.scenario_inputs())
+    live.apply_parameters(params.with_overrides({"engine.governor_kp_nms_per_rad": 2.5,
+                                                 "clutch.disc_inertia_kg_m2": 0.01}))
+    assert live.sim.packed[P_PULSE_COUNT] == 1.0  # the scenario's pulses, whatever engine.pulsation says
+    assert live.sim.packed[P_I_PUMP] == params["inertia.pump_kg_m2"] and live.clutch.engine_side == pytest.approx(0.19)
