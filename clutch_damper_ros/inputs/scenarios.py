@@ -84,7 +84,10 @@ def _between(points: tuple[tuple[float, float], ...], t: float) -> float:
 def from_profile(params: Parameters, path, duration_s: float | None = None) -> Scenario:
     """A scenario driven by an input profile file (profiles.py; ProfileError if it is bad)."""
     profile = load_profile(path, params)
-    points = (lambda values: tuple(zip(profile.time_s.tolist(), values.tolist())) if values is not None else ())
+
+    def points(values) -> tuple[tuple[float, float], ...]:
+        return tuple(zip(profile.time_s.tolist(), values.tolist())) if values is not None else ()
+
     engine_rpm = profile.initial_engine_speed_rpm
     return Scenario(
         name=f"profile:{profile.name}",

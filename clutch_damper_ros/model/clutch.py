@@ -93,29 +93,33 @@ class Clutch:
     """The clutch of one Simulation; :meth:`tick` advances it a tick with the clutch's engagement."""
 
     def __init__(self, sim, engagement: float = 1.0):
-        params = sim.params
         self.sim = sim
-        self.curve = ClutchCharacteristic.of(params)
-        self.disc = float(params["clutch.disc_inertia_kg_m2"])
-        self.engine_side = float(params["inertia.pump_kg_m2"]) - self.disc
-        self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
-        self.locked_packed = sim.packed.copy()
-        self.slipping_packed = self.locked_packed.copy()
-        self.slipping_packed[P_I_PUMP] = self.disc
-        self.slipping_packed[P_PULSE_COUNT] = 0.0  # the harmonics act on the engine side (here)
-        self.slipping_packed[P_CLUTCH_CAPACITY] = 0.0
-        self.base_phases = self.locked_packed[P_PULSE_PHASE:P_PULSE_PHASE + PULSE_MAX].copy()
         self.locked = True
         self.engagement = engagement
-        self.slip_angle = 0.0  # theta_e - theta_p taken up so far, rad
         self.w_e = float(sim.v[0])
         self.direction = 1.0
         self.torque_nm = 0.0  # T_c of the last step (locked: T_lock)
-        self.heat_j = 0.0
         self.log = ClutchLog()
-        self._use_locked()
+        self.reload(sim.packed)
 
     # --- the state as the outputs see it ---------------------------------------------------
+    @property
+    def slip_angle(self) -> float:
+        """theta_e - theta_p taken up so far, rad (kept by the Simulation, which records it)."""
+        return self.sim.crank_lead_rad
+
+    @slip_angle.setter
+    def slip_angle(self, value: float) -> None:
+        self.sim.crank_lead_rad = value
+
+    @property
+    def heat_j(self) -> float:
+        return self.sim.clutch_heat_j
+
+    @heat_j.setter
+    def heat_j(self, value: float) -> None:
+        self.sim.clutch_heat_j = value
+
     @property
     def engine_speed(self) -> float:
         return float(self.sim.v[0]) if self.locked else self.w_e
@@ -135,19 +139,19 @@ class Clutch:
         return share * engine_torque + (1.0 - share) * float(self.sim.workspace[5][EV_T_PUMP])
 
     def reload(self, packed: np.ndarray) -> None:
-        """New parameter values (the node's, keeping the layout; ``sim.params`` already the new
-        set) from the next step."""
+        """The parameters (``packed`` from ``sim.params``; at the start, or the node's new values
+        that keep the layout) from the next step."""
         params = self.sim.params
         self.curve = ClutchCharacteristic.of(params)
         self.disc = float(params["clutch.disc_inertia_kg_m2"])
         self.engine_side = float(params["inertia.pump_kg_m2"]) - self.disc
         self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
-        self.locked_packed[:] = packed
-        self.slipping_packed[:] = packed
+        self.crank_packed = packed.copy()  # the firing harmonics' phases at the crank angle
+        self.locked_packed = packed.copy()
+        self.slipping_packed = packed.copy()
         self.slipping_packed[P_I_PUMP] = self.disc
-        self.slipping_packed[P_PULSE_COUNT] = 0.0
+        self.slipping_packed[P_PULSE_COUNT] = 0.0  # the harmonics act on the engine side (here)
         self.slipping_packed[P_CLUTCH_CAPACITY] = 0.0
-        self.base_phases = packed[P_PULSE_PHASE:P_PULSE_PHASE + PULSE_MAX].copy()
         if self.locked:
             self._use_locked()
         else:
@@ -156,9 +160,10 @@ class Clutch:
     # --- modes ------------------------------------------------------------------------------
     def _use_locked(self) -> None:
         p = self.locked_packed
-        p[P_CLUTCH_CAPACITY] = max(self.curve.static(self.engagement), 1e-300)  # > 0: checked
+        self.static_capacity = self.curve.static(self.engagement)
+        p[P_CLUTCH_CAPACITY] = max(self.static_capacity, 1e-300)  # > 0: checked
         for k in range(int(p[P_PULSE_COUNT])):  # the crank leads the pump by the slip angle
-            p[P_PULSE_PHASE + k] = self.base_phases[k] + p[P_PULSE_ORDER + k] * self.slip_angle
+            p[P_PULSE_PHASE + k] = self.crank_packed[P_PULSE_PHASE + k] + p[P_PULSE_ORDER + k] * self.slip_angle
         self.sim.packed[:] = p
         self.sim.forget_history()
 
@@ -176,15 +181,12 @@ class Clutch:
         if record:
             self.log.unlocks.append(self.sim.time_s)
 
-    def _pulse(self, h: float) -> float:
-        p = self.locked_packed
+    def _crank_pulse(self, h: float) -> float:
+        """The firing harmonics over a step of h at the crank's angle and speed (powertrain.py)."""
+        p = self.crank_packed
         if p[P_PULSE_COUNT] == 0.0:
             return 0.0
-        saved = p[P_PULSE_PHASE:P_PULSE_PHASE + PULSE_MAX].copy()
-        p[P_PULSE_PHASE:P_PULSE_PHASE + PULSE_MAX] = self.base_phases
-        torque = engine_pulsation_torque(self.engine_angle, self.w_e, h, p)
-        p[P_PULSE_PHASE:P_PULSE_PHASE + PULSE_MAX] = saved
-        return float(torque)
+        return float(engine_pulsation_torque(self.engine_angle, self.engine_speed, h, p))
 
     # --- stepping ---------------------------------------------------------------------------
     def tick(self, engine_torque: float, engagement: float, n_steps: int, buf, every: int, record_last: bool) -> None:
@@ -211,9 +213,8 @@ class Clutch:
         while done < n_steps:
             last = record_last and done == n_steps - 1
             if self.locked:
-                pulse = self._pulse_locked(sim.time_step_s)
-                t_lock = self.lock_torque(engine_torque + pulse)
-                if abs(t_lock) > self.curve.static(self.engagement):
+                t_lock = self.lock_torque(engine_torque + self._crank_pulse(sim.time_step_s))
+                if abs(t_lock) > self.static_capacity:
                     self._unlock(math.copysign(1.0, t_lock))
                     continue
                 sim.engine_torque_nm = engine_torque
@@ -225,12 +226,8 @@ class Clutch:
                 self._slip_step(engine_torque, buf, every, last)
                 done += 1
 
-    def _pulse_locked(self, h: float) -> float:
-        p = self.sim.packed
-        return float(engine_pulsation_torque(self.sim.q[0], self.sim.v[0], h, p)) if p[P_PULSE_COUNT] > 0.0 else 0.0
-
     def _fill_locked(self, buf, rows0: int) -> None:
-        buf.fill_locked_clutch(rows0, self.locked_packed[P_CLUTCH_DISC_SHARE], self.slip_angle, self.heat_j)
+        """After a locked call: Simulation.advance filled its rows' clutch columns."""
         if buf.rows > rows0:
             self.torque_nm = float(buf.clutch[buf.rows - 1, 3])
 
@@ -243,11 +240,10 @@ class Clutch:
             self.direction = math.copysign(1.0, s0)
         capacity = self.curve.sliding(self.engagement, s0)
         t_c = self.direction * capacity
-        pulse = self._pulse(h)
-        t_engine = engine_torque + pulse
+        t_engine = engine_torque + self._crank_pulse(h)
         accel = (t_engine - t_c) / self.engine_side
         snapshot = sim.snapshot(buf) if capacity > 0.0 else None  # open, it cannot lock in this step
-        th0, w0, heat0 = self.engine_angle, self.w_e, self.heat_j
+        w0 = self.w_e
         self._slip_part(t_c, t_engine, accel, h, buf, every, record_last)
         s1 = self.w_e - float(sim.v[0])
         crossed = capacity > 0.0 and (self.direction * s1 <= self.tolerance)
@@ -257,9 +253,8 @@ class Clutch:
             return
         # the slip reached 0 in this step: again, to the crossing, then locked for the rest
         fraction = min(1.0, max(0.0, s0 / (s0 - s1))) if s0 != s1 else 1.0
-        sim.restore(snapshot, buf)
-        self.w_e, self.slip_angle = w0, th0 - float(sim.q[0])
-        self.heat_j = heat0
+        sim.restore(snapshot, buf)  # the slip angle and the heat with it
+        self.w_e = w0
         h1 = fraction * h
         if h1 > 0.0:
             self._slip_part(t_c, t_engine, accel, h1, buf, every, record_last and fraction == 1.0)

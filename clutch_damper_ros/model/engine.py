@@ -48,14 +48,34 @@ class EngineLog:
     stalls: list[float] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class FullLoad:
+    """The full-load curve (engine.full_load_*): torque [N*m] against crank speed [rad/s],
+    linear between its points, constant beyond them."""
+
+    speed_rad_per_s: np.ndarray
+    torque_nm: np.ndarray
+
+    @classmethod
+    def of(cls, params: Parameters) -> "FullLoad":
+        return cls(rpm_to_rad_per_s(np.asarray(params["engine.full_load_speed_rpm"], dtype=float)),
+                   np.asarray(params["engine.full_load_torque_nm"], dtype=float))
+
+    def __call__(self, w: float) -> float:
+        return float(np.interp(w, self.speed_rad_per_s, self.torque_nm))
+
+    def demand(self, pedal: float, w: float) -> float:
+        """A pedal's torque demand: its share (clamped to 0 ... 1) of full load at ``w``."""
+        return min(max(pedal, 0.0), 1.0) * self(w)
+
+
 class Engine:
     """One engine; :meth:`torque` once per tick."""
 
     def __init__(self, params: Parameters, state: str = "off"):
         v = params.values
         self.c0, self.c1 = v["engine.drag_nm"], v["engine.drag_nms_per_rad"]
-        self.full_speed = rpm_to_rad_per_s(np.asarray(v["engine.full_load_speed_rpm"], dtype=float))
-        self.full_torque = np.asarray(v["engine.full_load_torque_nm"], dtype=float)
+        self.full_load = FullLoad.of(params)
         self.idle = rpm_to_rad_per_s(v["engine.idle_speed_rpm"])
         self.kp, self.ki = v["engine.governor_kp_nms_per_rad"], v["engine.governor_ki_nm_per_rad"]
         self.governor_max = v["engine.governor_max_torque_nm"]
@@ -75,9 +95,6 @@ class Engine:
         if w <= 0.0:
             return 0.0
         return (self.c0 + self.c1 * w) * min(1.0, w / DRAG_RAMP_RAD_PER_S)
-
-    def full_load(self, w: float) -> float:
-        return float(np.interp(w, self.full_speed, self.full_torque))  # as full_load_torque()
 
     def request_start(self) -> None:
         """Turn the key: crank an engine that is off or stalled (a running one ignores it)."""
@@ -139,11 +156,6 @@ def engine_tick(engine: Engine, scenario, sim, demand_nm: float, dt: float, spee
         engine.request_start()
     w = float(sim.v[0]) if speed is None else speed
     if pedal is not None:
-        demand_nm = min(max(pedal, 0.0), 1.0) * engine.full_load(w)
+        demand_nm = engine.full_load.demand(pedal, w)
     return engine.torque(w, demand_nm, dt, t)
 
-
-def full_load_torque(params: Parameters, w: float) -> float:
-    """The full-load curve at crank speed ``w`` [rad/s] (engine.full_load_*), N*m."""
-    return float(np.interp(w, rpm_to_rad_per_s(np.asarray(params["engine.full_load_speed_rpm"], dtype=float)),
-                           np.asarray(params["engine.full_load_torque_nm"], dtype=float)))

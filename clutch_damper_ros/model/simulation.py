@@ -159,6 +159,10 @@ class Simulation:
         self.gear = 0
         self.last_steps = 0  # grid steps the last advance took (fewer where a locked clutch could not hold)
         self.clutch_cannot_hold = False  # the last advance stopped there (model/clutch.py lets it slip)
+        # the clutch's (model/clutch.py), recorded with every row: the crank's lead on the pump, rad,
+        # and the heat so far, J
+        self.crank_lead_rad = 0.0
+        self.clutch_heat_j = 0.0
 
     # --- inputs --------------------------------------------------------------------------------
     @property
@@ -323,7 +327,7 @@ class Simulation:
             self.inputs[IN_EXTRA_RESISTANCE] = resistance[-1]
         buf.ratio[buf.rows:buf.rows + rows] = self.inputs[IN_OVERALL_RATIO]  # held over the call
         buf.rows += rows
-        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE])
+        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
         if status == kernel.STATUS_DIVERGED:
             raise DivergenceError(f"integrator diverged near t = {self.time_s:.6f} s")
         self.last_steps = steps
@@ -350,7 +354,7 @@ class Simulation:
         buf.t[r0:r0 + rows] = times[:rows]
         buf.ratio[r0:r0 + rows] = self.inputs[IN_OVERALL_RATIO]
         buf.rows += rows
-        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE])
+        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
         # the kernel timed the part from 0: a new extreme's time from the part's start
         if self.stats[S_PEAK_TORQUE] != extremes[0]:
             self.stats[S_PEAK_TIME] += t_start
@@ -363,13 +367,15 @@ class Simulation:
     def snapshot(self, buf: "RecordBuffers") -> dict:
         """The state, ledger, statistics and kernel scratch, to take a step again (model/clutch.py)."""
         return {"arrays": [a.copy() for a in (self.q, self.v, self.z, self.ledger, self.stats, self.inputs,
-                                              self.packed, *self.workspace)], "rows": buf.rows}
+                                              self.packed, *self.workspace)], "rows": buf.rows,
+                "clutch": (self.crank_lead_rad, self.clutch_heat_j)}
 
     def restore(self, snap: dict, buf: "RecordBuffers") -> None:
         for target, saved in zip((self.q, self.v, self.z, self.ledger, self.stats, self.inputs, self.packed,
                                   *self.workspace), snap["arrays"]):
             target[...] = saved
         buf.rows = snap["rows"]
+        self.crank_lead_rad, self.clutch_heat_j = snap["clutch"]
 
     @property
     def error_controlled(self) -> bool:

@@ -153,27 +153,31 @@ class CommandGate:
 
     def clutch_command(self, value: float, now_s: float) -> str | None:
         """Offer a clutch engagement, 0 open ... 1 closed; returns why if it was refused."""
-        return self._fraction("clutch_cmd", "clutch", value, "the clutch closed (none commanded yet)", now_s)
+        with self._lock:
+            why = self._refused_fraction("clutch_cmd", value, self.clutch, "the clutch closed (none commanded yet)")
+            if why is None:
+                self.clutch = float(value)
+            return why
 
     def pedal_command(self, value: float, now_s: float) -> str | None:
         """Offer a pedal, 0 ... 1 of the engine's full load at its speed, in place of the torque."""
-        return self._fraction("pedal_cmd", "pedal", value, "the torque command (no pedal yet)", now_s)
-
-    def _fraction(self, topic: str, attribute: str, value: float, unset: str, now_s: float) -> str | None:
         with self._lock:
-            kept = self.clutch if attribute == "clutch" else None if self._pedal is None else self._pedal.value
-            kept = unset if kept is None else f"{kept:g}"
-            if not math.isfinite(value):
-                self.rejected[f"{topic}: non-finite"] += 1
-                return f"{topic}: non-finite value {value!r} refused; keeping {kept}"
-            if not 0.0 <= value <= 1.0:
-                self.rejected[f"{topic}: outside [0, 1]"] += 1
-                return f"{topic}: {value:g} is not a {FRACTIONS[topic]} in [0, 1]; refused, keeping {kept}"
-            if attribute == "clutch":
-                self.clutch = float(value)
-            else:
+            why = self._refused_fraction("pedal_cmd", value, None if self._pedal is None else self._pedal.value,
+                                         "the torque command (no pedal yet)")
+            if why is None:
                 self._pedal = _Latest(float(value), now_s)
-            return None
+            return why
+
+    def _refused_fraction(self, topic: str, value: float, kept: float | None, unset: str) -> str | None:
+        """Why ``value`` is no fraction in [0, 1] (counted), or None; the lock held."""
+        keeping = unset if kept is None else f"{kept:g}"
+        if not math.isfinite(value):
+            self.rejected[f"{topic}: non-finite"] += 1
+            return f"{topic}: non-finite value {value!r} refused; keeping {keeping}"
+        if not 0.0 <= value <= 1.0:
+            self.rejected[f"{topic}: outside [0, 1]"] += 1
+            return f"{topic}: {value:g} is not a {FRACTIONS[topic]} in [0, 1]; refused, keeping {keeping}"
+        return None
 
     def gear_command(self, gear: int, now_s: float) -> str | None:
         with self._lock:

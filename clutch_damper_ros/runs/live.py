@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.clutch import clutch_for
-from ..model.engine import engine_for, engine_tick, full_load_torque
+from ..model.engine import FullLoad, engine_for, engine_tick
 from ..model.gearshift import GearShift
 from ..model.kernel import row_is_finite
 from ..model.layout import IN_OVERALL_RATIO, pack_parameters
@@ -92,6 +92,7 @@ class LiveRun:
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
         self.engine = engine_for(p, self.scenario)
+        self.full_load = FullLoad.of(p)  # a pedal's demand without the engine model
         self._applied_torque = 0.0
         self.clutch = clutch_for(self.sim, self.scenario)
         if self.clutch is not None:  # the initial outputs with the crank's own speed
@@ -102,6 +103,7 @@ class LiveRun:
         """New values that keep the state layout (the node refuses the others), from the next tick."""
         self.params = params
         self.sim.params = params
+        self.full_load = FullLoad.of(params)
         pulsing = self.scenario is not None and self.scenario.pulsation and not params["engine.pulsation"]
         self.sim.packed[:] = pack_parameters(params.with_overrides({"engine.pulsation": True}) if pulsing else params)
         if self.clutch is not None:
@@ -134,7 +136,7 @@ class LiveRun:
         if self.engine is not None:  # the engine's own torque for the demand (model/engine.py)
             torque = engine_tick(self.engine, scenario, sim, torque, self.tick_s, crank, pedal)
         elif pedal is not None:  # a torque source: the pedal's share of full load
-            torque = self.shift.engine_torque(min(max(pedal, 0.0), 1.0) * full_load_torque(self.params, crank))
+            torque = self.shift.engine_torque(self.full_load.demand(pedal, crank))
         sim.extra_resistance_nm = inputs.resistance_torque_nm
         self._applied_torque = torque
         buf = self.buffer

@@ -274,14 +274,21 @@ def test_an_outside_client_sees_each_parameter_described_with_type_unit_range_an
     assert node.stop() == 0
 
 
-def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node, tmp_path):
-    node = start_node("scenario:=hysteresis", "real_time_factor:=0.0", "start_paused:=true", "bench.cycles:=1",
-                      "record.enabled:=true", f"record.path:={tmp_path}")
+def _scenario_to_its_end(probe, start_node, tmp_path, *params: str):
+    """The node on a scenario as fast as it can go, recorded, started once the probe is
+    connected; the bag's folder and its last /diagnostics values."""
+    node = start_node(*params, "real_time_factor:=0.0", "start_paused:=true", "record.enabled:=true",
+                      f"record.path:={tmp_path}")
     probe.connect()
     probe.call(probe.pause, SetBool.Request(data=False))
-    assert node.proc.wait(timeout=30) == 0
-    # as fast as it can go: its bag has every tick, a subscriber here only what it kept up with
+    assert node.proc.wait(timeout=60) == 0
     folder = bag_in(tmp_path)
+    return folder, dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
+
+
+def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node, tmp_path):
+    # as fast as it can go: its bag has every tick, a subscriber here only what it kept up with
+    folder, _ = _scenario_to_its_end(probe, start_node, tmp_path, "scenario:=hysteresis", "bench.cycles:=1")
     powertrain = [m for _, m in read_topic(folder, "/powertrain/joint_states")]
     params = load_parameters()
     assert len(powertrain) == int(round(1.0 / params["bench.frequency_hz"] / 1e-3))  # one cycle, every tick
@@ -299,17 +306,11 @@ def test_hysteresis_scenario_drives_the_bench_and_ends(probe, start_node, tmp_pa
 def test_the_engine_start_runs_in_the_node_reports_the_engine_and_re_simulates(probe, start_node, tmp_path):
     from clutch_damper_ros.recording.replay import resimulate
 
-    node = start_node("scenario:=engine_start", "real_time_factor:=0.0", "start_paused:=true", "record.enabled:=true",
-                      f"record.path:={tmp_path}")
-    probe.connect()
-    probe.call(probe.pause, SetBool.Request(data=False))
-    assert node.proc.wait(timeout=60) == 0
-    folder = bag_in(tmp_path)
+    folder, final = _scenario_to_its_end(probe, start_node, tmp_path, "scenario:=engine_start")
     speeds = np.array([m.velocity[0] for _, m in read_topic(folder, "/powertrain/joint_states")])
     params = load_parameters()
     assert speeds.size == 2000 and speeds[:100].max() == 0.0  # at rest until the key turns at 0.1 s
     assert abs(speeds[-1] * 30.0 / np.pi - params["engine.idle_speed_rpm"]) < 2.0
-    final = dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
     assert final["engine state"] == "running" and final["engine starts"] == "1" and final["engine stalls"] == "0"
     assert resimulate(folder).identical
 
@@ -317,17 +318,11 @@ def test_the_engine_start_runs_in_the_node_reports_the_engine_and_re_simulates(p
 def test_a_launch_runs_in_the_node_reports_the_clutch_and_re_simulates(probe, start_node, tmp_path):
     from clutch_damper_ros.recording.replay import resimulate
 
-    node = start_node("scenario:=launch", "launch.duration_s:=1.2", "real_time_factor:=0.0", "start_paused:=true",
-                      "record.enabled:=true", f"record.path:={tmp_path}")
-    probe.connect()
-    probe.call(probe.pause, SetBool.Request(data=False))
-    assert node.proc.wait(timeout=60) == 0
-    folder = bag_in(tmp_path)
+    folder, final = _scenario_to_its_end(probe, start_node, tmp_path, "scenario:=launch", "launch.duration_s:=1.2")
     joints = [m for _, m in read_topic(folder, "/powertrain/joint_states")]
     assert len(joints) == 1200 and list(joints[0].name)[-1] == "clutch"
     slip = np.array([m.velocity[6] for m in joints])
     assert slip[0] == pytest.approx(800.0 * np.pi / 30.0) and slip[-1] == 0.0  # slipping from idle, then locked
-    final = dict((kv.key, kv.value) for kv in read_topic(folder, "/diagnostics")[-1][1].status[0].values)
     assert final["clutch"] == "locked" and final["clutch locks"] == "1" and float(final["clutch energy [kJ]"]) > 0.5
     assert final["engine state"] == "running"
     assert resimulate(folder).identical
