@@ -4,7 +4,7 @@
 # The paper (Analysis of a Clutch Damper Using a Discrete Model) gives almost no values: only J = 10, the 3rd-gear overall ratio
 # 6.654, 40 km/h and the 0 -> 100 N*m step at 0.05 s. Everything else is a plausible
 # passenger-car value (source in the comment beside it); the drive-shaft damping
-# (shaft.drive_damping_nms_per_rad) is then calibrated with `clutch-damper calibrate` so that
+# (driveline.drive_shafts.damping_nms_per_rad) is then calibrated with `clutch-damper calibrate` so that
 # the paper's overshoot run peaks at 145 N*m in the default (consistent) formulation.
 clutch_damper:
   ros__parameters:
@@ -81,15 +81,8 @@ clutch_damper:
       enabled: false                    # true: a stiff stop beyond angle_rad (the spring goes solid)
       angle_rad: 0.45                   # 25.8 deg
       stiffness_nm_per_rad: 50000.0     # N*m/rad, about 110 times the springs' 453.6; assumed
-    inertia:                            # Fig. 5 inertias; typical 1.6 l petrol car
-      pump_kg_m2: 0.20                  # engine + flywheel + damper input side
-      turbine_kg_m2: 0.05               # damper output side + input shaft
-      gearbox_kg_m2: 0.03               # gearbox, referred to its input
-      wheel_kg_m2: 1.2                  # each driven wheel: rim, tyre, brake disc
-    clutch:                             # the friction clutch between flywheel and disc (model/clutch.py, doc/model.md s8)
-      enabled: true                     # false: no clutch, the pump one inertia whatever the torque (before issue 35)
-      disc_inertia_kg_m2: 0.005         # J_d, disc, facings and damper input plates: part of inertia.pump_kg_m2,
-                                        # which leaves J_e = 0.195 for engine and flywheel; 240 mm disc, ASSUMED
+    clutch:                             # the friction clutch's characteristic (model/clutch.py, doc/model.md s8);
+                                        # where it sits: its stage in driveline.stages
       engagement: [0.0, 0.1, 0.5, 1.0]  # command, 0 open ... 1 closed (pedal travel inverted)
       clamp_load_n: [0.0, 0.0, 2500.0, 8000.0]  # N, diaphragm spring load at each engagement: free travel to
                                         # 0.1, 8 kN closed, typical of a 240 mm clutch (LuK); ASSUMED
@@ -103,14 +96,50 @@ clutch_damper:
     vehicle:
       mass_kg: 1400.0                   # I_c = M r^2 at the wheels
       tyre_radius_m: 0.30               # rolling radius, 195/65 R15
-    shaft:
-      turbine_stiffness_nm_per_rad: 8000.0   # k_ts, input shaft
-      turbine_damping_nms_per_rad: 1.0       # c_ts
-      drive_stiffness_nm_per_rad: 10000.0    # k_ds, each half shaft
-      drive_damping_nms_per_rad: 91.4663       # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (doc/parameters.md)
-    tyre:
-      stiffness_nm_per_rad: 10000.0     # k_tyre, torsional/longitudinal compliance, each
-      damping_nms_per_rad: 800.0        # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
+    driveline:                          # the stages from the crank to the road, in order (model/stages.py, doc/model.md s4):
+                                        # the paper's Fig. 5 driveline of a typical 1.6 l petrol car, with a clutch
+                                        # between flywheel and disc; inertias that touch are one body (the pump: engine
+                                        # + flywheel + disc = 0.20 kg*m^2, the paper's pump)
+      stages: [engine, flywheel, clutch, disc, damper, hub, input_shaft, gearbox, final_drive, drive_shafts, wheels, tyres, vehicle]  # in order
+      engine:
+        kind: engine                    # the crank; the engine's torque acts here (first stage)
+        inertia_kg_m2: 0.045            # crank train of a 1.6 l four; ASSUMED (with the flywheel: 0.195, before 0.20 - disc)
+      flywheel:
+        kind: inertia                   # rigid on the crank: one body with it
+        inertia_kg_m2: 0.15             # single-mass flywheel with the clutch cover and pressure plate; ASSUMED
+      clutch:
+        kind: clutch                    # capacity from clutch.*; locked, the pump is one body
+      disc:
+        kind: inertia                   # after the clutch: the pump's part that the clutch lets slip
+        inertia_kg_m2: 0.005            # J_d, disc, facings and damper input plates; 240 mm disc, ASSUMED
+      damper:
+        kind: damper                    # damper.model, arc_spring.*, friction.*, inner_damper.*, end_stop.*
+      hub:
+        kind: inertia                   # the damper's output: the kernel's turbine, the block's first body
+        inertia_kg_m2: 0.05             # damper output side + hub + input shaft (the paper's turbine)
+      input_shaft:
+        kind: shaft                     # hub to gearbox
+        stiffness_nm_per_rad: 8000.0    # k_ts, input shaft
+        damping_nms_per_rad: 1.0        # c_ts
+      gearbox:
+        kind: gearbox                   # ratios: gears.*
+        inertia_kg_m2: 0.03             # gearbox, referred to its input
+      final_drive:
+        kind: differential              # gears.final_drive_ratio; the rest per side
+        sides: 2                        # two driven wheels
+      drive_shafts:
+        kind: shaft                     # differential to each wheel, at the overall ratio G
+        stiffness_nm_per_rad: 10000.0   # k_ds, each half shaft
+        damping_nms_per_rad: 91.4663    # c_ds, lumped shaft + CV joints + tyre hysteresis; CALIBRATED (doc/parameters.md)
+      wheels:
+        kind: wheel                     # one per side
+        inertia_kg_m2: 1.2              # each driven wheel: rim, tyre, brake disc
+      tyres:
+        kind: shaft                     # each wheel to the road (the vehicle)
+        stiffness_nm_per_rad: 10000.0   # k_tyre, torsional/longitudinal compliance, each
+        damping_nms_per_rad: 800.0      # c_tyre = C_x r^2 / v: slip stiffness 1e5 N at 40 km/h
+      vehicle:
+        kind: vehicle                   # vehicle.*, road.*
     gears:
       ratios: [3.583, 1.947, 1.290, 0.971, 0.795]   # forward, gearbox only
       reverse_ratio: -3.416             # gearbox only; negative: the output turns the other way

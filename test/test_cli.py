@@ -60,20 +60,20 @@ def test_calibration_writes_back_the_value_it_found(tmp_path):
     assert main(["calibrate", "--config", str(config), "--write", str(config), "--target-nm", "150",
                  "--low", "30", "--high", "120", "--duration", "0.3"]) == 0
     found = load_parameters(config)
-    assert found["shaft.drive_damping_nms_per_rad"] != load_parameters()["shaft.drive_damping_nms_per_rad"]
+    assert found["driveline.drive_shafts.damping_nms_per_rad"] != load_parameters()["driveline.drive_shafts.damping_nms_per_rad"]
     assert "CALIBRATED" in config.read_text()  # the comment survived
     again = found.with_overrides({"integrator.time_step_s": found["integrator.time_step_s"]})
     from clutch_damper_ros.analyses.calibration import peak_for
-    assert peak_for(again, "shaft.drive_damping_nms_per_rad", again["shaft.drive_damping_nms_per_rad"], 0.3) == pytest.approx(150.0, abs=0.05)
+    assert peak_for(again, "driveline.drive_shafts.damping_nms_per_rad", again["driveline.drive_shafts.damping_nms_per_rad"], 0.3) == pytest.approx(150.0, abs=0.05)
 
 
 def test_write_yaml_value_targets_the_right_section(tmp_path):
     config = tmp_path / "cfg.yaml"
     shutil.copy(DEFAULT_CONFIG, config)
-    write_yaml_value(config, "tyre.damping_nms_per_rad", 123.0)
+    write_yaml_value(config, "driveline.tyres.damping_nms_per_rad", 123.0)
     p = load_parameters(config)
-    assert p["tyre.damping_nms_per_rad"] == 123.0
-    assert p["shaft.drive_damping_nms_per_rad"] == load_parameters()["shaft.drive_damping_nms_per_rad"]
+    assert p["driveline.tyres.damping_nms_per_rad"] == 123.0
+    assert p["driveline.drive_shafts.damping_nms_per_rad"] == load_parameters()["driveline.drive_shafts.damping_nms_per_rad"]
 
 
 def test_bench_prints_and_writes_its_table(tmp_path, capsys):

@@ -11,7 +11,7 @@ from ..runs.runner import run_scenario
 from ..inputs.scenarios import paper_step
 
 
-CALIBRATION_KEY = "shaft.drive_damping_nms_per_rad"
+CALIBRATION_KEY = "driveline.drive_shafts.damping_nms_per_rad"
 CALIBRATION_TARGET_NM = 145.0
 
 

@@ -12,10 +12,11 @@ from ..model.simulation import RecordBuffers, Result, Simulation
 from ..units import kmh_to_m_per_s
 from .measures import last_cycle
 
-# every dissipation off: friction, coil damping, shaft and tyre damping
+# every dissipation off: friction, coil damping, every shaft's damping (the default's stages)
 CONSERVATIVE = {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
-                "arc_spring.damping_ns_per_m": 0.0, "shaft.turbine_damping_nms_per_rad": 0.0,
-                "shaft.drive_damping_nms_per_rad": 0.0, "tyre.damping_nms_per_rad": 0.0}
+                "arc_spring.damping_ns_per_m": 0.0,
+                **{key: 0.0 for key in load_parameters().values if key.endswith(".damping_nms_per_rad")
+                   and key.startswith("driveline.")}}
 
 
 def wound_up_start(p: Parameters, gear: int, windup_rad: float, speed_rad_per_s: float | None = None) -> Simulation:
@@ -25,7 +26,7 @@ def wound_up_start(p: Parameters, gear: int, windup_rad: float, speed_rad_per_s:
     sim.set_rolling(kmh_to_m_per_s(40.0), gear)
     J, R = sim.elements, p["arc_spring.radius_m"]
     if speed_rad_per_s is not None:
-        sim.v[[0, J + 1, J + 2]] = speed_rad_per_s
+        sim.v[sim.engine_side_indices] = speed_rad_per_s
     sim.q[0] = windup_rad
     x = R * windup_rad
     first, last = (max(x, 0.0), min(x, 0.0)) if p.consistent else (x, 0.0)
@@ -41,7 +42,7 @@ def free_run(formulation: str, time_step_s: float, gear: int = 3, speed_rad_per_
                                           "integrator.time_step_s": time_step_s, **changes})
     sim = wound_up_start(p, gear, 0.1, speed_rad_per_s)
     steps = int(round(duration_s / time_step_s))
-    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    buf = sim.record_buffers(steps + 2)
     sim.advance(steps, buf, 1, record_last=True)
     return p, buf.to_result(sim, "free run", 0.0)
 
@@ -51,7 +52,11 @@ def engine_side_momentum(p: Parameters, r: Result) -> np.ndarray:
     ns, R, m = p["arc_spring.count"], p["arc_spring.radius_m"], p["arc_spring.mass_kg"] / p["arc_spring.elements"]
     w = r.speeds_rad_per_s
     coils = ns * m * R * (r.element_velocity_m_per_s + R * w[:, 1:2]).sum(axis=1)
-    return p["inertia.pump_kg_m2"] * w[:, 0] + p["inertia.turbine_kg_m2"] * w[:, 1] + p["inertia.gearbox_kg_m2"] * w[:, 2] + coils
+    bodies = p.driveline.bodies[:p.driveline.gearbox + 1]  # w's columns 1 ... : the block's bodies
+    momentum = p.driveline.pump_inertia_kg_m2 * w[:, 0]
+    for b, body in enumerate(bodies):
+        momentum = momentum + body.inertia_kg_m2 * w[:, 1 + b]
+    return momentum + coils
 
 
 def run_segment_compressions(p: Parameters, r: Result) -> np.ndarray:

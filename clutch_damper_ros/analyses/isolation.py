@@ -47,18 +47,18 @@ class SteadyResponse:
 
 def _window_response(sim, buf, orders: list[float]) -> SteadyResponse:
     """The order amplitudes of the rows in ``buf`` (one window at one gear)."""
-    from ..model.powertrain import shaft_torques
-
     J, r = sim.elements, buf.rows
     q, v = buf.q[:r], buf.v[:r]
     t, theta = buf.t[:r], q[:, 0]
-    ratio, offset = sim.inputs[IN_OVERALL_RATIO], sim.inputs[IN_DIFF_OFFSET]
-    shafts = np.array([shaft_torques(q[i, J + 1], q[i, J + 2], q[i, J + 3], q[i, J + 4], q[i, J + 5], v[i, J + 1],
-                                     v[i, J + 2], v[i, J + 3], v[i, J + 4], v[i, J + 5], ratio, offset, sim.packed)[:3]
-                       for i in range(r)])
-    speeds = {"engine": v[:, 0], "turbine": v[:, J + 1], "gearbox": v[:, J + 2], "wheels": 0.5 * (v[:, J + 3] + v[:, J + 4])}
-    torques = {"engine": buf.torque[:r, 2], "damper": buf.torque[:r, 0], "gearbox input": shafts[:, 0],
-               "wheels": shafts[:, 1] + shafts[:, 2]}
+    links = sim.driveline.links
+    into_gearbox = [i for i, link in enumerate(links) if link.downstream == sim.driveline.gearbox]
+    geared = [i for i, link in enumerate(links) if link.geared]
+    shafts = np.array([sim.link_torques(q[i], v[i])[0] for i in range(r)])
+    wheels = sim.wheel_indices
+    speeds = {"engine": v[:, 0], "turbine": v[:, J + 1], "gearbox": v[:, sim.gearbox_index],
+              "wheels": 0.5 * (v[:, wheels[0]] + v[:, wheels[1]]) if len(wheels) == 2 else v[:, wheels].mean(axis=1)}
+    torques = {"engine": buf.torque[:r, 2], "damper": buf.torque[:r, 0],
+               "gearbox input": shafts[:, into_gearbox].sum(axis=1), "wheels": shafts[:, geared].sum(axis=1)}
     return SteadyResponse(
         engine_speed_rpm=rad_per_s_to_rpm(float(np.mean(v[:, 0]))), orders=orders,
         speed_amplitude_rad_per_s={k: [order_amplitude(theta, t, y, n) for n in orders] for k, y in speeds.items()},
@@ -91,7 +91,7 @@ def steady_response(params: Parameters, gear: int, engine_speed_rpm: float, mean
     h = sim.time_step_s
     sim.advance(int(round(FORCED_SETTLE_S / h)))
     steps = int(round(WINDOW_S / h))
-    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    buf = sim.record_buffers(steps + 2)
     sim.advance(steps, buf, 1, record_last=True)
     response = _window_response(sim, buf, orders)
     response.linear_speed_amplitude_rad_per_s = lin
@@ -119,14 +119,15 @@ def _linear_amplitudes(point, orders: list[float], amplitudes: list[float]) -> d
     J = sim.elements
     n = sim.q.size
     omega = float(sim.v[0])
-    index = {"engine": n + 0, "turbine": n + J + 1, "gearbox": n + J + 2}
+    index = {"engine": n + 0, "turbine": n + J + 1, "gearbox": n + sim.gearbox_index}
+    wheels = [n + i for i in sim.wheel_indices]
     out: dict[str, list[float]] = {name: [] for name in POINTS}
     eye = np.eye(a.shape[0])
     for order, amplitude in zip(orders, amplitudes):
         response = np.linalg.solve(1j * order * omega * eye - a, b) * amplitude
         for name, i in index.items():
             out[name].append(float(abs(response[i])))
-        out["wheels"].append(float(abs(0.5 * (response[n + J + 3] + response[n + J + 4]))))
+        out["wheels"].append(float(abs(np.mean(response[wheels]))))
     return out
 
 
@@ -160,8 +161,8 @@ def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_
     ratio = params.overall_ratio(gear)
     coils = params["arc_spring.count"] * params["arc_spring.mass_kg"] * params["arc_spring.radius_m"] ** 2 \
         if params["damper.model"] == "discrete" else 0.0
-    engine_side = params["inertia.pump_kg_m2"] + params["inertia.turbine_kg_m2"] + params["inertia.gearbox_kg_m2"] + coils
-    inertia = engine_side + (2.0 * params["inertia.wheel_kg_m2"] + params.vehicle_inertia_kg_m2) / ratio ** 2
+    engine_side = params.driveline.inertia_to_gearbox_kg_m2() + coils
+    inertia = engine_side + params.driveline.inertia_after_gearbox_kg_m2() / ratio ** 2
     net = inertia * rpm_to_rad_per_s(rate_rpm_per_s)
     from ..model.layout import IN_EXTRA_RESISTANCE
 
@@ -171,7 +172,7 @@ def run_up(params: Parameters, gear: int, rpm_low: float, rpm_high: float, mean_
     sim.params = pulsed
     h = sim.time_step_s
     steps = int(round(window_s / h))
-    buf = RecordBuffers.allocate(steps + 2, sim.elements)
+    buf = sim.record_buffers(steps + 2)
     orders = list(params["engine.orders"])
     rows: list[SteadyResponse] = []
     limit = int(round(1.5 * (rpm_high - rpm_low) / rate_rpm_per_s / window_s)) + 4  # a stalled run-up ends too

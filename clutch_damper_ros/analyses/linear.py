@@ -1,6 +1,6 @@
 """Modes of the powertrain: the kernel's own step, linearised about an operating point (no ROS import).
 
-The state X = (q, v, z) (layout.py: J + 6 angles and positions, their rates, J bristles) goes
+The state X = (q, v, z) (layout.py: J + 1 + N angles and positions, their rates, J bristles) goes
 one integrator step h to Phi(X).  Its Jacobian A = dPhi/dX comes from central differences of
 the kernel itself (no second set of equations).  The kernel's implicit midpoint / trapezoidal
 step maps a linear system's eigenvalue s to lambda = (1 + s h/2) / (1 - s h/2), so the inverse
@@ -27,7 +27,7 @@ import numpy as np
 
 from ..model.layout import IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO
 from ..model.parameters import Parameters
-from ..model.simulation import INERTIA_NAMES, Simulation
+from ..model.simulation import Simulation, body_names
 from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 SETTLE_S = 3.0
@@ -136,11 +136,11 @@ def damper_torque_at(sim: Simulation, x: np.ndarray) -> float:
     from ..model.kernel.workspace import EV_T_PUMP
 
     n, J = sim.q.size, sim.z.size
-    seg, elem, ev = (a.copy() for a in (sim.workspace[0], sim.workspace[1], sim.workspace[5]))
+    seg, elem, vec, ev = (a.copy() for a in (sim.workspace[0], sim.workspace[1], sim.workspace[3], sim.workspace[5]))
     inputs = sim.inputs
     evaluate_state(x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + J].copy(), inputs[IN_ENGINE_TORQUE],
                    inputs[IN_EXTRA_RESISTANCE], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], sim.packed, sim.bench,
-                   seg, elem, ev)
+                   seg, elem, ev, vec)
     return float(ev[EV_T_PUMP])
 
 
@@ -164,7 +164,8 @@ def modes(point: OperatingPoint, min_frequency_hz: float = 0.05) -> list[Mode]:
     n, J = sim.q.size, sim.z.size
     lam, vectors = np.linalg.eig(step_jacobian(point))
     s = (2.0 / h) * (lam - 1.0) / (lam + 1.0)
-    body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
+    body = sim.body_indices
+    names = body_names(sim.driveline)
     found = []
     for k in np.argsort(np.abs(s.imag)):
         if s[k].imag <= 0.0 or s[k].imag / (2.0 * math.pi) < min_frequency_hz:
@@ -176,7 +177,7 @@ def modes(point: OperatingPoint, min_frequency_hz: float = 0.05) -> list[Mode]:
         top = max(float(bodies.max()), float(coils.max()) if coils.size else 0.0) or 1.0
         found.append(Mode(damped_frequency_hz=float(s[k].imag / (2.0 * math.pi)),
                           undamped_frequency_hz=float(abs(s[k]) / (2.0 * math.pi)), damping_ratio=float(-s[k].real / abs(s[k])),
-                          inertias={name: float(a / top) for name, a in zip(INERTIA_NAMES, bodies)},
+                          inertias={name: float(a / top) for name, a in zip(names, bodies)},
                           coils=coils / top, eigenvalue=complex(s[k])))
     return found
 

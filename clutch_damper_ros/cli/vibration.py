@@ -55,9 +55,10 @@ def cmd_modes(args: argparse.Namespace) -> int:
 
 def _clutch_note(params) -> str:
     """What the analysis assumes of the clutch (model/clutch.py): it holds, whatever its capacity."""
-    if not params["clutch.enabled"]:
-        return "no clutch: the pump is engine, flywheel and disc as one inertia"
-    return "the clutch locked throughout: engine, flywheel and disc as one inertia, whatever its capacity"
+    pump = " + ".join(s for s in params.driveline.pump_stages if s != params.driveline.clutch)
+    if params.driveline.clutch is None:
+        return f"no clutch: the pump is {pump} as one inertia"
+    return f"the clutch locked throughout: {pump} as one inertia, whatever its capacity"
 
 
 def cmd_campbell(args: argparse.Namespace) -> int:

@@ -75,12 +75,13 @@ def two_inertia_driveline(params: Parameters, gear: int) -> TwoInertiaDriveline:
     if ratio == 0.0:
         raise ValueError("neutral has no driveline to damp")
     v = params.values
+    driveline = params.driveline
     g2 = ratio * ratio
     springs = v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    engine_side = g2 * (v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"] + springs)
-    vehicle_side = params.vehicle_inertia_kg_m2 + 2.0 * v["inertia.wheel_kg_m2"]
+    engine_side = g2 * (driveline.inertia_to_gearbox_kg_m2() + springs)
+    vehicle_side = driveline.inertia_after_gearbox_kg_m2()
     damper = (v["conventional.stiffness_nm_per_rad"] if v["damper.model"] == "conventional"
               else params.torsional_rate_nm_per_rad)  # k_td = n_s R^2 k_spring
-    compliance = (1.0 / (g2 * damper) + 1.0 / (g2 * v["shaft.turbine_stiffness_nm_per_rad"])
-                  + 1.0 / (2.0 * v["shaft.drive_stiffness_nm_per_rad"]) + 1.0 / (2.0 * v["tyre.stiffness_nm_per_rad"]))
-    return TwoInertiaDriveline(gear, ratio, engine_side, vehicle_side, g2 * v["inertia.pump_kg_m2"], 1.0 / compliance)
+    compliance = 1.0 / (g2 * damper) + driveline.shaft_compliance_at_wheels(ratio)
+    return TwoInertiaDriveline(gear, ratio, engine_side, vehicle_side, g2 * driveline.pump_inertia_kg_m2,
+                               1.0 / compliance)

@@ -122,10 +122,9 @@ def linear_plant(params: Parameters, gear: int, period_s: float, vehicle_speed_m
         b = a_h @ b + b_h
         bw = a_h @ bw + bw_h
         a = a_h @ a
-    J = sim.elements
-    n = J + 6
-    body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
-    c_speeds = np.zeros((6, a.shape[0]))
+    n = sim.q.size
+    body = sim.body_indices
+    c_speeds = np.zeros((len(body), a.shape[0]))
     for k, index in enumerate(body):
         c_speeds[k, n + index] = 1.0
     base = _state(sim)
@@ -138,10 +137,10 @@ def linear_plant(params: Parameters, gear: int, period_s: float, vehicle_speed_m
     # Turning every body on by the same angle (engine side by G) changes no force: A r = r, a
     # double eigenvalue 1 with the car's speed that differences split into +-0.02 1/s.  The
     # angles are taken relative to the vehicle's instead (its own angle dropped).
-    vehicle = J + 5
+    vehicle = sim.vehicle_index
     rigid = np.zeros(base.size)
-    rigid[[0, J + 1, J + 2]] = ratio
-    rigid[[J + 3, J + 4, J + 5]] = 1.0
+    rigid[body] = 1.0  # after the differential
+    rigid[sim.engine_side_indices] = ratio
     keep = np.array([i for i in range(base.size) if i != vehicle])
     relative = np.eye(base.size) - np.outer(rigid, np.eye(base.size)[vehicle])
     a = (relative @ a)[np.ix_(keep, keep)]

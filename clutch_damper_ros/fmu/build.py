@@ -9,17 +9,23 @@ from pathlib import Path
 
 from ..model.parameters import Parameters
 
-# the physical parameters a user changes, exposed as FMI parameters with the file's values as starts
+# the physical parameters a user changes, exposed as FMI parameters with the file's values as
+# starts; with the stages' inertias, stiffnesses and dampings (driveline.*: ``exposed``)
 EXPOSED = (
     "arc_spring.radius_m", "arc_spring.arc_angle_rad", "arc_spring.mass_kg", "arc_spring.rate_n_per_m",
     "arc_spring.damping_ns_per_m", "friction.static_coefficient", "friction.kinetic_coefficient",
     "friction.stribeck_velocity_m_per_s", "friction.stiffness_per_m", "friction.damping_s_per_m",
-    "inertia.pump_kg_m2", "inertia.turbine_kg_m2", "inertia.gearbox_kg_m2", "inertia.wheel_kg_m2",
-    "vehicle.mass_kg", "vehicle.tyre_radius_m", "shaft.turbine_stiffness_nm_per_rad",
-    "shaft.turbine_damping_nms_per_rad", "shaft.drive_stiffness_nm_per_rad", "shaft.drive_damping_nms_per_rad",
-    "tyre.stiffness_nm_per_rad", "tyre.damping_nms_per_rad", "road.rolling_resistance_coefficient",
+    "vehicle.mass_kg", "vehicle.tyre_radius_m", "road.rolling_resistance_coefficient",
     "road.drag_area_m2", "road.grade_rad", "paper_step.initial_vehicle_speed_m_per_s", "integrator.time_step_s",
 )
+
+
+def exposed(params: Parameters) -> tuple[str, ...]:
+    """EXPOSED and the stages' real-valued keys of ``params`` (driveline.<name>.inertia_kg_m2 ...)."""
+    stages = tuple(k for k, value in params.values.items() if k.startswith("driveline.") and isinstance(value, float))
+    return EXPOSED[:10] + stages + EXPOSED[10:]
+
+
 SLAVE = Path(__file__).with_name("powertrain_slave.py")
 
 
@@ -58,7 +64,8 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3,
                                       "communication_step_s": communication_step_s,
                                       "variant": "damper" if damper_only else "powertrain",
                                       "initial_speed_rad_per_s": initial_speed,
-                                      "parameters": {k: float(params[k]) for k in (DAMPER_ONLY if damper_only else EXPOSED)}},
+                                      "parameters": {k: float(params[k]) for k in
+                                                     (DAMPER_ONLY if damper_only else exposed(params))}},
                                      indent=1))
         fmu = Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))
     replace_linux_binary(fmu, fmi_version)

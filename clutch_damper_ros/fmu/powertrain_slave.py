@@ -157,12 +157,12 @@ class ClutchDamper(Slave):
         self.tick_s, self.h = tick, h
         self.initialized = True
         if self.damper_only:
-            from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
+            from clutch_damper_ros.model.simulation import Simulation
 
             self.sim = Simulation(self.params)
             self.sim.set_bench(self.inputs["turbine_speed_rad_per_s"], 0.0, 0.0, 0.0)  # unwound, coils at rest
             self.sim.hold_flange_speeds(self.inputs["pump_speed_rad_per_s"], self.inputs["turbine_speed_rad_per_s"])
-            self.buffer = RecordBuffers.allocate(1, self.elements)
+            self.buffer = self.sim.record_buffers(1)
             self.sim.advance(0, self.buffer, 0, True)
             self._publish_damper()
             return

@@ -1,9 +1,9 @@
 """The friction clutch between the flywheel and the clutch disc (no ROS import; doc/model.md s8).
 
-The kernel's pump (layout.py, index 0) is the damper's input.  With the clutch locked it is the
-engine, the flywheel and the disc as one inertia, ``inertia.pump_kg_m2``, as in the paper, and
-the kernel runs as it always did.  Slipping, the engine side J_e = inertia.pump - J_d turns on
-its own and the pump is the disc alone, J_d = ``clutch.disc_inertia_kg_m2``:
+The kernel's pump (layout.py, index 0) is the damper's input: the stages before the damper
+(model/stages.py).  With the clutch locked they are one inertia, as in the paper, and the kernel
+runs as it always did.  Slipping, the engine side J_e (the stages before the clutch) turns on
+its own and the pump is the disc alone, J_d (the stages between the clutch and the damper):
 
     J_e w_e' = T_e - T_c,      the disc (the pump) driven by T_c,
 
@@ -143,8 +143,8 @@ class Clutch:
         that keep the layout) from the next step."""
         params = self.sim.params
         self.curve = ClutchCharacteristic.of(params)
-        self.disc = float(params["clutch.disc_inertia_kg_m2"])
-        self.engine_side = float(params["inertia.pump_kg_m2"]) - self.disc
+        self.disc = params.driveline.disc_inertia_kg_m2
+        self.engine_side = params.driveline.engine_side_inertia_kg_m2
         self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
         self.crank_packed = packed.copy()  # the firing harmonics' phases at the crank angle
         self.locked_packed = packed.copy()
@@ -306,9 +306,9 @@ class Clutch:
 
 def clutch_for(sim, scenario) -> Clutch | None:
     """The clutch of a run with ``scenario`` (None: the node on its commands), or None without
-    one (``clutch.enabled`` false, or on the bench).  It starts locked unless the scenario's
+    one (no clutch stage in ``driveline.stages``, or on the bench).  It starts locked unless the scenario's
     engine turns at another speed than the disc (a launch from standstill: open, slipping)."""
-    if not sim.params["clutch.enabled"] or (scenario is not None and scenario.bench is not None):
+    if sim.driveline.clutch is None or (scenario is not None and scenario.bench is not None):
         return None
     engagement = scenario.engagement_at(0.0) if scenario is not None else 1.0
     clutch = Clutch(sim, engagement=engagement)

@@ -45,7 +45,7 @@ class GearShift:
     _last_shaft_torque: float = 0.0
 
     def __post_init__(self) -> None:
-        inertia = self.sim.params["inertia.gearbox_kg_m2"]
+        inertia = self.sim.driveline.bodies[self.sim.driveline.gearbox].inertia_kg_m2
         gain = self.synchroniser_torque_nm * self.tick_s / (self.sync_speed_rad_per_s * inertia)
         if gain >= 1.0:
             raise ValueError(f"synchroniser too stiff for a {self.tick_s:g} s tick (gain {gain:.2f} >= 1)")
@@ -67,14 +67,11 @@ class GearShift:
 
     def mismatch(self) -> float:
         """w_g - G_new w_wheels, rad/s at the gearbox (0 when the target is neutral)."""
-        J = self.sim.elements
         ratio = self.sim.params.overall_ratio(self.target)
-        wheels = 0.5 * (self.sim.v[J + 3] + self.sim.v[J + 4])
-        return self.sim.v[J + 2] - ratio * wheels if ratio != 0.0 else 0.0
+        return self.sim.v[self.sim.gearbox_index] - ratio * self.sim.wheels_mean() if ratio != 0.0 else 0.0
 
     def _drive_shaft_torque(self) -> float:
-        t = self.sim.driveline_torques()
-        return t[1] + t[2]
+        return self.sim.drive_shaft_torque()
 
     def engine_torque(self, commanded_nm: float) -> float:
         """Set the synchroniser inputs for the next tick; returns the engine torque to apply."""
@@ -100,7 +97,7 @@ class GearShift:
             ratio = self.sim.params.overall_ratio(self.target)
             sync = -self.synchroniser_torque_nm * math.tanh(slip / self.sync_speed_rad_per_s) if ratio != 0.0 else 0.0
             inputs[IN_GEARBOX_TORQUE] = sync
-            inputs[IN_WHEEL_TORQUE] = -0.5 * ratio * sync
+            inputs[IN_WHEEL_TORQUE] = -ratio * sync / len(self.sim.wheel_indices)  # on each wheel
             return 0.0
         if self.phase == "ramp":
             fraction = (now - self.engaged_s) / self.ramp_s

@@ -1,9 +1,11 @@
 """Index layout of the compiled kernel's arrays: parameter vector, state, inputs, ledger.
 
-State vectors q (angles, displacements) and v (their rates) have J + 6 entries:
-0 pump theta_p, 1..J element x_i (relative, turbine frame, doc/model.md s1), J+1 turbine theta_t,
-J+2 gearbox theta_g, J+3 left wheel theta_l, J+4 right wheel theta_r, J+5 vehicle theta_c.
-The friction states z_i are a separate vector of length J.
+State vectors q (angles, displacements) and v (their rates) have J + 1 + N entries: 0 pump
+theta_p (the stages before the damper), 1..J element x_i (relative, turbine frame, doc/model.md
+s1), then the N bodies of the driveline's dense block in the order of driveline.stages
+(model/stages.py), the first the damper's output theta_t.  The default: J+1 turbine (hub),
+J+2 gearbox, J+3 and J+4 the wheels, J+5 the vehicle.  The friction states z_i are a separate
+vector of length J.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import math
 import numpy as np
 
 from .parameters import Parameters
+from .stages import Driveline
 
 # parameter vector ------------------------------------------------------------------------------
 (
@@ -21,14 +24,13 @@ from .parameters import Parameters
     P_DISCRETE, P_CONV_STIFFNESS, P_CONV_DAMPING,
     P_INNER_ON, P_INNER_ANGLE, P_INNER_STIFFNESS, P_INNER_DAMPING,
     P_STOP_ON, P_STOP_ANGLE, P_STOP_STIFFNESS,
-    P_I_PUMP, P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE,
-    P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT, P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE,
+    P_I_PUMP, P_BLOCK_SIZE, P_BLOCK_LINKS,
     P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
     P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_BRISTLE_ON_RAMP, P_PULSE_COUNT,
-) = range(49)
+) = range(41)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -40,6 +42,10 @@ P_PULSE_PHASE = P_PULSE_AMPLITUDE + PULSE_MAX
 P_CLUTCH_CAPACITY = P_PULSE_PHASE + PULSE_MAX
 P_CLUTCH_DISC_SHARE = P_CLUTCH_CAPACITY + 1
 N_PARAMS = P_CLUTCH_DISC_SHARE + 1
+# the driveline's dense block (model/stages.py), after the N_PARAMS fixed entries: P_BLOCK_SIZE
+# bodies' inertias, then their roles (stages.ROLE_*), then P_BLOCK_LINKS links of LINK_WIDTH:
+# upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset)
+LINK_UP, LINK_DOWN, LINK_K, LINK_C, LINK_GEARED, LINK_WIDTH = range(6)
 
 # inputs held over a call -----------------------------------------------------------------------
 IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, IN_DIFF_OFFSET, IN_GEARBOX_TORQUE, IN_WHEEL_TORQUE, N_INPUTS = range(7)
@@ -116,17 +122,10 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_STOP_ON] = 1.0 if v["end_stop.enabled"] else 0.0
     p[P_STOP_ANGLE] = v["end_stop.angle_rad"]
     p[P_STOP_STIFFNESS] = v["end_stop.stiffness_nm_per_rad"]
-    p[P_I_PUMP] = v["inertia.pump_kg_m2"]
-    p[P_I_TURBINE] = v["inertia.turbine_kg_m2"]
-    p[P_I_GEARBOX] = v["inertia.gearbox_kg_m2"]
-    p[P_I_WHEEL] = v["inertia.wheel_kg_m2"]
-    p[P_I_VEHICLE] = params.vehicle_inertia_kg_m2
-    p[P_K_TURBINE_SHAFT] = v["shaft.turbine_stiffness_nm_per_rad"]
-    p[P_C_TURBINE_SHAFT] = v["shaft.turbine_damping_nms_per_rad"]
-    p[P_K_DRIVE_SHAFT] = v["shaft.drive_stiffness_nm_per_rad"]
-    p[P_C_DRIVE_SHAFT] = v["shaft.drive_damping_nms_per_rad"]
-    p[P_K_TYRE] = v["tyre.stiffness_nm_per_rad"]
-    p[P_C_TYRE] = v["tyre.damping_nms_per_rad"]
+    driveline = params.driveline
+    p[P_I_PUMP] = driveline.pump_inertia_kg_m2
+    p[P_BLOCK_SIZE] = len(driveline.bodies)
+    p[P_BLOCK_LINKS] = len(driveline.links)
     mass, r = v["vehicle.mass_kg"], v["vehicle.tyre_radius_m"]
     weight = mass * v["road.gravity_m_per_s2"]
     p[P_ROLLING_TORQUE] = v["road.rolling_resistance_coefficient"] * weight * math.cos(v["road.grade_rad"]) * r
@@ -147,5 +146,26 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         p[P_PULSE_COUNT] = len(orders)
         for k, (order, amplitude, phase) in enumerate(zip(orders, v["engine.amplitudes_nm"], v["engine.phases_rad"])):
             p[P_PULSE_ORDER + k], p[P_PULSE_AMPLITUDE + k], p[P_PULSE_PHASE + k] = order, amplitude, phase
-    p[P_CLUTCH_DISC_SHARE] = v["clutch.disc_inertia_kg_m2"] / v["inertia.pump_kg_m2"]  # capacity 0: model/clutch.py sets it
-    return p
+    p[P_CLUTCH_DISC_SHARE] = driveline.disc_inertia_kg_m2 / driveline.pump_inertia_kg_m2  # capacity: model/clutch.py
+    return np.concatenate([p, pack_block(driveline)])
+
+
+def pack_block(driveline: Driveline) -> np.ndarray:
+    """The dense block's entries of the parameter vector (after N_PARAMS; the fixed part's
+    P_BLOCK_SIZE and P_BLOCK_LINKS say how many bodies and links): inertias, roles, links."""
+    bodies, links = driveline.bodies, driveline.links
+    tail = [body.inertia_kg_m2 for body in bodies] + [float(body.role) for body in bodies]
+    for link in links:
+        tail += [link.upstream, link.downstream, link.stiffness_nm_per_rad, link.damping_nms_per_rad,
+                 1.0 if link.geared else 0.0]
+    return np.array(tail, dtype=float)
+
+
+def block_size(packed: np.ndarray) -> int:
+    """The dense block's bodies in a parameter vector."""
+    return int(packed[P_BLOCK_SIZE])
+
+
+def state_size(elements: int, packed: np.ndarray) -> int:
+    """Entries of q and v: the pump, J elements, the dense block's bodies."""
+    return elements + 1 + block_size(packed)

@@ -4,6 +4,7 @@ recorded set with these before it does)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -28,14 +29,50 @@ ADDED_KEYS: dict[str, Any] = {
     "engine.starter_cutout_rpm": 500.0, "engine.stall_speed_rpm": 300.0,
     "engine_start.key_on_s": 0.1, "engine_start.duration_s": 2.0, "idle.duration_s": 2.0,
     "engine.governor_max_torque_nm": 1.0e9,  # before: the full-load curve alone limited the governor
-    # before model/clutch.py there was no clutch: the pump one inertia whatever the torque
-    "clutch.enabled": False, "clutch.disc_inertia_kg_m2": 0.005, "clutch.engagement": [0.0, 0.1, 0.5, 1.0],
+    # before model/clutch.py there was no clutch (old_stages: no clutch stage)
+    "clutch.engagement": [0.0, 0.1, 0.5, 1.0],
     "clutch.clamp_load_n": [0.0, 0.0, 2500.0, 8000.0], "clutch.slip_speed_rad_per_s": [0.0, 100.0],
     "clutch.friction_coefficient": [0.27, 0.30], "clutch.static_peak": 1.0, "clutch.effective_radius_m": 0.1013,
     "clutch.faces": 2, "clutch.lock_tolerance_rad_per_s": 1.0e-3,
     "launch.gear": 1, "launch.start_s": 0.2, "launch.clutch_time_s": 1.5, "launch.pedal": 0.5,
     "launch.pedal_time_s": 0.5, "launch.duration_s": 2.0, "stall.clutch_time_s": 0.1, "stall.duration_s": 1.5,
 }
+
+
+def old_stages(tree: dict[str, Any]) -> list[str]:
+    """A set from before model/stages.py (inertia.*, shaft.*, tyre.*, clutch.enabled and
+    clutch.disc_inertia_kg_m2 instead of driveline.*) turned into the stage list it meant, in
+    place: the same bodies with the same values.  The engine stage takes the pump less the disc,
+    nudged to the ulp so that engine + disc is the recorded pump bit for bit.  Returns the
+    keys so set."""
+    if "driveline" in tree or not isinstance(tree.get("inertia"), dict):
+        return []
+    inertia, shaft, tyre = tree.pop("inertia"), tree.pop("shaft", {}), tree.pop("tyre", {})
+    clutch = tree.get("clutch", {}) if isinstance(tree.get("clutch"), dict) else {}
+    with_clutch = bool(clutch.pop("enabled", False))
+    disc = float(clutch.pop("disc_inertia_kg_m2", 0.005))
+    pump = float(inertia["pump_kg_m2"])
+    engine = pump - disc if with_clutch else pump
+    while with_clutch and engine + disc != pump:
+        engine = math.nextafter(engine, math.inf if engine + disc < pump else -math.inf)
+    front = ["engine", "clutch", "disc"] if with_clutch else ["engine"]
+    stages = {"engine": {"kind": "engine", "inertia_kg_m2": engine}, "clutch": {"kind": "clutch"},
+              "disc": {"kind": "inertia", "inertia_kg_m2": disc}, "damper": {"kind": "damper"},
+              "hub": {"kind": "inertia", "inertia_kg_m2": inertia["turbine_kg_m2"]},
+              "input_shaft": {"kind": "shaft", "stiffness_nm_per_rad": shaft["turbine_stiffness_nm_per_rad"],
+                              "damping_nms_per_rad": shaft["turbine_damping_nms_per_rad"]},
+              "gearbox": {"kind": "gearbox", "inertia_kg_m2": inertia["gearbox_kg_m2"]},
+              "final_drive": {"kind": "differential", "sides": 2},
+              "drive_shafts": {"kind": "shaft", "stiffness_nm_per_rad": shaft["drive_stiffness_nm_per_rad"],
+                               "damping_nms_per_rad": shaft["drive_damping_nms_per_rad"]},
+              "wheels": {"kind": "wheel", "inertia_kg_m2": inertia["wheel_kg_m2"]},
+              "tyres": {"kind": "shaft", "stiffness_nm_per_rad": tyre["stiffness_nm_per_rad"],
+                        "damping_nms_per_rad": tyre["damping_nms_per_rad"]},
+              "vehicle": {"kind": "vehicle"}}
+    order = front + ["damper", "hub", "input_shaft", "gearbox", "final_drive", "drive_shafts", "wheels", "tyres",
+                     "vehicle"]
+    tree["driveline"] = {"stages": order, **{name: stages[name] for name in order}}
+    return ["driveline.stages"]
 
 
 def with_added_keys(document: Any) -> tuple[Any, list[str]]:
@@ -47,7 +84,7 @@ def with_added_keys(document: Any) -> tuple[Any, list[str]]:
             not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
         return document, []
     out = copy.deepcopy(document)
-    added = []
+    added = old_stages(out[NODE_NAME]["ros__parameters"])
     for key, value in ADDED_KEYS.items():
         node = out[NODE_NAME]["ros__parameters"]
         *path, leaf = key.split(".")

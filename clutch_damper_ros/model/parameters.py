@@ -28,12 +28,14 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import yaml
 
 from .parameter_history import ADDED_KEYS, NODE_NAME, with_added_keys  # noqa: F401  (re-exported)
+from .stages import KIND_KEYS, Driveline, StageError, build_driveline, stage_keys
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 
@@ -79,7 +81,7 @@ def _bound(text: str) -> float:
 
 @dataclass(frozen=True)
 class Spec:
-    kind: str  # "float", "int", "bool", "str", "floats"
+    kind: str  # "float", "int", "bool", "str", "floats", "strs"
     check: Callable[[Any], bool] = _any
     requirement: str = ""
     choices: tuple[str, ...] = ()
@@ -128,18 +130,10 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "end_stop.enabled": Spec("bool"),
     "end_stop.angle_rad": Spec(*_POS),
     "end_stop.stiffness_nm_per_rad": Spec(*_NONNEG),
-    "inertia.pump_kg_m2": Spec(*_POS),
-    "inertia.turbine_kg_m2": Spec(*_POS),
-    "inertia.gearbox_kg_m2": Spec(*_POS),
-    "inertia.wheel_kg_m2": Spec(*_POS),
+    # model/stages.py: the stages in order; each one's kind and values under driveline.<name>.
+    "driveline.stages": Spec("strs", lambda v: len(v) >= 1, "must be a list of stage names"),
     "vehicle.mass_kg": Spec(*_POS),
     "vehicle.tyre_radius_m": Spec(*_POS),
-    "shaft.turbine_stiffness_nm_per_rad": Spec(*_POS),
-    "shaft.turbine_damping_nms_per_rad": Spec(*_NONNEG),
-    "shaft.drive_stiffness_nm_per_rad": Spec(*_POS),
-    "shaft.drive_damping_nms_per_rad": Spec(*_NONNEG),
-    "tyre.stiffness_nm_per_rad": Spec(*_POS),
-    "tyre.damping_nms_per_rad": Spec(*_NONNEG),
     "gears.ratios": Spec("floats", lambda v: len(v) >= 1 and all(r > 0 for r in v), "must be a non-empty list of ratios > 0"),
     "gears.reverse_ratio": Spec("float", lambda v: v <= 0.0, "must be < 0 (or 0: no reverse gear)"),
     "gears.final_drive_ratio": Spec(*_POS),
@@ -170,9 +164,7 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "engine.firing_speed_rpm": Spec(*_POS),
     "engine.starter_cutout_rpm": Spec(*_POS),
     "engine.stall_speed_rpm": Spec(*_POS),
-    # model/clutch.py: the friction clutch between flywheel and disc
-    "clutch.enabled": Spec("bool"),
-    "clutch.disc_inertia_kg_m2": Spec(*_POS),
+    # model/clutch.py: the friction clutch's characteristic (where it sits: its stage)
     "clutch.engagement": Spec("floats", lambda v: len(v) >= 2 and v[0] == 0.0 and v[-1] == 1.0
                               and all(b > a for a, b in zip(v, v[1:])), "must rise from 0 to 1"),
     "clutch.clamp_load_n": Spec("floats", lambda v: all(f >= 0 for f in v) and all(b >= a for a, b in zip(v, v[1:])),
@@ -262,8 +254,20 @@ GROUPS: dict[str, dict[str, Spec]] = {"plant": PLANT_SCHEMA, "integrator": INTEG
 SCHEMA: dict[str, Spec] = {key: spec for group in GROUPS.values() for key, spec in group.items()}
 
 
+_STAGE_SPECS = {"kind": Spec("str", choices=tuple(KIND_KEYS)), "pos": Spec(*_POS), "nonneg": Spec(*_NONNEG),
+                "count": Spec("int", lambda v: v >= 1, "must be >= 1")}
+
+
+def schema_for(flat: Mapping[str, Any]) -> dict[str, Spec]:
+    """SCHEMA and the keys of the stages ``flat`` lists (model/stages.py): ``driveline.<name>.kind``
+    and the values of its kind."""
+    return {**SCHEMA, **{key: _STAGE_SPECS[check] for key, check in stage_keys(flat).items()}}
+
+
 def group_of(key: str) -> str:
     """The group (``GROUPS``) a key belongs to; KeyError for an unknown key."""
+    if key.startswith("driveline."):
+        return "plant"
     for name, group in GROUPS.items():
         if key in group:
             return name
@@ -311,6 +315,10 @@ def _coerce(key: str, spec: Spec, value: Any, source: str) -> Any:
         out = float(value)
         if not math.isfinite(out):
             raise ParameterError(f"{where} must be finite, got {value!r}")
+    elif spec.kind == "strs":
+        if not isinstance(value, (list, tuple)) or any(not isinstance(v, str) or not v.strip() for v in value):
+            raise ParameterError(f"{where} must be a list of names, got {value!r}")
+        out = tuple(value)
     else:  # floats
         if not isinstance(value, (list, tuple)) or any(
             isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value
@@ -344,8 +352,15 @@ class Parameters:
         return self.values[key]
 
     def group(self, name: str) -> dict[str, Any]:
-        """The values of one group of keys (``GROUPS``: plant, integrator, scenarios, node)."""
-        return {key: self.values[key] for key in GROUPS[name]}
+        """The values of one group of keys (``GROUPS``: plant, integrator, scenarios, node); the
+        stages' keys are the plant's."""
+        keys = [key for key in self.values if key.startswith("driveline.")] if name == "plant" else []
+        return {key: self.values[key] for key in (*GROUPS[name], *keys)}
+
+    @cached_property
+    def driveline(self) -> Driveline:
+        """The bodies and links of ``driveline.stages`` (model/stages.py), checked at load."""
+        return build_driveline(self.values)
 
     @property
     def plant(self) -> dict[str, Any]:
@@ -429,7 +444,7 @@ class Parameters:
         else:
             items = [_parse_override(text) for text in overrides]
             origin = origin or "--set"
-        merged = validate_overrides(self.values, items, SCHEMA, origin)
+        merged = validate_overrides(self.values, items, schema_for, origin)
         _check_consistency(merged, origin)
         return Parameters(merged, self.source)
 
@@ -467,9 +482,10 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
         if len(values[a]) != len(values[b]):
             raise ParameterError(f"{source}: '{a}' and '{b}' must have the same length ({len(values[a])}, "
                                  f"{len(values[b])})")
-    if not values["clutch.disc_inertia_kg_m2"] < values["inertia.pump_kg_m2"]:
-        raise ParameterError(f"{source}: 'clutch.disc_inertia_kg_m2' ({values['clutch.disc_inertia_kg_m2']:g}) must be "
-                             f"below 'inertia.pump_kg_m2' ({values['inertia.pump_kg_m2']:g}): the disc is part of it")
+    try:
+        build_driveline(values)
+    except StageError as exc:
+        raise ParameterError(f"{source}: {exc}") from None
     if len(values["engine.full_load_speed_rpm"]) != len(values["engine.full_load_torque_nm"]):
         raise ParameterError(f"{source}: 'engine.full_load_speed_rpm' and 'engine.full_load_torque_nm' must have the "
                              f"same length ({len(values['engine.full_load_speed_rpm'])}, "
@@ -493,7 +509,9 @@ def _check_node(values: Mapping[str, Any], source: str) -> None:
                              f"itself; in lockstep the commands do), got scenario {values['scenario']!r}")
 
 
-def validate_section(document: Any, source: str, schema: Mapping[str, "Spec"], node_name: str) -> dict[str, Any]:
+def validate_section(document: Any, source: str,
+                     schema: Mapping[str, "Spec"] | Callable[[Mapping[str, Any]], Mapping[str, "Spec"]],
+                     node_name: str) -> dict[str, Any]:
     """The ``<node_name>: ros__parameters:`` section of a parsed YAML document, every key of
     ``schema`` present and checked; ParameterError naming the key and ``source`` otherwise."""
     if not isinstance(document, Mapping):
@@ -504,6 +522,8 @@ def validate_section(document: Any, source: str, schema: Mapping[str, "Spec"], n
     if not isinstance(node_section, Mapping) or not isinstance(node_section.get("ros__parameters"), Mapping):
         raise ParameterError(f"{source}: expected '{node_name}: ros__parameters:' at the top")
     flat = _flatten(node_section["ros__parameters"])
+    if callable(schema):
+        schema = schema(flat)
     values: dict[str, Any] = {}
     for key, value in flat.items():
         if key not in schema:
@@ -516,20 +536,31 @@ def validate_section(document: Any, source: str, schema: Mapping[str, "Spec"], n
 
 
 def validate_overrides(values: Mapping[str, Any], overrides: Mapping[str, Any] | list[tuple[str, Any]],
-                       schema: Mapping[str, "Spec"], origin: str) -> dict[str, Any]:
+                       schema: Mapping[str, "Spec"] | Callable[[Mapping[str, Any]], Mapping[str, "Spec"]],
+                       origin: str) -> dict[str, Any]:
     """``values`` with ``overrides`` (a mapping or (key, value) pairs, the last of a key winning)
-    applied, each checked against ``schema``."""
+    applied, each checked against ``schema`` (or the schema a function makes of the values with
+    the overrides laid over them: ``schema_for``, where a new stage list asks for new keys; the
+    keys of stages no longer listed are dropped, and a key the new list asks for must be given)."""
+    pairs = list(overrides.items() if isinstance(overrides, Mapping) else overrides)
+    made = callable(schema)
+    if made:
+        schema = schema({**values, **dict(pairs)})
+        values = {key: value for key, value in values.items() if key in schema}
     merged = dict(values)
-    for key, value in (overrides.items() if isinstance(overrides, Mapping) else overrides):
+    for key, value in pairs:
         if key not in schema:
             raise ParameterError(f"{origin}: unknown key '{key}'{_suggest(key, schema)}")
         merged[key] = _coerce(key, schema[key], value, origin)
+    missing = [key for key in schema if key not in merged] if made else []
+    if missing:
+        raise ParameterError(f"{origin}: missing key '{missing[0]}' (the stage list asks for it)")
     return merged
 
 
 def parse_parameters(document: Any, source: str) -> Parameters:
     """Validate a parsed YAML document; raise ParameterError naming the key and ``source``."""
-    values = validate_section(document, source, SCHEMA, NODE_NAME)
+    values = validate_section(document, source, schema_for, NODE_NAME)
     _check_consistency(values, source)
     return Parameters(values, source)
 
@@ -554,7 +585,7 @@ def apply_overlay(params: Parameters, path: str | Path) -> Parameters:
             not isinstance(document[NODE_NAME].get("ros__parameters"), Mapping):
         raise ParameterError(f"{path}: expected '{NODE_NAME}: ros__parameters:' at the top")
     flat = _flatten(document[NODE_NAME]["ros__parameters"])
-    values = validate_overrides(params.values, flat, SCHEMA, str(path))
+    values = validate_overrides(params.values, flat, schema_for, str(path))
     _check_consistency(values, str(path))
     return Parameters(values, f"{params.source} + {path}")
 

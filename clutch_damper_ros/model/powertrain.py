@@ -1,4 +1,7 @@
-"""The 6-DOF powertrain around the damper (paper s4.1, Eqs. 6-7; doc/model.md s4, signs fixed).
+"""Around the damper (paper s4.1, Eqs. 6-7; doc/model.md s4, signs fixed): the damper's
+pump-turbine stages that act on the wind-up angle directly (conventional damper, inner damper,
+end stop), the road load and the engine's firing harmonics.  The driveline's bodies and shafts
+are the stage list's (model/stages.py, kernel/driveline.py); the default's equations
 
     I_p th_p'' = T_e - T_pump             I_l th_l'' = T_lds - T_tl
     I_t th_t'' = T_turbine - T_ts         I_r th_r'' = T_rds - T_tr
@@ -10,8 +13,7 @@
 
 phi is the differential's angle offset fixed at the last engagement, so that a change of G
 never steps the drive-shaft wind-up.  In neutral (G = 0) the differential is free and the drive
-shafts carry no torque.  Also here: the damper's pump-turbine stages that act on the wind-up
-angle directly (conventional damper, inner damper, end stop) and the road load.
+shafts carry no torque.
 """
 
 from __future__ import annotations
@@ -23,9 +25,9 @@ from numba import njit
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 
 from .layout import (
-    P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,
+    P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,
     P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_INNER_ANGLE, P_INNER_DAMPING, P_INNER_ON,
-    P_INNER_STIFFNESS, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_ROLLING_TORQUE,
+    P_INNER_STIFFNESS, P_ROLLING_TORQUE,
     P_PULSE_AMPLITUDE, P_PULSE_COUNT, P_PULSE_ORDER, P_PULSE_PHASE,
     P_STOP_ANGLE, P_STOP_ON, P_STOP_STIFFNESS, P_TYRE_RADIUS,
 )
@@ -94,32 +96,3 @@ def engine_pulsation_torque(theta_p, w_p, h, p):
         mean = math.sin(half) / half if abs(half) > 1e-8 else 1.0
         torque += p[P_PULSE_AMPLITUDE + k] * math.cos(n * theta_mid + p[P_PULSE_PHASE + k]) * mean
     return torque
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST)
-def shaft_torques(theta_t, theta_g, theta_l, theta_r, theta_c, w_t, w_g, w_l, w_r, w_c, ratio, diff_offset, p):
-    """(T_ts, T_lds, T_rds, T_tl, T_tr) of Eq. 7 as restated, in N*m, then the shafts' and
-    tyres' spring energy in J and viscous dissipation rate in W."""
-    d_ts = theta_t - theta_g
-    r_ts = w_t - w_g
-    t_ts = p[P_K_TURBINE_SHAFT] * d_ts + p[P_C_TURBINE_SHAFT] * r_ts
-    energy = 0.5 * p[P_K_TURBINE_SHAFT] * d_ts * d_ts
-    heat = p[P_C_TURBINE_SHAFT] * r_ts * r_ts
-    t_lds = 0.0
-    t_rds = 0.0
-    if ratio != 0.0:
-        diff_angle = theta_g / ratio + diff_offset
-        diff_speed = w_g / ratio
-        dl, dr = diff_angle - theta_l, diff_angle - theta_r
-        rl, rr = diff_speed - w_l, diff_speed - w_r
-        t_lds = p[P_K_DRIVE_SHAFT] * dl + p[P_C_DRIVE_SHAFT] * rl
-        t_rds = p[P_K_DRIVE_SHAFT] * dr + p[P_C_DRIVE_SHAFT] * rr
-        energy += 0.5 * p[P_K_DRIVE_SHAFT] * (dl * dl + dr * dr)
-        heat += p[P_C_DRIVE_SHAFT] * (rl * rl + rr * rr)
-    tl, tr = theta_l - theta_c, theta_r - theta_c
-    sl, sr = w_l - w_c, w_r - w_c
-    t_tl = p[P_K_TYRE] * tl + p[P_C_TYRE] * sl
-    t_tr = p[P_K_TYRE] * tr + p[P_C_TYRE] * sr
-    energy += 0.5 * p[P_K_TYRE] * (tl * tl + tr * tr)
-    heat += p[P_C_TYRE] * (sl * sl + sr * sr)
-    return t_ts, t_lds, t_rds, t_tl, t_tr, energy, heat

@@ -35,6 +35,26 @@ from scipy.sparse import lil_matrix
 ) = range(38)
 
 
+def _six_bodies(v) -> tuple[list[float], list[tuple[float, float]]]:
+    """The paper's six bodies read from the stage list (its own reading, not model/stages.py's):
+    the inertias before the damper (pump), between it and the first shaft (turbine), the
+    gearbox's, a wheel's; the three shafts' (k, c) in order.  ValueError for another shape."""
+    names = list(v["driveline.stages"])
+    kinds = [v[f"driveline.{n}.kind"] for n in names]
+    shape = [k for k in kinds if k not in ("inertia", "clutch")]
+    if shape != ["engine", "damper", "shaft", "gearbox", "differential", "shaft", "wheel", "shaft", "vehicle"] \
+            or v[f"driveline.{names[kinds.index('differential')]}.sides"] != 2:
+        raise ValueError(f"the reference knows the paper's six bodies only, not the stages {names}")
+    damper, first_shaft = kinds.index("damper"), kinds.index("shaft")
+    pump = sum(v[f"driveline.{n}.inertia_kg_m2"] for n, k in zip(names[:damper], kinds) if k != "clutch")
+    turbine = sum(v[f"driveline.{n}.inertia_kg_m2"] for n in names[damper + 1:first_shaft])
+    gearbox = v[f"driveline.{names[kinds.index('gearbox')]}.inertia_kg_m2"]
+    wheel = v[f"driveline.{names[kinds.index('wheel')]}.inertia_kg_m2"]
+    shafts = [(v[f"driveline.{n}.stiffness_nm_per_rad"], v[f"driveline.{n}.damping_nms_per_rad"])
+              for n, k in zip(names, kinds) if k == "shaft"]
+    return [pump, turbine, gearbox, wheel], shafts
+
+
 def reference_parameters(params: Parameters) -> np.ndarray:
     """doc/model.md's symbols from the parameter file's values (SI), for the functions below."""
     v = params.values
@@ -62,18 +82,12 @@ def reference_parameters(params: Parameters) -> np.ndarray:
     p[P_STOP_ON] = v["end_stop.enabled"]
     p[P_STOP_ANGLE] = v["end_stop.angle_rad"]
     p[P_STOP_STIFFNESS] = v["end_stop.stiffness_nm_per_rad"]
-    p[P_I_PUMP] = v["inertia.pump_kg_m2"]
-    p[P_I_TURBINE] = v["inertia.turbine_kg_m2"]
-    p[P_I_GEARBOX] = v["inertia.gearbox_kg_m2"]
-    p[P_I_WHEEL] = v["inertia.wheel_kg_m2"]
+    inertias, shafts = _six_bodies(v)
+    p[P_I_PUMP], p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL] = inertias
     r = v["vehicle.tyre_radius_m"]
     p[P_I_VEHICLE] = v["vehicle.mass_kg"] * r * r  # the car's mass seen at the wheels (s4)
-    p[P_K_TURBINE_SHAFT] = v["shaft.turbine_stiffness_nm_per_rad"]
-    p[P_C_TURBINE_SHAFT] = v["shaft.turbine_damping_nms_per_rad"]
-    p[P_K_DRIVE_SHAFT] = v["shaft.drive_stiffness_nm_per_rad"]
-    p[P_C_DRIVE_SHAFT] = v["shaft.drive_damping_nms_per_rad"]
-    p[P_K_TYRE] = v["tyre.stiffness_nm_per_rad"]
-    p[P_C_TYRE] = v["tyre.damping_nms_per_rad"]
+    (p[P_K_TURBINE_SHAFT], p[P_C_TURBINE_SHAFT]), (p[P_K_DRIVE_SHAFT], p[P_C_DRIVE_SHAFT]), \
+        (p[P_K_TYRE], p[P_C_TYRE]) = shafts
     weight = v["vehicle.mass_kg"] * v["road.gravity_m_per_s2"]
     p[P_ROLLING_TORQUE] = v["road.rolling_resistance_coefficient"] * weight * math.cos(v["road.grade_rad"]) * r
     p[P_DRAG_TORQUE_COEF] = 0.5 * v["road.air_density_kg_per_m3"] * v["road.drag_area_m2"] * r ** 3  # F = rho/2 CdA v^2

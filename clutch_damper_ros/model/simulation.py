@@ -13,14 +13,36 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
-    S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters,
+    S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
+from .kernel.driveline import link_torques
+from .kernel.workspace import VC_LINK
 from .parameters import Parameters
-from .powertrain import shaft_torques
+from .stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL, Driveline
 
-INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")
+INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")  # the default driveline's
+
+
+def body_names(driveline: Driveline) -> tuple[str, ...]:
+    """The names of the bodies a Result's angles and speeds have (the pump, then the dense
+    block's): engine, turbine (the damper's output), gearbox, wheel_left / wheel_right (or
+    wheel_<side>), vehicle, and any other body by its stages; INERTIA_NAMES for the default."""
+    names = ["engine"]
+    wheels = sum(1 for body in driveline.bodies if body.role == ROLE_WHEEL)
+    for i, body in enumerate(driveline.bodies):
+        if i == 0:
+            names.append("turbine")
+        elif body.role == ROLE_GEARBOX:
+            names.append("gearbox")
+        elif body.role == ROLE_WHEEL:
+            names.append(("wheel_left", "wheel_right")[body.side] if wheels == 2 else f"wheel_{body.side}")
+        elif body.role == ROLE_VEHICLE:
+            names.append("vehicle")
+        else:
+            names.append(body.name)
+    return tuple(names)
 
 
 class DivergenceError(RuntimeError):
@@ -35,8 +57,8 @@ class Result:
     scenario: str
     time_step_s: float
     time_s: np.ndarray
-    angles_rad: np.ndarray  # (n, 6) in INERTIA_NAMES order
-    speeds_rad_per_s: np.ndarray  # (n, 6)
+    angles_rad: np.ndarray  # (n, 1 + N) in body_names order (INERTIA_NAMES for the default driveline)
+    speeds_rad_per_s: np.ndarray  # (n, 1 + N)
     element_displacement_m: np.ndarray  # (n, J) x_i
     element_velocity_m_per_s: np.ndarray  # (n, J) x_i'
     element_bristle_m: np.ndarray  # (n, J) z_i
@@ -121,12 +143,13 @@ def compile_kernel() -> float:
     start = time.perf_counter()
     if not _COMPILED:
         J = 1
-        buf = RecordBuffers.allocate(1, J)
-        p = np.zeros(N_PARAMS)
-        kernel.advance(np.zeros(J + 6), np.zeros(J + 6), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
+        buf = RecordBuffers.allocate(1, J, 1)
+        p = np.zeros(N_PARAMS + 2)  # a block of one body, the turbine (layout.pack_block)
+        p[P_BLOCK_SIZE], p[N_PARAMS] = 1.0, 1.0
+        kernel.advance(np.zeros(J + 2), np.zeros(J + 2), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
-                       *kernel.new_workspace(J))
+                       *kernel.new_workspace(J, p))
         kernel.row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0)  # LiveRun's check of every tick
         buf.rows = 1
         buf.fill_locked_clutch(0, 0.0)
@@ -143,14 +166,16 @@ class Simulation:
         self.time_step_s = float(params["integrator.time_step_s"])
         self.packed = pack_parameters(params)
         self.elements = params.elements
-        n = self.elements + 6
+        self.driveline = params.driveline
+        self.bodies = len(self.driveline.bodies)  # the dense block's (layout.py)
+        n = state_size(self.elements, self.packed)
         self.q = np.zeros(n)
         self.v = np.zeros(n)
         self.z = np.zeros(self.elements)
         self.time_s = 0.0
         self.step_count = 0
         self.ledger = kernel.new_ledger()
-        self.workspace = kernel.new_workspace(self.elements)  # the kernel's scratch, once per simulation
+        self.workspace = kernel.new_workspace(self.elements, self.packed)  # the kernel's scratch, once per simulation
         self.stats = np.zeros(N_STATS)
         self.stats[S_PEAK_TORQUE] = -np.inf
         self.stats[S_MIN_TORQUE] = np.inf
@@ -181,12 +206,68 @@ class Simulation:
     def extra_resistance_nm(self, value: float) -> None:
         self.inputs[IN_EXTRA_RESISTANCE] = value
 
-    def driveline_torques(self) -> tuple[float, ...]:
-        """(T_ts, T_lds, T_rds, T_tl, T_tr, shaft spring energy, shaft heat rate) now (powertrain.py)."""
-        J = self.elements
-        q, v = self.q, self.v
-        return shaft_torques(q[J + 1], q[J + 2], q[J + 3], q[J + 4], q[J + 5], v[J + 1], v[J + 2], v[J + 3], v[J + 4],
-                             v[J + 5], self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed)
+    def index(self, body: int) -> int:
+        """The state index of the dense block's body ``body`` (0: the turbine; layout.py)."""
+        return self.elements + 1 + body
+
+    @property
+    def body_indices(self) -> list[int]:
+        """The state indices of the pump and the dense block's bodies (a Result's angles)."""
+        return [0] + [self.index(b) for b in range(self.bodies)]
+
+    @property
+    def engine_side_indices(self) -> list[int]:
+        """The pump and the bodies up to the gearbox: what turns at the engine's speed when rolling."""
+        return [0] + [self.index(b) for b in range(self.driveline.gearbox + 1)]
+
+    @property
+    def gearbox_index(self) -> int:
+        return self.index(self.driveline.gearbox)
+
+    @property
+    def wheel_indices(self) -> list[int]:
+        return [self.index(b) for b in self.driveline.wheels]
+
+    @property
+    def vehicle_index(self) -> int:
+        return self.index(self.driveline.vehicle)
+
+    def record_buffers(self, rows: int) -> "RecordBuffers":
+        return RecordBuffers.allocate(rows, self.elements, self.bodies)
+
+    def link_torques(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+        """(each link's torque in the stage list's order, N*m; the links' spring energy, J; their
+        heat rate, W) at the state (default: now; kernel/driveline.py)."""
+        vec = np.zeros_like(self.workspace[3])
+        energy, heat = link_torques(self.q if q is None else q, self.v if v is None else v, self.elements + 1,
+                                    self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed, vec)
+        return vec[VC_LINK, :len(self.driveline.links)].copy(), energy, heat
+
+    def drive_shaft_torque(self) -> float:
+        """The geared links' torques summed (the drive shafts' at the differential), N*m."""
+        torques = self.link_torques()[0]
+        total = 0.0
+        for i, link in enumerate(self.driveline.links):
+            if link.geared:
+                total = total + torques[i] if total else float(torques[i])
+        return total
+
+    def wheels_mean(self, x: np.ndarray | None = None) -> float:
+        """The driven wheels' mean of ``x`` (default: their speed, rad/s)."""
+        wheels = (self.v if x is None else x)[self.wheel_indices]
+        return 0.5 * (wheels[0] + wheels[1]) if wheels.size == 2 else float(np.mean(wheels))
+
+    def body_efforts(self, out: np.ndarray) -> None:
+        """Into out[2:]: the torque driving each of the block's bodies after the turbine from the
+        engine side, N*m: its upstream links' torques (the default: T_ts, T_lds, T_rds, T_tl + T_tr)."""
+        torques = self.link_torques()[0]
+        out[2:] = 0.0
+        for i, link in enumerate(self.driveline.links):
+            out[1 + link.downstream] += torques[i]
+
+    def link_torque(self, stage: str) -> np.ndarray:
+        """The torques of a shaft stage's links now (one per side after the differential)."""
+        return self.link_torques()[0][list(self.driveline.link_named(stage))]
 
     def set_gear(self, gear: int) -> None:
         """Engage ``gear`` (ValueError if unknown) keeping the drive-shaft wind-up continuous.
@@ -195,29 +276,27 @@ class Simulation:
         """
         ratio = self.params.overall_ratio(gear)
         J = self.elements
-        energy_before = self.driveline_torques()[5]
-        theta_g, theta_l, theta_r = self.q[J + 2], self.q[J + 3], self.q[J + 4]
+        energy_before = self.link_torques()[1]
+        theta_g = self.q[self.gearbox_index]
         old_ratio = self.inputs[IN_OVERALL_RATIO]
         if old_ratio != 0.0:
             diff_angle = theta_g / old_ratio + self.inputs[IN_DIFF_OFFSET]
         else:
-            diff_angle = 0.5 * (theta_l + theta_r)  # free differential: engage unwound
+            diff_angle = self.wheels_mean(self.q)  # free differential: engage unwound
         self.inputs[IN_OVERALL_RATIO] = ratio
         self.inputs[IN_DIFF_OFFSET] = diff_angle - theta_g / ratio if ratio != 0.0 else 0.0
         self.gear = gear
-        self.ledger[L_SHIFT_RELEASE] += energy_before - self.driveline_torques()[5]
+        self.ledger[L_SHIFT_RELEASE] += energy_before - self.link_torques()[1]
 
     def set_rolling(self, vehicle_speed_m_per_s: float, gear: int) -> None:
         """Steady rolling: every inertia at its matching speed, springs unwound, z = 0."""
         ratio = self.params.overall_ratio(gear)
-        J = self.elements
         w_c = vehicle_speed_m_per_s / self.params["vehicle.tyre_radius_m"]
         self.q[:] = 0.0
         self.v[:] = 0.0
         self.z[:] = 0.0
-        self.v[J + 3] = self.v[J + 4] = self.v[J + 5] = w_c
-        w_engine = ratio * w_c
-        self.v[0] = self.v[J + 1] = self.v[J + 2] = w_engine
+        self.v[self.index(self.driveline.gearbox) + 1:] = w_c  # after the differential
+        self.v[self.engine_side_indices] = ratio * w_c
         self.inputs[IN_OVERALL_RATIO] = 0.0
         self.set_gear(gear)
         self.ledger[:] = 0.0
@@ -269,8 +348,7 @@ class Simulation:
                 self.packed[:] = pack_parameters(self.params.with_overrides({"engine.pulsation": True}))
             w_engine = scenario.initial_engine_speed_rad_per_s
             if w_engine is not None and scenario.initial_gear == 0:  # in neutral: engine, damper and input shaft
-                J = self.elements
-                self.v[0] = self.v[J + 1] = self.v[J + 2] = w_engine
+                self.v[self.engine_side_indices] = w_engine
 
     def hold_flange_speeds(self, pump_speed_rad_per_s: float, turbine_speed_rad_per_s: float) -> None:
         """Both flanges prescribed from here on at these speeds, continuing from the present
@@ -302,7 +380,7 @@ class Simulation:
         last for the end row) replace the held engine torque / extra resistance step by step; the
         held inputs are then left at their last values."""
         if buffers is None:  # the state only
-            buf, record_every, record_last = RecordBuffers.empty(self.elements), 0, False
+            buf, record_every, record_last = RecordBuffers.empty(self.elements, self.bodies), 0, False
         else:
             buf = buffers
         # the kernel drops rows past the buffer's end: refuse loudly instead
@@ -433,8 +511,8 @@ class RecordBuffers:
     rows: int = 0
 
     @classmethod
-    def allocate(cls, rows: int, elements: int) -> "RecordBuffers":
-        n = elements + 6
+    def allocate(cls, rows: int, elements: int, bodies: int) -> "RecordBuffers":
+        n = elements + 1 + bodies
         return cls(np.zeros(rows), np.zeros((rows, n)), np.zeros((rows, n)), np.zeros((rows, elements)),
                    np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
                    np.zeros((rows, N_LEDGER)), np.zeros(rows), np.zeros((rows, 6)))
@@ -447,13 +525,13 @@ class RecordBuffers:
                                       slip_angle, heat_j)
 
     @classmethod
-    def empty(cls, elements: int) -> "RecordBuffers":
-        return cls.allocate(0, elements)
+    def empty(cls, elements: int, bodies: int) -> "RecordBuffers":
+        return cls.allocate(0, elements, bodies)
 
     def to_result(self, sim: Simulation, scenario: str, wall: float) -> Result:
         r = self.rows
         J = sim.elements
-        body = [0, J + 1, J + 2, J + 3, J + 4, J + 5]
+        body = sim.body_indices
         return Result(
             params=sim.params, scenario=scenario, time_step_s=sim.time_step_s,
             time_s=self.t[:r].copy(),

@@ -15,7 +15,7 @@ from ..model.parameters import Spec, parameter_comments
 
 ROS_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
              "bool": ParameterType.PARAMETER_BOOL, "str": ParameterType.PARAMETER_STRING,
-             "floats": ParameterType.PARAMETER_DOUBLE_ARRAY}
+             "floats": ParameterType.PARAMETER_DOUBLE_ARRAY, "strs": ParameterType.PARAMETER_STRING_ARRAY}
 _INT_MAX = 2 ** 63 - 1
 
 

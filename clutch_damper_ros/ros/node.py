@@ -43,7 +43,7 @@ from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
 from ..runs.live import LiveRun, TickInputs, steps_per_tick
-from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters
+from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters, schema_for
 from ..recording import cdr
 from ..recording.bag import BagError
 from ..recording.recorder import DIVERGENCE_EVENT, Recorder, RecordSettings, TickEncoder, default_bag_name
@@ -58,7 +58,7 @@ from .timing import TimingHistogram
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
-RESTART_KEYS = {"damper.model", "arc_spring.elements", "clutch.enabled", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
+RESTART_KEYS = {"damper.model", "arc_spring.elements", "driveline.stages", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
                 "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port",
                 "rerun_live_rate_hz", "rerun_server_memory_limit", *(k for k in SCHEMA if k.startswith("record."))}
 
@@ -126,25 +126,39 @@ class DamperNode(PacedLoop, Node):
 
     # --- parameters --------------------------------------------------------------------------
     def _declare_and_validate(self, defaults: Parameters) -> Parameters:
-        described = descriptors(SCHEMA, read_only=RESTART_KEYS)
-        for key in SCHEMA:
-            value = defaults.values[key]
-            try:
-                self.declare_parameter(key, list(value) if isinstance(value, tuple) else value, described[key])
-            except InvalidParameterValueException as exc:  # outside the schema's range, at start
-                raise ParameterError(f"ROS parameters of {self.get_fully_qualified_name()}: {key} "
-                                     f"{SCHEMA[key].requirement} ({exc})") from None
+        def declare(keys: dict) -> None:
+            described = descriptors(keys, read_only=RESTART_KEYS)
+            for key in keys:
+                value = defaults.values.get(key)  # a stage the defaults lack: the file must give it
+                try:
+                    if value is None:
+                        self.declare_parameter(key, descriptor=described[key])
+                    else:
+                        self.declare_parameter(key, list(value) if isinstance(value, tuple) else value, described[key])
+                except InvalidParameterValueException as exc:  # outside the schema's range, at start
+                    raise ParameterError(f"ROS parameters of {self.get_fully_qualified_name()}: {key} "
+                                         f"{keys[key].requirement} ({exc})") from None
+
+        declare(SCHEMA)
+        # the stages (model/stages.py): the list gives each stage's kind key, the kind its values
+        raw = {"driveline.stages": self.get_parameter("driveline.stages").value}
+        kinds = {key: spec for key, spec in schema_for(raw).items() if key not in SCHEMA}
+        declare(kinds)
+        raw.update({key: self.get_parameter(key).value for key in kinds})
+        self.schema = schema_for(raw)
+        self.restart_keys = RESTART_KEYS | set(kinds)  # another kind: another layout
+        declare({key: spec for key, spec in self.schema.items() if key not in SCHEMA and key not in kinds})
         self.declare_parameter("start_paused", False, ParameterDescriptor(
             description="true: the node starts paused (the pause service resumes it)", read_only=True))
-        values = {key: self.get_parameter(key).value for key in SCHEMA}
+        values = {key: self.get_parameter(key).value for key in self.schema}
         origin = f"ROS parameters of {self.get_fully_qualified_name()}"
         checked = defaults.with_overrides(values, origin=origin)
         return Parameters(checked.values, origin)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         try:
-            updates = {c.name: c.value for c in changes if c.name in SCHEMA}
-            blocked = sorted(set(updates) & RESTART_KEYS)
+            updates = {c.name: c.value for c in changes if c.name in self.schema}
+            blocked = sorted(set(updates) & self.restart_keys)
             if blocked:
                 return SetParametersResult(successful=False, reason=f"{', '.join(blocked)}: needs a restart of the node")
             new = self.params.with_overrides(updates)

@@ -85,10 +85,10 @@ class LiveRun:
             self.sim.start(self.scenario)  # as the offline run starts it (a bench keeps its harmonics)
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
-        self.buffer = RecordBuffers.allocate(1, self.sim.elements)
+        self.buffer = self.sim.record_buffers(1)
         J = self.sim.elements
-        self._body = np.array([0, J + 1, J + 2, J + 3, J + 4, J + 5])
-        self._body_q, self._body_v, self._effort = np.zeros(6), np.zeros(6), np.zeros(6)
+        self._body = np.array(self.sim.body_indices)
+        self._body_q, self._body_v, self._effort = (np.zeros(self._body.size) for _ in range(3))
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
         self.engine = engine_for(p, self.scenario)
@@ -204,10 +204,9 @@ class LiveRun:
         effort = the torque driving that inertia from the engine side [N*m]:
         T_e (with the firing harmonics when engine.pulsation is on), T_turbine side of the damper,
         T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
-        t_ts, t_lds, t_rds, t_tl, t_tr = self.sim.driveline_torques()[:5]
         effort = self._effort  # reused: 1 kHz callers copy what they keep (the encoders do)
+        self.sim.body_efforts(effort)
         effort[0], effort[1] = self.buffer.torque[0, 2], self.buffer.torque[0, 1]  # T_e with its harmonics, if on
-        effort[2], effort[3], effort[4], effort[5] = t_ts, t_lds, t_rds, t_tl + t_tr
         np.take(self.buffer.q[0], self._body, out=self._body_q)
         np.take(self.buffer.v[0], self._body, out=self._body_v)
         if self.clutch is not None:  # the engine is the crank, ahead of the disc by the slip

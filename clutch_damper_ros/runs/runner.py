@@ -71,7 +71,7 @@ class ScenarioRun:
         sim, scenario, profile = self.sim, self.scenario, self.scenario.profile
         h, every, total = sim.time_step_s, self.record_every, self.total_steps
         # a shift's last tick may run past the chunk's end: room for one tick more
-        buf = RecordBuffers.allocate((self.chunk_steps + self.steps_per_tick) // every + 3, sim.elements)
+        buf = sim.record_buffers((self.chunk_steps + self.steps_per_tick) // every + 3)
         start = time.perf_counter()
         at, chunk_end = 0, min(self.chunk_steps, total)
         if scenario.bench is None:

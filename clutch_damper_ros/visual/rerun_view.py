@@ -99,7 +99,7 @@ class Frames:
         ratio = np.zeros(result.time_s[s].size) if result.scenario == "bench_hysteresis" else result.overall_ratio[s]
         speeds = result.speeds_rad_per_s[s]
         clutch = None
-        if p["clutch.enabled"] and result.scenario != "bench_hysteresis":  # the engine is the crank, as the node shows it
+        if p.driveline.clutch is not None and result.scenario != "bench_hysteresis":  # the engine is the crank, as the node shows it
             speeds = speeds.copy()
             speeds[:, 0] = result.crank_speed_rad_per_s[s]
             clutch = np.column_stack([result.clutch_slip_rad_per_s[s], result.clutch_torque_nm[s]])

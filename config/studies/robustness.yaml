@@ -23,6 +23,6 @@ study:
       friction.static_coefficient: {low: 0.05, high: 0.12}
       arc_spring.mass_kg: {low: 0.108, high: 0.132}               # 0.12 +-10 %
       vehicle.mass_kg: {low: 1120.0, high: 1680.0}                # 1400 +-20 %
-      tyre.stiffness_nm_per_rad: {low: 8000.0, high: 12000.0}     # 10 000 +-20 %
+      driveline.tyres.stiffness_nm_per_rad: {low: 8000.0, high: 12000.0}     # 10 000 +-20 %
   tie:
     friction.kinetic_coefficient: friction.static_coefficient

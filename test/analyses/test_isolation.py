@@ -111,7 +111,10 @@ def test_the_discrete_model_lies_between_its_sliding_and_sticking_limits(params)
     for rpm in (1500.0, 3000.0, 5000.0):
         full = steady_response(params, 3, rpm, 50.0, linear=True)
         sliding = steady_response(variant_parameters(params, "discrete sliding"), 3, rpm, 50.0, linear=True)
-        assert sliding.transmissibility(linear=True)[0] < full.transmissibility()[0] < full.transmissibility(linear=True)[0]
+        # at 5000 rpm the coils stick: the run is the sticking limit to 2e-4 (0.037948 against
+        # 0.037941), which the linearisation's finite differences move in the fourth digit
+        stuck = full.transmissibility(linear=True)[0]
+        assert sliding.transmissibility(linear=True)[0] < full.transmissibility()[0] < stuck * 1.001
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -19,14 +19,14 @@ def neutral_matrices(p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M, C, K of the conventional powertrain in neutral, written out from doc/model.md s4 and the
     parameter file: pump -k_td- turbine -k_ts- gearbox, and the two wheels each -k_tyre- the
     vehicle (I_c = M r^2); drive shafts open.  Order: pump, turbine, gearbox, wheels, vehicle."""
-    inertia = np.diag([p["inertia.pump_kg_m2"], p["inertia.turbine_kg_m2"], p["inertia.gearbox_kg_m2"],
-                       p["inertia.wheel_kg_m2"], p["inertia.wheel_kg_m2"],
+    inertia = np.diag([(p["driveline.engine.inertia_kg_m2"] + p["driveline.flywheel.inertia_kg_m2"] + p["driveline.disc.inertia_kg_m2"]), p["driveline.hub.inertia_kg_m2"], p["driveline.gearbox.inertia_kg_m2"],
+                       p["driveline.wheels.inertia_kg_m2"], p["driveline.wheels.inertia_kg_m2"],
                        p["vehicle.mass_kg"] * p["vehicle.tyre_radius_m"] ** 2])
     K, C = np.zeros((6, 6)), np.zeros((6, 6))
     for a, b, k, c in ((0, 1, p["conventional.stiffness_nm_per_rad"], p["conventional.damping_nms_per_rad"]),
-                       (1, 2, p["shaft.turbine_stiffness_nm_per_rad"], p["shaft.turbine_damping_nms_per_rad"]),
-                       (3, 5, p["tyre.stiffness_nm_per_rad"], p["tyre.damping_nms_per_rad"]),
-                       (4, 5, p["tyre.stiffness_nm_per_rad"], p["tyre.damping_nms_per_rad"])):
+                       (1, 2, p["driveline.input_shaft.stiffness_nm_per_rad"], p["driveline.input_shaft.damping_nms_per_rad"]),
+                       (3, 5, p["driveline.tyres.stiffness_nm_per_rad"], p["driveline.tyres.damping_nms_per_rad"]),
+                       (4, 5, p["driveline.tyres.stiffness_nm_per_rad"], p["driveline.tyres.damping_nms_per_rad"])):
         for M, x in ((K, k), (C, c)):
             M[a, a] += x
             M[b, b] += x

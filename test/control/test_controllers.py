@@ -25,13 +25,14 @@ def raw():
 def test_the_reduction_from_the_parameter_file(params, raw):
     m = two_inertia_driveline(params, 3)
     g = raw["gears"]["ratios"][2] * raw["gears"]["final_drive_ratio"]
-    inertia = raw["inertia"]
+    stage = raw["driveline"]
     springs = raw["arc_spring"]["count"] * raw["arc_spring"]["mass_kg"] * raw["arc_spring"]["radius_m"] ** 2
-    j1 = g * g * (inertia["pump_kg_m2"] + inertia["turbine_kg_m2"] + inertia["gearbox_kg_m2"] + springs)
-    j2 = raw["vehicle"]["mass_kg"] * raw["vehicle"]["tyre_radius_m"] ** 2 + 2 * inertia["wheel_kg_m2"]
+    pump = stage["engine"]["inertia_kg_m2"] + stage["flywheel"]["inertia_kg_m2"] + stage["disc"]["inertia_kg_m2"]
+    j1 = g * g * (pump + stage["hub"]["inertia_kg_m2"] + stage["gearbox"]["inertia_kg_m2"] + springs)
+    j2 = raw["vehicle"]["mass_kg"] * raw["vehicle"]["tyre_radius_m"] ** 2 + 2 * stage["wheels"]["inertia_kg_m2"]
     k_td = raw["arc_spring"]["count"] * raw["arc_spring"]["radius_m"] ** 2 * raw["arc_spring"]["rate_n_per_m"]
-    k = 1 / (1 / (g * g * k_td) + 1 / (g * g * raw["shaft"]["turbine_stiffness_nm_per_rad"])
-             + 1 / (2 * raw["shaft"]["drive_stiffness_nm_per_rad"]) + 1 / (2 * raw["tyre"]["stiffness_nm_per_rad"]))
+    k = 1 / (1 / (g * g * k_td) + 1 / (g * g * stage["input_shaft"]["stiffness_nm_per_rad"])
+             + 1 / (2 * stage["drive_shafts"]["stiffness_nm_per_rad"]) + 1 / (2 * stage["tyres"]["stiffness_nm_per_rad"]))
     assert (m.engine_side_inertia_kg_m2, m.vehicle_side_inertia_kg_m2) == (pytest.approx(j1, rel=1e-12),
                                                                            pytest.approx(j2, rel=1e-12))
     mu = j1 * j2 / (j1 + j2)

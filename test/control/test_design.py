@@ -136,7 +136,7 @@ def test_the_linear_prediction_follows_the_nonlinear_loop_in_third(params, sched
 @pytest.mark.parametrize("plant", [
     {},  # the nominal plant; then a soft spring and much friction, where unwinding to 0 stepped 15.9 N*m (open loop 13.5)
     {"arc_spring.rate_n_per_m": 26021.7, "friction.static_coefficient": 0.1031, "friction.kinetic_coefficient": 0.1031,
-     "arc_spring.mass_kg": 0.1257, "vehicle.mass_kg": 1367.8, "tyre.stiffness_nm_per_rad": 10037.6}])
+     "arc_spring.mass_kg": 0.1257, "vehicle.mass_kg": 1367.8, "driveline.tyres.stiffness_nm_per_rad": 10037.6}])
 def test_the_shift_makes_no_torque_step_larger_than_the_open_loops(params, schedule, plant):
     loaded = load_schedule(schedule)
     profile = demand_profile(params, "tip_in_shift")

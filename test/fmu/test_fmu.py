@@ -65,7 +65,7 @@ def test_the_clutch_inputs_open_and_close_the_clutch_in_fmpy(fmu):
     # open at rest in 1st: nothing holds the engine side, so it gains T_e / J_e while the disc stays
     run = run_importer("fmpy-clutch", fmu, 1e-3)
     params = load_parameters()
-    J_e = params["inertia.pump_kg_m2"] - params["clutch.disc_inertia_kg_m2"]
+    J_e = params.driveline.engine_side_inertia_kg_m2
     t, slip = np.array(run["time_s"]), np.array(run["clutch_slip_rad_per_s"])
     opened = t <= 0.2 + 1e-9
     assert np.allclose(slip[opened], 30.0 / J_e * t[opened], rtol=1e-9)

@@ -75,9 +75,9 @@ def test_a_held_out_speed_is_predicted_and_the_conventional_model_fits_worse(mea
 
 def test_a_parameter_the_data_cannot_see_is_named_not_given_an_interval(measured):
     """On the bench the pump is driven: its inertia leaves no trace in the torque."""
-    result = fit(load_parameters(), read_loops(measured)[:1], ["arc_spring.rate_n_per_m", "inertia.pump_kg_m2"])
-    assert ["inertia.pump_kg_m2"] in result.unidentifiable
-    assert result.range_95["inertia.pump_kg_m2"] is None
+    result = fit(load_parameters(), read_loops(measured)[:1], ["arc_spring.rate_n_per_m", "driveline.engine.inertia_kg_m2"])
+    assert ["driveline.engine.inertia_kg_m2"] in result.unidentifiable
+    assert result.range_95["driveline.engine.inertia_kg_m2"] is None
     assert result.range_95["arc_spring.rate_n_per_m"] is not None
 
 

@@ -61,7 +61,9 @@ def test_tip_in_tip_out_compresses_every_segment_and_presses_outward_in_both_dir
     torque = r.damper_torque_pump_side_nm
     loaded = np.abs(torque) > 5.0  # away from the instants the torque passes zero
     compression = run_segment_compressions(p, r)
-    assert np.all(compression[loaded][:, 1:-1] > 0.0)  # the coil's turns: never in tension
+    # the coil's turns: never in tension beyond rounding (1e-4 of the largest compression; the
+    # least, -1.0e-8 m at 0.054 s of 1.1e-3 m, moves with the last bits of the step's arithmetic)
+    assert np.all(compression[loaded][:, 1:-1] > -1e-4 * compression.max())
     # an end segment is slack (its coil off the plate) only just after the torque reverses:
     # the far end is not reached yet (measured: 5 of 644 loaded ticks, at 0.054 s and 0.386 s)
     slack = loaded & ((compression[:, 0] <= 0.0) | (compression[:, -1] <= 0.0))

@@ -19,8 +19,13 @@ ENGAGEMENT = 0.3  # clamp load 1250 N, halfway between the file's (0.1, 0 N) and
 CAPACITY = MU * 1250.0 * 0.1013 * 2  # 75.98 N*m
 
 
+# the default stages without the clutch: the pump one body whatever the torque
+NO_CLUTCH = ("driveline.stages=[engine, flywheel, disc, damper, hub, input_shaft, gearbox, final_drive, drive_shafts, "
+             "wheels, tyres, vehicle]")
+
+
 def _params(**extra):
-    overrides = {"clutch.friction_coefficient": [MU, MU], "clutch.enabled": True}
+    overrides = {"clutch.friction_coefficient": [MU, MU]}
     overrides.update(extra)
     return load_parameters(overrides=[f"{k}={v}" for k, v in overrides.items()])
 
@@ -34,7 +39,7 @@ def _slipping(params, engine_speed, engine_torque, seconds, gear=0):
     clutch = Clutch(sim, engagement=ENGAGEMENT)
     clutch.slip_from(engine_speed)
     n = int(round(seconds / sim.time_step_s))
-    buf = RecordBuffers.allocate(n + 2, sim.elements)
+    buf = sim.record_buffers(n + 2)
     for k in range(n):
         clutch.tick(engine_torque, ENGAGEMENT, 1, buf, 1, record_last=(k == n - 1))
     return buf.to_result(sim, "slip", 0.0), clutch, sim
@@ -43,13 +48,13 @@ def _slipping(params, engine_speed, engine_torque, seconds, gear=0):
 def _output_momentum(r: Result, params) -> np.ndarray:
     """Angular momentum of everything after the clutch in neutral: disc, coils, hub and input
     shaft, gearbox (kg m^2/s), from the recorded speeds."""
-    J_d = params["clutch.disc_inertia_kg_m2"]
+    J_d = params["driveline.disc.inertia_kg_m2"]
     R = params["arc_spring.radius_m"]
     coils = params["arc_spring.count"] * params["arc_spring.mass_kg"] / params.elements
     w_t = r.speeds_rad_per_s[:, 1]
     absolute = r.element_velocity_m_per_s + R * w_t[:, None]
     return (J_d * r.speeds_rad_per_s[:, 0] + coils * R * absolute.sum(axis=1)
-            + params["inertia.turbine_kg_m2"] * w_t + params["inertia.gearbox_kg_m2"] * r.speeds_rad_per_s[:, 2])
+            + params["driveline.hub.inertia_kg_m2"] * w_t + params["driveline.gearbox.inertia_kg_m2"] * r.speeds_rad_per_s[:, 2])
 
 
 def test_slipping_at_constant_capacity_accelerates_both_sides_as_newton_says():
@@ -57,7 +62,7 @@ def test_slipping_at_constant_capacity_accelerates_both_sides_as_newton_says():
     T_e = 40.0
     r, clutch, _ = _slipping(params, 150.0, T_e, 0.1)
     assert clutch.log.locks == [] and np.all(r.clutch_locked == 0.0)
-    J_e = params["inertia.pump_kg_m2"] - params["clutch.disc_inertia_kg_m2"]
+    J_e = params.driveline.engine_side_inertia_kg_m2
     t = r.time_s
     engine_accel = np.diff(r.crank_speed_rad_per_s) / np.diff(t)
     assert np.allclose(engine_accel, (T_e - CAPACITY) / J_e, rtol=1e-9, atol=0.0)
@@ -71,9 +76,9 @@ def test_half_the_work_goes_into_heat_and_the_lock_comes_at_j_w_over_t_c():
     # the bench: an engine side so heavy that it holds its speed; the output side one inertia
     # J = the disc's (the rest 1e-6 kg m^2 and 1e-6 of its momentum), no load, no damping
     J, w = 0.1, 100.0
-    params = _params(**{"inertia.pump_kg_m2": 1.0e7, "clutch.disc_inertia_kg_m2": J, "inertia.turbine_kg_m2": 1e-6,
-                        "inertia.gearbox_kg_m2": 1e-6, "damper.model": "conventional",
-                        "conventional.damping_nms_per_rad": 0.0, "shaft.turbine_damping_nms_per_rad": 0.0})
+    params = _params(**{"driveline.engine.inertia_kg_m2": 1.0e7, "driveline.disc.inertia_kg_m2": J, "driveline.hub.inertia_kg_m2": 1e-6,
+                        "driveline.gearbox.inertia_kg_m2": 1e-6, "damper.model": "conventional",
+                        "conventional.damping_nms_per_rad": 0.0, "driveline.input_shaft.damping_nms_per_rad": 0.0})
     r, clutch, _ = _slipping(params, w, 0.0, 0.3)
     assert len(clutch.log.locks) == 1 and clutch.log.unlocks == []
     assert clutch.log.locks[0] == pytest.approx(J * w / CAPACITY, rel=5e-3)
@@ -105,10 +110,10 @@ def test_locked_at_ninety_percent_of_capacity_for_ten_seconds_does_not_creep():
     sim = Simulation(params)
     sim.start(Scenario("locked", 10.0, initial_gear=0, initial_engine_speed_rad_per_s=80.0))
     clutch = Clutch(sim, engagement=ENGAGEMENT)
-    J_total = params["inertia.pump_kg_m2"] + params["inertia.turbine_kg_m2"] + params["inertia.gearbox_kg_m2"]  # no coils
-    J_e = params["inertia.pump_kg_m2"] - params["clutch.disc_inertia_kg_m2"]
+    J_total = params.driveline.inertia_to_gearbox_kg_m2()  # no coils
+    J_e = params.driveline.engine_side_inertia_kg_m2
     T_e = 0.9 * CAPACITY / (1.0 - J_e / J_total)  # the output side's share of T_e: (J_total - J_e) / J_total
-    buf = RecordBuffers.allocate(10_002, sim.elements)
+    buf = sim.record_buffers(10_002)
     for k in range(10_000):
         clutch.tick(min(1.0, k / 1000.0) * T_e, ENGAGEMENT, 1, buf, 1, record_last=(k == 9_999))
     r = buf.to_result(sim, "locked", 0.0)
@@ -132,7 +137,7 @@ def test_a_release_of_a_tenth_of_a_second_without_pedal_stalls_the_engine():
 
 def test_the_paper_run_is_the_same_with_the_clutch_locked_as_without_it():
     with_clutch = load_parameters()
-    without = with_clutch.with_overrides(["clutch.enabled=false"])
+    without = with_clutch.with_overrides([NO_CLUTCH])
     a = Result.concatenate(list(ScenarioRun(with_clutch, named(with_clutch, "paper_step")).chunks()))
     b = Result.concatenate(list(ScenarioRun(without, named(without, "paper_step")).chunks()))
     assert np.array_equal(a.damper_torque_pump_side_nm, b.damper_torque_pump_side_nm)
@@ -148,8 +153,8 @@ def test_a_clutch_that_cannot_hold_a_torque_step_slips_in_the_fast_path_too():
     run = ScenarioRun(params, scenario, chunk_s=1.0)
     r = Result.concatenate(list(run.chunks()))
     # where it lets go: the first grid point where the same run without a clutch needs more
-    rigid = Result.concatenate(list(ScenarioRun(params.with_overrides(["clutch.enabled=false"]), scenario).chunks()))
-    share = params["clutch.disc_inertia_kg_m2"] / params["inertia.pump_kg_m2"]
+    rigid = Result.concatenate(list(ScenarioRun(params.with_overrides([NO_CLUTCH]), scenario).chunks()))
+    share = params.driveline.disc_inertia_kg_m2 / params.driveline.pump_inertia_kg_m2
     needed = share * rigid.engine_torque_nm + (1.0 - share) * rigid.damper_torque_pump_side_nm
     first = rigid.time_s[np.argmax(needed > 0.27 * 1500 * 0.1013 * 2)]
     assert run.clutch.log.unlocks == [pytest.approx(first, abs=1e-9)] and 0.05 < first < 0.1
@@ -162,7 +167,9 @@ def test_a_clutch_that_cannot_hold_a_torque_step_slips_in_the_fast_path_too():
 @pytest.mark.parametrize("key, value, named_", [
     ("clutch.engagement", "[0.0, 0.5, 0.4, 1.0]", "clutch.engagement"),
     ("clutch.clamp_load_n", "[0.0, 10.0]", "clutch.clamp_load_n"),
-    ("clutch.disc_inertia_kg_m2", "0.5", "clutch.disc_inertia_kg_m2"),
+    ("driveline.disc.inertia_kg_m2", "0.0", "driveline.disc.inertia_kg_m2"),
+    ("driveline.stages", "[engine, flywheel, disc, clutch, damper, hub, input_shaft, gearbox, final_drive, drive_shafts, "
+     "wheels, tyres, vehicle]", "driveline.stages"),
     ("clutch.friction_coefficient", "[0.3, -0.1]", "clutch.friction_coefficient"),
 ])
 def test_a_clutch_that_does_not_close_is_refused_at_load_with_the_key_named(key, value, named_):
@@ -170,11 +177,11 @@ def test_a_clutch_that_does_not_close_is_refused_at_load_with_the_key_named(key,
         load_parameters(overrides=[f"{key}={value}"])
 
 
-def test_no_clutch_without_the_key_and_none_on_the_bench():
+def test_no_clutch_without_its_stage_and_none_on_the_bench():
     params = load_parameters()
     sim = Simulation(params)
     assert clutch_for(sim, named(params, "hysteresis")) is None
-    off = params.with_overrides(["clutch.enabled=false"])
+    off = params.with_overrides([NO_CLUTCH])
     assert clutch_for(Simulation(off), named(off, "paper_step")) is None
 
 

@@ -85,7 +85,7 @@ def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut():
     # the same run a tick at a time, as the node drives it
     sim = Simulation(p)
     sim.set_rolling(scenario.initial_vehicle_speed_m_per_s, scenario.initial_gear)
-    buf = RecordBuffers.allocate(200, sim.elements)
+    buf = sim.record_buffers(200)
     sim.advance(0, buf, 0, True)
     for step in range(120):
         sim.engine_torque_nm = 100.0 if step >= 50 else 0.0
@@ -141,8 +141,9 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
 @pytest.mark.parametrize("settings, measured", [
     ([], None),
     # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure exactly
+    # (140 073 until the stages' dense block moved the kernel's last bits, doc/long-runs.md)
     (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
-      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 140_073),
+      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 131_796),
 ])
 def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends

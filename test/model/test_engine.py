@@ -30,7 +30,7 @@ def _spinning_inertia(params) -> float:
     together in neutral."""
     v = params.values
     coils = v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    return v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"] + coils
+    return (v["driveline.engine.inertia_kg_m2"] + v["driveline.flywheel.inertia_kg_m2"] + v["driveline.disc.inertia_kg_m2"]) + v["driveline.hub.inertia_kg_m2"] + v["driveline.gearbox.inertia_kg_m2"] + coils
 
 
 def test_switched_off_it_runs_down_under_its_drag_as_the_closed_form(params):

@@ -10,7 +10,7 @@ from clutch_damper_ros.model.simulation import Simulation
 
 
 def _drive_shaft_torque(sim):
-    return sim.driveline_torques()[1]
+    return sim.link_torque("drive_shafts")[0]
 
 
 def test_upshift_under_load_has_no_jump_and_books_its_energy(params):

@@ -84,7 +84,7 @@ def test_calls_of_any_length_give_the_same_trajectory(params):
     offline = run_scenario(params, paper_step(params, 0.3), record_interval_s=1e-3)
     sim = Simulation(params)
     sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
-    buf = RecordBuffers.allocate(1, sim.elements)
+    buf = sim.record_buffers(1)
     steps = int(round(1e-3 / sim.time_step_s))
     torque = []
     for _ in range(300):
@@ -102,7 +102,7 @@ def test_the_driveline_block_is_made_again_when_its_parameters_or_gear_change(pa
     from clutch_damper_ros.model.layout import pack_parameters
     from clutch_damper_ros.model.simulation import Simulation
 
-    key = "shaft.drive_stiffness_nm_per_rad"
+    key = "driveline.drive_shafts.stiffness_nm_per_rad"
     stiffer = params.with_overrides({key: 2.0 * params[key]})
 
     def fresh_from(sim: Simulation, new) -> Simulation:

@@ -34,7 +34,7 @@ def test_default_file_loads_with_units_and_derived_values(params):
     "mutate, key, words",
     [
         (lambda p: p["arc_spring"].pop("radius_m"), "arc_spring.radius_m", "missing"),
-        (lambda p: p["inertia"].__setitem__("pump_kg_m2", -0.2), "inertia.pump_kg_m2", "> 0"),
+        (lambda p: p["driveline"]["engine"].__setitem__("inertia_kg_m2", -0.2), "driveline.engine.inertia_kg_m2", "> 0"),
         (lambda p: p["arc_spring"].__setitem__("rate_n_per_m", 0.0), "arc_spring.rate_n_per_m", "> 0"),
         (lambda p: p["arc_spring"].__setitem__("elements", 0), "arc_spring.elements", ">= 1"),
         (lambda p: p["arc_spring"].__setitem__("elements", 2.5), "arc_spring.elements", "integer"),
@@ -112,10 +112,11 @@ def test_an_overlay_changes_only_its_keys_and_is_checked_like_a_file(tmp_path):
 
 
 def test_every_key_has_its_comment_from_the_parameter_file_and_the_range_its_check_enforces():
-    from clutch_damper_ros.model.parameters import SCHEMA, parameter_comments
+    from clutch_damper_ros.model.parameters import SCHEMA, parameter_comments, schema_for
 
     comments = parameter_comments()
-    assert all(comments.get(key) for key in SCHEMA)  # unit and source, as the file says them
+    every = schema_for(load_parameters().values)  # with the stages' keys
+    assert [key for key in every if not comments.get(key)] == []  # unit and source, as the file says them
     assert comments["friction.static_coefficient"].startswith("mu_s, greased steel on steel")
     assert "doc/integrator.md" in comments["integrator.friction_passes"]  # a continuation line joined
     for key, spec in SCHEMA.items():
@@ -140,7 +141,9 @@ def test_plant_integrator_scenarios_and_node_keys_are_apart(params):
     assert sum(len(g) for g in GROUPS.values()) == len(SCHEMA)
     assert group_of("friction.static_coefficient") == "plant" and group_of("integrator.time_step_s") == "integrator"
     assert group_of("bench.frequency_hz") == "scenarios" and group_of("record.path") == "node"
-    assert set(params.plant) == set(GROUPS["plant"]) and "publish_rate_hz" not in params.plant
+    stages = {key for key in params.values if key.startswith("driveline.")}
+    assert set(params.plant) == set(GROUPS["plant"]) | stages and "publish_rate_hz" not in params.plant
+    assert len(stages) == 27 and {group_of(key) for key in stages} == {"plant"}
     others = {"paper_step.duration_s": 0.3, "tip_out.engine_torque_nm": -20.0, "bench.cycles": 5,
               "publish_rate_hz": 250.0, "real_time_factor": 0.0, "scenario": "hysteresis", "record.enabled": True,
               "rerun": "save", "max_command_rate_hz": 10.0, "lockstep_period_ticks": 10}

@@ -16,8 +16,8 @@ from clutch_damper_ros.model.simulation import Simulation
 def linear_driveline(p, ratio):
     """M, K, C of the conventional-damper powertrain, written from doc/model.md s4 by hand."""
     v = p.values
-    inertia = np.diag([v["inertia.pump_kg_m2"], v["inertia.turbine_kg_m2"], v["inertia.gearbox_kg_m2"],
-                       v["inertia.wheel_kg_m2"], v["inertia.wheel_kg_m2"], p.vehicle_inertia_kg_m2])
+    inertia = np.diag([(v["driveline.engine.inertia_kg_m2"] + v["driveline.flywheel.inertia_kg_m2"] + v["driveline.disc.inertia_kg_m2"]), v["driveline.hub.inertia_kg_m2"], v["driveline.gearbox.inertia_kg_m2"],
+                       v["driveline.wheels.inertia_kg_m2"], v["driveline.wheels.inertia_kg_m2"], p.vehicle_inertia_kg_m2])
     K = np.zeros((6, 6))
     C = np.zeros((6, 6))
 
@@ -28,10 +28,10 @@ def linear_driveline(p, ratio):
         C[:] += c * np.outer(da, da)
 
     link(0, 1, v["conventional.stiffness_nm_per_rad"], v["conventional.damping_nms_per_rad"])
-    link(1, 2, v["shaft.turbine_stiffness_nm_per_rad"], v["shaft.turbine_damping_nms_per_rad"])
+    link(1, 2, v["driveline.input_shaft.stiffness_nm_per_rad"], v["driveline.input_shaft.damping_nms_per_rad"])
     for wheel in (3, 4):
-        link(2, wheel, v["shaft.drive_stiffness_nm_per_rad"], v["shaft.drive_damping_nms_per_rad"], ratio)
-        link(wheel, 5, v["tyre.stiffness_nm_per_rad"], v["tyre.damping_nms_per_rad"])
+        link(2, wheel, v["driveline.drive_shafts.stiffness_nm_per_rad"], v["driveline.drive_shafts.damping_nms_per_rad"], ratio)
+        link(wheel, 5, v["driveline.tyres.stiffness_nm_per_rad"], v["driveline.tyres.damping_nms_per_rad"])
     return inertia, K, C
 
 
@@ -97,9 +97,9 @@ def test_initial_state_is_40_kmh_in_third(params):
 def _inertia_at_wheels(p):
     """Every inertia referred to the wheels, as if the driveline were rigid."""
     v = p.values
-    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
+    engine_side = (v["driveline.engine.inertia_kg_m2"] + v["driveline.flywheel.inertia_kg_m2"] + v["driveline.disc.inertia_kg_m2"]) + v["driveline.hub.inertia_kg_m2"] + v["driveline.gearbox.inertia_kg_m2"]
     engine_side += v["arc_spring.count"] * v["arc_spring.mass_kg"] * v["arc_spring.radius_m"] ** 2
-    return p.vehicle_inertia_kg_m2 + 2 * v["inertia.wheel_kg_m2"] + engine_side * p.overall_ratio(v["paper_step.gear"]) ** 2
+    return p.vehicle_inertia_kg_m2 + 2 * v["driveline.wheels.inertia_kg_m2"] + engine_side * p.overall_ratio(v["paper_step.gear"]) ** 2
 
 
 @pytest.mark.parametrize("key, value, force_per_weight", [
@@ -170,9 +170,9 @@ def test_neutral_spins_the_engine_side_up_as_one_body_and_the_car_coasts(params)
     sim.engine_torque_nm = 50.0
     sim.advance(int(round(1.0 / sim.time_step_s)))
     v = params.values
-    engine_side = v["inertia.pump_kg_m2"] + v["inertia.turbine_kg_m2"] + v["inertia.gearbox_kg_m2"]
-    mean_gain = (v["inertia.pump_kg_m2"] * (sim.v[0] - w0[0]) + v["inertia.turbine_kg_m2"] * (sim.v[J + 1] - w0[J + 1])
-                 + v["inertia.gearbox_kg_m2"] * (sim.v[J + 2] - w0[J + 2])) / engine_side
+    engine_side = (v["driveline.engine.inertia_kg_m2"] + v["driveline.flywheel.inertia_kg_m2"] + v["driveline.disc.inertia_kg_m2"]) + v["driveline.hub.inertia_kg_m2"] + v["driveline.gearbox.inertia_kg_m2"]
+    mean_gain = ((v["driveline.engine.inertia_kg_m2"] + v["driveline.flywheel.inertia_kg_m2"] + v["driveline.disc.inertia_kg_m2"]) * (sim.v[0] - w0[0]) + v["driveline.hub.inertia_kg_m2"] * (sim.v[J + 1] - w0[J + 1])
+                 + v["driveline.gearbox.inertia_kg_m2"] * (sim.v[J + 2] - w0[J + 2])) / engine_side
     assert mean_gain == pytest.approx(50.0 / engine_side * 1.0, rel=1e-6)  # angular momentum T t / I
     assert sim.v[J + 5] == pytest.approx(w0[J + 5], rel=1e-9)  # no torque reaches the wheels
 

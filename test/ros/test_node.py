@@ -176,7 +176,7 @@ def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(pro
     params = load_parameters()
     sim = Simulation(params)
     sim.set_rolling(params["paper_step.initial_vehicle_speed_m_per_s"], params["paper_step.gear"])
-    buf = RecordBuffers.allocate(1, sim.elements)
+    buf = sim.record_buffers(1)
     offline = []
     for torque in applied:
         sim.engine_torque_nm = torque
@@ -239,8 +239,8 @@ def test_parameter_changes_are_validated_then_applied_or_refused(probe, start_no
     refused = probe.call(client, SetParameters.Request(parameters=[Parameter(
         name="arc_spring.elements", value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=20))])).results[0]
     assert not refused.successful and "read-only" in refused.reason  # it needs a restart
-    bad = set_double("inertia.pump_kg_m2", -1.0)
-    assert not bad.successful and "inertia.pump_kg_m2" in bad.reason
+    bad = set_double("driveline.engine.inertia_kg_m2", -1.0)
+    assert not bad.successful and "driveline.engine.inertia_kg_m2" in bad.reason
     assert node.stop() == 0
 
 

@@ -78,6 +78,8 @@ def test_new_parameter_values_keep_the_idle_scenarios_firing_pulses_and_the_clut
     for _ in range(5):
         live.tick(live.scenario_inputs())
     live.apply_parameters(params.with_overrides({"engine.governor_kp_nms_per_rad": 2.5,
-                                                 "clutch.disc_inertia_kg_m2": 0.01}))
+                                                 "driveline.disc.inertia_kg_m2": 0.01}))
     assert live.sim.packed[P_PULSE_COUNT] == 1.0  # the scenario's pulses, whatever engine.pulsation says
-    assert live.sim.packed[P_I_PUMP] == params["inertia.pump_kg_m2"] and live.clutch.engine_side == pytest.approx(0.19)
+    # the disc is a stage of its own: the pump gains it, the engine side keeps its 0.195
+    assert live.sim.packed[P_I_PUMP] == pytest.approx(0.205) and live.clutch.engine_side == pytest.approx(0.195)
+    assert live.clutch.disc == 0.01

@@ -60,7 +60,7 @@ from .estimate import (
 from .step import STATUS_CLUTCH_SLIPS, STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
     DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
-    N_WEIGHTS, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
+    SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -208,7 +208,7 @@ def evaluate(q, v, z, held, p, bench, ws):
     """The forces at the present state (step.evaluate_state)."""
     seg, elem, system, vec, saved, ev, drive = ws
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
-    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev)
+    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
@@ -265,7 +265,7 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_DIVERGED, 0, level, hl, kinked
     at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-               and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q)))
+               and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q, z.shape[0])))
     if not (err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink):
         stats[S_REFUSED] += 1
         load_state(saved, SV_START, q, v, z, ledger)
@@ -316,7 +316,7 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_DIVERGED, 0, level, half, kinked, have_whole
     at_kink = (kinks and whole_level + 1 >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-               and (kinked or crosses_zero_windup(saved, (SV_START, SV_HALF), q)))
+               and (kinked or crosses_zero_windup(saved, (SV_START, SV_HALF), q, z.shape[0])))
     if not (err <= 1.0 or whole_level >= MAX_LEVEL or at_kink):
         stats[S_REFUSED] += 1
         load_state(saved, SV_START, q, v, z, ledger)
@@ -437,7 +437,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     ``resistance_per_step`` gives the engine torque T_e / the extra road resistance of grid
     step s (index s, the last entry past its end): an input profile.
 
-    q, v (J+6) and z (J) are updated in place (layout.py); seg ... drive are the workspace
+    q, v (J + 1 + N) and z (J) are updated in place (layout.py); seg ... drive are the workspace
     (workspace.py).  The state at the start of every grid step whose global index
     (step_offset + s) is a multiple of ``record_every`` (0: none) is written to the record
     arrays from row ``rec_start``; the final state too if ``record_last``.  rec_torque columns:
@@ -455,7 +455,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     pulsing = p[P_PULSE_COUNT] > 0.0 and not on_bench
     tol_of = (p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM], p[P_TOLERANCE_OF_ENGINE] != 0.0)
     driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
-    weights = ev[EV_WEIGHTS:EV_WEIGHTS + N_WEIGHTS]  # element displacement and velocity, the bodies' angles and speeds
+    weights = ev[EV_WEIGHTS:]  # element displacement and velocity, the bodies' angles and speeds (workspace.py)
     error_weights(p, ratio, J, weights)
     bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level

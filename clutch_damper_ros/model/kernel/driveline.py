@@ -1,85 +1,162 @@
-"""The driveline block (doc/model.md s4): turbine, gearbox, both wheels and the vehicle."""
+"""The driveline's dense block (doc/model.md s4): the bodies after the damper and the shafts
+between them, as the stage list made them (model/stages.py; layout.pack_block)."""
 
 from __future__ import annotations
 
 from numba import njit
 
-from ..layout import (P_C_DRIVE_SHAFT, P_C_TURBINE_SHAFT, P_C_TYRE, P_I_GEARBOX, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
-                      P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE)
+from ..layout import (LINK_C, LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH, N_PARAMS, P_BLOCK_LINKS,
+                      P_BLOCK_SIZE)
 from .linear_solve import invert_small
-from .workspace import DR_C, DR_INV, DR_K, DR_KEY
+from .workspace import DR_C, DR_INV, DR_K, DR_KEY, VC_FORCE, VC_GEARED, VC_LINK
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 # _nrt=False: no allocation, no reference counting (kernel/step.py)
-KEYED = (P_I_TURBINE, P_I_GEARBOX, P_I_WHEEL, P_I_VEHICLE, P_K_TURBINE_SHAFT, P_C_TURBINE_SHAFT, P_K_DRIVE_SHAFT,
-         P_C_DRIVE_SHAFT, P_K_TYRE, P_C_TYRE)  # the parameters the matrices are made of
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def block_layout(p):
+    """(bodies, links, where the inertias start, where the roles start, where the links start)
+    in the parameter vector."""
+    nb = int(p[P_BLOCK_SIZE])
+    return nb, int(p[P_BLOCK_LINKS]), N_PARAMS, N_PARAMS + nb, N_PARAMS + 2 * nb
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def role_of(p, body):
+    """The role (stages.ROLE_*) of a body of the block."""
+    return int(p[N_PARAMS + int(p[P_BLOCK_SIZE]) + body])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+def first_with_role(p, role):
+    """The first body of the block with this role, -1 if none."""
+    nb = int(p[P_BLOCK_SIZE])
+    for a in range(nb):
+        if int(p[N_PARAMS + nb + a]) == role:
+            return a
+    return -1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def _made_for(drive, p, ratio, on_bench, h, levels):
     """Whether ``drive`` already holds the matrices of these inputs; if not, records them as
     what it is about to hold."""
-    key = drive[DR_KEY]  # 25 slots: made, then the four inputs, then the KEYED parameters
+    key = drive[DR_KEY]  # slots: made, the four inputs, then the block's entries of p
+    width = key.shape[1]
+    nb, nl, start, _, links = block_layout(p)
+    entries = links + LINK_WIDTH * nl - start
     wanted = (ratio, 1.0 if on_bench else 0.0, h, float(levels))
     same = key[0, 0] == 1.0
     for i in range(4):
-        same = same and key[(1 + i) // 5, (1 + i) % 5] == wanted[i]
-    for i in range(len(KEYED)):
-        same = same and key[(5 + i) // 5, (5 + i) % 5] == p[KEYED[i]]
+        same = same and key[(1 + i) // width, (1 + i) % width] == wanted[i]
+    for i in range(entries):
+        same = same and key[(5 + i) // width, (5 + i) % width] == p[start + i]
     if not same:
         key[0, 0] = 1.0
         for i in range(4):
-            key[(1 + i) // 5, (1 + i) % 5] = wanted[i]
-        for i in range(len(KEYED)):
-            key[(5 + i) // 5, (5 + i) % 5] = p[KEYED[i]]
+            key[(1 + i) // width, (1 + i) % width] = wanted[i]
+        for i in range(entries):
+            key[(5 + i) // width, (5 + i) % width] = p[start + i]
     return same
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def driveline_matrices(p, ratio, on_bench, drive, h, levels):
-    """Fill ``drive``: the stiffness and damping of (t, g, l, r, c), then for each subdivision
-    level L the inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the
-    step's matrix; identity rows on the bench, where pump and turbine are prescribed).  Nothing
+    """Fill ``drive``: the block's stiffness and damping, then for each subdivision level L the
+    inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the step's
+    matrix; identity rows on the bench, where pump and turbine are prescribed).  A geared link
+    (drive shafts) couples the gearbox at 1/G; in neutral (G = 0) it carries nothing.  Nothing
     is done if they are there already for these inputs (DR_KEY)."""
     if _made_for(drive, p, ratio, on_bench, h, levels):
         return
+    nb, nl, masses, _, links = block_layout(p)
     kd_mat = drive[DR_K]
     cd_mat = drive[DR_C]
-    for a in range(5):
-        for b in range(5):
+    for a in range(nb):
+        for b in range(nb):
             kd_mat[a, b] = 0.0
             cd_mat[a, b] = 0.0
-    links = ((0, 1, p[P_K_TURBINE_SHAFT], p[P_C_TURBINE_SHAFT]), (2, 4, p[P_K_TYRE], p[P_C_TYRE]),
-             (3, 4, p[P_K_TYRE], p[P_C_TYRE]))
-    for a, b, stiff, damp in links:
-        for which, coef in ((DR_K, stiff), (DR_C, damp)):
+    for link in range(nl):
+        base = links + LINK_WIDTH * link
+        a, b = int(p[base + LINK_UP]), int(p[base + LINK_DOWN])
+        geared = p[base + LINK_GEARED] != 0.0
+        if geared and ratio == 0.0:
+            continue
+        for which, coef in ((DR_K, p[base + LINK_K]), (DR_C, p[base + LINK_C])):
             mat = drive[which]
-            mat[a, a] += coef
+            if geared:
+                mat[a, a] += coef / (ratio * ratio)
+                mat[a, b] -= coef / ratio
+                mat[b, a] -= coef / ratio
+            else:
+                mat[a, a] += coef
+                mat[a, b] -= coef
+                mat[b, a] -= coef
             mat[b, b] += coef
-            mat[a, b] -= coef
-            mat[b, a] -= coef
-    if ratio != 0.0:
-        for wheel in (2, 3):
-            for which, coef in ((DR_K, p[P_K_DRIVE_SHAFT]), (DR_C, p[P_C_DRIVE_SHAFT])):
-                mat = drive[which]
-                mat[1, 1] += coef / (ratio * ratio)
-                mat[1, wheel] -= coef / ratio
-                mat[wheel, 1] -= coef / ratio
-                mat[wheel, wheel] += coef
-    masses = (p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL], p[P_I_WHEEL], p[P_I_VEHICLE])
     scale = 1.0
     for level in range(levels):
         hl = h * scale
         a4 = 0.25 * hl * hl
         a2 = 0.5 * hl
         dmat = drive[DR_INV + levels]  # scratch: the slot after the last level
-        for a in range(5):
-            for b in range(5):
+        for a in range(nb):
+            for b in range(nb):
                 dmat[a, b] = a4 * kd_mat[a, b] + a2 * cd_mat[a, b]
-            dmat[a, a] += masses[a]
+            dmat[a, a] += p[masses + a]
         if on_bench:
-            for a in range(5):
-                for b in range(5):
+            for a in range(nb):
+                for b in range(nb):
                     dmat[a, b] = 1.0 if a == b else 0.0
-        invert_small(dmat, 5, drive[DR_INV + level])
+        invert_small(dmat, nb, drive[DR_INV + level])
         scale *= 0.5
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+def link_torques(q, v, first, ratio, diff_offset, p, vec):
+    """Each link's torque (doc/model.md s4), T = k (th_up - th_down) + c (w_up - w_down), the
+    upstream end of a geared link at th_g / G + phi (phi the differential's offset fixed at the
+    last engagement, so that a change of G never steps the drive shafts' wind-up; 0 in
+    neutral), into vec[VC_LINK]; each body's torque from them into vec[VC_FORCE] (the geared
+    links' upstream reactions kept apart in vec[VC_GEARED], to be divided by G once).  Returns
+    the links' spring energy, J, and viscous dissipation rate, W.  ``first``: the block's first
+    body in q and v."""
+    nb, nl, _, _, links = block_layout(p)
+    force = vec[VC_FORCE]
+    geared_force = vec[VC_GEARED]
+    torque = vec[VC_LINK]
+    for a in range(nb):
+        force[a] = 0.0
+        geared_force[a] = 0.0
+    energy = 0.0
+    heat = 0.0
+    for link in range(nl):
+        base = links + LINK_WIDTH * link
+        up, down = int(p[base + LINK_UP]), int(p[base + LINK_DOWN])
+        k, c = p[base + LINK_K], p[base + LINK_C]
+        geared = p[base + LINK_GEARED] != 0.0
+        if geared:
+            if ratio == 0.0:
+                torque[link] = 0.0
+                continue
+            angle = q[first + up] / ratio + diff_offset
+            speed = v[first + up] / ratio
+        else:
+            angle = q[first + up]
+            speed = v[first + up]
+        d = angle - q[first + down]
+        r = speed - v[first + down]
+        t = k * d + c * r
+        torque[link] = t
+        energy += 0.5 * k * d * d
+        heat += c * r * r
+        if geared:
+            geared_force[up] += t
+        else:
+            force[up] -= t
+        force[down] += t
+    if ratio != 0.0:
+        for a in range(nb):
+            if geared_force[a] != 0.0:
+                force[a] = force[a] - geared_force[a] / ratio
+    return energy, heat

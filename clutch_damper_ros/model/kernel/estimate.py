@@ -11,11 +11,12 @@ import math
 from numba import njit
 
 from ..layout import (
-    P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE,
-    P_I_VEHICLE, P_I_WHEEL, P_K_DRIVE_SHAFT, P_K_TURBINE_SHAFT, P_K_TYRE, P_PULSE_AMPLITUDE, P_PULSE_COUNT,
+    LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH,
+    P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_I_PUMP, P_PULSE_AMPLITUDE, P_PULSE_COUNT,
     P_PULSE_ORDER, P_RADIUS, P_SEGMENT_STIFFNESS, P_SPRINGS, P_MU_K, P_MU_S, P_STRIBECK_VELOCITY, P_BRISTLE_ON_RAMP,
 )
 from ..friction import bristle_along_ramp, ramp_reach
+from .driveline import block_layout
 from .workspace import EL_N, EV_T_PUMP, EV_T_TURB, SV_LAST, SV_OLD, SV_OLDER, SV_START
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -29,20 +30,37 @@ def error_weights(p, ratio, J, weights):
     """N*m per unit of error of each state component: the torque an error of that size would
     change.  Element displacement: n_s R k (the segment force k dx at radius R, both springs);
     element velocity: n_s R sqrt(k m) (the same energy at the coil's frequency sqrt(k / m));
-    a body's angle: the stiffness of the springs attached to it; its speed: sqrt(that x its
-    inertia).  The bristle state z_i is weighed with n_s R K_s |N_i| in ``error_estimate``."""
+    a body's angle: the stiffness of the springs attached to it (a geared link's at the gearbox
+    k / G^2); its speed: sqrt(that x its inertia).  The bristle state z_i is weighed with
+    n_s R K_s |N_i| in ``error_estimate``.  ``weights``: 2 + 2 (1 + N) entries (workspace.py)."""
     R, ns, k, m = p[P_RADIUS], p[P_SPRINGS], p[P_SEGMENT_STIFFNESS], p[P_ELEMENT_MASS]
     discrete = p[P_DISCRETE] != 0.0 and J > 0
     k_damper = ns * R * R * k / (J + 1) if discrete else p[P_CONV_STIFFNESS]
     weights[0] = ns * R * k if discrete else 0.0
     weights[1] = ns * R * math.sqrt(k * m) if discrete else 0.0
-    k_ts, k_ds, k_tyre = p[P_K_TURBINE_SHAFT], p[P_K_DRIVE_SHAFT], p[P_K_TYRE]
-    k_ds_geared = 2.0 * k_ds / (ratio * ratio) if ratio != 0.0 else 0.0
-    stiff = (k_damper, k_damper + k_ts, k_ts + k_ds_geared, k_ds + k_tyre, k_ds + k_tyre, 2.0 * k_tyre)
-    inertia = (p[P_I_PUMP], p[P_I_TURBINE], p[P_I_GEARBOX], p[P_I_WHEEL], p[P_I_WHEEL], p[P_I_VEHICLE])
-    for b in range(6):
-        weights[2 + b] = stiff[b]
-        weights[8 + b] = math.sqrt(stiff[b] * inertia[b])
+    nb, nl, masses, _, links = block_layout(p)
+    speeds = 3 + nb  # the speeds' weights: after the pump's and the block's angles
+    # the angles' slots gather the stiffness; the speeds' slots first the geared links' (then / G^2)
+    for b in range(1 + nb):
+        weights[2 + b] = 0.0
+        weights[speeds + b] = 0.0
+    weights[2] = k_damper
+    weights[3] = k_damper
+    for link in range(nl):
+        base = links + LINK_WIDTH * link
+        up, down, k_link = int(p[base + LINK_UP]), int(p[base + LINK_DOWN]), p[base + LINK_K]
+        if p[base + LINK_GEARED] != 0.0:
+            weights[speeds + 1 + up] += k_link
+        else:
+            weights[3 + up] += k_link
+        weights[3 + down] += k_link
+    for b in range(nb):
+        geared = weights[speeds + 1 + b]
+        if geared != 0.0 and ratio != 0.0:
+            weights[3 + b] += geared / (ratio * ratio)
+    weights[speeds] = math.sqrt(weights[2] * p[P_I_PUMP])
+    for b in range(nb):
+        weights[speeds + 1 + b] = math.sqrt(weights[3 + b] * p[masses + b])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
@@ -50,10 +68,11 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
     """max over the state of weight x |half-step solution - whole-step solution|, in N*m."""
     n = q.shape[0]
     J = z.shape[0]
+    speeds = 2 + n - J  # 2 + (1 + N)
     worst = 0.0
-    for b in range(6):
+    for b in range(n - J):
         i = 0 if b == 0 else J + b
-        worst = max(worst, weights[2 + b] * abs(q[i] - whole[i]), weights[8 + b] * abs(v[i] - whole[n + i]))
+        worst = max(worst, weights[2 + b] * abs(q[i] - whole[i]), weights[speeds + b] * abs(v[i] - whole[n + i]))
     for i in range(J):
         worst = max(worst, weights[0] * abs(q[1 + i] - whole[1 + i]), weights[1] * abs(v[1 + i] - whole[n + 1 + i]),
                     bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - whole[2 * n + i]))
@@ -72,7 +91,8 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     weighed with n_s R K_s |N_i| as in the doubling's estimate (``integrator.bristle_estimate:
     second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY)."""
     n = q.shape[0]
-    J = n - 6
+    J = z.shape[0]
+    speeds = 2 + n - J
     older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
     c_q = h * h * h / 6.0
     c_v = h * h * h / 2.0
@@ -91,7 +111,7 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
             w_q, w_v = weights[0], weights[1]
         else:
             b = 0 if i == 0 else i - J
-            w_q, w_v = weights[2 + b], weights[8 + b]
+            w_q, w_v = weights[2 + b], weights[speeds + b]
         worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
     if p[P_BRISTLE_ON_RAMP] == 0.0:
         c_z = BRISTLE_SAFETY * h * h
@@ -129,10 +149,9 @@ def excitation_estimate(p, crank_speed, h):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def crosses_zero_windup(saved, rows, q):
+def crosses_zero_windup(saved, rows, q, J):
     """Whether the wind-up changes sign between the saved points ``rows`` (in order) and the
     state q: the consistent chain's ends changed flange edges (KINK_LEVEL)."""
-    J = q.shape[0] - 6
     now = q[0] - q[J + 1] >= 0.0
     for r in rows:
         if (saved[r, 0] - saved[r, J + 1] >= 0.0) != now:

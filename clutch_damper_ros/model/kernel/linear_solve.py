@@ -39,14 +39,14 @@ def invert_small(a, n, out):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def solve_bordered(sy, dinv, delta, rhs, nc, out):
+def solve_bordered(sy, dinv, delta, rhs, nc, nb, out):
     """Solve [[T, b e1^T], [e1 c^T, D0 + delta e1 e1^T]] x = rhs.
 
     T (nc x nc) is tridiagonal: pump + elements (rows SY_LO, SY_DI, SY_UP of ``sy``).  The border
-    (SY_BCOL, SY_BROW) couples them to the turbine, the first unknown of the 5 x 5 driveline
-    block, whose constant part D0 is given as its inverse ``dinv``; the turbine's diagonal change
-    ``delta`` (and the Schur complement of T) enters by Sherman-Morrison, so a step costs
-    O(nc) + 25 multiplications.
+    (SY_BCOL, SY_BROW) couples them to the turbine, the first unknown of the nb x nb driveline
+    block (kernel/driveline.py), whose constant part D0 is given as its inverse ``dinv``; the
+    turbine's diagonal change ``delta`` (and the Schur complement of T) enters by
+    Sherman-Morrison, so a step costs O(nc) + nb^2 multiplications.
     """
     inv = 1.0 / sy[SY_DI, 0]
     sy[SY_CP, 0] = sy[SY_UP, 0] * inv
@@ -70,12 +70,12 @@ def solve_bordered(sy, dinv, delta, rhs, nc, out):
     r0 = rhs[nc] - corr_r
     # x = D^-1 r with D = D0 + delta e1 e1^T
     u0 = dinv[0, 0] * r0
-    for b in range(1, 5):
+    for b in range(1, nb):
         u0 += dinv[0, b] * rhs[nc + b]
     scale = delta * u0 / (1.0 + delta * dinv[0, 0])
-    for a in range(5):
+    for a in range(nb):
         acc = dinv[a, 0] * r0
-        for b in range(1, 5):
+        for b in range(1, nb):
             acc += dinv[a, b] * rhs[nc + b]
         out[nc + a] = acc - scale * dinv[a, 0]
     xt = out[nc]

@@ -32,7 +32,7 @@ Scheme (doc/integrator.md):
   of stroke moves the torque by 1e-6 N*m).  The bristle state kept is the one the applied
   force implies.  N_i and cos(gamma_i/2) are taken at the start of the step.
 * The linear system is tridiagonal over pump + elements, bordered by the turbine (spring to
-  element J, friction reactions of all elements), coupled to the constant 5x5 driveline
+  element J, friction reactions of all elements), coupled to the constant dense driveline
   block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
 
 Energy ledger: input and road work are exact for the held inputs (torque times angle step);
@@ -62,21 +62,24 @@ from ..layout import (
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL, L_REDIRECTION_WORK,
     L_ROAD_WORK, L_VISCOUS_DISSIPATION, LIFT_GAP_M,
     P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_DISCRETE,
-    P_ELEMENT_MASS, P_FRICTION_PASSES, P_FRICTION_TOL, P_I_GEARBOX, P_I_PUMP, P_I_TURBINE, P_I_VEHICLE, P_I_WHEEL,
+    N_PARAMS, P_BLOCK_SIZE, P_ELEMENT_MASS, P_FRICTION_PASSES, P_FRICTION_TOL, P_I_PUMP,
     P_MU_K, P_MU_S, P_PULSE_COUNT, P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS,
     P_STRIBECK_VELOCITY,
 )
-from ..powertrain import engine_pulsation_torque, road_resistance_torque, shaft_torques, wind_up_coupling
+from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
+from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
 from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
+from .driveline import first_with_role, link_torques, role_of
 from .linear_solve import solve_bordered
 from .workspace import (
     DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
     EV_BRISTLE, EV_C_COUPLE, EV_DRIVE, EV_K_COUPLE, EV_KINETIC, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_P_DRIVE,
-    EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_LDS, EV_T_PUMP, EV_T_RDS,
-    EV_T_ROAD, EV_T_TL, EV_T_TR, EV_T_TS, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
+    EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_PUMP,
+    EV_T_ROAD, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
     LG_DRIVE, LG_H, LG_HEAT, LG_READY, LG_REDIR, LG_VISC,
     SG_C_TAN, SG_COMP, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
-    SG_TANG_EL, SG_TANG_MID, SY_BCOL, SY_BROW, SY_DI, SY_LO, SY_UP, VC_DV, VC_DV_POS, VC_RHS,
+    SG_TANG_EL, SG_TANG_MID, SY_BCOL, SY_BROW, SY_DI, SY_LO, SY_UP, VC_BLOCK_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_Q0,
+    VC_RHS,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -104,16 +107,17 @@ def chain_constants(p, J):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
+def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec):
     """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
 
-    Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)) and
-    ``ev`` (the damper torques T_pump and T_turbine of s3, the shafts' torques of s4, the ledger's
-    powers and stored energies).  Independent of the step size.
+    Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)), ``ev``
+    (the damper torques T_pump and T_turbine of s3, the road load, the ledger's powers and stored
+    energies) and ``vec`` (the driveline block's link and body torques of s4,
+    driveline.link_torques).  Independent of the step size.
     """
     J = z.shape[0]
     it = J + 1
-    ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
+    nb = q.shape[0] - it
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
     cc = p[P_CHORD_DAMPING]
@@ -220,8 +224,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
         p_coil += c_seg * xd_before * xd_before
         t_pump = ns * R * seg[SG_FORCE, 0] + t_couple
         t_turb = ns * R * (seg[SG_FORCE, J] - sum_f) + t_couple
-    t_ts, t_lds, t_rds, t_tl, t_tr, e_shaft, p_shaft = shaft_torques(
-        q[it], q[ig], q[il], q[ir], q[ic], vt, v[ig], v[il], v[ir], v[ic], ratio, offset, p)
+    e_shaft, p_shaft = link_torques(q, v, it, ratio, offset, p, vec)
+    vehicle = first_with_role(p, ROLE_VEHICLE)
 
     ev[EV_TE] = te
     ev[EV_T_PUMP] = t_pump
@@ -229,8 +233,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
     ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE] = t_couple, k_couple, c_couple
     ev[EV_WINDUP], ev[EV_WINDUP_RATE] = windup, windup_rate
     ev[EV_DRIVE] = 1.0 if drive else 0.0
-    ev[EV_T_TS], ev[EV_T_LDS], ev[EV_T_RDS], ev[EV_T_TL], ev[EV_T_TR] = t_ts, t_lds, t_rds, t_tl, t_tr
-    ev[EV_T_ROAD] = road_resistance_torque(v[ic], extra, p)
+    ev[EV_T_ROAD] = road_resistance_torque(v[it + vehicle], extra, p) if vehicle >= 0 else extra
     ev[EV_SUM_F] = sum_f
     ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST] = lifted_first, lifted_last
     # the ledger's powers (trapezoid, book_point) and stored energies at this state
@@ -246,10 +249,10 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev):
         ev[EV_KINETIC] = 0.5 * ns * m * ke_el
         ev[EV_POTENTIAL] = e_damper
     else:
-        ev[EV_KINETIC] = 0.5 * (
-            p[P_I_PUMP] * v[0] * v[0] + ns * m * ke_el + p[P_I_TURBINE] * vt * vt
-            + p[P_I_GEARBOX] * v[ig] * v[ig] + p[P_I_WHEEL] * (v[il] * v[il] + v[ir] * v[ir])
-            + p[P_I_VEHICLE] * v[ic] * v[ic])
+        kinetic = p[P_I_PUMP] * v[0] * v[0] + ns * m * ke_el
+        for a in range(nb):
+            kinetic += p[N_PARAMS + a] * v[it + a] * v[it + a]
+        ev[EV_KINETIC] = 0.5 * kinetic
         ev[EV_POTENTIAL] = e_damper + e_shaft
     ev[EV_BRISTLE] = 0.5 * ns * ks * e_bristle
 
@@ -259,7 +262,7 @@ def step_rates(q, v, h, p, bench, elem, ev):
     """What a step of size h needs beyond the state's forces: E_i = exp(-|v_i| h / g_i) for the
     exact bristle step (friction.sliding_terms) and T_e with the firing harmonics' mean over
     the step's crank travel (powertrain.engine_pulsation_torque)."""
-    J = q.shape[0] - 6
+    J = q.shape[0] - 1 - int(p[P_BLOCK_SIZE])
     if p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
         for i in range(J):
             a = abs(v[1 + i]) * h / elem[EL_G, i]
@@ -304,10 +307,10 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     Returns (status, solves, passes the friction asked for).
     """
     J = z.shape[0]
-    n = J + 6
+    n = q.shape[0]
     nc = J + 1
     it = J + 1
-    ig, il, ir, ic = J + 2, J + 3, J + 4, J + 5
+    nb = n - it
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
     passes_max = int(p[P_FRICTION_PASSES])
@@ -325,7 +328,6 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     windup, windup_rate = ev[EV_WINDUP], ev[EV_WINDUP_RATE]
     drive_dir = ev[EV_DRIVE] != 0.0
     t_couple, k_couple, c_couple = ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE]
-    t_ts, t_lds, t_rds, t_tl, t_tr = ev[EV_T_TS], ev[EV_T_LDS], ev[EV_T_RDS], ev[EV_T_TL], ev[EV_T_TR]
     t_road = ev[EV_T_ROAD]
     te_step = ev[EV_TE_STEP]
     lam = 1.0
@@ -360,30 +362,27 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     rhs_pump = te_step - t_couple - a2 * (k_couple * windup_rate)
     if discrete and not consistent:
         rhs_pump -= ns * R * seg[SG_MID, 0]
-    # driveline rows: h (Q - h/2 K v) over (t, g, l, r, c)
-    q_t = t_couple - t_ts + a2 * k_couple * windup_rate
-    if discrete and not consistent:
-        q_t += ns * R * seg[SG_MID, J]
-    gen_g = t_ts - ((t_lds + t_rds) / ratio if ratio != 0.0 else 0.0)
-    rhs_d0 = 0.0
-    rhs_d1 = 0.0
-    rhs_d2 = 0.0
-    rhs_d3 = 0.0
-    rhs_d4 = 0.0
-    for a in range(5):
+    # driveline rows: h (Q - h/2 K v) over the block's bodies (the turbine first); the bodies'
+    # torques from the links (driveline.link_torques), the inputs by role
+    force = vec[VC_FORCE]
+    block_rhs = vec[VC_BLOCK_RHS]
+    for a in range(nb):
         acc = 0.0
-        for b in range(5):
+        for b in range(nb):
             acc += kd_mat[a, b] * v[it + b]
+        torque = force[a]
         if a == 0:
-            rhs_d0 = h * (q_t - a2 * acc)
-        elif a == 1:
-            rhs_d1 = h * (gen_g + t_gear_extra - a2 * acc)
-        elif a == 2:
-            rhs_d2 = h * (t_lds - t_tl + t_wheel_extra - a2 * acc)
-        elif a == 3:
-            rhs_d3 = h * (t_rds - t_tr + t_wheel_extra - a2 * acc)
-        else:
-            rhs_d4 = h * (t_tl + t_tr - t_road - a2 * acc)
+            torque = t_couple + torque + a2 * k_couple * windup_rate
+            if discrete and not consistent:
+                torque += ns * R * seg[SG_MID, J]
+        role = role_of(p, a)
+        if role == ROLE_GEARBOX:
+            torque = torque + t_gear_extra
+        elif role == ROLE_WHEEL:
+            torque = torque + t_wheel_extra
+        elif role == ROLE_VEHICLE:
+            torque = torque - t_road
+        block_rhs[a] = h * (torque - a2 * acc)
 
     # ---------------- assemble and solve; a second pass where a coil reverses ------------
     if frictional:
@@ -463,11 +462,8 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             delta = a4 * k_couple + a2 * c_couple + k_turb * R * R - h * jf_tt
         else:
             delta = a4 * k_couple + a2 * c_couple + chain_pump - h * jf_tt
-        rhs[it] = rhs_d0
-        rhs[it + 1] = rhs_d1
-        rhs[it + 2] = rhs_d2
-        rhs[it + 3] = rhs_d3
-        rhs[it + 4] = rhs_d4
+        for a in range(nb):
+            rhs[it + a] = block_rhs[a]
         rhs[it] += h * qf_t
         if consistent:  # the chain's end forces on the flanges
             t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, J]
@@ -481,21 +477,21 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             system[SY_LO, pp] = 0.0
             system[SY_BCOL, pp] = 0.0
             rhs[pp] = bench[B_SPEED] + bench_windup(bench, t + h)[1] - v[0]
-            for a in range(5):
+            for a in range(nb):
                 rhs[it + a] = 0.0
             rhs[it] = bench[B_SPEED] - vt
             delta = 0.0
             for i in range(nc):
                 system[SY_BROW, i] = 0.0
         if pp == 0:
-            solve_bordered(system, dinv, delta, rhs, nc, dv)
+            solve_bordered(system, dinv, delta, rhs, nc, nb, dv)
         else:  # back from (elements, pump) order
             dv_pos = vec[VC_DV_POS]
-            solve_bordered(system, dinv, delta, rhs, nc, dv_pos)
+            solve_bordered(system, dinv, delta, rhs, nc, nb, dv_pos)
             dv[0] = dv_pos[J]
             for i in range(J):
                 dv[1 + i] = dv_pos[i]
-            for a in range(5):
+            for a in range(nb):
                 dv[nc + a] = dv_pos[nc + a]
         dvt = R * dv[it]  # turbine speed change as a guide velocity
         again = False  # the friction asks for another pass
@@ -565,8 +561,6 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         pump_step = turb_step + bench_windup(bench, t1)[0] - (q[0] - q[it])
         ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
     q0_pump = q[0]
-    q0_vehicle = q[ic]
-    q0_gear, q0_left, q0_right = q[ig], q[il], q[ir]
     v_pump = v[0] + dv[0]
     q[0] += a2 * (v[0] + v_pump)
     v[0] = v_pump
@@ -575,7 +569,10 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         q[1 + i] += a2 * (v[1 + i] + u_new)
         v[1 + i] = u_new
         z[i] = elem[EL_Z_NEW, i] if frictional else 0.0
-    for a in range(5):
+    q0 = vec[VC_Q0]
+    for a in range(nb):
+        q0[a] = q[it + a]
+    for a in range(nb):
         v_a = v[it + a] + dv[it + a]
         q[it + a] += a2 * (v[it + a] + v_a)
         v[it + a] = v_a
@@ -587,7 +584,13 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         q[0] = q[it] + windup_end
         v[0] = bench[B_SPEED] + rate_end
     else:
-        ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump) + t_gear_extra * (q[ig] - q0_gear)
-        ledger[L_INPUT_WORK] += t_wheel_extra * (q[il] - q0_left + q[ir] - q0_right)
-        ledger[L_ROAD_WORK] += t_road * (q[ic] - q0_vehicle)
+        ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump)
+        for a in range(nb):
+            role = role_of(p, a)
+            if role == ROLE_GEARBOX:
+                ledger[L_INPUT_WORK] += t_gear_extra * (q[it + a] - q0[a])
+            elif role == ROLE_WHEEL:
+                ledger[L_INPUT_WORK] += t_wheel_extra * (q[it + a] - q0[a])
+            elif role == ROLE_VEHICLE:
+                ledger[L_ROAD_WORK] += t_road * (q[it + a] - q0[a])
     return STATUS_OK, iterations, second_passes

@@ -6,13 +6,14 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
   is the end next to element 1, node J + 1 the one next to element J).
 * ``elem`` (N_EL_ROWS, J): per coil element.
 * ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + elements.
-* ``vec`` (N_VC_ROWS, J + 6): right-hand side and solutions over the whole state.
-* ``saved`` (N_SV_ROWS, 2 (J + 6) + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
+* ``vec`` (N_VC_ROWS, n): right-hand side and solutions over the whole state (n = J + 1 + N,
+  N the driveline's bodies, layout.py), and the block's link torques, body torques and rows.
+* ``saved`` (N_SV_ROWS, 2 n + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
   step-size control (control.py): the step's start, the whole step, and the half step (step
   doubling); the last three accepted points, oldest first (divided differences).
 * ``scalars`` (N_EV): the evaluation's scalar results (EV_* below), then the error estimate's
   weights (set once per call of ``advance``: it allocates nothing).
-* ``drive`` (2 + LEVELS + 2, 5, 5): the driveline's stiffness and damping, then the inverse of
+* ``drive`` (2 + LEVELS + 2, S, S), S >= N: the driveline's stiffness and damping, then the inverse of
   its constant system matrix for each subdivision level (the step size halves per level), a
   scratch matrix, and DR_KEY: what they were made for (driveline.driveline_matrices makes them
   again only when that changed, not at every call: a node tick is one call).
@@ -20,9 +21,11 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..layout import N_LEDGER
+from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE
 
 # per segment (consistent formulation: tangential force on the node after it, elastic part,
 # compression at the step's start, outward push on each node, tangent stiffness and damping,
@@ -35,7 +38,10 @@ from ..layout import N_LEDGER
 (EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_F_LIN, EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW,
  N_EL_ROWS) = range(13)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
-VC_RHS, VC_DV, VC_DV_POS, N_VC_ROWS = range(4)
+# VC_FORCE, VC_GEARED: each body's torque from the links (kernel/driveline.link_torques), VC_LINK:
+# each link's torque, VC_BLOCK_RHS: the block's rows of the step's right-hand side, VC_Q0: its
+# angles at the step's start
+VC_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_GEARED, VC_LINK, VC_BLOCK_RHS, VC_Q0, N_VC_ROWS = range(9)
 SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
 
 # scalars of one evaluation of the state (step.evaluate_state, step.step_rates)
@@ -43,8 +49,12 @@ SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
  EV_DRIVE, EV_T_TS, EV_T_LDS, EV_T_RDS, EV_T_TL, EV_T_TR, EV_T_ROAD, EV_SUM_F,
  EV_P_VISC, EV_P_REDIR, EV_P_HEAT, EV_P_DRIVE, EV_KINETIC, EV_POTENTIAL, EV_BRISTLE,
  EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_WEIGHTS) = range(28)
-N_WEIGHTS = 14  # the error estimate's weights from EV_WEIGHTS on (control.error_weights)
-N_EV = EV_WEIGHTS + N_WEIGHTS
+# from EV_WEIGHTS on, the error estimate's weights (estimate.error_weights): element displacement
+# and velocity, then each body's angle (pump, the block's bodies), then each body's speed
+
+
+def n_weights(bodies: int) -> int:
+    return 2 + 2 * (1 + bodies)
 
 # ledger array: the N_LEDGER values, then the trapezoid's memory of the last point's powers and
 # the step that led there
@@ -62,14 +72,18 @@ def new_ledger() -> np.ndarray:
     return np.zeros(LEDGER_SIZE)
 
 
-def saved_width(elements: int) -> int:
-    return 2 * (elements + 6) + elements + LEDGER_SIZE
+def saved_width(elements: int, bodies: int) -> int:
+    return 2 * (elements + 1 + bodies) + elements + LEDGER_SIZE
 
 
-def new_workspace(elements: int) -> tuple:
-    """(seg, elem, system, vec, saved, scalars, drive) for J = ``elements``."""
+def new_workspace(elements: int, packed: np.ndarray) -> tuple:
+    """(seg, elem, system, vec, saved, scalars, drive) for J = ``elements`` and the driveline
+    block of the parameter vector ``packed`` (layout.py)."""
     J = elements
-    n = J + 6
+    bodies, links = int(packed[P_BLOCK_SIZE]), int(packed[P_BLOCK_LINKS])
+    n = J + 1 + bodies
+    key_slots = 5 + 2 * bodies + LINK_WIDTH * links  # DR_KEY: made, the inputs, the block's entries
+    side = max(bodies, math.isqrt(key_slots - 1) + 1)
     return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
-            np.zeros((N_VC_ROWS, n)), np.zeros((N_SV_ROWS, saved_width(J))), np.zeros(N_EV),
-            np.zeros((DR_KEY + 1, 5, 5)))
+            np.zeros((N_VC_ROWS, max(n, links))), np.zeros((N_SV_ROWS, saved_width(J, bodies))),
+            np.zeros(EV_WEIGHTS + n_weights(bodies)), np.zeros((DR_KEY + 1, side, side)))
