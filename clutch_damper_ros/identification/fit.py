@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.parameters import SCHEMA, ParameterError, Parameters, group_of
+from ..model.parameters import SCHEMA, ParameterError, Parameters, group_of, load_parameters, schema_for
 from ..runs.runner import run_scenario
 from .loops import MeasuredLoop, loop_scenario
 
@@ -71,7 +71,7 @@ def fit_parameters(params: Parameters) -> Parameters:
 def bounds_for(key: str) -> tuple[float, float]:
     """From the schema's requirement: > 0 or >= 0 keys are bounded below by 0; friction
     coefficients above by 1; the rest unbounded."""
-    spec = SCHEMA.get(key)
+    spec = SCHEMA.get(key) or schema_for(load_parameters().values).get(key)  # a default stage's key too
     if spec is None:
         raise FitError(f"--fit {key}: unknown parameter")
     if group_of(key) != "plant":

@@ -4,21 +4,21 @@ kernel integrates, derived from them once at load (doc/model.md s4; no ROS impor
 The file lists the stages in order (``driveline.stages``) and gives each its kind and values
 under its own name (``driveline.<name>.kind``, ``driveline.<name>.inertia_kg_m2`` ...), as
 Modelica's ``Rotational`` library connects components flange to flange and openTorsion's
-``Assembly`` builds its matrices from a list of elements:
+``Assembly`` builds its matrices from a list of elements.  The kinds:
 
-    engine       the crank's inertia; the engine's torque acts here (first stage)
-    inertia      a rigid inertia (flywheel, disc, hub ...)
-    clutch       the friction clutch (its characteristic: ``clutch.*``, model/clutch.py)
-    damper       the arc springs, coil by coil, or the conventional damper (``damper.*``,
-                 ``arc_spring.*``, ``friction.*`` ...): the kernel's bordered chain
-    shaft        a torsional spring and damper between the bodies on either side
-    gearbox      an inertia referred to the gearbox input; the gear's ratio (``gears.*``)
-                 acts at the differential after it
-    differential the final drive (``gears.final_drive_ratio``), splitting into ``sides``
-                 identical branches (drive shaft, wheel, tyre ...) up to the vehicle
-    wheel        a wheel's inertia, on each side
-    vehicle      the car's mass as an inertia at the wheels, M r^2 (``vehicle.*``), and the road
-                 load (``road.*``): the last stage
+* engine: the crank's inertia; the engine's torque acts here (the first stage);
+* inertia: a rigid inertia (flywheel, disc, hub ...);
+* clutch: the friction clutch (its characteristic: clutch.*, model/clutch.py);
+* damper: the arc springs, coil by coil, or the conventional damper (damper.*, arc_spring.*,
+  friction.* ...): the kernel's bordered chain;
+* shaft: a torsional spring and damper between the bodies on either side;
+* gearbox: an inertia referred to the gearbox input; the gear's ratio (gears.*) acts at the
+  differential after it;
+* differential: the final drive (gears.final_drive_ratio), splitting into ``sides`` identical
+  branches (drive shaft, wheel, tyre ...) up to the vehicle;
+* wheel: a wheel's inertia, on each side;
+* vehicle: the car's mass as an inertia at the wheels, M r^2 (vehicle.*), and the road load
+  (road.*): the last stage.
 
 Inertia stages that touch (no shaft between them) are one body.  Before the damper there are
 only inertias and at most one clutch: the pump, one body, split by the clutch while it slips

@@ -56,7 +56,8 @@ class Resimulation:
             from ..model.parameters import ADDED_KEYS
 
             lines.append("recorded before these keys existed, taken as they were then: " + ", ".join(
-                f"{k} = {ADDED_KEYS[k]}" for k in self.added_keys.split(", ")))
+                f"{k} = {ADDED_KEYS.get(k, 'made of the inertia.*, shaft.* and tyre.* keys (model/stages.py)')}"
+                for k in self.added_keys.split(", ")))
         if self.profile:
             lines.append(f"profile: the bag's own copy of {self.profile}")
         lines += [c.line() for c in self.topics.values()]

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.parameters import SCHEMA, group_of, read_yaml
+from ..model.parameters import SCHEMA, group_of, load_parameters, read_yaml, schema_for
 from .metrics import METRICS
 
 SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis", "engine_start", "idle", "idle_in_gear", "launch",
@@ -100,8 +100,14 @@ def case_id(scenario: str, duration_s: float | None, fixed: dict, values: dict) 
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
+def _kind(key: str) -> str:
+    """A key's type (a stage's from the default stages; the case's own parameters check it)."""
+    spec = SCHEMA.get(key) or schema_for(load_parameters().values).get(key)
+    return spec.kind if spec is not None else "float"
+
+
 def _key(key: str, where: str) -> str:
-    if key not in SCHEMA:
+    if key not in SCHEMA and not key.startswith("driveline."):  # a stage's key: checked with the case's stages
         close = difflib.get_close_matches(key, SCHEMA.keys(), n=1)
         raise StudyError(f"{where}: unknown parameter '{key}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
     if group_of(key) == "node":  # a case is an offline run: the node's, recorder's and viewer's keys never reach it
@@ -133,7 +139,7 @@ def _axis(key: str, spec: Any, where: str) -> list:
         values = np.arange(start, stop + 0.5 * step, step)
     else:
         raise StudyError(f"{where}: expected a list of values, {{start, stop, num}} or {{start, stop, step}}")
-    kind = SCHEMA[key].kind
+    kind = _kind(key)
     return [int(round(v)) for v in values] if kind == "int" else [float(v) for v in values]
 
 
@@ -202,7 +208,7 @@ def draw_samples(sampling: dict[str, Any]) -> list[dict[str, float]]:
             columns.append(rng.normal(args["mean"], args["std"], n) if kind == "normal"
                            else rng.uniform(args["low"], args["high"], n))
         points = np.column_stack(columns)
-    return [{k: (int(round(v)) if SCHEMA[k].kind == "int" else float(v)) for k, v in zip(keys, row)} for row in points]
+    return [{k: (int(round(v)) if _kind(k) == "int" else float(v)) for k, v in zip(keys, row)} for row in points]
 
 
 def _cases(scenario: str, duration: float | None, fixed: dict, tied: dict, axes: dict, zipped: bool,

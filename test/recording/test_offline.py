@@ -63,7 +63,7 @@ def test_recorded_outputs_are_the_model_run_offline_at_every_tick(paper_bag):
 def test_parameters_and_version_are_in_the_bag_and_resimulation_is_identical(paper_bag):
     params, folder = paper_bag
     run = read_run_metadata(folder)
-    assert run["version"] and "drive_damping_nms_per_rad" in run["parameters"]
+    assert run["version"] and "drive_shafts:" in run["parameters"] and "damping_nms_per_rad: 91.4663" in run["parameters"]
     again = resimulate(folder)
     assert again.ticks == 600 and again.identical, again.report()
     assert all(c.compared == 600 and c.max_deviation == 0.0 for c in again.topics.values())
