@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.parameters import Parameters, load_parameters
-from ..model.simulation import RecordBuffers, Result, Simulation
+from ..model.simulation import Result, Simulation
 from ..units import kmh_to_m_per_s
 from .measures import last_cycle
 

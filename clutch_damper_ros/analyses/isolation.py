@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.layout import IN_DIFF_OFFSET, IN_OVERALL_RATIO, pack_parameters
+from ..model.layout import pack_parameters
 from .linear import one_step, operating_point, step_jacobian, variant_parameters, vehicle_speed_for
 from ..model.parameters import Parameters
-from ..model.simulation import RecordBuffers
 from ..units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 POINTS = ("engine", "turbine", "gearbox", "wheels")  # whose speed amplitudes are reported
@@ -56,7 +55,7 @@ def _window_response(sim, buf, orders: list[float]) -> SteadyResponse:
     shafts = np.array([sim.link_torques(q[i], v[i])[0] for i in range(r)])
     wheels = sim.wheel_indices
     speeds = {"engine": v[:, 0], "turbine": v[:, J + 1], "gearbox": v[:, sim.gearbox_index],
-              "wheels": 0.5 * (v[:, wheels[0]] + v[:, wheels[1]]) if len(wheels) == 2 else v[:, wheels].mean(axis=1)}
+              "wheels": v[:, wheels].mean(axis=1)}
     torques = {"engine": buf.torque[:r, 2], "damper": buf.torque[:r, 0],
                "gearbox input": shafts[:, into_gearbox].sum(axis=1), "wheels": shafts[:, geared].sum(axis=1)}
     return SteadyResponse(

@@ -43,7 +43,7 @@ import numpy as np
 
 from .kernel.workspace import EV_T_PUMP
 from .layout import (L_INPUT_WORK, L_KINETIC, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_I_PUMP, P_PULSE_COUNT,
-                     P_PULSE_ORDER, P_PULSE_PHASE, PULSE_MAX)
+                     P_PULSE_ORDER, P_PULSE_PHASE)
 from .parameters import Parameters
 from .powertrain import engine_pulsation_torque
 

@@ -24,13 +24,13 @@ from .stages import Driveline
     P_DISCRETE, P_CONV_STIFFNESS, P_CONV_DAMPING,
     P_INNER_ON, P_INNER_ANGLE, P_INNER_STIFFNESS, P_INNER_DAMPING,
     P_STOP_ON, P_STOP_ANGLE, P_STOP_STIFFNESS,
-    P_I_PUMP, P_BLOCK_SIZE, P_BLOCK_LINKS,
+    P_I_PUMP, P_BLOCK_SIZE, P_BLOCK_LINKS, P_BLOCK_GEARBOX,
     P_ROLLING_TORQUE, P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_TYRE_RADIUS,
     P_FRICTION_PASSES, P_FRICTION_TOL, P_SEGMENT_DAMPING,
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
     P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_BRISTLE_ON_RAMP, P_PULSE_COUNT,
-) = range(41)
+) = range(42)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -44,7 +44,8 @@ P_CLUTCH_DISC_SHARE = P_CLUTCH_CAPACITY + 1
 N_PARAMS = P_CLUTCH_DISC_SHARE + 1
 # the driveline's dense block (model/stages.py), after the N_PARAMS fixed entries: P_BLOCK_SIZE
 # bodies' inertias, then their roles (stages.ROLE_*), then P_BLOCK_LINKS links of LINK_WIDTH:
-# upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset)
+# upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset;
+# every geared link starts at the body P_BLOCK_GEARBOX, -1 without one)
 LINK_UP, LINK_DOWN, LINK_K, LINK_C, LINK_GEARED, LINK_WIDTH = range(6)
 
 # inputs held over a call -----------------------------------------------------------------------
@@ -126,6 +127,7 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_I_PUMP] = driveline.pump_inertia_kg_m2
     p[P_BLOCK_SIZE] = len(driveline.bodies)
     p[P_BLOCK_LINKS] = len(driveline.links)
+    p[P_BLOCK_GEARBOX] = driveline.gearbox  # where the geared links start (stages.build_driveline)
     mass, r = v["vehicle.mass_kg"], v["vehicle.tyre_radius_m"]
     weight = mass * v["road.gravity_m_per_s2"]
     p[P_ROLLING_TORQUE] = v["road.rolling_resistance_coefficient"] * weight * math.cos(v["road.grade_rad"]) * r

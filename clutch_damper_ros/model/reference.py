@@ -41,11 +41,12 @@ def _six_bodies(v) -> tuple[list[float], list[tuple[float, float]]]:
     gearbox's, a wheel's; the three shafts' (k, c) in order.  ValueError for another shape."""
     names = list(v["driveline.stages"])
     kinds = [v[f"driveline.{n}.kind"] for n in names]
-    shape = [k for k in kinds if k not in ("inertia", "clutch")]
+    damper, first_shaft = kinds.index("damper"), kinds.index("shaft") if "shaft" in kinds else len(kinds)
+    # inertias (and the clutch) only where they join the pump or the turbine
+    shape = [k for i, k in enumerate(kinds) if not (k in ("inertia", "clutch") and i < first_shaft)]
     if shape != ["engine", "damper", "shaft", "gearbox", "differential", "shaft", "wheel", "shaft", "vehicle"] \
             or v[f"driveline.{names[kinds.index('differential')]}.sides"] != 2:
         raise ValueError(f"the reference knows the paper's six bodies only, not the stages {names}")
-    damper, first_shaft = kinds.index("damper"), kinds.index("shaft")
     pump = sum(v[f"driveline.{n}.inertia_kg_m2"] for n, k in zip(names[:damper], kinds) if k != "clutch")
     turbine = sum(v[f"driveline.{n}.inertia_kg_m2"] for n in names[damper + 1:first_shaft])
     gearbox = v[f"driveline.{names[kinds.index('gearbox')]}.inertia_kg_m2"]

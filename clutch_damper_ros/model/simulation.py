@@ -13,7 +13,7 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_GEARBOX, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
@@ -145,7 +145,7 @@ def compile_kernel() -> float:
         J = 1
         buf = RecordBuffers.allocate(1, J, 1)
         p = np.zeros(N_PARAMS + 2)  # a block of one body, the turbine (layout.pack_block)
-        p[P_BLOCK_SIZE], p[N_PARAMS] = 1.0, 1.0
+        p[P_BLOCK_SIZE], p[P_BLOCK_GEARBOX], p[N_PARAMS] = 1.0, -1.0, 1.0
         kernel.advance(np.zeros(J + 2), np.zeros(J + 2), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
@@ -168,6 +168,7 @@ class Simulation:
         self.elements = params.elements
         self.driveline = params.driveline
         self.bodies = len(self.driveline.bodies)  # the dense block's (layout.py)
+        self._geared_links = [i for i, link in enumerate(self.driveline.links) if link.geared]
         n = state_size(self.elements, self.packed)
         self.q = np.zeros(n)
         self.v = np.zeros(n)
@@ -176,6 +177,7 @@ class Simulation:
         self.step_count = 0
         self.ledger = kernel.new_ledger()
         self.workspace = kernel.new_workspace(self.elements, self.packed)  # the kernel's scratch, once per simulation
+        self._link_scratch = np.zeros_like(self.workspace[3])  # link_torques' from outside the kernel
         self.stats = np.zeros(N_STATS)
         self.stats[S_PEAK_TORQUE] = -np.inf
         self.stats[S_MIN_TORQUE] = np.inf
@@ -235,32 +237,35 @@ class Simulation:
     def record_buffers(self, rows: int) -> "RecordBuffers":
         return RecordBuffers.allocate(rows, self.elements, self.bodies)
 
+    def _links_now(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
+        """link_torques' values, the torques a view of a scratch row the next call overwrites."""
+        scratch = self._link_scratch
+        energy, heat = link_torques(self.q if q is None else q, self.v if v is None else v, self.elements + 1,
+                                    self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed, scratch)
+        return scratch[VC_LINK, :len(self.driveline.links)], energy, heat
+
     def link_torques(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
         """(each link's torque in the stage list's order, N*m; the links' spring energy, J; their
         heat rate, W) at the state (default: now; kernel/driveline.py)."""
-        vec = np.zeros_like(self.workspace[3])
-        energy, heat = link_torques(self.q if q is None else q, self.v if v is None else v, self.elements + 1,
-                                    self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed, vec)
-        return vec[VC_LINK, :len(self.driveline.links)].copy(), energy, heat
+        torques, energy, heat = self._links_now(q, v)
+        return torques.copy(), energy, heat
 
     def drive_shaft_torque(self) -> float:
         """The geared links' torques summed (the drive shafts' at the differential), N*m."""
-        torques = self.link_torques()[0]
+        torques = self._links_now()[0]
         total = 0.0
-        for i, link in enumerate(self.driveline.links):
-            if link.geared:
-                total = total + torques[i] if total else float(torques[i])
-        return total
+        for i in self._geared_links:
+            total += torques[i]
+        return float(total)
 
     def wheels_mean(self, x: np.ndarray | None = None) -> float:
         """The driven wheels' mean of ``x`` (default: their speed, rad/s)."""
-        wheels = (self.v if x is None else x)[self.wheel_indices]
-        return 0.5 * (wheels[0] + wheels[1]) if wheels.size == 2 else float(np.mean(wheels))
+        return float(np.mean((self.v if x is None else x)[self.wheel_indices]))
 
     def body_efforts(self, out: np.ndarray) -> None:
         """Into out[2:]: the torque driving each of the block's bodies after the turbine from the
         engine side, N*m: its upstream links' torques (the default: T_ts, T_lds, T_rds, T_tl + T_tr)."""
-        torques = self.link_torques()[0]
+        torques = self._links_now()[0]
         out[2:] = 0.0
         for i, link in enumerate(self.driveline.links):
             out[1 + link.downstream] += torques[i]

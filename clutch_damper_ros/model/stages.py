@@ -138,13 +138,6 @@ class Driveline:
             total += 1.0 / (ratio * ratio * stiffness) if before_gearbox else 1.0 / stiffness
         return total
 
-    def body_named(self, stage: str) -> int:
-        """The dense block's body a stage belongs to (the first side's, after the differential)."""
-        for i, body in enumerate(self.bodies):
-            if stage in body.stages:
-                return i
-        raise KeyError(stage)
-
     def link_named(self, stage: str) -> tuple[int, ...]:
         """The links a shaft stage makes (one per side after the differential)."""
         return tuple(i for i, link in enumerate(self.links) if link.name == stage)

@@ -21,7 +21,7 @@ from ..model.layout import IN_OVERALL_RATIO, pack_parameters
 from ..model.parameters import ParameterError, Parameters
 from ..inputs.profiles import ProfileError
 from ..inputs.scenarios import Scenario, named, step_at
-from ..model.simulation import DivergenceError, RecordBuffers, Simulation
+from ..model.simulation import DivergenceError, Simulation
 
 
 def steps_per_tick(params: Parameters) -> int:
@@ -86,7 +86,6 @@ class LiveRun:
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = self.sim.record_buffers(1)
-        J = self.sim.elements
         self._body = np.array(self.sim.body_indices)
         self._body_q, self._body_v, self._effort = (np.zeros(self._body.size) for _ in range(3))
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs

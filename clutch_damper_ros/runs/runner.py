@@ -20,7 +20,7 @@ from ..model.gearshift import GearShift
 from .live import steps_per_tick
 from ..model.parameters import Parameters
 from ..inputs.scenarios import Scenario
-from ..model.simulation import RecordBuffers, Result, Simulation
+from ..model.simulation import Result, Simulation
 
 DEFAULT_CHUNK_S = 1.0
 

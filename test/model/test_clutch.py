@@ -11,7 +11,7 @@ import pytest
 from clutch_damper_ros.inputs.scenarios import Scenario, TorqueStep, named
 from clutch_damper_ros.model.clutch import Clutch, clutch_for
 from clutch_damper_ros.model.parameters import ParameterError, load_parameters
-from clutch_damper_ros.model.simulation import RecordBuffers, Result, Simulation
+from clutch_damper_ros.model.simulation import Result, Simulation
 from clutch_damper_ros.runs.runner import ScenarioRun
 
 MU = 0.3  # flat mu_c(slip) for the closed forms: the capacity does not move with the slip

@@ -12,7 +12,7 @@ from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
 from clutch_damper_ros.inputs.scenarios import bench_hysteresis, paper_step
 from clutch_damper_ros.units import rpm_to_rad_per_s
-from clutch_damper_ros.model.simulation import RecordBuffers, Simulation
+from clutch_damper_ros.model.simulation import Simulation
 
 
 def tolerance(rtol: float) -> dict:

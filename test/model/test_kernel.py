@@ -79,7 +79,7 @@ def test_calls_of_any_length_give_the_same_trajectory(params):
     """The node steps 1 ms at a time, offline runs step 50 ms: both must agree (re-simulation)."""
     from clutch_damper_ros.inputs import paper_step
     from clutch_damper_ros.runs import run_scenario
-    from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
+    from clutch_damper_ros.model.simulation import Simulation
 
     offline = run_scenario(params, paper_step(params, 0.3), record_interval_s=1e-3)
     sim = Simulation(params)

@@ -149,7 +149,7 @@ def test_refused_parameter_file_exits_non_zero_naming_the_key(tmp_path):
 
 def test_a_live_torque_step_matches_the_offline_model_fed_the_applied_inputs(probe, start_node, tmp_path):
     from clutch_damper_ros.runs.live import steps_per_tick
-    from clutch_damper_ros.model.simulation import Simulation, RecordBuffers
+    from clutch_damper_ros.model.simulation import Simulation
 
     node = start_node("real_time_factor:=1.0", "start_paused:=true", "command_timeout_s:=30.0",
                       "record.enabled:=true", f"record.path:={tmp_path}")

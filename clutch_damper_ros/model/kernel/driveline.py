@@ -5,10 +5,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from ..layout import (LINK_C, LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH, N_PARAMS, P_BLOCK_LINKS,
-                      P_BLOCK_SIZE)
+from ..layout import (LINK_C, LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH, N_PARAMS, P_BLOCK_GEARBOX,
+                      P_BLOCK_LINKS, P_BLOCK_SIZE)
 from .linear_solve import invert_small
-from .workspace import DR_C, DR_INV, DR_K, DR_KEY, VC_FORCE, VC_GEARED, VC_LINK
+from .workspace import DR_C, DR_INV, DR_K, DR_KEY, VC_FORCE, VC_LINK
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 # _nrt=False: no allocation, no reference counting (kernel/step.py)
@@ -26,16 +26,6 @@ def block_layout(p):
 def role_of(p, body):
     """The role (stages.ROLE_*) of a body of the block."""
     return int(p[N_PARAMS + int(p[P_BLOCK_SIZE]) + body])
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def first_with_role(p, role):
-    """The first body of the block with this role, -1 if none."""
-    nb = int(p[P_BLOCK_SIZE])
-    for a in range(nb):
-        if int(p[N_PARAMS + nb + a]) == role:
-            return a
-    return -1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
@@ -116,18 +106,20 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
 def link_torques(q, v, first, ratio, diff_offset, p, vec):
     """Each link's torque (doc/model.md s4), T = k (th_up - th_down) + c (w_up - w_down), the
     upstream end of a geared link at th_g / G + phi (phi the differential's offset fixed at the
-    last engagement, so that a change of G never steps the drive shafts' wind-up; 0 in
-    neutral), into vec[VC_LINK]; each body's torque from them into vec[VC_FORCE] (the geared
-    links' upstream reactions kept apart in vec[VC_GEARED], to be divided by G once).  Returns
-    the links' spring energy, J, and viscous dissipation rate, W.  ``first``: the block's first
-    body in q and v."""
+    last engagement, so that a change of G never steps the drive shafts' wind-up; nothing in
+    neutral), into vec[VC_LINK]; each body's torque from them into vec[VC_FORCE], the gearbox's
+    reaction to the geared links divided by G once.  Returns the links' spring energy, J, and
+    viscous dissipation rate, W.  ``first``: the block's first body in q and v."""
     nb, nl, _, _, links = block_layout(p)
     force = vec[VC_FORCE]
-    geared_force = vec[VC_GEARED]
     torque = vec[VC_LINK]
     for a in range(nb):
         force[a] = 0.0
-        geared_force[a] = 0.0
+    gearbox = int(p[P_BLOCK_GEARBOX])
+    geared_on = ratio != 0.0 and gearbox >= 0
+    diff_angle = q[first + gearbox] / ratio + diff_offset if geared_on else 0.0  # the differential's
+    diff_speed = v[first + gearbox] / ratio if geared_on else 0.0
+    geared_sum = 0.0
     energy = 0.0
     heat = 0.0
     for link in range(nl):
@@ -136,14 +128,12 @@ def link_torques(q, v, first, ratio, diff_offset, p, vec):
         k, c = p[base + LINK_K], p[base + LINK_C]
         geared = p[base + LINK_GEARED] != 0.0
         if geared:
-            if ratio == 0.0:
+            if not geared_on:
                 torque[link] = 0.0
                 continue
-            angle = q[first + up] / ratio + diff_offset
-            speed = v[first + up] / ratio
+            angle, speed = diff_angle, diff_speed
         else:
-            angle = q[first + up]
-            speed = v[first + up]
+            angle, speed = q[first + up], v[first + up]
         d = angle - q[first + down]
         r = speed - v[first + down]
         t = k * d + c * r
@@ -151,12 +141,10 @@ def link_torques(q, v, first, ratio, diff_offset, p, vec):
         energy += 0.5 * k * d * d
         heat += c * r * r
         if geared:
-            geared_force[up] += t
+            geared_sum += t
         else:
             force[up] -= t
         force[down] += t
-    if ratio != 0.0:
-        for a in range(nb):
-            if geared_force[a] != 0.0:
-                force[a] = force[a] - geared_force[a] / ratio
+    if geared_on:
+        force[gearbox] = force[gearbox] - geared_sum / ratio
     return energy, heat

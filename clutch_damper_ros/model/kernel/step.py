@@ -69,7 +69,7 @@ from ..layout import (
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
 from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
-from .driveline import first_with_role, link_torques, role_of
+from .driveline import link_torques, role_of
 from .linear_solve import solve_bordered
 from .workspace import (
     DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
@@ -225,7 +225,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
         t_pump = ns * R * seg[SG_FORCE, 0] + t_couple
         t_turb = ns * R * (seg[SG_FORCE, J] - sum_f) + t_couple
     e_shaft, p_shaft = link_torques(q, v, it, ratio, offset, p, vec)
-    vehicle = first_with_role(p, ROLE_VEHICLE)
+    vehicle = nb - 1  # the vehicle ends the stage list (stages.build_driveline)
 
     ev[EV_TE] = te
     ev[EV_T_PUMP] = t_pump
@@ -233,7 +233,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
     ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE] = t_couple, k_couple, c_couple
     ev[EV_WINDUP], ev[EV_WINDUP_RATE] = windup, windup_rate
     ev[EV_DRIVE] = 1.0 if drive else 0.0
-    ev[EV_T_ROAD] = road_resistance_torque(v[it + vehicle], extra, p) if vehicle >= 0 else extra
+    on_road = role_of(p, vehicle) == ROLE_VEHICLE
+    ev[EV_T_ROAD] = road_resistance_torque(v[it + vehicle], extra, p) if on_road else extra
     ev[EV_SUM_F] = sum_f
     ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST] = lifted_first, lifted_last
     # the ledger's powers (trapezoid, book_point) and stored energies at this state

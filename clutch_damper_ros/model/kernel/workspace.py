@@ -38,17 +38,18 @@ from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE
 (EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_F_LIN, EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW,
  N_EL_ROWS) = range(13)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
-# VC_FORCE, VC_GEARED: each body's torque from the links (kernel/driveline.link_torques), VC_LINK:
-# each link's torque, VC_BLOCK_RHS: the block's rows of the step's right-hand side, VC_Q0: its
-# angles at the step's start
-VC_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_GEARED, VC_LINK, VC_BLOCK_RHS, VC_Q0, N_VC_ROWS = range(9)
+# VC_FORCE: each body's torque from the links (kernel/driveline.link_torques), VC_LINK: each
+# link's torque, VC_BLOCK_RHS: the block's rows of the step's right-hand side, VC_Q0: its angles
+# at the step's start
+VC_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_LINK, VC_BLOCK_RHS, VC_Q0, N_VC_ROWS = range(8)
 SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
 
 # scalars of one evaluation of the state (step.evaluate_state, step.step_rates)
+# (the driveline's link torques: vec[VC_LINK], driveline.link_torques)
 (EV_T_PUMP, EV_T_TURB, EV_TE, EV_TE_STEP, EV_T_COUPLE, EV_K_COUPLE, EV_C_COUPLE, EV_WINDUP, EV_WINDUP_RATE,
- EV_DRIVE, EV_T_TS, EV_T_LDS, EV_T_RDS, EV_T_TL, EV_T_TR, EV_T_ROAD, EV_SUM_F,
+ EV_DRIVE, EV_T_ROAD, EV_SUM_F,
  EV_P_VISC, EV_P_REDIR, EV_P_HEAT, EV_P_DRIVE, EV_KINETIC, EV_POTENTIAL, EV_BRISTLE,
- EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_WEIGHTS) = range(28)
+ EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_WEIGHTS) = range(23)
 # from EV_WEIGHTS on, the error estimate's weights (estimate.error_weights): element displacement
 # and velocity, then each body's angle (pump, the block's bodies), then each body's speed
 
