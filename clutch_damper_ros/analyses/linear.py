@@ -140,7 +140,7 @@ def damper_torque_at(sim: Simulation, x: np.ndarray) -> float:
     inputs = sim.inputs
     evaluate_state(x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + J].copy(), inputs[IN_ENGINE_TORQUE],
                    inputs[IN_EXTRA_RESISTANCE], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], sim.packed, sim.bench,
-                   seg, elem, ev, vec)
+                   seg, elem, ev, vec, sim.workspace[-1])
     return float(ev[EV_T_PUMP])
 
 

@@ -13,7 +13,7 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_GEARBOX, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
@@ -130,30 +130,37 @@ _ROW_FIELDS = ("time_s", "angles_rad", "speeds_rad_per_s", "element_displacement
                "damper_torque_turbine_side_nm", "engine_torque_nm", "overall_ratio", "crank_angle_rad",
                "crank_speed_rad_per_s", "clutch_slip_rad_per_s", "clutch_torque_nm", "clutch_locked")
 CLUTCH_HEAT = "clutch_heat_j"  # a ledger entry kept beside the kernel's (model/clutch.py)
-_COMPILED = False
+_COMPILED: set[tuple[int, int]] = set()  # the driveline blocks' (bodies, links) compiled for
 _NO_SCHEDULE = np.zeros(0)  # inputs held over the call
 
 
-def compile_kernel() -> float:
-    """Compile (or load from numba's cache) the kernel; returns the seconds it took.
+def compile_kernel(packed: np.ndarray | None = None) -> float:
+    """Compile (or load from numba's cache) the kernel for the driveline block of the parameter
+    vector ``packed`` (default: the default parameter set's); returns the seconds it took.
 
-    Called before any timed run, so that real-time factors never include compilation.
+    The kernel is compiled once per block size (kernel/workspace.py, its ``shape``): a
+    Simulation calls this for its own, so that real-time factors never include compilation.
     """
-    global _COMPILED
     start = time.perf_counter()
-    if not _COMPILED:
+    if packed is None:
+        from .parameters import load_parameters
+
+        packed = pack_parameters(load_parameters())
+    shape = (int(packed[P_BLOCK_SIZE]), int(packed[P_BLOCK_LINKS]))
+    if shape not in _COMPILED:
         J = 1
-        buf = RecordBuffers.allocate(1, J, 1)
-        p = np.zeros(N_PARAMS + 2)  # a block of one body, the turbine (layout.pack_block)
-        p[P_BLOCK_SIZE], p[P_BLOCK_GEARBOX], p[N_PARAMS] = 1.0, -1.0, 1.0
-        kernel.advance(np.zeros(J + 2), np.zeros(J + 2), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
+        bodies = shape[0]
+        buf = RecordBuffers.allocate(1, J, bodies)
+        p = packed.copy()
+        n = J + 1 + bodies
+        kernel.advance(np.zeros(n), np.zeros(n), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
                        buf.torque, buf.ledger, 0, kernel.new_ledger(), np.zeros(N_STATS), _NO_SCHEDULE, _NO_SCHEDULE,
                        *kernel.new_workspace(J, p))
         kernel.row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0)  # LiveRun's check of every tick
         buf.rows = 1
         buf.fill_locked_clutch(0, 0.0)
-        _COMPILED = True
+        _COMPILED.add(shape)
     return time.perf_counter() - start
 
 
@@ -161,10 +168,10 @@ class Simulation:
     """State + inputs + kernel.  Inputs are held between calls to :meth:`advance`."""
 
     def __init__(self, params: Parameters):
-        compile_kernel()
         self.params = params
         self.time_step_s = float(params["integrator.time_step_s"])
         self.packed = pack_parameters(params)
+        compile_kernel(self.packed)
         self.elements = params.elements
         self.driveline = params.driveline
         self.bodies = len(self.driveline.bodies)  # the dense block's (layout.py)
@@ -241,7 +248,8 @@ class Simulation:
         """link_torques' values, the torques a view of a scratch row the next call overwrites."""
         scratch = self._link_scratch
         energy, heat = link_torques(self.q if q is None else q, self.v if v is None else v, self.elements + 1,
-                                    self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed, scratch)
+                                    self.inputs[IN_OVERALL_RATIO], self.inputs[IN_DIFF_OFFSET], self.packed, scratch,
+                                    self.workspace[-1])
         return scratch[VC_LINK, :len(self.driveline.links)], energy, heat
 
     def link_torques(self, q: np.ndarray | None = None, v: np.ndarray | None = None) -> tuple[np.ndarray, float, float]:
@@ -450,12 +458,12 @@ class Simulation:
     def snapshot(self, buf: "RecordBuffers") -> dict:
         """The state, ledger, statistics and kernel scratch, to take a step again (model/clutch.py)."""
         return {"arrays": [a.copy() for a in (self.q, self.v, self.z, self.ledger, self.stats, self.inputs,
-                                              self.packed, *self.workspace)], "rows": buf.rows,
+                                              self.packed, *self.workspace[:-1])], "rows": buf.rows,
                 "clutch": (self.crank_lead_rad, self.clutch_heat_j)}
 
     def restore(self, snap: dict, buf: "RecordBuffers") -> None:
         for target, saved in zip((self.q, self.v, self.z, self.ledger, self.stats, self.inputs, self.packed,
-                                  *self.workspace), snap["arrays"]):
+                                  *self.workspace[:-1]), snap["arrays"]):
             target[...] = saved
         buf.rows = snap["rows"]
         self.crank_lead_rad, self.clutch_heat_j = snap["clutch"]

@@ -140,10 +140,11 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
 
 @pytest.mark.parametrize("settings, measured", [
     ([], None),
-    # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure exactly
-    # (140 073 until the stages' dense block moved the kernel's last bits, doc/long-runs.md)
+    # session 8's default, which a bag of then carries or gets (ADDED_KEYS): its figure (140 073)
+    # within 5 %.  The chattering coast amplifies the kernel's last bits (a change of fastmath
+    # contraction once gave 131 796), so an exact count would guard the bits, not the control
     (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
-      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 131_796),
+      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 140_073),
 ])
 def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends
@@ -160,6 +161,6 @@ def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(setti
     if measured is None:
         assert stats["substeps"] < 100_000  # measured 71 270 (42 923 with bristle_estimate: second_difference)
     else:
-        assert stats["substeps"] == measured
+        assert abs(stats["substeps"] - measured) < 0.05 * measured, stats["substeps"]
     assert stats["largest_error_estimate"] <= 1.0  # the others still within their tolerance
     assert np.isfinite(result.damper_torque_pump_side_nm).all()

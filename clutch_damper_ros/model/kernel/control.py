@@ -194,11 +194,11 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     """One step of size h = H / 2^level from the evaluated state at time t (step.py), its
     solves counted.  ``held``: the inputs held over it (T_e, extra resistance, G, differential
     offset, synchroniser torques on gearbox and wheels)."""
-    seg, elem, system, vec, saved, ev, drive = ws
+    seg, elem, system, vec, saved, ev, drive, shape = ws
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
     step_rates(q, v, h, p, bench, elem, ev)
     status, solves, second = solve_and_update(q, v, z, ledger, t, h, drive[DR_INV + level], t_gear_extra,
-                                              t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev)
+                                              t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev, shape)
     note_solves(stats, solves, second)
     return status
 
@@ -206,9 +206,9 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def evaluate(q, v, z, held, p, bench, ws):
     """The forces at the present state (step.evaluate_state)."""
-    seg, elem, system, vec, saved, ev, drive = ws
+    seg, elem, system, vec, saved, ev, drive, shape = ws
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
-    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec)
+    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec, shape)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
@@ -249,7 +249,7 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     """One substep at ``level``, its error from the divided differences of the last ones.
     Returns (status, substeps kept (0: refused, state back at the start), the next level, the
     kept substep's size, kinked)."""
-    seg, elem, system, vec, saved, ev, drive = ws
+    seg, elem, system, vec, saved, ev, drive, shape = ws
     lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
     span = units >> level
     hl = span * unit
@@ -287,7 +287,7 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
     if within the tolerance (the whole one is kept in SV_WHOLE from a refused pair: its half).
     Returns (status, substeps kept (0: refused, state back at the start), the next level, the
     last kept substep's size, kinked, have_whole)."""
-    seg, elem, system, vec, saved, ev, drive = ws
+    seg, elem, system, vec, saved, ev, drive, shape = ws
     lifted_first, lifted_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
     whole_level = max(level - 1, 0)
     span = units >> whole_level
@@ -430,14 +430,14 @@ def record_row(row, t, q, v, z, ledger, te, h, p, pulsing, elem, ev, rec_t, rec_
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, record_last,
             rec_t, rec_q, rec_v, rec_z, rec_normal, rec_friction, rec_torque, rec_ledger, rec_start,
-            ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive):
+            ledger, stats, torque_per_step, resistance_per_step, seg, elem, system, vec, saved, ev, drive, shape):
     """Integrate ``n_steps`` grid steps of size h from the time step_offset h.
 
     Inputs are held over a call, except that a non-empty ``torque_per_step`` /
     ``resistance_per_step`` gives the engine torque T_e / the extra road resistance of grid
     step s (index s, the last entry past its end): an input profile.
 
-    q, v (J + 1 + N) and z (J) are updated in place (layout.py); seg ... drive are the workspace
+    q, v (J + 1 + N) and z (J) are updated in place (layout.py); seg ... shape are the workspace
     (workspace.py).  The state at the start of every grid step whose global index
     (step_offset + s) is a multiple of ``record_every`` (0: none) is written to the record
     arrays from row ``rec_start``; the final state too if ``record_last``.  rec_torque columns:
@@ -447,7 +447,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     first where it cannot hold ends the call there, unrecorded (STATUS_CLUTCH_SLIPS).
     """
     J = z.shape[0]
-    ws = (seg, elem, system, vec, saved, ev, drive)
+    ws = (seg, elem, system, vec, saved, ev, drive, shape)
     te, extra = inputs[IN_ENGINE_TORQUE], inputs[IN_EXTRA_RESISTANCE]
     ratio = inputs[IN_OVERALL_RATIO]
     on_bench = bench[B_ON] != 0.0

@@ -23,6 +23,12 @@ def block_layout(p):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def block_shape(shape):
+    """(bodies, links) of the workspace's ``shape``: compile-time constants (workspace.py)."""
+    return len(shape[0]), len(shape[1])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def role_of(p, body):
     """The role (stages.ROLE_*) of a body of the block."""
     return int(p[N_PARAMS + int(p[P_BLOCK_SIZE]) + body])
@@ -103,14 +109,16 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def link_torques(q, v, first, ratio, diff_offset, p, vec):
+def link_torques(q, v, first, ratio, diff_offset, p, vec, shape):
     """Each link's torque (doc/model.md s4), T = k (th_up - th_down) + c (w_up - w_down), the
     upstream end of a geared link at th_g / G + phi (phi the differential's offset fixed at the
     last engagement, so that a change of G never steps the drive shafts' wind-up; nothing in
     neutral), into vec[VC_LINK]; each body's torque from them into vec[VC_FORCE], the gearbox's
     reaction to the geared links divided by G once.  Returns the links' spring energy, J, and
-    viscous dissipation rate, W.  ``first``: the block's first body in q and v."""
-    nb, nl, _, _, links = block_layout(p)
+    viscous dissipation rate, W.  ``first``: the block's first body in q and v; ``shape``: the
+    workspace's (block_shape)."""
+    nb, nl = block_shape(shape)
+    links = block_layout(p)[4]
     force = vec[VC_FORCE]
     torque = vec[VC_LINK]
     for a in range(nb):

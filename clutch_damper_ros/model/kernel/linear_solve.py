@@ -39,15 +39,17 @@ def invert_small(a, n, out):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def solve_bordered(sy, dinv, delta, rhs, nc, nb, out):
+def solve_bordered(sy, dinv, delta, rhs, nc, shape, out):
     """Solve [[T, b e1^T], [e1 c^T, D0 + delta e1 e1^T]] x = rhs.
 
     T (nc x nc) is tridiagonal: pump + elements (rows SY_LO, SY_DI, SY_UP of ``sy``).  The border
     (SY_BCOL, SY_BROW) couples them to the turbine, the first unknown of the nb x nb driveline
     block (kernel/driveline.py), whose constant part D0 is given as its inverse ``dinv``; the
     turbine's diagonal change ``delta`` (and the Schur complement of T) enters by
-    Sherman-Morrison, so a step costs O(nc) + nb^2 multiplications.
+    Sherman-Morrison, so a step costs O(nc) + nb^2 multiplications.  ``shape``: the
+    workspace's, nb its bodies (driveline.block_shape).
     """
+    nb = len(shape[0])
     inv = 1.0 / sy[SY_DI, 0]
     sy[SY_CP, 0] = sy[SY_UP, 0] * inv
     sy[SY_Y, 0] = rhs[0] * inv

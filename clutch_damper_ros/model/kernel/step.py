@@ -69,7 +69,7 @@ from ..layout import (
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
 from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
-from .driveline import link_torques, role_of
+from .driveline import block_shape, link_torques, role_of
 from .linear_solve import solve_bordered
 from .workspace import (
     DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
@@ -107,7 +107,7 @@ def chain_constants(p, J):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec):
+def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec, shape):
     """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
 
     Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)), ``ev``
@@ -117,7 +117,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
     """
     J = z.shape[0]
     it = J + 1
-    nb = q.shape[0] - it
+    nb = block_shape(shape)[0]
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
     cc = p[P_CHORD_DAMPING]
@@ -224,7 +224,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
         p_coil += c_seg * xd_before * xd_before
         t_pump = ns * R * seg[SG_FORCE, 0] + t_couple
         t_turb = ns * R * (seg[SG_FORCE, J] - sum_f) + t_couple
-    e_shaft, p_shaft = link_torques(q, v, it, ratio, offset, p, vec)
+    e_shaft, p_shaft = link_torques(q, v, it, ratio, offset, p, vec, shape)
     vehicle = nb - 1  # the vehicle ends the stage list (stages.build_driveline)
 
     ev[EV_TE] = te
@@ -299,7 +299,7 @@ def book_point(ledger, ev, h_before, trapezoid, on_bench):
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, ratio, p, bench, seg, elem, system,
-                     vec, drive, ev):
+                     vec, drive, ev, shape):
     """One step of size h from the evaluated state (q, v, z) at time t, in place: assemble the
     W-method's system, solve it (a second pass where a coil reverses, the consistent chain's
     discrete-gradient passes), update the state and book the step's work in ``ledger``.
@@ -311,7 +311,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     n = q.shape[0]
     nc = J + 1
     it = J + 1
-    nb = n - it
+    nb = block_shape(shape)[0]
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
     passes_max = int(p[P_FRICTION_PASSES])
@@ -485,10 +485,10 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             for i in range(nc):
                 system[SY_BROW, i] = 0.0
         if pp == 0:
-            solve_bordered(system, dinv, delta, rhs, nc, nb, dv)
+            solve_bordered(system, dinv, delta, rhs, nc, shape, dv)
         else:  # back from (elements, pump) order
             dv_pos = vec[VC_DV_POS]
-            solve_bordered(system, dinv, delta, rhs, nc, nb, dv_pos)
+            solve_bordered(system, dinv, delta, rhs, nc, shape, dv_pos)
             dv[0] = dv_pos[J]
             for i in range(J):
                 dv[1 + i] = dv_pos[i]

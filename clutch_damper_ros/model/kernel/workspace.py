@@ -78,8 +78,11 @@ def saved_width(elements: int, bodies: int) -> int:
 
 
 def new_workspace(elements: int, packed: np.ndarray) -> tuple:
-    """(seg, elem, system, vec, saved, scalars, drive) for J = ``elements`` and the driveline
-    block of the parameter vector ``packed`` (layout.py)."""
+    """(seg, elem, system, vec, saved, scalars, drive, shape) for J = ``elements`` and the
+    driveline block of the parameter vector ``packed`` (layout.py).  ``shape``: (a tuple of the
+    block's bodies, one of its links); numba types a tuple by its length, so the kernel is
+    compiled for the block's size and its loops over bodies and links have constant trip counts
+    (``block_shape``)."""
     J = elements
     bodies, links = int(packed[P_BLOCK_SIZE]), int(packed[P_BLOCK_LINKS])
     n = J + 1 + bodies
@@ -87,4 +90,5 @@ def new_workspace(elements: int, packed: np.ndarray) -> tuple:
     side = max(bodies, math.isqrt(key_slots - 1) + 1)
     return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
             np.zeros((N_VC_ROWS, max(n, links))), np.zeros((N_SV_ROWS, saved_width(J, bodies))),
-            np.zeros(EV_WEIGHTS + n_weights(bodies)), np.zeros((DR_KEY + 1, side, side)))
+            np.zeros(EV_WEIGHTS + n_weights(bodies)), np.zeros((DR_KEY + 1, side, side)),
+            (tuple(range(bodies)), tuple(range(links))))
