@@ -63,3 +63,15 @@ def test_a_shaft_split_by_a_light_inertia_is_the_two_halves_in_series():
     found = [modes(operating_point(p, 3, 11.1, 50.0, settle_s=0.05))[:2] for p in (base, split)]
     for one, two in zip(*found):
         assert two.undamped_frequency_hz == pytest.approx(one.undamped_frequency_hz, rel=2e-3)
+
+
+def test_the_default_list_runs_the_fixed_blocks_bits():
+    """The stage list replaced a fixed block of five inertias (commit f80edfd), whose bags must
+    re-simulate bit for bit (doc/model.md s4).  Its paper run's peak and substeps, to the last
+    bit as that commit ran them here: a change of the kernel's arithmetic shows here first."""
+    from clutch_damper_ros.inputs import paper_step
+    from clutch_damper_ros.runs import run_scenario
+
+    params = load_parameters()
+    stats = run_scenario(params, paper_step(params)).stats
+    assert (stats["peak_damper_torque_nm"], stats["substeps"]) == (145.03765223284566, 950)
