@@ -29,9 +29,10 @@ def block_shape(shape):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def role_of(p, body):
-    """The role (stages.ROLE_*) of a body of the block."""
-    return int(p[N_PARAMS + int(p[P_BLOCK_SIZE]) + body])
+def role_of(p, body, nb):
+    """The role (stages.ROLE_*) of a body of the block of ``nb`` bodies (block_shape: a constant
+    of the compiled kernel, so the roles' place is too)."""
+    return int(p[N_PARAMS + nb + body])
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
@@ -118,7 +119,7 @@ def link_torques(q, v, first, ratio, diff_offset, p, vec, shape):
     viscous dissipation rate, W.  ``first``: the block's first body in q and v; ``shape``: the
     workspace's (block_shape)."""
     nb, nl = block_shape(shape)
-    links = block_layout(p)[4]
+    links = N_PARAMS + 2 * nb  # block_layout's, at a place the compiled kernel knows
     force = vec[VC_FORCE]
     torque = vec[VC_LINK]
     for a in range(nb):

@@ -233,7 +233,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
     ev[EV_T_COUPLE], ev[EV_K_COUPLE], ev[EV_C_COUPLE] = t_couple, k_couple, c_couple
     ev[EV_WINDUP], ev[EV_WINDUP_RATE] = windup, windup_rate
     ev[EV_DRIVE] = 1.0 if drive else 0.0
-    on_road = role_of(p, vehicle) == ROLE_VEHICLE
+    on_road = role_of(p, vehicle, nb) == ROLE_VEHICLE
     ev[EV_T_ROAD] = road_resistance_torque(v[it + vehicle], extra, p) if on_road else extra
     ev[EV_SUM_F] = sum_f
     ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST] = lifted_first, lifted_last
@@ -376,7 +376,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             torque = t_couple + torque + a2 * k_couple * windup_rate
             if discrete and not consistent:
                 torque += ns * R * seg[SG_MID, J]
-        role = role_of(p, a)
+        role = role_of(p, a, nb)
         if role == ROLE_GEARBOX:
             torque = torque + t_gear_extra
         elif role == ROLE_WHEEL:
@@ -587,7 +587,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     else:
         ledger[L_INPUT_WORK] += te_step * (q[0] - q0_pump)
         for a in range(nb):
-            role = role_of(p, a)
+            role = role_of(p, a, nb)
             if role == ROLE_GEARBOX:
                 ledger[L_INPUT_WORK] += t_gear_extra * (q[it + a] - q0[a])
             elif role == ROLE_WHEEL:
