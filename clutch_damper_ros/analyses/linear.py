@@ -182,6 +182,27 @@ def modes(point: OperatingPoint, min_frequency_hz: float = 0.05) -> list[Mode]:
     return found
 
 
+def damper_mode(point: OperatingPoint, below_hz: float = 60.0) -> tuple[float, float]:
+    """(damped frequency in Hz, its twist) of the mode that twists the damper most per unit of the
+    bodies' largest motion, |w_p - w_t| / max |w_body|, below ``below_hz`` (the coils' own modes
+    lie above).  The resonance a damper is tuned by (INSTALLATIONS.md: a clutch-disc damper puts
+    it at 1200-2400 rpm of the 2nd order, a DMF below idle)."""
+    sim = point.sim
+    h, n, J = sim.time_step_s, sim.q.size, sim.z.size
+    lam, vectors = np.linalg.eig(step_jacobian(point))
+    s = (2.0 / h) * (lam - 1.0) / (lam + 1.0)
+    best, frequency = -1.0, math.nan
+    for k in range(s.size):
+        f = s[k].imag / (2.0 * math.pi)
+        if not 0.05 < f < below_hz:
+            continue
+        speeds = vectors[n:2 * n, k]
+        twist = abs(speeds[0] - speeds[J + 1]) / np.abs(speeds[sim.body_indices]).max()
+        if twist > best:
+            best, frequency = float(twist), float(f)
+    return frequency, best
+
+
 def limit_parameters(params: Parameters, limit: str) -> Parameters:
     """The parameters of one linearisation limit (module docstring)."""
     if limit not in LIMITS:

@@ -221,6 +221,9 @@ def named(params: Parameters, name: str, duration_s: float | None = None, profil
     if name == "idle":
         return idle(params, duration_s)
     if name in SCENARIOS_WITH_CLUTCH:
+        if params.driveline.clutch is None:  # without one the engine is tied to the wheels at standstill
+            raise ValueError(f"scenario {name!r} lets a clutch in, and driveline.stages has no stage of kind "
+                             f"clutch: {', '.join(params['driveline.stages'])}")
         return SCENARIOS_WITH_CLUTCH[name](params, duration_s)
     raise ValueError(f"unknown scenario {name!r}: paper_step, tip_in_tip_out, hysteresis, engine_start, idle, "
                      f"idle_in_gear, launch, stall or profile")

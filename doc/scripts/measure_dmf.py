@@ -1,0 +1,129 @@
+"""The dual-mass flywheel (config/dmf.yaml, doc/dmf.md) against the clutch-disc installation of
+the same engine and car (config/default.yaml): the characteristic, loops against speed, the
+damper's mode, isolation at the 2nd order and the engine start.
+
+    .venv/bin/python doc/scripts/measure_dmf.py [--quick]
+
+Prints the figures doc/dmf.md quotes, from the shipped parameter files; ``--quick`` skips the
+loops at speed and the isolation table (a minute instead of several).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from clutch_damper_ros.analyses.characteristic import SLOW_HZ, SLOW_RPM, characteristic, sorted_branch
+from clutch_damper_ros.analyses.isolation import steady_response
+from clutch_damper_ros.analyses.linear import damper_mode, operating_point, variant_parameters, vehicle_speed_for
+from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, named
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.units import rad_per_s_to_rpm, rpm_to_rad_per_s
+
+ROOT = Path(__file__).resolve().parents[2]
+DMF = ROOT / "config" / "dmf.yaml"
+GEAR = 3  # the paper's gear; the isolation and the modes are taken in it
+ISOLATION_RPM = (800.0, 1000.0, 1500.0, 2000.0, 3000.0)
+LOOP_RPM = (0.0, 1000.0, 2000.0, 4000.0, 6000.0)
+LOOP_STROKE = (0.0, 0.5)  # rad: from unwound to 0.5 rad (28.6 deg), 2 Hz, the last of 3 cycles
+
+
+def loops(params) -> list[dict]:
+    out = []
+    amp, mean = 0.5 * (LOOP_STROKE[1] - LOOP_STROKE[0]), 0.5 * (LOOP_STROKE[0] + LOOP_STROKE[1])
+    for rpm in LOOP_RPM:
+        result = run_scenario(params, bench_hysteresis(params, engine_speed_rad_per_s=rpm_to_rad_per_s(rpm),
+                                                       amplitude_rad=amp, mean_windup_rad=mean, frequency_hz=2.0,
+                                                       cycles=3))
+        rows = last_cycle(result, 2.0)
+        w, torque = result.windup_rad[rows], result.damper_torque_pump_side_nm[rows]
+        figures = loop_figures(w, torque, result.time_s[rows], 2.0)
+        rising = np.gradient(w) > 0
+        thickness = (np.interp(mean, *sorted_branch(w[rising], torque[rising]))
+                     - np.interp(mean, *sorted_branch(w[~rising], torque[~rising])))
+        coils = result.element_velocity_m_per_s[rows]
+        moving = int(np.sum(np.abs(coils).max(axis=0) > 1e-4))  # coils that still slide relative to the flange
+        out.append({"rpm": rpm, "area_j": figures.loop_area_j, "thickness_nm": float(thickness),
+                    "peak_nm": float(result.damper_torque_pump_side_nm[rows].max()), "sliding_coils": moving,
+                    "coils": coils.shape[1]})
+    return out
+
+
+def first_resonance(params, rpm: float = 1000.0, torque_nm: float = 50.0) -> tuple[float, float]:
+    """(Hz, engine rpm of the 2nd order) of the damper's mode (linear.damper_mode) in GEAR at
+    ``rpm``, the springs without friction (the sliding limit: their rate alone)."""
+    quiet = variant_parameters(params.with_overrides({"engine.pulsation": False}), "discrete sliding")
+    hz, _ = damper_mode(operating_point(quiet, GEAR, vehicle_speed_for(quiet, GEAR, rpm), torque_nm))
+    return hz, hz * 60.0 / 2.0
+
+
+def isolation(params, rpm: float) -> tuple[float, float]:
+    """(gearbox input's 2nd-order speed amplitude in rpm, the linear one) at ``rpm`` in GEAR."""
+    response = steady_response(params, GEAR, rpm, 50.0, linear=True)
+    k = response.orders.index(2.0)
+    return (rad_per_s_to_rpm(response.speed_amplitude_rad_per_s["gearbox"][k]),
+            rad_per_s_to_rpm(response.linear_speed_amplitude_rad_per_s["gearbox"][k]))
+
+
+def engine_start(params) -> dict:
+    result = run_scenario(params, named(params, "engine_start"), record_interval_s=1e-3)
+    rpm = rad_per_s_to_rpm(result.speeds_rad_per_s[:, 0])
+    twist = result.windup_rad
+    idle = params["engine.idle_speed_rpm"]
+    reached = result.time_s[np.argmax(rpm >= idle)] if (rpm >= idle).any() else math.nan
+    stop = params["end_stop.angle_rad"] if params["end_stop.enabled"] else math.inf
+    return {"peak_twist_deg": math.degrees(float(np.abs(twist).max())),
+            "peak_torque_nm": float(np.abs(result.damper_torque_pump_side_nm).max()),
+            "end_stop": bool(np.any(np.abs(twist) > stop)),
+            "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    dmf, disc = load_parameters(DMF), load_parameters()
+    c = characteristic(dmf)
+    print(f"characteristic ({SLOW_RPM:g} rpm, {SLOW_HZ:g} Hz, 0 -> {c.stroke_rad:.2f} rad):")
+    for stage, (got, want) in enumerate(zip(c.rates, c.configured), 1):
+        print(f"  stage {stage}: {got:.1f} N*m/rad against {want:.1f} configured ({got / want - 1:+.2%}), "
+              f"{math.radians(1) * got:.2f} N*m/deg")
+    print(f"  knee at {math.degrees(c.knee_rad):.2f} deg against the free angle {math.degrees(c.free_angle_rad):.2f}; "
+          f"solid at {math.degrees(c.solid_rad):.2f} deg against {math.degrees(c.stop_angle_rad):.2f}; "
+          f"hysteresis at {math.degrees(c.free_angle_rad / 2):.0f} deg {c.hysteresis_nm:.2f} N*m")
+    for name, p in (("dmf", dmf), ("clutch disc", disc)):
+        hz, rpm = first_resonance(p)
+        print(f"{name}: the damper's mode in gear {GEAR} at 1000 rpm, 50 N*m: {hz:.2f} Hz, the 2nd order's at "
+              f"{rpm:.0f} rpm (idle {p['engine.idle_speed_rpm']:g})")
+    for name, p in (("dmf", dmf), ("clutch disc", disc)):
+        s = engine_start(p)
+        print(f"{name} engine start: peak twist {s['peak_twist_deg']:.2f} deg, peak spring torque "
+              f"{s['peak_torque_nm']:.1f} N*m, end stop {'yes' if s['end_stop'] else 'no'}, idle {s['idle_at_s']:.3f} s "
+              f"after the key, overshoot {s['overshoot']:.1%}")
+    if args.quick:
+        return
+    print(f"loops at speed (bench, {LOOP_STROKE[0]:g} -> {LOOP_STROKE[1]:g} rad, 2 Hz, last of 3 cycles), dmf:")
+    for row in loops(dmf):
+        print(f"  {row['rpm']:5.0f} rpm: area {row['area_j']:7.2f} J, thickness at mid-stroke {row['thickness_nm']:6.2f} "
+              f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} coils sliding")
+    print(f"isolation, gearbox input's 2nd-order speed amplitude in gear {GEAR}, 50 N*m "
+          f"({dmf['engine.amplitudes_nm'][0]:g} N*m of 2nd order on both): rpm, time domain / linear")
+    for rpm in ISOLATION_RPM:
+        a = isolation(dmf, rpm)
+        b = isolation(disc, rpm)
+        print(f"  {rpm:5.0f} rpm: dmf {a[0]:7.3f} / {a[1]:7.3f}, clutch disc {b[0]:7.3f} / {b[1]:7.3f}, "
+              f"dmf / disc {a[0] / b[0]:.3f}")
+    smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    print("isolation, dmf with the coils' friction off: rpm, time domain / linear")
+    for rpm in ISOLATION_RPM:
+        a = isolation(smooth, rpm)
+        print(f"  {rpm:5.0f} rpm: {a[0]:7.3f} / {a[1]:7.3f} ({a[0] / a[1] - 1:+.2%})")
+
+
+if __name__ == "__main__":
+    main()
