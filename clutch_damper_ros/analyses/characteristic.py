@@ -43,6 +43,8 @@ class Characteristic:
     stop_angle_rad: float  # configured (NaN without one)
     stroke_rad: float  # the stroke's top
     hysteresis_nm: float  # loading minus unloading torque at half the first stage's span
+    windup_rad: np.ndarray  # the stroke as recorded, every 1 ms
+    torque_nm: np.ndarray  # the damper torque, pump side
 
 
 def characteristic(params: Parameters) -> Characteristic:
@@ -79,7 +81,8 @@ def characteristic(params: Parameters) -> Characteristic:
                   - np.interp(mid, *sorted_branch(w[near & ~rising], torque[near & ~rising])))
     return Characteristic(rates=[float(a[0]) for a in lines], configured=stage_rates(params),
                           knee_rad=meet(lines[0], lines[1]) if two else math.nan, free_angle_rad=free,
-                          solid_rad=solid, stop_angle_rad=stop, stroke_rad=top, hysteresis_nm=float(hysteresis))
+                          solid_rad=solid, stop_angle_rad=stop, stroke_rad=top, hysteresis_nm=float(hysteresis),
+                          windup_rad=w, torque_nm=torque)
 
 
 def sorted_branch(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

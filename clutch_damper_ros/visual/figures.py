@@ -16,8 +16,8 @@ RAD_S_TO_RPM = 30.0 / np.pi
 _NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (doc/parameters.md)"
 
 
-def _finish(fig, path: Path) -> Path:
-    fig.text(0.01, 0.005, _NOTE, fontsize=6, color="0.4")
+def _finish(fig, path: Path, note: str = _NOTE) -> Path:
+    fig.text(0.01, 0.005, note, fontsize=6, color="0.4")
     fig.tight_layout(rect=(0, 0.02, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -275,3 +275,30 @@ def clutch_figure(result: Result, path: Path, engine_max_torque_nm: float | None
     twin.set_ylabel("slip [rpm]", color="C4")
     ax.set_xlabel("time [s]" + ("; dotted: the clutch locks" if locked.size else ""))
     return _finish(fig, path)
+
+
+def dmf_figure(found, isolation: dict[str, list[tuple[float, float]]], path: Path) -> Path:
+    """A DMF's slow stroke with its configured stage lines (analyses/characteristic.py), and the
+    gearbox input's 2nd-order speed amplitude against engine speed per installation (doc/dmf.md)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    left.plot(np.degrees(found.windup_rad), found.torque_nm, lw=1.0, label="slow stroke (100 rpm, 0.2 Hz)")
+    edges = [0.0] + [a for a in (found.free_angle_rad, found.stop_angle_rad) if np.isfinite(a)]
+    torque = 0.0
+    for (lo, hi), rate in zip(zip(edges[:-1], edges[1:]), found.configured):
+        left.plot(np.degrees([lo, hi]), [torque, torque + rate * (hi - lo)], "k--", lw=0.8)
+        torque += rate * (hi - lo)
+    left.plot([], [], "k--", lw=0.8, label="configured stage rates")
+    left.set_ylim(-0.05 * torque, 1.6 * torque)  # the end stop's steep line leaves the top
+    left.set_xlabel("twist [deg]")
+    left.set_ylabel("spring torque [N·m]")
+    left.set_title("characteristic")
+    left.legend()
+    for name, rows in isolation.items():
+        rpm, amplitude = zip(*rows)
+        right.plot(rpm, amplitude, "o-", label=name)
+    right.set_xlabel("engine speed [rpm]")
+    right.set_ylabel("gearbox input, 2nd order [rpm]")
+    right.set_title("isolation (time domain)")
+    right.legend()
+    return _finish(fig, path, "config/dmf.yaml against config/default.yaml: the same engine, excitation and car "
+                              "(doc/dmf.md)")

@@ -93,6 +93,12 @@ def launch_picture(out: Path) -> None:
     shutil.copy(out / "clutch.png", IMAGES / "launch.png")
 
 
+def dmf_picture() -> None:
+    """The dual-mass flywheel's characteristic and isolation against the clutch disc (doc/dmf.md)."""
+    subprocess.run([sys.executable, str(Path(__file__).with_name("measure_dmf.py")), "--picture",
+                    str(IMAGES / "dmf.png")], check=True)
+
+
 def design_pictures(out: Path) -> None:
     """The designed controller's tip-in per gear (clutch-damper design-controller)."""
     _cli("design-controller", "--out", str(out))
@@ -107,6 +113,7 @@ def main() -> int:
         for name in ("speeds.png", "damper_torque.png", "element_displacements.png"):
             shutil.copy(out / "paper" / name, IMAGES / name)
         launch_picture(out / "launch")
+        dmf_picture()
         _cli("hysteresis", "--out", str(out / "hysteresis"))
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
         _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")

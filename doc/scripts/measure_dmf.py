@@ -86,6 +86,7 @@ def engine_start(params) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--picture", type=Path, default=None, help="also draw doc/dmf.md's picture here")
     args = parser.parse_args()
     dmf, disc = load_parameters(DMF), load_parameters()
     c = characteristic(dmf)
@@ -113,12 +114,20 @@ def main() -> None:
               f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} coils sliding")
     print(f"isolation, gearbox input's 2nd-order speed amplitude in gear {GEAR}, 50 N*m "
           f"({dmf['engine.amplitudes_nm'][0]:g} N*m of 2nd order on both): rpm, time domain / linear")
+    table = {"dmf": [], "disc": []}
     for rpm in ISOLATION_RPM:
         a = isolation(dmf, rpm)
         b = isolation(disc, rpm)
+        table["dmf"].append(a)
+        table["disc"].append(b)
         print(f"  {rpm:5.0f} rpm: dmf {a[0]:7.3f} / {a[1]:7.3f}, clutch disc {b[0]:7.3f} / {b[1]:7.3f}, "
               f"dmf / disc {a[0] / b[0]:.3f}")
     smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    if args.picture is not None:
+        from clutch_damper_ros.visual.figures import dmf_figure
+
+        dmf_figure(c, {"DMF": [(r, a[0]) for r, a in zip(ISOLATION_RPM, table["dmf"])],
+                       "clutch disc": [(r, b[0]) for r, b in zip(ISOLATION_RPM, table["disc"])]}, args.picture)
     print("isolation, dmf with the coils' friction off: rpm, time domain / linear")
     for rpm in ISOLATION_RPM:
         a = isolation(smooth, rpm)
