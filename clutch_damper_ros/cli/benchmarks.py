@@ -215,7 +215,12 @@ def cmd_node_bench(args: argparse.Namespace) -> int:
     elif args.record or args.rerun:
         bench.adapter_bench(args.duration or 60.0, record=args.record, rerun=args.rerun, json_path=args.json)
     else:
-        bench.run(args.duration or 60.0, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param))
+        if args.params_file is not None:
+            from ..model.parameters import load_parameters
+
+            load_parameters(args.params_file)  # a bad file is refused here, naming the key, not in the node
+        bench.run(args.duration or 60.0, args.publish_rate_hz, json_path=args.json, node_params=tuple(args.node_param),
+                  params_file=args.params_file)
     return 0
 
 
@@ -259,6 +264,9 @@ def register(sub) -> None:
     nb.add_argument("--json", type=Path, default=None)
     nb.add_argument("--record", action="store_true",
                     help="measure the recording instead: the node without and with it, bag size, replay timing")
+    nb.add_argument("--params-file", type=Path, default=None, metavar="FILE",
+                    help="the measured node's parameter file (default: the node's own, config/default.yaml), "
+                         "e.g. config/dmf.yaml")
     nb.add_argument("--node-param", action="append", default=[], metavar="KEY:=VALUE",
                     help="a ROS parameter for the measured node, e.g. realtime_priority:=50")
     nb.add_argument("--rerun", action="store_true",

@@ -46,7 +46,7 @@ def bare_loop_lateness(duration_s: float, rate_hz: float = 1000.0) -> tuple[floa
 
 def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: float = 0.1,
         json_path: Path | None = None, node_params: tuple[str, ...] = (), quiet: bool = False,
-        baseline_s: float | None = None) -> dict:
+        baseline_s: float | None = None, params_file: Path | None = None) -> dict:
     """The node measured for ``duration_s``; first (unless ``baseline_s`` is 0) a bare 1 kHz loop
     for ``baseline_s`` (default: a quarter of the duration, at most 15 s) as the machine's baseline."""
     baseline_s = min(15.0, duration_s / 4) if baseline_s is None else baseline_s
@@ -62,6 +62,7 @@ def run(duration_s: float, publish_rate_hz: float = 1000.0, command_period_s: fl
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     node_proc = subprocess.Popen([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args",
+                                  *(("--params-file", str(params_file)) if params_file else ()),
                                   "-p", "real_time_factor:=1.0", "-p", f"publish_rate_hz:={publish_rate_hz}",
                                   "-p", "start_paused:=true", *(a for p in node_params for a in ("-p", p))])
     rclpy.init()
