@@ -63,7 +63,7 @@ def _clutch_note(params) -> str:
 
 def cmd_campbell(args: argparse.Namespace) -> int:
     from ..analyses.linear import campbell
-    from ..visual.figures import campbell_figure
+    from ..visual.figures import campbell_figure, parameters_note
 
     params = parameters_from(args)
     params.overall_ratio(args.gear)
@@ -79,7 +79,8 @@ def cmd_campbell(args: argparse.Namespace) -> int:
     out = out_dir(args.out)
     rpm = np.linspace(low, high, args.points)
     table, crossings = campbell(params, args.gear, rpm, args.orders, args.mean_torque, _variants(args))
-    campbell_figure(rpm, table, args.orders, crossings, args.gear, args.mean_torque, out / "campbell.png")
+    campbell_figure(rpm, table, args.orders, crossings, args.gear, args.mean_torque, out / "campbell.png",
+                    parameters_note(params))
     write_json(out / "campbell.json", {
         "gear": args.gear, "mean_torque_nm": args.mean_torque, "orders": args.orders, "engine_speed_rpm": list(rpm),
         "modes_hz": {v: [[None if not np.isfinite(x) else float(x) for x in row] for row in f] for v, f in table.items()},

@@ -213,6 +213,7 @@ def run_study(study: Study, out: Path, scheduler: str | None = None, workers: in
             # pure=False: a batch sent again after a resume is run, not looked up
             futures = [client.submit(run_cases, spec, cases, key=key, pure=False) for key, cases in batches.items()]
             last_report = 0.0
+            ids = {case["case_id"] for case in study.cases}  # the journal may hold an earlier study's cases too
             for future, rows in as_completed(futures, with_results=True, raise_errors=False):
                 if not isinstance(rows, list):  # e.g. KilledWorker: the batch took down worker after worker
                     error = future.exception()
@@ -226,13 +227,14 @@ def run_study(study: Study, out: Path, scheduler: str | None = None, workers: in
                 now = time.perf_counter()
                 if now - last_report > 1.0 or summary["run_now"] == len(todo):
                     last_report = now
-                    say(f"[sweep] {len(done)} / {len(study.cases)} cases ({summary['failed_now']} failed), "
+                    say(f"[sweep] {len(ids & done.keys())} / {len(study.cases)} cases ({summary['failed_now']} failed), "
                         f"{now - clock:.1f} s")
             journal.sync()
             summary["cases_wall_s"] = time.perf_counter() - clock
         except KeyboardInterrupt:
             summary["interrupted"] = True
-            say(f"[sweep] interrupted: {len(done)} of {len(study.cases)} cases done; run again to go on")
+            say(f"[sweep] interrupted: {len({c['case_id'] for c in study.cases} & done.keys())} of "
+                f"{len(study.cases)} cases done; run again to go on")
             write_results(study, out, done)
             raise
         finally:

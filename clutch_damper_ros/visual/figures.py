@@ -16,6 +16,14 @@ RAD_S_TO_RPM = 30.0 / np.pi
 _NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (doc/parameters.md)"
 
 
+def parameters_note(params) -> str:
+    """The footnote of a figure of a run with ``params``: the default's calibration, or the file."""
+    name = Path(params.source).name
+    if name in ("default.yaml", "<defaults>"):
+        return _NOTE
+    return f"parameters: {name} (each value's source beside it in the file)"
+
+
 def _finish(fig, path: Path, note: str = _NOTE) -> Path:
     fig.text(0.01, 0.005, note, fontsize=6, color="0.4")
     fig.tight_layout(rect=(0, 0.02, 1, 1))
@@ -144,7 +152,7 @@ def closed_loop_figure(open_loop, closed_loop, params, label: str, path: Path) -
 
 
 def campbell_figure(rpm: np.ndarray, table: dict, orders: list[float], crossings: list, gear: int,
-                    mean_torque_nm: float, path: Path) -> Path:
+                    mean_torque_nm: float, path: Path, note: str = _NOTE) -> Path:
     """Mode frequencies against engine speed, with the engine-order lines and the crossings
     (critical speeds) marked."""
     fig, ax = plt.subplots(figsize=(7.5, 5))
@@ -168,7 +176,7 @@ def campbell_figure(rpm: np.ndarray, table: dict, orders: list[float], crossings
                  f"{len(crossings)} critical speeds (x)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _finish(fig, path)
+    return _finish(fig, path, note)
 
 
 def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, folder: Path) -> list[Path]:
@@ -193,7 +201,7 @@ def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, fol
         ax.set_title(f"Isolation, order {order:g}, gear {gear}, mean {mean_torque_nm:g} N·m", fontsize=9)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    paths.append(_finish(fig, folder / "isolation.png"))
+    paths.append(_finish(fig, folder / "isolation.png", parameters_note(params)))
     fig, axes = plt.subplots(2, len(orders), figsize=(6.5 * len(orders), 7.5), squeeze=False)
     for k, order in enumerate(orders):
         top, bottom = axes[0][k], axes[1][k]
@@ -212,7 +220,7 @@ def isolation_figures(sweep: dict, params, gear: int, mean_torque_nm: float, fol
         for ax in (top, bottom):
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize=6, ncol=2)
-    paths.append(_finish(fig, folder / "order_amplitudes.png"))
+    paths.append(_finish(fig, folder / "order_amplitudes.png", parameters_note(params)))
     return paths
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 IMAGES = HERE.parent / "images"
+ROOT = HERE.parents[1]
 CHROMIUM = "/usr/bin/chromium"
 
 
@@ -93,10 +94,15 @@ def launch_picture(out: Path) -> None:
     shutil.copy(out / "clutch.png", IMAGES / "launch.png")
 
 
-def dmf_picture() -> None:
-    """The dual-mass flywheel's characteristic and isolation against the clutch disc (doc/dmf.md)."""
+def dmf_pictures(out: Path) -> None:
+    """The dual-mass flywheel's characteristic and isolation against the clutch disc, and the
+    Campbell diagrams of both installations from 300 rpm (doc/dmf.md)."""
     subprocess.run([sys.executable, str(Path(__file__).with_name("measure_dmf.py")), "--picture",
                     str(IMAGES / "dmf.png")], check=True)
+    for name, config in (("dmf", "dmf.yaml"), ("clutch_disc", "default.yaml")):
+        _cli("campbell", "--config", str(ROOT / "config" / config), "--rpm", "300", "3000", "--points", "28",
+             "--orders", "2", "--out", str(out / name))
+        shutil.copy(out / name / "campbell.png", IMAGES / f"campbell_{name}.png")
 
 
 def design_pictures(out: Path) -> None:
@@ -113,7 +119,7 @@ def main() -> int:
         for name in ("speeds.png", "damper_torque.png", "element_displacements.png"):
             shutil.copy(out / "paper" / name, IMAGES / name)
         launch_picture(out / "launch")
-        dmf_picture()
+        dmf_pictures(out / "dmf")
         _cli("hysteresis", "--out", str(out / "hysteresis"))
         shutil.copy(out / "hysteresis" / "hysteresis.png", IMAGES / "hysteresis.png")
         _cli("closed-loop", "--out", str(out / "closed"), "--rerun-save")

@@ -1,0 +1,23 @@
+# The dual-mass flywheel's start-up (doc/dmf.md): the first stage's rate, the second stage's free
+# angle and the grease channel's friction coefficient, 4 x 3 x 3 = 36 engine starts in neutral
+# with config/dmf.yaml. Feasible: the coils never solid (end_stop_margin_rad >= 0). The softest
+# first stage isolates idle best (doc/dmf.md), so it is minimised with the start's peak twist.
+# Not yet here (issue 36): isolation at idle and the launch's peak as metrics, the control plate.
+#   clutch-damper sweep dmf_design --out out/dmf_design
+study:
+  name: dmf_design
+  description: the DMF's start-up against its first-stage rate, free angle and channel friction
+  config: ../dmf.yaml
+  scenario: engine_start
+  axes:
+    arc_spring.rate_n_per_m: {start: 9000.0, stop: 24000.0, num: 4}   # n_s R^2 k 180 .. 480 N*m/rad (3.1 .. 8.4 N*m/deg)
+    inner_damper.engage_angle_rad: [0.1745, 0.35, 0.5236]              # free angle 10, 20, 30 deg
+    friction.static_coefficient: [0.05, 0.07, 0.10]                    # greased steel on steel
+  tie:
+    friction.kinetic_coefficient: friction.static_coefficient          # the flat Stribeck curve of config/dmf.yaml
+  metrics: [max_windup_rad, end_stop_margin_rad, peak_damper_torque_nm, friction_heat_j, lowest_engine_speed_rpm,
+            energy_residual_relative]
+  design:
+    minimise: [arc_spring.rate_n_per_m, max_windup_rad]
+    constraints:
+      end_stop_margin_rad: {min: 0.0}
