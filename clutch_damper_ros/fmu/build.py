@@ -65,7 +65,10 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3,
                                       "variant": "damper" if damper_only else "powertrain",
                                       "initial_speed_rad_per_s": initial_speed,
                                       "parameters": {k: float(params[k]) for k in
-                                                     (DAMPER_ONLY if damper_only else exposed(params))}},
+                                                     (DAMPER_ONLY if damper_only else exposed(params))},
+                                      # the whole set it was built from (its stage list, config/dmf.yaml's
+                                      # too): the exposed parameters are laid over it at initialisation
+                                      "base_parameters": params.as_ros_yaml()},
                                      indent=1))
         fmu = Path(FmuBuilder.build_FMU(script, dest=out, project_files=[config]))
     replace_linux_binary(fmu, fmi_version)

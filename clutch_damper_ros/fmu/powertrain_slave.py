@@ -43,6 +43,7 @@ class ClutchDamper(Slave):
             self.modelName = (self.modelName or type(self).__name__) + "Fmi3"
         self.elements = int(config["elements"])
         self.parameter_values = dict(config["parameters"])  # dotted key -> value
+        self.base_parameters = config.get("base_parameters")  # the set built from (YAML); None: the default
         self.inputs = ({"pump_speed_rad_per_s": config["initial_speed_rad_per_s"],
                         "turbine_speed_rad_per_s": config["initial_speed_rad_per_s"]} if self.damper_only
                        else {"engine_torque_nm": 0.0, "extra_resistance_nm": 0.0, "clutch_engagement": 1.0, "pedal": -1.0})
@@ -140,12 +141,18 @@ class ClutchDamper(Slave):
 
     def exit_initialization_mode(self):
         from clutch_damper_ros.runs.live import LiveRun
-        from clutch_damper_ros.model.parameters import load_parameters
+        from clutch_damper_ros.model.parameters import load_parameters, parse_parameters
 
         changes = dict(self.parameter_values)
         changes["arc_spring.elements"] = self.elements
         changes["paper_step.gear"] = self.gear  # the initial gear: the gear input's value at initialisation
-        base = load_parameters().with_overrides(changes, origin="FMU parameters")
+        if self.base_parameters is None:
+            built = load_parameters()
+        else:
+            import yaml
+
+            built = parse_parameters(yaml.safe_load(self.base_parameters), "the FMU's parameter set")
+        base = built.with_overrides(changes, origin="FMU parameters")
         h = base["integrator.time_step_s"]
         steps = self.communication_step_s / h
         if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:

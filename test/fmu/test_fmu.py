@@ -237,3 +237,19 @@ def test_fmpy_and_libcosim_one_after_the_other_in_one_process(fmu):
     kernel, _ = kernel_tip_in(load_parameters(), 1e-3)
     assert np.abs(np.array(first["torque"]) - kernel).max() < 1e-9
     assert np.abs(np.array(second["torque"]) - kernel[1:]).max() < 1e-9
+
+
+def test_the_dual_mass_flywheels_fmu_gives_its_kernels_torque_in_fmpy(tmp_path):
+    """config/dmf.yaml (doc/dmf.md): 36 coils per spring, the stage list's inertias as parameters."""
+    from fmpy import read_model_description
+
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
+
+    dmf = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml")
+    fmu = build_fmu(dmf, tmp_path)
+    names = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    assert "element_36_normal_force_n" in names and "element_37_normal_force_n" not in names
+    assert float(names["driveline.secondary_flywheel.inertia_kg_m2"].start) == 0.075
+    run = run_importer("fmpy", fmu, 1e-3)["runs"][0]
+    kernel, _ = kernel_tip_in(dmf, 1e-3)
+    assert np.abs(np.array(run["torque"]) - kernel).max() < 1e-9

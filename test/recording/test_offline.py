@@ -154,3 +154,20 @@ def test_simulate_whose_table_meets_a_full_disk_exits_3_naming_what_was_kept(sma
                            "--out", str(mount / "run")], capture_output=True, text=True)
     assert done.returncode == 3, done.stderr
     assert "writing stopped after" in done.stderr and "stay readable" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_dual_mass_flywheel_run_is_recorded_and_resimulates_bit_for_bit(tmp_path):
+    """config/dmf.yaml (doc/dmf.md): 36 coils per spring on /damper/elements, the stage list's own
+    bodies on the joint states; the bag carries the file and re-simulates bit for bit."""
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
+
+    params = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml").with_overrides({"scenario": "paper_step"})
+    folder = tmp_path / "bag"
+    record_scenario(params, folder)
+    assert "secondary_flywheel:" in read_run_metadata(folder)["parameters"]
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:
+        connection = next(c for c in reader.connections if c.topic == "/damper/elements")
+        first = reader.deserialize(next(reader.messages(connections=[connection]))[2], connection.msgtype)
+    assert len(first.position) == 36
+    again = resimulate(folder)
+    assert again.ticks == 600 and again.identical, again.report()
