@@ -83,6 +83,26 @@ def engine_start(params) -> dict:
             "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0)}
 
 
+def identify(dmf) -> None:
+    """identify on synthetic DMF loops of a known truth (1 % noise), fitted from config/dmf.yaml."""
+    import subprocess
+    import sys
+    import tempfile
+
+    from clutch_damper_ros.identification.loops import synthetic_loops
+
+    truth = dmf.with_overrides({"friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.09,
+                                "arc_spring.rate_n_per_m": 16000.0})
+    print("identify: truth mu_s 0.09, k 16000 N/m, the rest as config/dmf.yaml; loops at 1000, 2000, 4000 rpm")
+    with tempfile.TemporaryDirectory() as tmp:
+        synthetic_loops(truth, [1000.0, 2000.0, 4000.0], Path(tmp) / "loops", noise=0.01, seed=1)
+        done = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "identify", str(Path(tmp) / "loops"),
+                               "--config", str(DMF), "--out", str(Path(tmp) / "fit")],
+                              capture_output=True, text=True, check=True)
+    for line in done.stdout.splitlines()[:-1]:
+        print("  " + line)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
@@ -108,6 +128,7 @@ def main() -> None:
               f"after the key, overshoot {s['overshoot']:.1%}")
     if args.quick:
         return
+    identify(dmf)
     print(f"loops at speed (bench, {LOOP_STROKE[0]:g} -> {LOOP_STROKE[1]:g} rad, 2 Hz, last of 3 cycles), dmf:")
     for row in loops(dmf):
         print(f"  {row['rpm']:5.0f} rpm: area {row['area_j']:7.2f} J, thickness at mid-stroke {row['thickness_nm']:6.2f} "
