@@ -134,3 +134,16 @@ def test_serve_listens_on_loopback_until_interrupted(tmp_path):
         out = proc.communicate(timeout=30)[0]
     assert proc.returncode == 0, out
     verify(tmp_path / "run.rrd")  # file + live together
+
+
+def test_the_dual_mass_flywheels_view_verifies_and_shows_its_36_coils(tmp_path):
+    """config/dmf.yaml (doc/dmf.md): the same view, one displacement per coil of 36."""
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
+
+    _cli("simulate", "--config", str(DEFAULT_CONFIG.parent / "dmf.yaml"), "--scenario", "engine_start",
+         "--duration", "0.5", "--out", str(tmp_path), "--rerun", "save")
+    verify(tmp_path / "run.rrd")
+    t = table(tmp_path / "run.rrd")
+    assert VIEW_ENTITIES <= entities(t)
+    rows = [v for v in t.column("/elements/displacement:Scalars:scalars").to_pylist() if v]
+    assert len(rows[-1]) == 36 and max(abs(x) for x in rows[-1]) > 0.0  # the start has wound the springs
