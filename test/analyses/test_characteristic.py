@@ -67,3 +67,15 @@ def test_a_launch_without_a_clutch_stage_is_refused_naming_the_stages():
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     assert "no stage of kind clutch" in run.stderr and "secondary_flywheel" in run.stderr
+
+
+@pytest.mark.parametrize("overrides, named", [
+    ({"inner_damper.engage_angle_rad": -0.1}, "inner_damper.engage_angle_rad"),  # a negative free angle
+    ({"end_stop.angle_rad": 0.4}, "end_stop.angle_rad"),  # solid before the second stage engages
+    ({"arc_spring.elements": 0}, "arc_spring.elements"),
+])
+def test_bad_dmf_values_are_refused_with_the_key_named(dmf, overrides, named):
+    from clutch_damper_ros.model.parameters import ParameterError
+
+    with pytest.raises(ParameterError, match=named.replace(".", r"\.")):
+        dmf.with_overrides(overrides)
