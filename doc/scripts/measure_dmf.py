@@ -30,13 +30,14 @@ DMF = ROOT / "config" / "dmf.yaml"
 GEAR = 3  # the paper's gear; the isolation and the modes are taken in it
 ISOLATION_RPM = (800.0, 1000.0, 1500.0, 2000.0, 3000.0)
 LOOP_RPM = (0.0, 1000.0, 2000.0, 4000.0, 6000.0)
+LOCK_UP_RPM = (8000.0, 10000.0, 15000.0)  # beyond the engine's range: where the whole spring would lock up
 LOOP_STROKE = (0.0, 0.5)  # rad: from unwound to 0.5 rad (28.6 deg), 2 Hz, the last of 3 cycles
 
 
-def loops(params) -> list[dict]:
+def loops(params, speeds=LOOP_RPM) -> list[dict]:
     out = []
     amp, mean = 0.5 * (LOOP_STROKE[1] - LOOP_STROKE[0]), 0.5 * (LOOP_STROKE[0] + LOOP_STROKE[1])
-    for rpm in LOOP_RPM:
+    for rpm in speeds:
         result = run_scenario(params, bench_hysteresis(params, engine_speed_rad_per_s=rpm_to_rad_per_s(rpm),
                                                        amplitude_rad=amp, mean_windup_rad=mean, frequency_hz=2.0,
                                                        cycles=3))
@@ -47,10 +48,11 @@ def loops(params) -> list[dict]:
         thickness = (np.interp(mean, *sorted_branch(w[rising], torque[rising]))
                      - np.interp(mean, *sorted_branch(w[~rising], torque[~rising])))
         coils = result.element_velocity_m_per_s[rows]
-        moving = int(np.sum(np.abs(coils).max(axis=0) > 1e-4))  # coils that still slide relative to the flange
+        sliding = np.abs(coils).max(axis=0) > 1e-4  # coils that still slide on their guide (x_i' > 0.1 mm/s)
+        moving = int(np.sum(sliding))
         out.append({"rpm": rpm, "area_j": figures.loop_area_j, "thickness_nm": float(thickness),
                     "peak_nm": float(result.damper_torque_pump_side_nm[rows].max()), "sliding_coils": moving,
-                    "coils": coils.shape[1]})
+                    "coils": coils.shape[1], "pattern": "".join("s" if x else "." for x in sliding)})
     return out
 
 
@@ -133,6 +135,9 @@ def main() -> None:
     for row in loops(dmf):
         print(f"  {row['rpm']:5.0f} rpm: area {row['area_j']:7.2f} J, thickness at mid-stroke {row['thickness_nm']:6.2f} "
               f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} coils sliding")
+    for row in loops(dmf, LOCK_UP_RPM):
+        print(f"  {row['rpm']:5.0f} rpm: {row['sliding_coils']} of {row['coils']} coils sliding, element 1 "
+              f"(primary's end) to J: {row['pattern']}")
     print(f"isolation, gearbox input's 2nd-order speed amplitude in gear {GEAR}, 50 N*m "
           f"({dmf['engine.amplitudes_nm'][0]:g} N*m of 2nd order on both): rpm, time domain / linear")
     table = {"dmf": [], "disc": []}
