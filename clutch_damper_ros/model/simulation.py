@@ -261,10 +261,7 @@ class Simulation:
     def drive_shaft_torque(self) -> float:
         """The geared links' torques summed (the drive shafts' at the differential), N*m."""
         torques = self._links_now()[0]
-        total = 0.0
-        for i in self._geared_links:
-            total += torques[i]
-        return float(total)
+        return float(sum(torques[i] for i in self._geared_links))
 
     def wheels_mean(self, x: np.ndarray | None = None) -> float:
         """The driven wheels' mean of ``x`` (default: their speed, rad/s)."""
@@ -288,7 +285,6 @@ class Simulation:
         Neutral unloads the drive shafts: their spring energy is booked as ``shift_release_j``.
         """
         ratio = self.params.overall_ratio(gear)
-        J = self.elements
         energy_before = self.link_torques()[1]
         theta_g = self.q[self.gearbox_index]
         old_ratio = self.inputs[IN_OVERALL_RATIO]
@@ -308,7 +304,7 @@ class Simulation:
         self.q[:] = 0.0
         self.v[:] = 0.0
         self.z[:] = 0.0
-        self.v[self.index(self.driveline.gearbox) + 1:] = w_c  # after the differential
+        self.v[self.gearbox_index + 1:] = w_c  # after the differential
         self.v[self.engine_side_indices] = ratio * w_c
         self.inputs[IN_OVERALL_RATIO] = 0.0
         self.set_gear(gear)

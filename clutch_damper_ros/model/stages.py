@@ -113,17 +113,11 @@ class Driveline:
 
     def inertia_to_gearbox_kg_m2(self) -> float:
         """The pump and the bodies up to the gearbox: what turns at the engine's speed, locked."""
-        total = self.pump_inertia_kg_m2
-        for body in self.bodies[:self.gearbox + 1]:
-            total += body.inertia_kg_m2
-        return total
+        return self.pump_inertia_kg_m2 + sum(body.inertia_kg_m2 for body in self.bodies[:self.gearbox + 1])
 
     def inertia_after_gearbox_kg_m2(self) -> float:
         """The bodies after the differential (wheels, vehicle), at the wheels' speed."""
-        total = 0.0
-        for body in self.bodies[self.gearbox + 1:]:
-            total += body.inertia_kg_m2
-        return total
+        return sum(body.inertia_kg_m2 for body in self.bodies[self.gearbox + 1:])
 
     def shaft_compliance_at_wheels(self, ratio: float) -> float:
         """rad/(N*m) at the wheels of the shafts in series (each stage's sides in parallel), those
@@ -131,9 +125,7 @@ class Driveline:
         total = 0.0
         for name in dict.fromkeys(link.name for link in self.links):
             links = [link for link in self.links if link.name == name]
-            stiffness = 0.0
-            for link in links:
-                stiffness += link.stiffness_nm_per_rad
+            stiffness = sum(link.stiffness_nm_per_rad for link in links)
             before_gearbox = not links[0].geared and links[0].downstream <= self.gearbox
             total += 1.0 / (ratio * ratio * stiffness) if before_gearbox else 1.0 / stiffness
         return total

@@ -570,10 +570,9 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         q[1 + i] += a2 * (v[1 + i] + u_new)
         v[1 + i] = u_new
         z[i] = elem[EL_Z_NEW, i] if frictional else 0.0
-    q0 = vec[VC_Q0]
+    q0 = vec[VC_Q0]  # the block's angles at the step's start, for the ledger below
     for a in range(nb):
         q0[a] = q[it + a]
-    for a in range(nb):
         v_a = v[it + a] + dv[it + a]
         q[it + a] += a2 * (v[it + a] + v_a)
         v[it + a] = v_a
