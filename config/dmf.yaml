@@ -5,7 +5,8 @@
 # 1400 kg car); in place of the single-mass flywheel and the clutch-disc damper, a dual-mass
 # flywheel: the engine with the primary flywheel, two arc springs of 160 deg in the primary's
 # grease channel, the secondary flywheel with the clutch on it, the disc rigid on the input
-# shaft. Two stages (the inner one lumped); the clutch locked (after the damper: issue 36's next step).
+# shaft. Two stages (the inner one lumped); the clutch between the secondary and the disc
+# (model/block_clutch.py), so that a launch slips it there.
 # Values are plausible, from the sources named beside them, not a measured DMF; ASSUMED where
 # no source is named. Keys not about the DMF are the default's (see config/default.yaml).
 clutch_damper:
@@ -100,7 +101,7 @@ clutch_damper:
       mass_kg: 1400.0                   # I_c = M r^2 at the wheels
       tyre_radius_m: 0.30               # rolling radius, 195/65 R15
     driveline:                          # the stages from the crank to the road, in order (model/stages.py, doc/dmf.md)
-      stages: [engine, primary_flywheel, damper, secondary_flywheel, disc, input_shaft, gearbox, final_drive, drive_shafts, wheels, tyres, vehicle]  # in order
+      stages: [engine, primary_flywheel, damper, secondary_flywheel, clutch, disc, input_shaft, gearbox, final_drive, drive_shafts, wheels, tyres, vehicle]  # in order
       engine:
         kind: engine                    # the crank; the engine's torque acts here (first stage)
         inertia_kg_m2: 0.05             # crank train of a 2.0 l four; ASSUMED
@@ -113,6 +114,8 @@ clutch_damper:
       secondary_flywheel:
         kind: inertia                   # the flange that pushes the springs' ends, the friction face, the clutch
         inertia_kg_m2: 0.075            # secondary with clutch cover and pressure plate; ASSUMED
+      clutch:
+        kind: clutch                    # capacity from clutch.*, on the secondary (model/block_clutch.py)
       disc:
         kind: inertia                   # clutch disc without a damper (rigid), hub and the input shaft's share
         inertia_kg_m2: 0.01             # ASSUMED

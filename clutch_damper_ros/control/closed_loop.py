@@ -49,7 +49,7 @@ def run_closed_loop(plant: Parameters, controller: DrivelineController, period_t
         out.damper_torque_pump_side_nm[row] = live.damper_torque_pump_side_nm
         out.damper_torque_turbine_side_nm[row] = live.damper_torque_turbine_side_nm
         out.applied_engine_torque_nm[row] = live.applied_engine_torque_nm
-        out.speeds_rad_per_s[row] = live.body_states()[1]
+        out.speeds_rad_per_s[row] = live.body_states()[1][:6]  # the default's six (published_bodies)
         if on_tick is not None:
             on_tick(live)
 

@@ -204,16 +204,13 @@ class Clutch:
                 if self.locked:
                     self._fill_locked(buf, rows0)
                 elif buf.rows > rows0:
-                    row = buf.rows - 1
-                    buf.clutch[row] = (self.engine_angle, self.w_e, self.slip_speed, self.torque_nm, 0.0, self.heat_j)
-                    buf.torque[row, 2] = engine_torque
-                    buf.ledger[row, L_KINETIC] += 0.5 * self.engine_side * self.w_e * self.w_e
+                    self._fill_slipping_row(buf, buf.rows - 1, engine_torque)
             return
         done = 0
         while done < n_steps:
             last = record_last and done == n_steps - 1
             if self.locked:
-                t_lock = self.lock_torque(engine_torque + self._crank_pulse(sim.time_step_s))
+                t_lock = self.lock_torque(self._engine_torque_over(sim.time_step_s, engine_torque))
                 if abs(t_lock) > self.static_capacity:
                     self._unlock(math.copysign(1.0, t_lock))
                     continue
@@ -231,21 +228,49 @@ class Clutch:
         if buf.rows > rows0:
             self.torque_nm = float(buf.clutch[buf.rows - 1, 3])
 
+    def _fill_slipping_row(self, buf, row: int, engine_torque: float) -> None:
+        """The clutch columns of the present state's row, slipping."""
+        buf.clutch[row] = (self.engine_angle, self.w_e, self.slip_speed, self.torque_nm, 0.0, self.heat_j)
+        buf.torque[row, 2] = engine_torque
+        buf.ledger[row, L_KINETIC] += 0.5 * self.engine_side * self.w_e * self.w_e
+
+    def _engine_torque_over(self, h: float, engine_torque: float) -> float:
+        """The engine's torque over a step of h: the firing harmonics at the crank added."""
+        return engine_torque + self._crank_pulse(h)
+
+    def _slip_now(self) -> float:
+        """The slip speed s of the present state, rad/s."""
+        return self.w_e - float(self.sim.v[0])
+
+    def _own_state(self):
+        """What the clutch keeps beside the Simulation's state (the engine side's speed)."""
+        return self.w_e
+
+    def _set_own_state(self, kept) -> None:
+        self.w_e = kept
+
+    def _join(self) -> None:
+        """Join the two sides with their momentum; the speed left between them is heat."""
+        sim = self.sim
+        w_d = float(sim.v[0])
+        joined = (self.engine_side * self.w_e + self.disc * w_d) / (self.engine_side + self.disc)
+        self.heat_j += 0.5 * self.engine_side * self.disc / (self.engine_side + self.disc) * (self.w_e - w_d) ** 2
+        sim.v[0] = joined
+
     def _slip_step(self, engine_torque: float, buf, every: int, record_last: bool) -> None:
         """One grid step slipping; if the slip reaches 0 in it, slipping to there, locked after."""
         sim = self.sim
         h = sim.time_step_s
-        s0 = self.w_e - float(sim.v[0])
+        s0 = self._slip_now()
         if abs(s0) > self.tolerance:
             self.direction = math.copysign(1.0, s0)
         capacity = self.curve.sliding(self.engagement, s0)
         t_c = self.direction * capacity
-        t_engine = engine_torque + self._crank_pulse(h)
-        accel = (t_engine - t_c) / self.engine_side
+        t_engine = self._engine_torque_over(h, engine_torque)
         snapshot = sim.snapshot(buf) if capacity > 0.0 else None  # open, it cannot lock in this step
-        w0 = self.w_e
-        self._slip_part(t_c, t_engine, accel, h, buf, every, record_last)
-        s1 = self.w_e - float(sim.v[0])
+        kept = self._own_state()
+        self._slip_part(t_c, t_engine, h, buf, every, record_last)
+        s1 = self._slip_now()
         crossed = capacity > 0.0 and (self.direction * s1 <= self.tolerance)
         if not crossed:
             sim.step_count += 1
@@ -254,15 +279,11 @@ class Clutch:
         # the slip reached 0 in this step: again, to the crossing, then locked for the rest
         fraction = min(1.0, max(0.0, s0 / (s0 - s1))) if s0 != s1 else 1.0
         sim.restore(snapshot, buf)  # the slip angle and the heat with it
-        self.w_e = w0
+        self._set_own_state(kept)
         h1 = fraction * h
         if h1 > 0.0:
-            self._slip_part(t_c, t_engine, accel, h1, buf, every, record_last and fraction == 1.0)
-        # join the two sides with their momentum; the speed left between them is heat
-        w_d = float(sim.v[0])
-        joined = (self.engine_side * self.w_e + self.disc * w_d) / (self.engine_side + self.disc)
-        self.heat_j += 0.5 * self.engine_side * self.disc / (self.engine_side + self.disc) * (self.w_e - w_d) ** 2
-        sim.v[0] = joined
+            self._slip_part(t_c, t_engine, h1, buf, every, record_last and fraction == 1.0)
+        self._join()
         self.locked = True
         self.log.locks.append(sim.step_count * h + h1)
         self._use_locked()
@@ -275,10 +296,10 @@ class Clutch:
         sim.step_count += 1
         sim.time_s = sim.step_count * h
 
-    def _slip_part(self, t_c: float, t_engine: float, accel: float, h: float, buf, every: int,
-                   record_last: bool) -> None:
+    def _slip_part(self, t_c: float, t_engine: float, h: float, buf, every: int, record_last: bool) -> None:
         """The kernel's step of h with T_c on the disc; the engine side's exact step beside it."""
         sim = self.sim
+        accel = (t_engine - t_c) / self.engine_side
         theta_d0 = float(sim.q[0])
         th_e0, w_e0 = self.engine_angle, self.w_e
         sim.engine_torque_nm = t_c
@@ -306,12 +327,17 @@ class Clutch:
 
 def clutch_for(sim, scenario) -> Clutch | None:
     """The clutch of a run with ``scenario`` (None: the node on its commands), or None without
-    one (no clutch stage in ``driveline.stages``, or on the bench).  It starts locked unless the scenario's
-    engine turns at another speed than the disc (a launch from standstill: open, slipping)."""
+    one (no clutch stage in ``driveline.stages``, or on the bench): before the damper this
+    module's, after it model/block_clutch.py's.  It starts locked unless the scenario's engine
+    turns at another speed than the disc (a launch from standstill: open, slipping)."""
     if sim.driveline.clutch is None or (scenario is not None and scenario.bench is not None):
         return None
     engagement = scenario.engagement_at(0.0) if scenario is not None else 1.0
-    clutch = Clutch(sim, engagement=engagement)
+    if sim.driveline.clutch_after_damper:
+        from .block_clutch import BlockClutch  # it builds on this module's Clutch
+        clutch = BlockClutch(sim, engagement=engagement)
+    else:
+        clutch = Clutch(sim, engagement=engagement)
     w_engine = scenario.initial_engine_speed_rad_per_s if scenario is not None else None
     if w_engine is not None and w_engine != float(sim.v[0]):
         clutch.slip_from(w_engine)

@@ -41,7 +41,14 @@ P_PULSE_PHASE = P_PULSE_AMPLITUDE + PULSE_MAX
 # torque that keeps it locked, J_d/J T_e + J_e/J T_pump, exceeds the capacity ends the call
 P_CLUTCH_CAPACITY = P_PULSE_PHASE + PULSE_MAX
 P_CLUTCH_DISC_SHARE = P_CLUTCH_CAPACITY + 1
-N_PARAMS = P_CLUTCH_DISC_SHARE + 1
+# a clutch after the damper (model/block_clutch.py) between the block's bodies 0 and 1: 1 if there
+# is one; 1 while it is locked (the block's matrices join the two, kernel/driveline.py); the torque
+# it passes from body 0 to body 1 while it slips, N*m.  Locked, the torque that keeps it locked is
+# (J_1 T_0 - J_0 T_1) / (J_0 + J_1), T_a the torque on body a from the damper and the links.
+P_CLUTCH_IN_BLOCK = P_CLUTCH_DISC_SHARE + 1
+P_CLUTCH_LOCKED = P_CLUTCH_IN_BLOCK + 1
+P_CLUTCH_TORQUE = P_CLUTCH_LOCKED + 1
+N_PARAMS = P_CLUTCH_TORQUE + 1
 # the driveline's dense block (model/stages.py), after the N_PARAMS fixed entries: P_BLOCK_SIZE
 # bodies' inertias, then their roles (stages.ROLE_*), then P_BLOCK_LINKS links of LINK_WIDTH:
 # upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset;
@@ -149,6 +156,8 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         for k, (order, amplitude, phase) in enumerate(zip(orders, v["engine.amplitudes_nm"], v["engine.phases_rad"])):
             p[P_PULSE_ORDER + k], p[P_PULSE_AMPLITUDE + k], p[P_PULSE_PHASE + k] = order, amplitude, phase
     p[P_CLUTCH_DISC_SHARE] = driveline.disc_inertia_kg_m2 / driveline.pump_inertia_kg_m2  # capacity: model/clutch.py
+    if driveline.clutch_after_damper:
+        p[P_CLUTCH_IN_BLOCK] = p[P_CLUTCH_LOCKED] = 1.0  # locked until model/block_clutch.py lets it slip
     return np.concatenate([p, pack_block(driveline)])
 
 

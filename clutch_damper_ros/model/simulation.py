@@ -17,32 +17,12 @@ from .layout import (
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
+from .block_clutch import lock_torque_rows
 from .kernel.driveline import link_torques
 from .kernel.workspace import VC_LINK
 from .parameters import Parameters
-from .stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL, Driveline
+from .stages import INERTIA_NAMES, body_names, published_bodies  # noqa: F401  (re-exported: a Result's bodies)
 
-INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")  # the default driveline's
-
-
-def body_names(driveline: Driveline) -> tuple[str, ...]:
-    """The names of the bodies a Result's angles and speeds have (the pump, then the dense
-    block's): engine, turbine (the damper's output), gearbox, wheel_left / wheel_right (or
-    wheel_<side>), vehicle, and any other body by its stages; INERTIA_NAMES for the default."""
-    names = ["engine"]
-    wheels = sum(1 for body in driveline.bodies if body.role == ROLE_WHEEL)
-    for i, body in enumerate(driveline.bodies):
-        if i == 0:
-            names.append("turbine")
-        elif body.role == ROLE_GEARBOX:
-            names.append("gearbox")
-        elif body.role == ROLE_WHEEL:
-            names.append(("wheel_left", "wheel_right")[body.side] if wheels == 2 else f"wheel_{body.side}")
-        elif body.role == ROLE_VEHICLE:
-            names.append("vehicle")
-        else:
-            names.append(body.name)
-    return tuple(names)
 
 
 class DivergenceError(RuntimeError):
@@ -414,7 +394,7 @@ class Simulation:
             self.inputs[IN_EXTRA_RESISTANCE] = resistance[-1]
         buf.ratio[buf.rows:buf.rows + rows] = self.inputs[IN_OVERALL_RATIO]  # held over the call
         buf.rows += rows
-        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
+        self._fill_locked_clutch(buf, r0)
         if status == kernel.STATUS_DIVERGED:
             raise DivergenceError(f"integrator diverged near t = {self.time_s:.6f} s")
         self.last_steps = steps
@@ -441,7 +421,7 @@ class Simulation:
         buf.t[r0:r0 + rows] = times[:rows]
         buf.ratio[r0:r0 + rows] = self.inputs[IN_OVERALL_RATIO]
         buf.rows += rows
-        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
+        self._fill_locked_clutch(buf, r0)
         # the kernel timed the part from 0: a new extreme's time from the part's start
         if self.stats[S_PEAK_TORQUE] != extremes[0]:
             self.stats[S_PEAK_TIME] += t_start
@@ -450,6 +430,15 @@ class Simulation:
         self.forget_history()
         if status == kernel.STATUS_DIVERGED:
             raise DivergenceError(f"integrator diverged near t = {t_start:.6f} s")
+
+    def _fill_locked_clutch(self, buf: "RecordBuffers", r0: int) -> None:
+        """The clutch columns of the rows from ``r0`` as if locked (a slipping clutch writes its
+        own over them): before the damper model/clutch.py's, after it model/block_clutch.py's."""
+        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
+        if self.driveline.clutch_after_damper and buf.rows > r0:
+            rows = slice(r0, buf.rows)
+            buf.clutch[rows, 3] = lock_torque_rows(self.driveline, self.elements + 1, buf.q[rows], buf.v[rows],
+                                                   buf.torque[rows, 1])
 
     def snapshot(self, buf: "RecordBuffers") -> dict:
         """The state, ledger, statistics and kernel scratch, to take a step again (model/clutch.py)."""

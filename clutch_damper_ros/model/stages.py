@@ -8,7 +8,9 @@ Modelica's ``Rotational`` library connects components flange to flange and openT
 
 * engine: the crank's inertia; the engine's torque acts here (the first stage);
 * inertia: a rigid inertia (flywheel, disc, hub ...);
-* clutch: the friction clutch (its characteristic: clutch.*, model/clutch.py);
+* clutch: the friction clutch (its characteristic: clutch.*, model/clutch.py), before the damper
+  (a clutch-disc damper) or right after its output inertia (a dual-mass flywheel's, on the
+  secondary: model/block_clutch.py);
 * damper: the arc springs, coil by coil, or the conventional damper (damper.*, arc_spring.*,
   friction.* ...): the kernel's bordered chain;
 * shaft: a torsional spring and damper between the bodies on either side;
@@ -23,7 +25,9 @@ Modelica's ``Rotational`` library connects components flange to flange and openT
 Inertia stages that touch (no shaft between them) are one body.  Before the damper there are
 only inertias and at most one clutch: the pump, one body, split by the clutch while it slips
 (model/clutch.py).  After the damper each body is one state of the kernel's dense block, the
-first of them the damper's output (the turbine, doc/model.md s4), each shaft one link.
+first of them the damper's output (the turbine, doc/model.md s4), each shaft one link.  A
+clutch there separates the first body from the second, with no link between them: the kernel
+joins them while it is locked and puts its torque between them while it slips (kernel/driveline.py).
 """
 
 from __future__ import annotations
@@ -46,6 +50,9 @@ KIND_KEYS: dict[str, dict[str, str]] = {
 RIGID = ("engine", "inertia", "gearbox", "wheel")  # kinds with an inertia of their own
 # a body's role in the kernel's dense block (layout.pack_driveline): which inputs act on it
 ROLE_INERTIA, ROLE_GEARBOX, ROLE_WHEEL, ROLE_VEHICLE = 0, 1, 2, 3
+
+
+INERTIA_NAMES = ("engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle")  # the default driveline's
 
 
 class StageError(ValueError):
@@ -89,6 +96,7 @@ class Driveline:
     disc_inertia_kg_m2: float  # the pump's stages after the clutch (0 without one)
     bodies: tuple[Body, ...]
     links: tuple[Link, ...]
+    clutch_after_damper: bool = False  # the clutch joins the block's bodies 0 and 1 (model/block_clutch.py)
 
     @property
     def engine_side_inertia_kg_m2(self) -> float:
@@ -191,7 +199,7 @@ def build_driveline(values: Mapping[str, Any]) -> Driveline:
                 disc += inertia
         else:
             raise StageError(f"'{key}': '{n}' ({kind}) before the damper: there only inertias and a clutch "
-                             f"(the pump is one body; a clutch after the damper comes with the dual-mass flywheel)")
+                             f"(the pump is one body)")
 
     # the dense block: bodies where inertias touch, a link per shaft (per side after the differential)
     bodies: list[Body] = []
@@ -205,6 +213,7 @@ def build_driveline(values: Mapping[str, Any]) -> Driveline:
     pending: list[tuple[str, float, int]] = []  # the next body's stages: (name, inertia, role)
     shaft: tuple[str, float, float, bool] | None = None  # the link waiting for its downstream body
     ends: list[int] = []  # the bodies the next link starts from, one per side
+    after_clutch = False  # the clutch after the damper closed the first body; the next joins it
 
     def close() -> None:
         nonlocal pending, shaft, ends
@@ -227,6 +236,20 @@ def build_driveline(values: Mapping[str, Any]) -> Driveline:
         ends, pending, shaft = made, [], None
 
     for n, kind in rest:
+        if after_clutch and kind not in ("engine", "inertia"):
+            raise StageError(f"'{key}': the clutch '{clutch}' must be followed by an inertia (its disc), got "
+                             f"'{n}' ({kind})")
+        if kind == "clutch":
+            if clutch is not None:
+                raise StageError(f"'{key}': a second clutch '{n}': the driveline has one (at '{clutch}')")
+            if bodies or shaft is not None or not pending:
+                raise StageError(f"'{key}': the clutch '{n}' after the damper must follow the damper's output "
+                                 f"inertia directly (a dual-mass flywheel's secondary), with no shaft before it")
+            clutch = n
+            close()
+            after_clutch = True
+            continue
+        after_clutch = False
         if kind in RIGID:
             if kind == "wheel" and not after_differential:
                 raise StageError(f"'{key}': the wheel '{n}' must come after the differential")
@@ -258,9 +281,45 @@ def build_driveline(values: Mapping[str, Any]) -> Driveline:
             pending = [(n, mass * radius ** 2, ROLE_VEHICLE)]  # as Parameters.vehicle_inertia_kg_m2
             close()
         else:
-            raise StageError(f"'{key}': '{n}' ({kind}) after the damper: there only inertias, shafts, the gearbox, "
-                             f"the differential, wheels and the vehicle")
+            raise StageError(f"'{key}': '{n}' ({kind}) after the damper: there only inertias, a clutch, shafts, "
+                             f"the gearbox, the differential, wheels and the vehicle")
     if not after_differential or not any(b.role == ROLE_WHEEL for b in bodies):
         raise StageError(f"'{key}': wheels (a stage of kind wheel) must follow the differential")
+    after = clutch is not None and clutch not in names[:damper]
+    if after and bodies[1].role != ROLE_INERTIA:
+        raise StageError(f"'{key}': the disc after the clutch '{clutch}' must be an inertia of its own, with a "
+                         f"shaft to the gearbox, got '{bodies[1].name}'")
     return Driveline(tuple(zip(names, kinds)), tuple(names[:damper]), pump_inertia, clutch, disc, tuple(bodies),
-                     tuple(links))
+                     tuple(links), after)
+
+
+def body_names(driveline: Driveline) -> tuple[str, ...]:
+    """The names of the bodies a Result's angles and speeds have (the pump, then the dense
+    block's): engine, turbine (the damper's output), gearbox, wheel_left / wheel_right (or
+    wheel_<side>), vehicle, and any other body by its stages; INERTIA_NAMES for the default."""
+    names = ["engine"]
+    wheels = sum(1 for body in driveline.bodies if body.role == ROLE_WHEEL)
+    for i, body in enumerate(driveline.bodies):
+        if i == 0:
+            names.append("turbine")
+        elif body.role == ROLE_GEARBOX:
+            names.append("gearbox")
+        elif body.role == ROLE_WHEEL:
+            names.append(("wheel_left", "wheel_right")[body.side] if wheels == 2 else f"wheel_{body.side}")
+        elif body.role == ROLE_VEHICLE:
+            names.append("vehicle")
+        else:
+            names.append(body.name)
+    return tuple(names)
+
+
+def published_bodies(driveline: Driveline) -> tuple[tuple[str, ...], tuple[int, ...]]:
+    """The bodies as the node, the bag, the FMU and the views publish them, and their columns in a
+    Result's angles and speeds (body_names order): the engine, the damper's output, the gearbox,
+    the wheels and the vehicle first, the default's six in its order (INERTIA_NAMES), so that a
+    consumer that reads the first six by place reads the same bodies on every stage list; then
+    any other body (a dual-mass flywheel's disc) in the list's order."""
+    names = body_names(driveline)
+    first = [0, 1, 1 + driveline.gearbox] + [1 + w for w in driveline.wheels] + [1 + driveline.vehicle]
+    order = tuple(first + [c for c in range(len(names)) if c not in first])
+    return tuple(names[c] for c in order), order

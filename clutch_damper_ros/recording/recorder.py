@@ -148,14 +148,16 @@ def element_names(elements: int) -> list[str]:
 class TickEncoder:
     """The bytes of one tick's outputs, from a `model.live.LiveRun` (published and recorded as they are)."""
 
-    def __init__(self, elements: int, clutch: bool = False):
-        """``clutch``: powertrain/joint_states has a joint ``clutch`` after the inertias: the slip
-        angle taken up, the slip speed (crank - disc) and the torque it transmits."""
+    def __init__(self, elements: int, clutch: bool = False, bodies: tuple[str, ...] = INERTIA_NAMES):
+        """``bodies``: the joints of powertrain/joint_states, `LiveRun.body_names` (the default's
+        six, then any other body of the stage list); ``clutch``: a joint ``clutch`` after them: the
+        slip angle taken up, the slip speed and the torque it transmits."""
         self.torque = cdr.WrenchStampedEncoder(DAMPER_FRAME)
         self.torque_turbine = cdr.WrenchStampedEncoder(DAMPER_FRAME)
         self.elements = cdr.JointStateEncoder(element_names(elements), DAMPER_FRAME)
-        self.powertrain = cdr.JointStateEncoder(list(INERTIA_NAMES) + (["clutch"] if clutch else []))
-        self._joints = np.zeros((3, 7)) if clutch else None
+        self.powertrain = cdr.JointStateEncoder(list(bodies) + (["clutch"] if clutch else []))
+        self._bodies = len(bodies)
+        self._joints = np.zeros((3, self._bodies + 1)) if clutch else None
         self.clock = cdr.ClockEncoder()
 
     def damper_torque(self, live) -> bytes:
@@ -170,8 +172,9 @@ class TickEncoder:
         q, w, effort = bodies if bodies is not None else live.body_states()
         if self._joints is not None:
             joints = self._joints
-            joints[0, :6], joints[1, :6], joints[2, :6] = q, w, effort
-            joints[:, 6] = live.clutch_state()
+            n = self._bodies
+            joints[0, :n], joints[1, :n], joints[2, :n] = q, w, effort
+            joints[:, n] = live.clutch_state()
             q, w, effort = joints
         return (self.torque_turbine.encode(t, live.damper_torque_turbine_side_nm),
                 self.elements.encode(t, x, xdot, normal),

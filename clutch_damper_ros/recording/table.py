@@ -21,7 +21,7 @@ import yaml
 
 from ..model.layout import LEDGER_NAMES
 from ..model.parameters import parse_parameters
-from ..model.simulation import CLUTCH_HEAT, INERTIA_NAMES, Result
+from ..model.simulation import CLUTCH_HEAT, Result, body_names
 
 ELEMENT_FIELDS = (("element_displacement_m", "displacement_m"), ("element_velocity_m_per_s", "velocity_m_per_s"),
                   ("element_bristle_m", "bristle_m"), ("element_normal_force_n", "normal_force_n"),
@@ -37,9 +37,10 @@ class TableError(OSError):
     """The table could not be written (the message says where and why); what was written stays readable."""
 
 
-def column_names(elements: int) -> list[str]:
+def column_names(elements: int, bodies: tuple[str, ...]) -> list[str]:
+    """``bodies``: simulation.body_names of the run's stage list (the default's six for the default)."""
     names = ["time_s"]
-    names += [f"{body}_angle_rad" for body in INERTIA_NAMES] + [f"{body}_speed_rad_per_s" for body in INERTIA_NAMES]
+    names += [f"{body}_angle_rad" for body in bodies] + [f"{body}_speed_rad_per_s" for body in bodies]
     for _, suffix in ELEMENT_FIELDS:
         names += [f"element_{i}_{suffix}" for i in range(1, elements + 1)]
     return names + list(SCALAR_FIELDS) + list(CLUTCH_FIELDS) + list(LEDGER_COLUMNS)
@@ -47,7 +48,8 @@ def column_names(elements: int) -> list[str]:
 
 def _columns(result: Result) -> list[np.ndarray]:
     cols = [result.time_s]
-    cols += [result.angles_rad[:, k] for k in range(6)] + [result.speeds_rad_per_s[:, k] for k in range(6)]
+    bodies = result.angles_rad.shape[1]
+    cols += [result.angles_rad[:, k] for k in range(bodies)] + [result.speeds_rad_per_s[:, k] for k in range(bodies)]
     for field, _ in ELEMENT_FIELDS:
         values = getattr(result, field)
         cols += [values[:, i] for i in range(values.shape[1])]
@@ -64,7 +66,7 @@ class TableWriter:
         """``replace``: an earlier table at ``path`` (a folder of parts and nothing else) is
         deleted first, as a rerun overwrites its figures; anything else there is refused."""
         self.path = Path(path)
-        self.names = column_names(result_like.elements)
+        self.names = column_names(result_like.elements, body_names(result_like.params.driveline))
         meta = {"clutch_damper_ros.parameters": result_like.params.as_ros_yaml(),
                 "clutch_damper_ros.source": result_like.params.source,
                 "clutch_damper_ros.run": json.dumps({"scenario": scenario, "time_step_s": result_like.time_step_s,
@@ -118,6 +120,7 @@ def read_table(path: Path) -> Result:
                               meta[b"clutch_damper_ros.source"].decode())
     run = json.loads(meta[b"clutch_damper_ros.run"])
     J = run["elements"]
+    bodies = body_names(params.driveline)
     col = {name: table.column(name).to_numpy() for name in table.column_names}
     element = {field: np.column_stack([col[f"element_{i}_{suffix}"] for i in range(1, J + 1)]) if J else
                np.zeros((table.num_rows, 0)) for field, suffix in ELEMENT_FIELDS}
@@ -127,8 +130,8 @@ def read_table(path: Path) -> Result:
               "clutch_locked": np.ones(n), CLUTCH_HEAT: np.zeros(n)}  # a table from before the clutch
     return Result(
         params=params, scenario=run["scenario"], time_step_s=run["time_step_s"], time_s=col["time_s"],
-        angles_rad=np.column_stack([col[f"{b}_angle_rad"] for b in INERTIA_NAMES]),
-        speeds_rad_per_s=np.column_stack([col[f"{b}_speed_rad_per_s"] for b in INERTIA_NAMES]),
+        angles_rad=np.column_stack([col[f"{b}_angle_rad"] for b in bodies]),
+        speeds_rad_per_s=np.column_stack([col[f"{b}_speed_rad_per_s"] for b in bodies]),
         **element, **{name: col[name] for name in SCALAR_FIELDS},
         **{name: col.get(name, locked[name]) for name in CLUTCH_FIELDS},
         ledger={name: col.get(name, locked.get(name)) for name in LEDGER_COLUMNS},

@@ -79,7 +79,7 @@ class DamperNode(PacedLoop, Node):
         self.stats = Counter()
         self._over_budget_now = 0  # ticks over their compute budget since the last diagnostics
         self.live = LiveRun(self.params)
-        self.encoder = TickEncoder(self.live.sim.elements, self.live.clutch is not None)
+        self.encoder = TickEncoder(self.live.sim.elements, self.live.clutch is not None, self.live.body_names)
         self.tick_ns = int(round(1e9 / self.params["publish_rate_hz"]))
         self.bag_time_ns = 0  # simulated time since start, across resets: the recording's clock
         self._pending_event: str | None = None

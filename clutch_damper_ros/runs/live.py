@@ -22,6 +22,7 @@ from ..model.parameters import ParameterError, Parameters
 from ..inputs.profiles import ProfileError
 from ..inputs.scenarios import Scenario, named, step_at
 from ..model.simulation import DivergenceError, Simulation
+from ..model.stages import published_bodies
 
 
 def steps_per_tick(params: Parameters) -> int:
@@ -86,8 +87,10 @@ class LiveRun:
         else:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = self.sim.record_buffers(1)
-        self._body = np.array(self.sim.body_indices)
-        self._body_q, self._body_v, self._effort = (np.zeros(self._body.size) for _ in range(3))
+        self.body_names, order = published_bodies(self.sim.driveline)
+        self._order = np.array(order)
+        self._body = np.array(self.sim.body_indices)[self._order]
+        self._body_q, self._body_v, self._effort, self._effort_all = (np.zeros(self._body.size) for _ in range(4))
         self.sim.advance(0, self.buffer, record_every=0, record_last=True)  # the initial outputs
         self.shift = GearShift(self.sim, self.tick_s, shift_time_s=p["shift_time_s"])
         self.engine = engine_for(p, self.scenario)
@@ -199,13 +202,17 @@ class LiveRun:
         return b.q[0, 1:J + 1], b.v[0, 1:J + 1], b.normal[0]
 
     def body_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """engine, turbine, gearbox, wheel_left, wheel_right, vehicle: angle [rad], speed [rad/s],
+        """The bodies in ``body_names`` order (simulation.published_bodies: engine, turbine,
+        gearbox, wheel_left, wheel_right, vehicle, then any other): angle [rad], speed [rad/s],
         effort = the torque driving that inertia from the engine side [N*m]:
         T_e (with the firing harmonics when engine.pulsation is on), T_turbine side of the damper,
-        T_ts (input shaft), T_lds, T_rds, T_tl + T_tr."""
-        effort = self._effort  # reused: 1 kHz callers copy what they keep (the encoders do)
-        self.sim.body_efforts(effort)
-        effort[0], effort[1] = self.buffer.torque[0, 2], self.buffer.torque[0, 1]  # T_e with its harmonics, if on
+        T_ts (input shaft), T_lds, T_rds, T_tl + T_tr; a disc after a clutch: the clutch's torque."""
+        every = self._effort_all  # reused: 1 kHz callers copy what they keep (the encoders do)
+        self.sim.body_efforts(every)
+        every[0], every[1] = self.buffer.torque[0, 2], self.buffer.torque[0, 1]  # T_e with its harmonics, if on
+        if self.sim.driveline.clutch_after_damper:
+            every[2] = self.buffer.clutch[0, 3]
+        effort = np.take(every, self._order, out=self._effort)
         np.take(self.buffer.q[0], self._body, out=self._body_q)
         np.take(self.buffer.v[0], self._body, out=self._body_v)
         if self.clutch is not None:  # the engine is the crank, ahead of the disc by the slip

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..model.simulation import INERTIA_NAMES, Result  # noqa: E402
+from ..model.simulation import Result, published_bodies  # noqa: E402
 
 RAD_S_TO_RPM = 30.0 / np.pi
 _NOTE = "parameters: plausible passenger car, calibrated to the paper's 145 N·m (doc/parameters.md)"
@@ -41,9 +41,10 @@ def speeds_figure(result: Result, path: Path) -> Path:
     if engaged.size:
         ratio = ratio[engaged[np.clip(np.searchsorted(engaged, np.arange(ratio.size), side="right") - 1, 0, None)]]
     ratio[ratio == 0.0] = 1.0
-    for k, name in enumerate(INERTIA_NAMES):
+    names, columns = published_bodies(result.params.driveline)
+    for k, (name, column) in enumerate(zip(names[:6], columns)):  # the default's six
         scale = RAD_S_TO_RPM * (ratio if k >= 3 else 1.0)
-        ax.plot(result.time_s, result.speeds_rad_per_s[:, k] * scale, label=name + (" (x G)" if k >= 3 else ""))
+        ax.plot(result.time_s, result.speeds_rad_per_s[:, column] * scale, label=name + (" (x G)" if k >= 3 else ""))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("speed [rpm], wheels and vehicle times G")
     ax.set_title("Angular speeds of the six inertias (cf. paper Fig. 6)")

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.stages import published_bodies
 from ..units import RPM_PER_RAD_PER_S, m_per_s_to_kmh
 
 MODES = ("off", "spawn", "save", "serve", "save+spawn", "save+serve")
@@ -97,7 +98,7 @@ class Frames:
         s = slice(None, None, every)
         p = result.params
         ratio = np.zeros(result.time_s[s].size) if result.scenario == "bench_hysteresis" else result.overall_ratio[s]
-        speeds = result.speeds_rad_per_s[s]
+        speeds = result.speeds_rad_per_s[s][:, list(published_bodies(p.driveline)[1][:len(BODY_NAMES)])]
         clutch = None
         if p.driveline.clutch is not None and result.scenario != "bench_hysteresis":  # the engine is the crank, as the node shows it
             speeds = speeds.copy()
@@ -143,7 +144,7 @@ class FrameBuffer:
         self.wall[i] = wall_ns
         row = self.scalars[i]
         row[0], row[1], row[2], row[3], row[4] = torque_pump, torque_turbine, engine_torque, windup, overall_ratio
-        self.speeds[i] = speeds
+        self.speeds[i] = speeds[:6]  # the default's six (LiveRun.body_states puts them first)
         self.x[i] = x
         self.normal[i] = normal
         if clutch is not None:

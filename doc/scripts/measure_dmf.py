@@ -1,6 +1,6 @@
 """The dual-mass flywheel (config/dmf.yaml, doc/dmf.md) against the clutch-disc installation of
 the same engine and car (config/default.yaml): the characteristic, loops against speed, the
-damper's mode, isolation at the 2nd order and the engine start.
+damper's mode, isolation at the 2nd order, the engine start and the launch.
 
     .venv/bin/python doc/scripts/measure_dmf.py [--quick]
 
@@ -22,7 +22,10 @@ from clutch_damper_ros.analyses.linear import damper_mode, operating_point, vari
 from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
 from clutch_damper_ros.inputs.scenarios import bench_hysteresis, named
 from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.model.clutch import ClutchCharacteristic
+from clutch_damper_ros.model.simulation import Result
 from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.runs.runner import ScenarioRun
 from clutch_damper_ros.units import rad_per_s_to_rpm, rpm_to_rad_per_s
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -32,6 +35,13 @@ ISOLATION_RPM = (800.0, 1000.0, 1500.0, 2000.0, 3000.0)
 LOOP_RPM = (0.0, 1000.0, 2000.0, 4000.0, 6000.0)
 LOCK_UP_RPM = (8000.0, 10000.0, 15000.0)  # beyond the engine's range: where the whole spring would lock up
 LOOP_STROKE = (0.0, 0.5)  # rad: from unwound to 0.5 rad (28.6 deg), 2 Hz, the last of 3 cycles
+# launches in 1st from idle (launch.*): the file's, doc/model.md s8's hard one, and full load
+# with the clutch let in over 0.5 s
+LAUNCHES = {"launch": {},
+            "hard launch (pedal 0.8 over 0.3 s, clutch over 0.8 s)":
+                {"launch.pedal": 0.8, "launch.pedal_time_s": 0.3, "launch.clutch_time_s": 0.8},
+            "full-load launch (pedal 1.0 over 0.1 s, clutch over 0.5 s)":
+                {"launch.pedal": 1.0, "launch.pedal_time_s": 0.1, "launch.clutch_time_s": 0.5}}
 
 
 def loops(params, speeds=LOOP_RPM) -> list[dict]:
@@ -85,6 +95,23 @@ def engine_start(params) -> dict:
             "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0)}
 
 
+def launch(params, overrides: dict) -> dict:
+    p = params.with_overrides({**overrides, "launch.duration_s": 2.5})
+    run = ScenarioRun(p, named(p, "launch"), 1e-3, chunk_s=1.0)
+    result = Result.concatenate(list(run.chunks()))
+    spring = result.damper_torque_pump_side_nm
+    twist = result.windup_rad
+    lock = run.clutch.log.locks[0] if run.clutch.log.locks else math.nan
+    rpm = rad_per_s_to_rpm(result.crank_speed_rad_per_s)
+    stop = params["end_stop.angle_rad"] if params["end_stop.enabled"] else math.inf
+    return {"peak_nm": float(spring.max()), "at_s": float(result.time_s[np.argmax(spring)]), "lock_s": lock,
+            "locks": len(run.clutch.log.locks), "unlocks": len(run.clutch.log.unlocks),
+            "engine_max_rpm": float(rpm[result.time_s <= lock].max()), "heat_kj": result.ledger["clutch_heat_j"][-1] / 1e3,
+            "twist_deg": math.degrees(float(twist.max())), "end_stop": bool(np.any(np.abs(twist) > stop)),
+            "residual_j": float(np.abs(result.energy_residual_j()).max()),
+            "input_kj": result.ledger["input_work_j"][-1] / 1e3, "state": run.engine.state}
+
+
 def identify(dmf) -> None:
     """identify on synthetic DMF loops of a known truth (1 % noise), fitted from config/dmf.yaml."""
     import subprocess
@@ -128,6 +155,19 @@ def main() -> None:
         print(f"{name} engine start: peak twist {s['peak_twist_deg']:.2f} deg, peak spring torque "
               f"{s['peak_torque_nm']:.1f} N*m, end stop {'yes' if s['end_stop'] else 'no'}, idle {s['idle_at_s']:.3f} s "
               f"after the key, overshoot {s['overshoot']:.1%}")
+    engine_max = max(dmf["engine.full_load_torque_nm"])
+    capacity = ClutchCharacteristic.of(dmf).static(1.0)
+    print(f"launches in 1st from idle; the engine's maximum {engine_max:g} N*m, the clutch's closed capacity "
+          f"{capacity:.1f} N*m ({capacity / engine_max:.2f} x), the same on both:")
+    for title, overrides in LAUNCHES.items():
+        for name, p in (("dmf", dmf), ("clutch disc", disc)):
+            s = launch(p, overrides)
+            print(f"  {title}, {name}: peak spring torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x "
+                  f"the engine's maximum, at {s['at_s']:.3f} s; the clutch locks at {s['lock_s']:.3f} s ({s['locks']} "
+                  f"lock, {s['unlocks']} unlocks), the engine up to {s['engine_max_rpm']:.0f} rpm before; heat "
+                  f"{s['heat_kj']:.3f} kJ; peak twist {s['twist_deg']:.1f} deg, end stop "
+                  f"{'yes' if s['end_stop'] else 'no'}; ledger residual {s['residual_j']:.1e} J of {s['input_kj']:.1f} kJ; "
+                  f"engine {s['state']}")
     if args.quick:
         return
     identify(dmf)

@@ -24,8 +24,8 @@ def dmf():
 
 def test_the_dmf_set_is_a_primary_and_a_secondary_of_the_recommended_ratio(dmf):
     line = dmf.driveline
-    secondary = line.bodies[0]  # the damper's output: secondary flywheel and the rigid disc
-    assert line.clutch is None and secondary.name == "secondary_flywheel+disc"
+    secondary, disc = line.bodies[:2]  # the damper's output, then the rigid disc after the clutch
+    assert line.clutch_after_damper and (secondary.name, disc.name) == ("secondary_flywheel", "disc")
     primary = dmf["driveline.primary_flywheel.inertia_kg_m2"]
     assert 0.7 <= primary / dmf["driveline.secondary_flywheel.inertia_kg_m2"] <= 1.1  # Shock and Vibration 2019
     assert line.pump_inertia_kg_m2 == pytest.approx(dmf["driveline.engine.inertia_kg_m2"] + primary)
@@ -62,8 +62,10 @@ def test_the_dmf_puts_the_dampers_resonance_below_idle_and_below_the_clutch_disc
 
 
 def test_a_launch_without_a_clutch_stage_is_refused_naming_the_stages():
+    rigid = ("driveline.stages=[engine, primary_flywheel, damper, secondary_flywheel, disc, input_shaft, gearbox, "
+             "final_drive, drive_shafts, wheels, tyres, vehicle]")
     run = subprocess.run([sys.executable, "-m", "clutch_damper_ros.cli", "simulate", "--scenario", "launch",
-                          "--config", str(DMF), "--out", "/nonexistent/never-written"],
+                          "--config", str(DMF), "--set", rigid, "--out", "/nonexistent/never-written"],
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     assert "no stage of kind clutch" in run.stderr and "secondary_flywheel" in run.stderr

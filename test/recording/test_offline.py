@@ -171,3 +171,26 @@ def test_a_dual_mass_flywheel_run_is_recorded_and_resimulates_bit_for_bit(tmp_pa
     assert len(first.position) == 36
     again = resimulate(folder)
     assert again.ticks == 600 and again.identical, again.report()
+
+
+def test_a_dual_mass_flywheel_launch_slips_on_the_bag_and_resimulates_bit_for_bit(tmp_path):
+    """The DMF's clutch after the damper (model/block_clutch.py): the disc is a joint of its own
+    after the default's six, the clutch after it; the slip and the lock re-simulate exactly."""
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
+
+    # as `simulate --scenario launch --record` names it, so that the re-simulation starts there
+    params = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml").with_overrides(
+        {"scenario": "launch", "launch.duration_s": 1.0})
+    folder = tmp_path / "bag"
+    record_scenario(params, folder)
+    with AnyReader([folder], default_typestore=TYPESTORE) as reader:
+        connection = next(c for c in reader.connections if c.topic == "/powertrain/joint_states")
+        states = [reader.deserialize(raw, connection.msgtype) for _, _, raw in reader.messages(connections=[connection])]
+    assert list(states[0].name) == ["engine", "turbine", "gearbox", "wheel_left", "wheel_right", "vehicle", "disc",
+                                    "clutch"]
+    slip = np.array([s.velocity[7] for s in states])
+    secondary_less_disc = np.array([s.velocity[1] - s.velocity[6] for s in states])
+    assert slip.max() > 50.0 and slip[-1] == 0.0  # slipping from idle, locked by 1 s
+    assert np.array_equal(slip, secondary_less_disc)
+    again = resimulate(folder)
+    assert again.ticks == 1000 and again.identical, again.report()

@@ -125,10 +125,14 @@ def test_a_recording_as_fast_as_possible_killed_with_sigkill_loses_at_most_a_sec
     clock: list[float] = []
     watcher.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
     assert spin_until(watcher, lambda: clock and clock[-1] >= 4.0, 60.0)
-    node.proc.kill()
-    node.proc.wait(timeout=10)
+    # the watcher leaves while the node still publishes: destroyed after the SIGKILL, its
+    # subscription raced Fast DDS's thread that reports the dead participant, and rclpy's
+    # destroy_node segfaulted once under load (ros2/rclpy#663, #260); the kill a millisecond
+    # later adds a few hundredths of bag time to what the bound below allows
     last_seen = clock[-1]
     watcher.destroy_node()
+    node.proc.kill()
+    node.proc.wait(timeout=10)
     folder = bag_in(tmp_path)
     repair_bag(folder)
     stamps = [_t(m) for _, m in read_topic(folder, "/damper/torque")]

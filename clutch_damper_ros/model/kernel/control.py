@@ -49,7 +49,8 @@ from ..layout import (
     P_RADIUS, P_RELATIVE_TOLERANCE, P_SPRINGS, S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
-    P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
+    N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK,
+    P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
 )
 from ..powertrain import engine_pulsation_torque
@@ -60,7 +61,7 @@ from .estimate import (
 from .step import STATUS_CLUTCH_SLIPS, STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
     DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
-    SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
+    VC_FORCE, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -465,6 +466,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     h_last = h  # the substep that led to the grid point
     capacity = p[P_CLUTCH_CAPACITY]
     disc_share = p[P_CLUTCH_DISC_SHARE]
+    in_block = p[P_CLUTCH_IN_BLOCK] != 0.0
 
     rows = 0
     status = STATUS_OK
@@ -480,8 +482,12 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         # the grid point: evaluate, book, record
         evaluate_and_book(q, v, z, ledger, stats, t0, h_last, s > 0, held, p, bench, ws)
         if capacity > 0.0 and s > 0:
-            t_engine = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
-            if abs(disc_share * t_engine + (1.0 - disc_share) * ev[EV_T_PUMP]) > capacity:
+            if in_block:
+                t_lock = block_clutch_lock_torque(p, ev, vec, shape)
+            else:
+                t_engine = te + engine_pulsation_torque(q[0], v[0], h, p) if pulsing else te
+                t_lock = disc_share * t_engine + (1.0 - disc_share) * ev[EV_T_PUMP]
+            if abs(t_lock) > capacity:
                 status = STATUS_CLUTCH_SLIPS
                 break
         due = until_record == 0
@@ -510,6 +516,16 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
         stats[S_MAX_SUBSTEPS_PER_STEP] = max(stats[S_MAX_SUBSTEPS_PER_STEP], substeps)
     stats[S_LEVEL] = level
     return rows, status, s
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
+def block_clutch_lock_torque(p, ev, vec, shape):
+    """What keeps a clutch after the damper locked at the evaluated state (layout.py):
+    (J_1 T_0 - J_0 T_1) / (J_0 + J_1), T_0 the damper's torque on its output and the links' on
+    body 0, T_1 the links' on body 1 (the disc)."""
+    force = vec[VC_FORCE]
+    j0, j1 = p[N_PARAMS], p[N_PARAMS + 1]
+    return (j1 * (ev[EV_T_TURB] + force[0]) - j0 * force[1]) / (j0 + j1)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from numba import njit
 
 from ..layout import (LINK_C, LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH, N_PARAMS, P_BLOCK_GEARBOX,
-                      P_BLOCK_LINKS, P_BLOCK_SIZE)
+                      P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_IN_BLOCK, P_CLUTCH_LOCKED, P_CLUTCH_TORQUE)
 from .linear_solve import invert_small
 from .workspace import DR_C, DR_INV, DR_K, DR_KEY, VC_FORCE, VC_LINK
 
@@ -39,30 +39,40 @@ def role_of(p, body, nb):
 def _made_for(drive, p, ratio, on_bench, h, levels):
     """Whether ``drive`` already holds the matrices of these inputs; if not, records them as
     what it is about to hold."""
-    key = drive[DR_KEY]  # slots: made, the four inputs, then the block's entries of p
+    key = drive[DR_KEY]  # slots: made, the five inputs, then the block's entries of p
     width = key.shape[1]
     nb, nl, start, _, links = block_layout(p)
     entries = links + LINK_WIDTH * nl - start
-    wanted = (ratio, 1.0 if on_bench else 0.0, h, float(levels))
+    wanted = (ratio, 1.0 if on_bench else 0.0, h, float(levels), 1.0 if clutch_joins(p) else 0.0)
     same = key[0, 0] == 1.0
-    for i in range(4):
+    for i in range(5):
         same = same and key[(1 + i) // width, (1 + i) % width] == wanted[i]
     for i in range(entries):
-        same = same and key[(5 + i) // width, (5 + i) % width] == p[start + i]
+        same = same and key[(6 + i) // width, (6 + i) % width] == p[start + i]
     if not same:
         key[0, 0] = 1.0
-        for i in range(4):
+        for i in range(5):
             key[(1 + i) // width, (1 + i) % width] = wanted[i]
         for i in range(entries):
-            key[(5 + i) // width, (5 + i) % width] = p[start + i]
+            key[(6 + i) // width, (6 + i) % width] = p[start + i]
     return same
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def clutch_joins(p):
+    """Whether a clutch after the damper is locked: bodies 0 and 1 move as one (layout.py)."""
+    return p[P_CLUTCH_IN_BLOCK] != 0.0 and p[P_CLUTCH_LOCKED] != 0.0
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
 def driveline_matrices(p, ratio, on_bench, drive, h, levels):
     """Fill ``drive``: the block's stiffness and damping, then for each subdivision level L the
     inverse of M + h_L^2/4 K + h_L/2 C with h_L = h / 2^L (the constant part of the step's
-    matrix; identity rows on the bench, where pump and turbine are prescribed).  A geared link
+    matrix; identity rows on the bench, where pump and turbine are prescribed).  A locked
+    clutch after the damper joins bodies 0 and 1: their rows are summed into row 0 and row 1
+    says dv_1 = dv_0 (the clutch's torque is the constraint's, never a number), so the inverse
+    kept is G = D'^-1 P, with P r = (r_0 + r_1, 0, r_2 ...): the step's solve is unchanged, and
+    because P e_0 = e_0 its Sherman-Morrison update on body 0 (linear_solve) still holds.  A geared link
     (drive shafts) couples the gearbox at 1/G; in neutral (G = 0) it carries nothing.  Nothing
     is done if they are there already for these inputs (DR_KEY)."""
     if _made_for(drive, p, ratio, on_bench, h, levels):
@@ -101,11 +111,23 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
             for b in range(nb):
                 dmat[a, b] = a4 * kd_mat[a, b] + a2 * cd_mat[a, b]
             dmat[a, a] += p[masses + a]
+        joined = clutch_joins(p) and not on_bench
         if on_bench:
             for a in range(nb):
                 for b in range(nb):
                     dmat[a, b] = 1.0 if a == b else 0.0
-        invert_small(dmat, nb, drive[DR_INV + level])
+        elif joined:
+            m1 = p[masses + 1]
+            for b in range(nb):
+                dmat[0, b] += dmat[1, b]
+                dmat[1, b] = 0.0
+            dmat[1, 0] = -m1
+            dmat[1, 1] = m1
+        inv = drive[DR_INV + level]
+        invert_small(dmat, nb, inv)
+        if joined:
+            for a in range(nb):
+                inv[a, 1] = inv[a, 0]
         scale *= 0.5
 
 
@@ -115,7 +137,8 @@ def link_torques(q, v, first, ratio, diff_offset, p, vec, shape):
     upstream end of a geared link at th_g / G + phi (phi the differential's offset fixed at the
     last engagement, so that a change of G never steps the drive shafts' wind-up; nothing in
     neutral), into vec[VC_LINK]; each body's torque from them into vec[VC_FORCE], the gearbox's
-    reaction to the geared links divided by G once.  Returns the links' spring energy, J, and
+    reaction to the geared links divided by G once; a slipping clutch after the damper's torque
+    from body 0 to body 1.  Returns the links' spring energy, J, and
     viscous dissipation rate, W.  ``first``: the block's first body in q and v; ``shape``: the
     workspace's (block_shape)."""
     nb, nl = block_shape(shape)
@@ -156,4 +179,7 @@ def link_torques(q, v, first, ratio, diff_offset, p, vec, shape):
         force[down] += t
     if geared_on:
         force[gearbox] = force[gearbox] - geared_sum / ratio
+    if p[P_CLUTCH_IN_BLOCK] != 0.0 and p[P_CLUTCH_LOCKED] == 0.0:
+        force[0] -= p[P_CLUTCH_TORQUE]
+        force[1] += p[P_CLUTCH_TORQUE]
     return energy, heat

@@ -86,7 +86,7 @@ def new_workspace(elements: int, packed: np.ndarray) -> tuple:
     J = elements
     bodies, links = int(packed[P_BLOCK_SIZE]), int(packed[P_BLOCK_LINKS])
     n = J + 1 + bodies
-    key_slots = 5 + 2 * bodies + LINK_WIDTH * links  # DR_KEY: made, the inputs, the block's entries
+    key_slots = 6 + 2 * bodies + LINK_WIDTH * links  # DR_KEY: made, the inputs, the block's entries
     side = max(bodies, math.isqrt(key_slots - 1) + 1)
     return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
             np.zeros((N_VC_ROWS, max(n, links))), np.zeros((N_SV_ROWS, saved_width(J, bodies))),
