@@ -216,6 +216,8 @@ clutch_damper:
     launch:                             # standstill in 1st, the engine idling, clutch open: pedal and clutch ramps
       gear: 1                           # the launch gear (1st)
       start_s: 0.2                      # s, when both ramps begin
+      clutch_delay_s: 0.0               # s, the engagement's ramp begins this much after the pedal's: a racing
+                                        # start revs the engine first (0: together)
       clutch_time_s: 1.5                # s, the engagement's ramp from 0 to 1
       pedal: 0.5                        # of full load, where the pedal ramp ends
       pedal_time_s: 0.5                 # s, the pedal's ramp from 0

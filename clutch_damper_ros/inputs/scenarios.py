@@ -171,18 +171,20 @@ def idle(params: Parameters, duration_s: float | None = None) -> Scenario:
 def launch(params: Parameters, duration_s: float | None = None, clutch_time_s: float | None = None,
            pedal: float | None = None, pedal_time_s: float | None = None) -> Scenario:
     """From standstill in ``launch.gear``, the engine idling under its governor and the clutch
-    open: from ``launch.start_s`` the engagement ramps 0 -> 1 over ``clutch_time_s`` and the
-    pedal 0 -> ``pedal`` over ``pedal_time_s`` (unset arguments from ``launch.*``)."""
+    open: from ``launch.start_s`` the pedal ramps 0 -> ``pedal`` over ``pedal_time_s`` and,
+    ``launch.clutch_delay_s`` later, the engagement 0 -> 1 over ``clutch_time_s`` (unset
+    arguments from ``launch.*``)."""
     v = params.values
     gear = v["launch.gear"]
     params.overall_ratio(gear)
     start = v["launch.start_s"]
+    bite = start + v["launch.clutch_delay_s"]
     clutch_time = v["launch.clutch_time_s"] if clutch_time_s is None else clutch_time_s
     pedal_to = v["launch.pedal"] if pedal is None else pedal
     pedal_time = v["launch.pedal_time_s"] if pedal_time_s is None else pedal_time_s
     return Scenario(name="launch", duration_s=duration_s or v["launch.duration_s"], initial_gear=gear, combustion=True,
                     initial_engine_speed_rad_per_s=rpm_to_rad_per_s(v["engine.idle_speed_rpm"]),
-                    clutch=((0.0, 0.0), (start, 0.0), (start + clutch_time, 1.0)),
+                    clutch=((0.0, 0.0), (bite, 0.0), (bite + clutch_time, 1.0)),
                     pedal=((0.0, 0.0), (start, 0.0), (start + pedal_time, pedal_to)))
 
 

@@ -36,6 +36,7 @@ ADDED_KEYS: dict[str, Any] = {
     "clutch.faces": 2, "clutch.lock_tolerance_rad_per_s": 1.0e-3,
     "launch.gear": 1, "launch.start_s": 0.2, "launch.clutch_time_s": 1.5, "launch.pedal": 0.5,
     "launch.pedal_time_s": 0.5, "launch.duration_s": 2.0, "stall.clutch_time_s": 0.1, "stall.duration_s": 1.5,
+    "launch.clutch_delay_s": 0.0,  # before: the clutch's ramp began with the pedal's
 }
 
 

@@ -204,6 +204,7 @@ SCENARIO_SCHEMA: dict[str, Spec] = {
     "idle.duration_s": Spec(*_POS),
     "launch.gear": Spec("int"),
     "launch.start_s": Spec(*_NONNEG),
+    "launch.clutch_delay_s": Spec(*_NONNEG),
     "launch.clutch_time_s": Spec(*_POS),
     "launch.pedal": Spec("float", lambda v: 0.0 <= v <= 1.0, "must be in [0, 1]"),
     "launch.pedal_time_s": Spec(*_POS),

@@ -35,13 +35,17 @@ ISOLATION_RPM = (800.0, 1000.0, 1500.0, 2000.0, 3000.0)
 LOOP_RPM = (0.0, 1000.0, 2000.0, 4000.0, 6000.0)
 LOCK_UP_RPM = (8000.0, 10000.0, 15000.0)  # beyond the engine's range: where the whole spring would lock up
 LOOP_STROKE = (0.0, 0.5)  # rad: from unwound to 0.5 rad (28.6 deg), 2 Hz, the last of 3 cycles
-# launches in 1st from idle (launch.*): the file's, doc/model.md s8's hard one, and full load
-# with the clutch let in over 0.5 s
+# launches in 1st from idle (launch.*): the file's, doc/model.md s8's hard one, full load with
+# the clutch let in over 0.5 s, and a racing start (the engine revved first, the clutch dumped)
 LAUNCHES = {"launch": {},
             "hard launch (pedal 0.8 over 0.3 s, clutch over 0.8 s)":
                 {"launch.pedal": 0.8, "launch.pedal_time_s": 0.3, "launch.clutch_time_s": 0.8},
             "full-load launch (pedal 1.0 over 0.1 s, clutch over 0.5 s)":
-                {"launch.pedal": 1.0, "launch.pedal_time_s": 0.1, "launch.clutch_time_s": 0.5}}
+                {"launch.pedal": 1.0, "launch.pedal_time_s": 0.1, "launch.clutch_time_s": 0.5},
+            "racing start (pedal 1.0 over 0.1 s, the clutch 0.2 s later over 0.1 s)":
+                {"launch.pedal": 1.0, "launch.pedal_time_s": 0.1, "launch.clutch_delay_s": 0.2,
+                 "launch.clutch_time_s": 0.1}}
+CLAMP_SCALES = (1.28, 1.6)  # the clutch's clamp loads times these: closed 1.75 x and 2.19 x the engine's maximum
 
 
 def loops(params, speeds=LOOP_RPM) -> list[dict]:
@@ -168,6 +172,13 @@ def main() -> None:
                   f"{s['heat_kj']:.3f} kJ; peak twist {s['twist_deg']:.1f} deg, end stop "
                   f"{'yes' if s['end_stop'] else 'no'}; ledger residual {s['residual_j']:.1e} J of {s['input_kj']:.1f} kJ; "
                   f"engine {s['state']}")
+    for title in list(LAUNCHES)[2:]:
+        for scale in CLAMP_SCALES:
+            stronger = dmf.with_overrides({"clutch.clamp_load_n": [f * scale for f in dmf["clutch.clamp_load_n"]]})
+            s = launch(stronger, LAUNCHES[title])
+            print(f"  {title}, dmf, the clutch {scale:g} x as strong ({scale * capacity / engine_max:.2f} x the engine's "
+                  f"maximum): peak spring torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x, the lock at "
+                  f"{s['lock_s']:.3f} s, the engine up to {s['engine_max_rpm']:.0f} rpm")
     if args.quick:
         return
     identify(dmf)

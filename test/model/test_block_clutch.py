@@ -176,3 +176,17 @@ def test_two_clutches_are_refused():
     rest = ["input_shaft", "gearbox", "final_drive", "drive_shafts", "wheels", "tyres", "vehicle"]
     with pytest.raises(ParameterError, match=r"driveline\.stages.*second clutch"):
         load_parameters("config/dmf.yaml", overrides=[_stages(stages + rest), "driveline.clutch0.kind=clutch"])
+
+
+def test_a_racing_start_revs_the_engine_before_the_clutch_bites_and_locks_once():
+    params = load_parameters("config/dmf.yaml").with_overrides(
+        {"launch.pedal": 1.0, "launch.pedal_time_s": 0.1, "launch.clutch_delay_s": 0.2, "launch.clutch_time_s": 0.1})
+    scenario = named(params, "launch", 1.0)
+    assert scenario.engagement_at(0.399) == 0.0 and scenario.engagement_at(0.45) == pytest.approx(0.5)
+    run = ScenarioRun(params, scenario, chunk_s=1.0)
+    r = Result.concatenate(list(run.chunks()))
+    bite = r.time_s <= 0.41  # the clamp load is 0 below engagement 0.1 (clutch.*)
+    assert np.all(r.speeds_rad_per_s[bite, 2] == 0.0)  # the disc and the car at rest until it bites
+    assert r.crank_speed_rad_per_s[bite][-1] > 2000 * np.pi / 30  # revved against an open clutch
+    assert len(run.clutch.log.locks) == 1 and run.clutch.log.unlocks == []
+    assert np.abs(r.energy_residual_j()).max() < 1e-6 * r.ledger["input_work_j"][-1]
