@@ -81,6 +81,11 @@ clutch_damper:
       enabled: false                    # true: a stiff stop beyond angle_rad (the spring goes solid)
       angle_rad: 0.45                   # 25.8 deg
       stiffness_nm_per_rad: 50000.0     # N*m/rad, about 110 times the springs' 453.6; assumed
+    control_plate:                      # a dual-mass flywheel's friction control plate (doc/dmf.md); none in a disc
+      enabled: false                    # true: friction beyond a clearance from where it was last dragged
+      friction_torque_nm: 15.0          # T_p, N*m, while it slides; ASSUMED
+      clearance_rad: 0.1396             # alpha, rad: 8 deg of free travel about where it was last dragged; ASSUMED
+      stiffness_nm_per_rad: 5000.0      # k_p, N*m/rad, its drive tabs until it slides: T_p / k_p = 0.17 deg; ASSUMED
     clutch:                             # the friction clutch's characteristic (model/clutch.py, doc/model.md s8);
                                         # where it sits: its stage in driveline.stages
       engagement: [0.0, 0.1, 0.5, 1.0]  # command, 0 open ... 1 closed (pedal travel inverted)

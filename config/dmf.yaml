@@ -85,6 +85,13 @@ clutch_damper:
       enabled: true                     # a DMF's springs reach their block length at high torque
       angle_rad: 0.96                   # 55 deg: 34 % of the 160 deg arc, a coil's travel to solid; ASSUMED
       stiffness_nm_per_rad: 50000.0     # N*m/rad, the coils solid; as config/default.yaml, ASSUMED
+    control_plate:                      # the friction control plate (doc/dmf.md): no extra friction within a clearance,
+                                        # friction beyond it, to damp the start's resonance passage without stiffening
+                                        # idle (LuK and Valeo DMF guides, INSTALLATIONS.md)
+      enabled: true                     # true: friction beyond a clearance from where it was last dragged
+      friction_torque_nm: 15.0          # T_p, N*m, while it slides; ASSUMED
+      clearance_rad: 0.1396             # alpha, rad: 8 deg of free travel, more than idle's twist swing (doc/dmf.md); ASSUMED
+      stiffness_nm_per_rad: 5000.0      # k_p, N*m/rad, its drive tabs until it slides: T_p / k_p = 0.17 deg; ASSUMED
     clutch:                             # the friction clutch's characteristic (model/clutch.py, doc/model.md s8);
                                         # where it sits: its stage in driveline.stages
       engagement: [0.0, 0.1, 0.5, 1.0]  # command, 0 open ... 1 closed (pedal travel inverted)

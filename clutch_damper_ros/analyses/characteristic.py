@@ -52,7 +52,10 @@ def characteristic(params: Parameters) -> Characteristic:
     and SLOW_HZ, on the bench.  The coils' normal force keeps its redirection part, which grows
     with the spring force; the centrifugal part is all but gone.  Each stage's slope is the mean
     of the loading and the unloading branch's (the friction's share cancels), fitted over the
-    middle 70 % of the stage; the knees are where the fitted lines meet."""
+    middle 70 % of the stage; the knees are where the fitted lines meet.  The friction control
+    plate is off: it is friction, not a rate, and after each reversal it leaves one branch alone
+    over its clearance, so the branches' mean would not cancel it (its own loop: doc/dmf.md)."""
+    params = params.with_overrides({"control_plate.enabled": False})
     two = bool(params["inner_damper.enabled"])
     free = params["inner_damper.engage_angle_rad"] if two else math.nan
     stop = params["end_stop.angle_rad"] if params["end_stop.enabled"] else math.nan

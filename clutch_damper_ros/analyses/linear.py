@@ -133,13 +133,14 @@ def damper_torque_at(sim: Simulation, x: np.ndarray) -> float:
     """T_1, the damper torque on the pump side (doc/model.md Eq. 8), at the state x with the
     simulation's inputs (the kernel's own evaluation); the simulation is left as it was."""
     from ..model.kernel.step import evaluate_state
-    from ..model.kernel.workspace import EV_T_PUMP
+    from ..model.kernel.workspace import EV_T_PUMP, LG_PLATE
 
     n, J = sim.q.size, sim.z.size
     seg, elem, vec, ev = (a.copy() for a in (sim.workspace[0], sim.workspace[1], sim.workspace[3], sim.workspace[5]))
     inputs = sim.inputs
     evaluate_state(x[:n].copy(), x[n:2 * n].copy(), x[2 * n:2 * n + J].copy(), inputs[IN_ENGINE_TORQUE],
-                   inputs[IN_EXTRA_RESISTANCE], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], sim.packed, sim.bench,
+                   inputs[IN_EXTRA_RESISTANCE], inputs[IN_OVERALL_RATIO], inputs[IN_DIFF_OFFSET], sim.ledger[LG_PLATE],
+                   sim.packed, sim.bench,
                    seg, elem, ev, vec, sim.workspace[-1])
     return float(ev[EV_T_PUMP])
 

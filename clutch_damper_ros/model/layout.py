@@ -48,7 +48,13 @@ P_CLUTCH_DISC_SHARE = P_CLUTCH_CAPACITY + 1
 P_CLUTCH_IN_BLOCK = P_CLUTCH_DISC_SHARE + 1
 P_CLUTCH_LOCKED = P_CLUTCH_IN_BLOCK + 1
 P_CLUTCH_TORQUE = P_CLUTCH_LOCKED + 1
-N_PARAMS = P_CLUTCH_TORQUE + 1
+# the friction control plate (control_plate.*, powertrain.wind_up_coupling): on, its friction
+# torque (N*m), the clearance it turns freely within (rad), its stiffness until it slides (N*m/rad)
+P_PLATE_ON = P_CLUTCH_TORQUE + 1
+P_PLATE_TORQUE = P_PLATE_ON + 1
+P_PLATE_CLEARANCE = P_PLATE_TORQUE + 1
+P_PLATE_STIFFNESS = P_PLATE_CLEARANCE + 1
+N_PARAMS = P_PLATE_STIFFNESS + 1
 # the driveline's dense block (model/stages.py), after the N_PARAMS fixed entries: P_BLOCK_SIZE
 # bodies' inertias, then their roles (stages.ROLE_*), then P_BLOCK_LINKS links of LINK_WIDTH:
 # upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset;
@@ -73,14 +79,15 @@ N_BENCH = B_SERIES + 2 * BENCH_HARMONICS_MAX
 (
     L_INPUT_WORK, L_ROAD_WORK, L_VISCOUS_DISSIPATION, L_FRICTION_WORK, L_REDIRECTION_WORK,
     L_KINETIC, L_POTENTIAL, L_BRISTLE,
-    L_FRICTION_HEAT, L_SHIFT_RELEASE,
+    L_FRICTION_HEAT, L_SHIFT_RELEASE, L_PLATE_HEAT,
     N_LEDGER,
-) = range(11)
+) = range(12)
 LEDGER_NAMES = (
     "input_work_j", "road_work_j", "viscous_dissipation_j", "friction_work_j", "redirection_work_j",
-    "kinetic_energy_j", "spring_energy_j", "bristle_energy_j", "friction_heat_j", "shift_release_j",
+    "kinetic_energy_j", "spring_energy_j", "bristle_energy_j", "friction_heat_j", "shift_release_j", "plate_heat_j",
 )
-# shift_release_j: drive-shaft spring energy let go when a shift unloads the shafts (neutral)
+# shift_release_j: drive-shaft spring energy let go when a shift unloads the shafts (neutral);
+# plate_heat_j: the friction control plate's, T_p times the angle it was dragged
 
 # step statistics -------------------------------------------------------------------------------
 S_STEPS, S_SOLVES, S_SECOND_PASSES, S_MAX_ITERATIONS, S_PEAK_TORQUE, S_PEAK_TIME = range(6)
@@ -156,6 +163,11 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         for k, (order, amplitude, phase) in enumerate(zip(orders, v["engine.amplitudes_nm"], v["engine.phases_rad"])):
             p[P_PULSE_ORDER + k], p[P_PULSE_AMPLITUDE + k], p[P_PULSE_PHASE + k] = order, amplitude, phase
     p[P_CLUTCH_DISC_SHARE] = driveline.disc_inertia_kg_m2 / driveline.pump_inertia_kg_m2  # capacity: model/clutch.py
+    if v["control_plate.enabled"]:
+        p[P_PLATE_ON] = 1.0
+        p[P_PLATE_TORQUE] = v["control_plate.friction_torque_nm"]
+        p[P_PLATE_CLEARANCE] = v["control_plate.clearance_rad"]
+        p[P_PLATE_STIFFNESS] = v["control_plate.stiffness_nm_per_rad"]
     if driveline.clutch_after_damper:
         p[P_CLUTCH_IN_BLOCK] = p[P_CLUTCH_LOCKED] = 1.0  # locked until model/block_clutch.py lets it slip
     return np.concatenate([p, pack_block(driveline)])

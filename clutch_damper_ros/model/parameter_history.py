@@ -37,6 +37,9 @@ ADDED_KEYS: dict[str, Any] = {
     "launch.gear": 1, "launch.start_s": 0.2, "launch.clutch_time_s": 1.5, "launch.pedal": 0.5,
     "launch.pedal_time_s": 0.5, "launch.duration_s": 2.0, "stall.clutch_time_s": 0.1, "stall.duration_s": 1.5,
     "launch.clutch_delay_s": 0.0,  # before: the clutch's ramp began with the pedal's
+    "control_plate.enabled": False,  # before: no friction control plate (the rest unused then)
+    "control_plate.friction_torque_nm": 15.0, "control_plate.clearance_rad": 0.1396,
+    "control_plate.stiffness_nm_per_rad": 5000.0,
 }
 
 

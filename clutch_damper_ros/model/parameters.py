@@ -130,6 +130,10 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "end_stop.enabled": Spec("bool"),
     "end_stop.angle_rad": Spec(*_POS),
     "end_stop.stiffness_nm_per_rad": Spec(*_NONNEG),
+    "control_plate.enabled": Spec("bool"),
+    "control_plate.friction_torque_nm": Spec(*_POS),
+    "control_plate.clearance_rad": Spec(*_NONNEG),
+    "control_plate.stiffness_nm_per_rad": Spec(*_POS),
     # model/stages.py: the stages in order; each one's kind and values under driveline.<name>.
     "driveline.stages": Spec("strs", lambda v: len(v) >= 1, "must be a list of stage names"),
     "vehicle.mass_kg": Spec(*_POS),
@@ -495,6 +499,12 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
             and values["engine.firing_speed_rpm"] < values["engine.starter_free_speed_rpm"]):
         raise ParameterError(f"{source}: 'engine.stall_speed_rpm' must be below 'engine.idle_speed_rpm', and "
                              f"'engine.firing_speed_rpm' below 'engine.starter_free_speed_rpm' (the starter must reach it)")
+    if values["control_plate.enabled"] and values["end_stop.enabled"]:
+        travel = 2.0 * values["end_stop.angle_rad"]  # from one stop to the other
+        if values["control_plate.clearance_rad"] >= travel:
+            raise ParameterError(f"{source}: 'control_plate.clearance_rad' ({values['control_plate.clearance_rad']:g} rad) "
+                                 f"must be less than the travel between the end stops, 2 x 'end_stop.angle_rad' = "
+                                 f"{travel:g} rad: the plate would never be reached")
     if values["end_stop.enabled"] and values["inner_damper.enabled"]:
         if values["end_stop.angle_rad"] <= values["inner_damper.engage_angle_rad"]:
             raise ParameterError(f"{source}: 'end_stop.angle_rad' must exceed 'inner_damper.engage_angle_rad'")

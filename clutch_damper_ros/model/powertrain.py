@@ -27,7 +27,7 @@ FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit),
 from .layout import (
     P_CONV_DAMPING, P_CONV_STIFFNESS, P_DISCRETE,
     P_DRAG_TORQUE_COEF, P_GRADE_TORQUE, P_INNER_ANGLE, P_INNER_DAMPING, P_INNER_ON,
-    P_INNER_STIFFNESS, P_ROLLING_TORQUE,
+    P_INNER_STIFFNESS, P_PLATE_CLEARANCE, P_PLATE_ON, P_PLATE_STIFFNESS, P_PLATE_TORQUE, P_ROLLING_TORQUE,
     P_PULSE_AMPLITUDE, P_PULSE_COUNT, P_PULSE_ORDER, P_PULSE_PHASE,
     P_STOP_ANGLE, P_STOP_ON, P_STOP_STIFFNESS, P_TYRE_RADIUS,
 )
@@ -37,13 +37,14 @@ ROLLING_SMOOTHING_SPEED_M_PER_S = 0.1
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)
-def wind_up_coupling(windup, windup_rate, p):
+def wind_up_coupling(windup, windup_rate, p, plate_offset):
     """Torque of the stages acting on the wind-up angle th_p - th_t directly, in N*m.
 
     Returns (torque, tangent stiffness, tangent damping, potential energy): the conventional
     damper k_td, c_td (doc/model.md s4) when the discrete model is off, plus the inner damper
-    beyond its engage angle and the end stop beyond its angle (paper s2.2).  The torque acts
-    against the pump and drives the turbine.
+    beyond its engage angle and the end stop beyond its angle (paper s2.2), plus the friction
+    control plate (plate_torque) about ``plate_offset``.  The torque acts against the pump and
+    drives the turbine.
     """
     torque = 0.0
     stiffness = 0.0
@@ -70,7 +71,56 @@ def wind_up_coupling(windup, windup_rate, p):
         torque += sign * k * over
         stiffness += k
         energy += 0.5 * k * over * over
+    if p[P_PLATE_ON] != 0.0:
+        t_plate, k_plate, e_plate = plate_torque(windup, windup_rate, plate_offset, p)
+        torque += t_plate
+        stiffness += k_plate
+        energy += e_plate
     return torque, stiffness, damping, energy
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def plate_torque(windup, windup_rate, offset, p):
+    """The friction control plate (doc/dmf.md): it turns freely within its clearance alpha about
+    ``offset`` (the wind-up where it was last dragged, at the clearance's middle); beyond it, it
+    is pushed and holds like a spring of k_p up to its friction torque T_p, then slides at T_p:
+    play, then an elastic-perfectly-plastic (Jenkins) element.  Stick is the elastic range
+    (T_p / k_p of wind-up), slip the plastic flow, decided at the step's end by drag_plate (a
+    return map: backward Euler for the plastic flow, so L-stable and exact in steady sliding).
+    Returns (torque, tangent stiffness, stored energy); at the friction limit the tangent is 0
+    while the wind-up moves outwards."""
+    e = windup - offset
+    over = abs(e) - 0.5 * p[P_PLATE_CLEARANCE]
+    if over <= 0.0:
+        return 0.0, 0.0, 0.0
+    k, limit = p[P_PLATE_STIFFNESS], p[P_PLATE_TORQUE]
+    sign = 1.0 if e >= 0.0 else -1.0
+    if not plate_sliding(windup, windup_rate, offset, p):  # holding (or unloading): the spring
+        elastic = min(over, limit / k)
+        return sign * k * elastic, k, 0.5 * k * elastic * elastic
+    return sign * limit, 0.0, 0.5 * limit * limit / k
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def plate_sliding(windup, windup_rate, offset, p):
+    """Whether the plate slides at this state: pushed to its friction torque, and moving on."""
+    e = windup - offset
+    over = abs(e) - 0.5 * p[P_PLATE_CLEARANCE]
+    outward = windup_rate > 0.0 if e >= 0.0 else windup_rate < 0.0
+    return over > 0.0 and p[P_PLATE_STIFFNESS] * over >= p[P_PLATE_TORQUE] and outward
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def drag_plate(windup, offset, p):
+    """The plate after a step to ``windup``: where it was pushed beyond its friction torque it
+    slid, its offset moved so that it holds T_p exactly.  Returns (new offset, the heat: T_p
+    times the angle it slid, J)."""
+    e = windup - offset
+    reach = 0.5 * p[P_PLATE_CLEARANCE] + p[P_PLATE_TORQUE] / p[P_PLATE_STIFFNESS]
+    if abs(e) <= reach:
+        return offset, 0.0
+    moved = e - reach if e > 0.0 else e + reach
+    return offset + moved, p[P_PLATE_TORQUE] * abs(moved)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST)

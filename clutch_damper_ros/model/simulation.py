@@ -96,7 +96,7 @@ class Result:
         stored = stored + (lg["bristle_energy_j"] - first["bristle_energy_j"])
         heat = lg["friction_work_j"] - (lg["bristle_energy_j"] - first["bristle_energy_j"])
         dissipated = heat + lg["viscous_dissipation_j"] + lg["redirection_work_j"]
-        dissipated = dissipated + lg["shift_release_j"] + lg.get("clutch_heat_j", 0.0)
+        dissipated = dissipated + lg["shift_release_j"] + lg.get("clutch_heat_j", 0.0) + lg.get("plate_heat_j", 0.0)
         return lg["input_work_j"] - lg["road_work_j"] - stored - dissipated
 
     @property

@@ -127,7 +127,8 @@ def read_table(path: Path) -> Result:
     n = table.num_rows
     locked = {"crank_angle_rad": col["engine_angle_rad"], "crank_speed_rad_per_s": col["engine_speed_rad_per_s"],
               "clutch_slip_rad_per_s": np.zeros(n), "clutch_torque_nm": col["damper_torque_pump_side_nm"],
-              "clutch_locked": np.ones(n), CLUTCH_HEAT: np.zeros(n)}  # a table from before the clutch
+              "clutch_locked": np.ones(n), CLUTCH_HEAT: np.zeros(n),  # a table from before the clutch
+              "plate_heat_j": np.zeros(n)}  # ... or before the control plate
     return Result(
         params=params, scenario=run["scenario"], time_step_s=run["time_step_s"], time_s=col["time_s"],
         angles_rad=np.column_stack([col[f"{b}_angle_rad"] for b in bodies]),

@@ -12,7 +12,8 @@ Every metric is in SI units with the unit in its name:
 - ``settling_time_s``: after the last input change, the time until the damper torque stays
   within 2 % of the change it made (at least 1 N*m) of its final value; NaN if it never does;
 - ``max_normal_force_n``: the largest |N_i| of any coil (doc/model.md s3, Eq. 6);
-- ``friction_heat_j``: the heat the coils' friction made over the run;
+- ``friction_heat_j``: the heat the coils' friction made over the run; ``plate_heat_j``: the
+  friction control plate's (doc/dmf.md; 0 without one);
 - ``far_end_compression_ratio``: at the peak, the compression of the segment at the unloaded
   end over the one at the loaded end (1: even; the paper's "end coil partly inactive" is < 1);
   ``far_end_share``: the far-end segment's compression over the mean (analysis.compression_evenness);
@@ -37,6 +38,7 @@ METRICS = (
     "loop_area_j", "equivalent_stiffness_nm_per_rad", "equivalent_damping_nms_per_rad", "loop_shape_ratio",
     "settling_time_s", "max_normal_force_n", "friction_heat_j", "far_end_compression_ratio", "far_end_share",
     "engine_speed_rpm_initial", "energy_residual_relative", "clutch_energy_j", "lowest_engine_speed_rpm",
+    "plate_heat_j",
 )
 SETTLING_BAND = 0.02
 SETTLING_FLOOR_NM = 1.0
@@ -119,6 +121,7 @@ class MetricsAccumulator:
         out["engine_speed_rpm_initial"] = self.engine_speed0
         out["lowest_engine_speed_rpm"] = self.lowest_engine_speed
         out["clutch_energy_j"] = float(last.ledger["clutch_heat_j"][-1]) - self.first_ledger["clutch_heat_j"]
+        out["plate_heat_j"] = float(last.ledger["plate_heat_j"][-1]) - self.first_ledger["plate_heat_j"]
         input_work = float(last.ledger["input_work_j"][-1]) - self.first_ledger["input_work_j"]
         out["energy_residual_relative"] = self.residual / abs(input_work) if input_work else 0.0
         if self.peak_state is not None and params.elements > 0 and params["damper.model"] == "discrete":

@@ -1,8 +1,9 @@
 # The dual-mass flywheel's start-up (doc/dmf.md): the first stage's rate, the second stage's free
-# angle and the grease channel's friction coefficient, 4 x 3 x 3 = 36 engine starts in neutral
-# with config/dmf.yaml. Feasible: the coils never solid (end_stop_margin_rad >= 0). The softest
-# first stage isolates idle best (doc/dmf.md), so it is minimised with the start's peak twist.
-# Not yet here (issue 36): isolation at idle and the launch's peak as metrics, the control plate.
+# angle, the friction control plate's torque and clearance and the grease channel's friction
+# coefficient, 3 x 2 x 3 x 3 x 2 = 108 engine starts in neutral with config/dmf.yaml. Feasible:
+# the coils never solid (end_stop_margin_rad >= 0). The softest first stage isolates idle best
+# (doc/dmf.md), so it is minimised with the start's peak twist.
+# Not here: isolation at idle and the launch's peak as metrics (a case runs one scenario).
 #   clutch-damper sweep dmf_design --out out/dmf_design
 study:
   name: dmf_design
@@ -10,13 +11,15 @@ study:
   config: ../dmf.yaml
   scenario: engine_start
   axes:
-    arc_spring.rate_n_per_m: {start: 9000.0, stop: 24000.0, num: 4}   # n_s R^2 k 180 .. 480 N*m/rad (3.1 .. 8.4 N*m/deg)
-    inner_damper.engage_angle_rad: [0.1745, 0.35, 0.5236]              # free angle 10, 20, 30 deg
-    friction.static_coefficient: [0.05, 0.07, 0.10]                    # greased steel on steel
+    arc_spring.rate_n_per_m: {start: 9000.0, stop: 24000.0, num: 3}   # n_s R^2 k 180 .. 480 N*m/rad (3.1 .. 8.4 N*m/deg)
+    inner_damper.engage_angle_rad: [0.35, 0.5236]                      # free angle 20, 30 deg
+    control_plate.friction_torque_nm: [5.0, 15.0, 30.0]                # the plate's T_p
+    control_plate.clearance_rad: [0.0698, 0.1396, 0.2094]              # its clearance, 4, 8, 12 deg
+    friction.static_coefficient: [0.05, 0.10]                          # greased steel on steel
   tie:
     friction.kinetic_coefficient: friction.static_coefficient          # the flat Stribeck curve of config/dmf.yaml
-  metrics: [max_windup_rad, end_stop_margin_rad, peak_damper_torque_nm, friction_heat_j, lowest_engine_speed_rpm,
-            energy_residual_relative]
+  metrics: [max_windup_rad, end_stop_margin_rad, peak_damper_torque_nm, friction_heat_j, plate_heat_j,
+            lowest_engine_speed_rpm, energy_residual_relative]
   design:
     minimise: [arc_spring.rate_n_per_m, max_windup_rad]
     constraints:

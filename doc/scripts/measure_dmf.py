@@ -3,9 +3,11 @@ the same engine and car (config/default.yaml): the characteristic, loops against
 damper's mode, isolation at the 2nd order, the engine start and the launch.
 
     .venv/bin/python doc/scripts/measure_dmf.py [--quick]
+    .venv/bin/python doc/scripts/measure_dmf.py --study out/dmf_design   # after `clutch-damper sweep dmf_design`
 
 Prints the figures doc/dmf.md quotes, from the shipped parameter files; ``--quick`` skips the
-loops at speed and the isolation table (a minute instead of several).
+loops at speed and the isolation table (a minute instead of several); ``--study`` prints the
+design study's tables from its results instead.
 """
 
 from __future__ import annotations
@@ -96,7 +98,17 @@ def engine_start(params) -> dict:
     return {"peak_twist_deg": math.degrees(float(np.abs(twist).max())),
             "peak_torque_nm": float(np.abs(result.damper_torque_pump_side_nm).max()),
             "end_stop": bool(np.any(np.abs(twist) > stop)),
-            "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0)}
+            "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0),
+            "plate_heat_j": float(result.ledger["plate_heat_j"][-1])}
+
+
+def idle_twist(params) -> tuple[float, float]:
+    """Idling in neutral with the firing pulses (``idle``), its last second: the twist's swing
+    peak to peak and its mean, deg."""
+    result = run_scenario(params, named(params, "idle"), record_interval_s=1e-3)
+    last = result.time_s >= result.time_s[-1] - 1.0
+    twist = np.degrees(result.windup_rad[last])
+    return float(np.ptp(twist)), float(twist.mean())
 
 
 def launch(params, overrides: dict) -> dict:
@@ -114,6 +126,43 @@ def launch(params, overrides: dict) -> dict:
             "twist_deg": math.degrees(float(twist.max())), "end_stop": bool(np.any(np.abs(twist) > stop)),
             "residual_j": float(np.abs(result.energy_residual_j()).max()),
             "input_kj": result.ledger["input_work_j"][-1] / 1e3, "state": run.engine.state}
+
+
+def plate_loop(dmf) -> None:
+    """The plate's closed form on the bench: a 0 -> 0.5 rad stroke at 100 rpm, 0.2 Hz, the coils
+    frictionless and one stage, two cycles; the last one's plate heat against 2 T_p (stroke -
+    alpha - 2 T_p / k_p) (test/model/test_powertrain.py)."""
+    stroke = 0.5
+    base = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+                               "inner_damper.enabled": False})
+    t_p, alpha, k_p = (dmf[f"control_plate.{k}"] for k in ("friction_torque_nm", "clearance_rad", "stiffness_nm_per_rad"))
+    for on in (True, False):
+        p = base.with_overrides({"control_plate.enabled": on})
+        r = run_scenario(p, bench_hysteresis(p, engine_speed_rad_per_s=rpm_to_rad_per_s(SLOW_RPM),
+                                             amplitude_rad=stroke / 2, mean_windup_rad=stroke / 2, frequency_hz=0.2,
+                                             cycles=2))
+        heat = r.ledger["plate_heat_j"]
+        rows = last_cycle(r, 0.2)
+        residual = float(np.abs(r.energy_residual_j()).max())
+        print(f"plate {'on' if on else 'off'}, bench 0 -> {stroke:g} rad at {SLOW_RPM:g} rpm, 0.2 Hz, coils frictionless: "
+              f"plate heat over the last cycle {heat[-1] - heat[rows][0]:.3f} J against "
+              f"{2 * t_p * (stroke - alpha - 2 * t_p / k_p) if on else 0.0:.3f} J; ledger residual {residual:.1e} J of "
+              f"{r.ledger['input_work_j'][-1]:.1f} J input")
+
+
+def study_tables(folder: Path) -> None:
+    """The dmf_design sweep's peak twist (deg, the largest over the other axes) by first-stage
+    rate and by the plate's clearance, against the plate's torque; the margins and the ledger."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(str(folder / "results.parquet")).to_pandas()
+    table["peak twist [deg]"] = np.degrees(table["max_windup_rad"])
+    for rows in ("arc_spring.rate_n_per_m", "control_plate.clearance_rad", "friction.static_coefficient"):
+        print(table.pivot_table(index=rows, columns="control_plate.friction_torque_nm", values="peak twist [deg]",
+                                aggfunc="max").round(2).to_string())
+    print(f"{len(table)} cases, {int((table['status'] == 'ok').sum())} ok; end-stop margin at least "
+          f"{table['end_stop_margin_rad'].min():.3f} rad; relative ledger residual at most "
+          f"{table['energy_residual_relative'].max():.1e}; plate heat at most {table['plate_heat_j'].max():.2f} J")
 
 
 def identify(dmf) -> None:
@@ -140,7 +189,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--picture", type=Path, default=None, help="also draw doc/dmf.md's picture here")
+    parser.add_argument("--study", type=Path, default=None, help="print the dmf_design sweep's tables from this folder")
     args = parser.parse_args()
+    if args.study is not None:
+        study_tables(args.study)
+        return
     dmf, disc = load_parameters(DMF), load_parameters()
     c = characteristic(dmf)
     print(f"characteristic ({SLOW_RPM:g} rpm, {SLOW_HZ:g} Hz, 0 -> {c.stroke_rad:.2f} rad):")
@@ -154,11 +207,17 @@ def main() -> None:
         hz, rpm = first_resonance(p)
         print(f"{name}: the damper's mode in gear {GEAR} at 1000 rpm, 50 N*m: {hz:.2f} Hz, the 2nd order's at "
               f"{rpm:.0f} rpm (idle {p['engine.idle_speed_rpm']:g})")
-    for name, p in (("dmf", dmf), ("clutch disc", disc)):
+    plate_loop(dmf)
+    no_plate = dmf.with_overrides({"control_plate.enabled": False})
+    for name, p in (("dmf", dmf), ("dmf without the control plate", no_plate), ("clutch disc", disc)):
         s = engine_start(p)
-        print(f"{name} engine start: peak twist {s['peak_twist_deg']:.2f} deg, peak spring torque "
+        print(f"{name} engine start: peak twist {s['peak_twist_deg']:.2f} deg, peak damper torque (springs and plate) "
               f"{s['peak_torque_nm']:.1f} N*m, end stop {'yes' if s['end_stop'] else 'no'}, idle {s['idle_at_s']:.3f} s "
-              f"after the key, overshoot {s['overshoot']:.1%}")
+              f"after the key, overshoot {s['overshoot']:.1%}, plate heat {s['plate_heat_j']:.2f} J")
+    for name, p in (("dmf", dmf), ("dmf without the control plate", no_plate)):
+        swing, mean = idle_twist(p)
+        print(f"{name} idling in neutral, firing pulses on: twist {swing:.2f} deg peak to peak about {mean:.2f} deg "
+              f"(the plate's clearance {math.degrees(dmf['control_plate.clearance_rad']):.1f} deg)")
     engine_max = max(dmf["engine.full_load_torque_nm"])
     capacity = ClutchCharacteristic.of(dmf).static(1.0)
     print(f"launches in 1st from idle; the engine's maximum {engine_max:g} N*m, the clutch's closed capacity "
@@ -195,10 +254,11 @@ def main() -> None:
     for rpm in ISOLATION_RPM:
         a = isolation(dmf, rpm)
         b = isolation(disc, rpm)
+        c = isolation(no_plate, rpm)
         table["dmf"].append(a)
         table["disc"].append(b)
         print(f"  {rpm:5.0f} rpm: dmf {a[0]:7.3f} / {a[1]:7.3f}, clutch disc {b[0]:7.3f} / {b[1]:7.3f}, "
-              f"dmf / disc {a[0] / b[0]:.3f}")
+              f"dmf / disc {a[0] / b[0]:.3f}; dmf without the plate {c[0]:7.3f} / {c[1]:7.3f}, / disc {c[0] / b[0]:.3f}")
     smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
     if args.picture is not None:
         from clutch_damper_ros.visual.figures import dmf_figure

@@ -192,3 +192,68 @@ def test_the_firing_harmonics_step_mean_is_the_closed_form_mean_at_a_large_step(
         assert engine_pulsation_torque(theta, w, h, p) == pytest.approx(exact, rel=1e-12, abs=1e-12)
     midpoint = 60.0 * math.cos(2.0 * (0.7 + 0.5 * 500.0 * 2.5e-3) + 0.3) + 20.0 * math.cos(4.0 * (0.7 + 0.625) - 1.0)
     assert abs(engine_pulsation_torque(0.7, 500.0, 2.5e-3, p) - midpoint) > 5.0  # the factor matters there
+
+
+# --- the friction control plate (powertrain.plate_torque, doc/dmf.md) --------------------------
+PLATE_T, PLATE_ALPHA, PLATE_K = 15.0, 0.1396, 5000.0  # config/dmf.yaml's
+
+
+def _plate_loops(stroke: float):
+    """Bench loops 0 -> ``stroke`` rad at 100 rpm, 0.2 Hz, the coils frictionless and one stage:
+    with the plate, and the same without it."""
+    from clutch_damper_ros.inputs.scenarios import bench_hysteresis
+    from clutch_damper_ros.model import load_parameters
+
+    base = load_parameters("config/dmf.yaml").with_overrides({
+        "friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0, "inner_damper.enabled": False})
+    runs = []
+    for on in (True, False):
+        p = base.with_overrides({"control_plate.enabled": on})
+        runs.append(run_scenario(p, bench_hysteresis(p, engine_speed_rad_per_s=100 * math.pi / 30,
+                                                     amplitude_rad=stroke / 2, mean_windup_rad=stroke / 2,
+                                                     frequency_hz=0.2, cycles=2)))
+    return runs
+
+
+def test_the_plate_dissipates_twice_its_torque_over_the_stroke_beyond_its_clearance():
+    stroke = 0.5
+    plate, bare = _plate_loops(stroke)
+    last = plate.time_s >= plate.time_s[-1] - 5.0  # the last cycle
+    heat = plate.ledger["plate_heat_j"]
+    per_cycle = heat[-1] - heat[last][0]
+    # each way, it slides over the stroke less its clearance and its elastic range at both ends
+    assert per_cycle == pytest.approx(2 * PLATE_T * (stroke - PLATE_ALPHA - 2 * PLATE_T / PLATE_K), rel=2e-3)
+    # what it adds to the damper's torque: 0 within the clearance, +-T_p while it slides
+    added = plate.damper_torque_pump_side_nm[last] - bare.damper_torque_pump_side_nm[last]
+    assert np.abs(added).max() == pytest.approx(PLATE_T, rel=1e-3)
+    sliding = np.abs(np.abs(added) - PLATE_T) < 1e-3
+    free = np.abs(added) < 1e-3
+    assert sliding.mean() > 0.4 and free.mean() > 0.15  # 72 % and 28 % of the travel, less the elastic ends
+    # measured 4.6e-6: the substep that reaches T_p pushes the holding spring past it, and the
+    # return map takes that back, 0.5 k_p (overshoot)^2 per engagement
+    assert np.abs(plate.energy_residual_j()).max() < 1e-5 * plate.ledger["input_work_j"][-1]
+
+
+def test_a_stroke_within_the_clearance_drags_the_plate_once_then_never():
+    stroke = 0.12  # less than the 0.1396 rad clearance
+    plate, bare = _plate_loops(stroke)
+    # it starts centred on 0: the first stroke drags it by the stroke less half its clearance
+    # and its elastic range; from then on the whole stroke lies within its clearance
+    heat = plate.ledger["plate_heat_j"]
+    assert heat[-1] == pytest.approx(PLATE_T * (stroke - PLATE_ALPHA / 2 - PLATE_T / PLATE_K), rel=1e-9)
+    later = plate.time_s > 3.0  # after the first stroke's top (2.5 s)
+    assert np.abs(heat[later] - heat[later][0]).max() < 1e-9  # the stroke's top meets the edge again exactly
+    # it adds torque only at the top, where the stroke meets it again and loads its tabs (k_p)
+    added = plate.damper_torque_pump_side_nm[later] - bare.damper_torque_pump_side_nm[later]
+    below_the_edge = plate.windup_rad[later] < stroke - PLATE_T / PLATE_K - 1e-4
+    assert np.abs(added[below_the_edge]).max() < 1e-9 and np.abs(added).max() <= PLATE_T * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("key, value", [("control_plate.clearance_rad", 2.0), ("control_plate.friction_torque_nm", -1.0),
+                                        ("control_plate.stiffness_nm_per_rad", 0.0)])
+def test_a_plate_that_cannot_work_is_refused_with_the_key_named(key, value):
+    from clutch_damper_ros.model import load_parameters
+    from clutch_damper_ros.model.parameters import ParameterError
+
+    with pytest.raises(ParameterError, match=key.replace(".", r"\.")):
+        load_parameters("config/dmf.yaml", overrides=[f"{key}={value}"])

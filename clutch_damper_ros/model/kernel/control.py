@@ -49,19 +49,20 @@ from ..layout import (
     P_RADIUS, P_RELATIVE_TOLERANCE, P_SPRINGS, S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
-    N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK,
+    L_PLATE_HEAT, N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE, P_HOLD_GRID_STEP_AT_KINK,
     P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
-    S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT,
+    S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
+    P_PLATE_STIFFNESS, P_PLATE_TORQUE,
 )
-from ..powertrain import engine_pulsation_torque
+from ..powertrain import drag_plate, engine_pulsation_torque, plate_sliding
 from .driveline import driveline_matrices
 from .estimate import (
     crosses_zero_windup, difference_estimate, error_estimate, error_weights, excitation_estimate, torque_scale,
 )
 from .step import STATUS_CLUTCH_SLIPS, STATUS_DIVERGED, STATUS_OK, book_point, evaluate_state, solve_and_update, step_rates
 from .workspace import (
-    DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS, MAX_LEVEL,
-    VC_FORCE, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
+    DR_INV, EL_FR, EL_N, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_PLATE_ERROR, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS, LEVELS,
+    LG_PLATE, MAX_LEVEL, VC_FORCE, SV_HALF, SV_LAST, SV_OLD, SV_OLDER, SV_START, SV_WHOLE,
 )
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -198,18 +199,26 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     seg, elem, system, vec, saved, ev, drive, shape = ws
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
     step_rates(q, v, h, p, bench, elem, ev)
+    it = z.shape[0] + 1
+    plate_slid = p[P_PLATE_ON] != 0.0 and plate_sliding(q[0] - q[it], v[0] - v[it], ledger[LG_PLATE], p)
     status, solves, second = solve_and_update(q, v, z, ledger, t, h, drive[DR_INV + level], t_gear_extra,
                                               t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev, shape)
     note_solves(stats, solves, second)
+    if p[P_PLATE_ON] != 0.0 and status == STATUS_OK:  # the plate slid where the step pushed it beyond T_p
+        ledger[LG_PLATE], heat = drag_plate(q[0] - q[it], ledger[LG_PLATE], p)
+        ledger[L_PLATE_HEAT] += heat
+        # a step that began holding and ended beyond T_p applied the holding spring past it: k_p
+        # times the angle it slid is the torque that was wrong (the error control refines it)
+        ev[EV_PLATE_ERROR] = 0.0 if plate_slid else p[P_PLATE_STIFFNESS] * heat / p[P_PLATE_TORQUE]
     return status
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def evaluate(q, v, z, held, p, bench, ws):
+def evaluate(q, v, z, ledger, held, p, bench, ws):
     """The forces at the present state (step.evaluate_state)."""
     seg, elem, system, vec, saved, ev, drive, shape = ws
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
-    evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec, shape)
+    evaluate_state(q, v, z, te, extra, ratio, offset, ledger[LG_PLATE], p, bench, seg, elem, ev, vec, shape)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
@@ -217,7 +226,7 @@ def evaluate_and_book(q, v, z, ledger, stats, t, h_before, after_a_step, held, p
     """An accepted point at time t: its forces, the ledger's trapezoid over the h_before that
     led here (if ``after_a_step``), the run's extreme torques."""
     ev = ws[5]
-    evaluate(q, v, z, held, p, bench, ws)
+    evaluate(q, v, z, ledger, held, p, bench, ws)
     book_point(ledger, ev, h_before, after_a_step, bench[B_ON] != 0.0)
     note_torque(stats, ev, t)
 
@@ -261,6 +270,8 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
                                   bristle_weight, p)
         if pulsing:
             err = max(err, excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl))
+        if p[P_PLATE_ON] != 0.0:
+            err = max(err, ev[EV_PLATE_ERROR])
         err /= tol
     if not math.isfinite(err) and level >= MAX_LEVEL + 1:
         load_state(saved, SV_START, q, v, z, ledger)
@@ -304,15 +315,19 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
     save_state(saved, SV_HALF, q, v, z, ledger)  # the next level's whole step, if this one is refused
     st2 = st1
     mid_pump = mid_first = mid_last = 0.0
+    plate_error = ev[EV_PLATE_ERROR]
     if st1 == STATUS_OK:
-        evaluate(q, v, z, held, p, bench, ws)
+        evaluate(q, v, z, ledger, held, p, bench, ws)
         book_point(ledger, ev, half, True, bench[B_ON] != 0.0)
         mid_pump = ev[EV_T_PUMP]
         mid_first, mid_last = ev[EV_LIFTED_FIRST], ev[EV_LIFTED_LAST]
         st2 = substep(q, v, z, ledger, stats, t + half, half, whole_level + 1, held, p, bench, ws)
+        plate_error = max(plate_error, ev[EV_PLATE_ERROR])
     halves_ok = st1 == STATUS_OK and st2 == STATUS_OK
     err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if halves_ok and whole_ok \
         else math.inf
+    if p[P_PLATE_ON] != 0.0:
+        err = max(err, plate_error / tol)
     if not math.isfinite(err) and whole_level >= MAX_LEVEL and not halves_ok:
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_DIVERGED, 0, level, half, kinked, have_whole
@@ -385,7 +400,7 @@ def controlled_grid_step(q, v, z, ledger, stats, t0, h, level, held, tol_of, by_
             # a single substep's solve leaves the start's evaluation as it was (step.py writes the
             # step's own rows only); the doubling evaluated its middle
             if not by_history:
-                evaluate(q, v, z, held, p, bench, ws)
+                evaluate(q, v, z, ledger, held, p, bench, ws)
             continue
         pos += span
         substeps += kept

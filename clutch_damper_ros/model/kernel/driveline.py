@@ -125,9 +125,11 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
             dmat[1, 1] = m1
         inv = drive[DR_INV + level]
         invert_small(dmat, nb, inv)
-        if joined:
-            for a in range(nb):
+        if joined:  # G = D'^-1 P; its rows 0 and 1 are equal in exact arithmetic: made so in floating point,
+            for a in range(nb):  # so that the disc's speed stays the secondary's to the bit
                 inv[a, 1] = inv[a, 0]
+            for b in range(nb):
+                inv[1, b] = inv[0, b]
         scale *= 0.5
 
 

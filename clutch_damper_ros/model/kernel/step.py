@@ -107,8 +107,9 @@ def chain_constants(p, J):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, vec, shape):
-    """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4).
+def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, seg, elem, ev, vec, shape):
+    """The forces at the state (q, v, z) with engine torque ``te`` held (doc/model.md s1-s4);
+    ``plate_offset``: the friction control plate's (powertrain.plate_torque; the ledger's LG_PLATE).
 
     Fills ``seg`` and ``elem`` (per segment and element: chain forces, N_i, f_i, g(v_i)), ``ev``
     (the damper torques T_pump and T_turbine of s3, the road load, the ledger's powers and stored
@@ -128,7 +129,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, p, bench, seg, elem, ev, v
     vt = v[it]
     windup = q[0] - q[it]
     windup_rate = v[0] - vt
-    t_couple, k_couple, c_couple, e_couple = wind_up_coupling(windup, windup_rate, p)
+    t_couple, k_couple, c_couple, e_couple = wind_up_coupling(windup, windup_rate, p, plate_offset)
     sum_f = 0.0
     p_heat = 0.0
     p_redir = 0.0

@@ -49,7 +49,8 @@ SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
 (EV_T_PUMP, EV_T_TURB, EV_TE, EV_TE_STEP, EV_T_COUPLE, EV_K_COUPLE, EV_C_COUPLE, EV_WINDUP, EV_WINDUP_RATE,
  EV_DRIVE, EV_T_ROAD, EV_SUM_F,
  EV_P_VISC, EV_P_REDIR, EV_P_HEAT, EV_P_DRIVE, EV_KINETIC, EV_POTENTIAL, EV_BRISTLE,
- EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_WEIGHTS) = range(23)
+ EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_PLATE_ERROR, EV_WEIGHTS) = range(24)
+# EV_PLATE_ERROR: the last substep's error at the friction control plate, N*m (control.substep)
 # from EV_WEIGHTS on, the error estimate's weights (estimate.error_weights): element displacement
 # and velocity, then each body's angle (pump, the block's bodies), then each body's speed
 
@@ -58,9 +59,11 @@ def n_weights(bodies: int) -> int:
     return 2 + 2 * (1 + bodies)
 
 # ledger array: the N_LEDGER values, then the trapezoid's memory of the last point's powers and
-# the step that led there
-LEDGER_SIZE = N_LEDGER + 6
-LG_READY, LG_VISC, LG_REDIR, LG_HEAT, LG_DRIVE, LG_H = range(N_LEDGER, N_LEDGER + 6)
+# the step that led there, then the friction control plate's offset (the wind-up at the middle
+# of its clearance, powertrain.drag_plate): state, kept here so that a refused substep, which
+# restores the ledger, restores it too
+LEDGER_SIZE = N_LEDGER + 7
+LG_READY, LG_VISC, LG_REDIR, LG_HEAT, LG_DRIVE, LG_H, LG_PLATE = range(N_LEDGER, N_LEDGER + 7)
 
 # subdivision levels: level L steps h / 2^L; the control refines to MAX_LEVEL at most
 MAX_LEVEL = 12
