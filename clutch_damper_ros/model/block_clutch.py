@@ -80,18 +80,11 @@ class BlockClutch(Clutch):
         self.slipping_packed = packed.copy()
         self.slipping_packed[P_CLUTCH_LOCKED] = 0.0
         self.slipping_packed[P_CLUTCH_CAPACITY] = 0.0
-        if self.locked:
-            self._use_locked()
-        else:
-            self.sim.packed[:] = self.slipping_packed
+        self._apply_mode()
 
     # --- modes ------------------------------------------------------------------------------
-    def _use_locked(self) -> None:
-        p = self.locked_packed
-        self.static_capacity = self.curve.static(self.engagement)
-        p[P_CLUTCH_CAPACITY] = max(self.static_capacity, 1e-300)  # > 0: checked
-        self.sim.packed[:] = p
-        self.sim.forget_history()
+    def _crank_phases(self, p: np.ndarray) -> None:
+        pass  # the crank is the pump: the kernel's phases hold
 
     def slip_from(self, engine_speed: float) -> None:
         """Slipping from now, the engine, the damper and the secondary at ``engine_speed`` (a
@@ -158,6 +151,7 @@ def lock_torque_rows(driveline, first: int, q: np.ndarray, v: np.ndarray, t_turb
     for link in driveline.links:
         if 1 in (link.upstream, link.downstream):
             up, down = first + link.upstream, first + link.downstream
-            torque = link.stiffness_nm_per_rad * (q[:, up] - q[:, down]) + link.damping_nms_per_rad * (v[:, up] - v[:, down])
+            torque = (link.stiffness_nm_per_rad * (q[:, up] - q[:, down])
+                      + link.damping_nms_per_rad * (v[:, up] - v[:, down]))
             f_1 += torque if link.downstream == 1 else -torque
     return (j1 * t_turbine - j0 * f_1) / (j0 + j1)

@@ -152,20 +152,27 @@ class Clutch:
         self.slipping_packed[P_I_PUMP] = self.disc
         self.slipping_packed[P_PULSE_COUNT] = 0.0  # the harmonics act on the engine side (here)
         self.slipping_packed[P_CLUTCH_CAPACITY] = 0.0
+        self._apply_mode()
+
+    # --- modes ------------------------------------------------------------------------------
+    def _apply_mode(self) -> None:
         if self.locked:
             self._use_locked()
         else:
             self.sim.packed[:] = self.slipping_packed
 
-    # --- modes ------------------------------------------------------------------------------
     def _use_locked(self) -> None:
         p = self.locked_packed
         self.static_capacity = self.curve.static(self.engagement)
         p[P_CLUTCH_CAPACITY] = max(self.static_capacity, 1e-300)  # > 0: checked
-        for k in range(int(p[P_PULSE_COUNT])):  # the crank leads the pump by the slip angle
-            p[P_PULSE_PHASE + k] = self.crank_packed[P_PULSE_PHASE + k] + p[P_PULSE_ORDER + k] * self.slip_angle
+        self._crank_phases(p)
         self.sim.packed[:] = p
         self.sim.forget_history()
+
+    def _crank_phases(self, p: np.ndarray) -> None:
+        """The firing harmonics' phases while locked: the crank leads the pump by the slip angle."""
+        for k in range(int(p[P_PULSE_COUNT])):
+            p[P_PULSE_PHASE + k] = self.crank_packed[P_PULSE_PHASE + k] + p[P_PULSE_ORDER + k] * self.slip_angle
 
     def slip_from(self, engine_speed: float) -> None:
         """Slipping from now, the engine side at ``engine_speed`` (a launch's start)."""

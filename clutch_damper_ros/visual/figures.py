@@ -311,3 +311,23 @@ def dmf_figure(found, isolation: dict[str, list[tuple[float, float]]], path: Pat
     right.legend()
     return _finish(fig, path, "config/dmf.yaml against config/default.yaml: the same engine, excitation and car "
                               "(doc/dmf.md)")
+
+
+def dmf_passage_figure(loops: list[dict], starts: dict[str, tuple[np.ndarray, np.ndarray]], path: Path) -> Path:
+    """A DMF's bench loops at each speed (rows of measure_dmf.loops: rpm, windup_rad, torque_nm)
+    and the engine start's twist against time per variant (doc/dmf.md)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for row in loops:
+        left.plot(np.degrees(row["windup_rad"]), row["torque_nm"], lw=1.0, label=f"{row['rpm']:.0f} rpm")
+    left.set_xlabel("twist [deg]")
+    left.set_ylabel("damper torque [N·m]")
+    left.set_title("loops against speed (bench, 2 Hz)")
+    left.legend(fontsize=8)
+    for name, (t, twist) in starts.items():
+        right.plot(t, np.degrees(twist), lw=1.0, label=name)
+    right.set_xlabel("time [s]")
+    right.set_ylabel("twist [deg]")
+    right.set_title("engine start: the resonance passage")
+    right.legend(fontsize=8)
+    return _finish(fig, path, "config/dmf.yaml (the plate on unless said) and config/default.yaml (doc/dmf.md)")
+

@@ -68,7 +68,8 @@ def loops(params, speeds=LOOP_RPM) -> list[dict]:
         moving = int(np.sum(sliding))
         out.append({"rpm": rpm, "area_j": figures.loop_area_j, "thickness_nm": float(thickness),
                     "peak_nm": float(result.damper_torque_pump_side_nm[rows].max()), "sliding_coils": moving,
-                    "coils": coils.shape[1], "pattern": "".join("s" if x else "." for x in sliding)})
+                    "coils": coils.shape[1], "pattern": "".join("s" if x else "." for x in sliding),
+                    "windup_rad": w, "torque_nm": torque})
     return out
 
 
@@ -99,7 +100,7 @@ def engine_start(params) -> dict:
             "peak_torque_nm": float(np.abs(result.damper_torque_pump_side_nm).max()),
             "end_stop": bool(np.any(np.abs(twist) > stop)),
             "idle_at_s": float(reached - params["engine_start.key_on_s"]), "overshoot": float(rpm.max() / idle - 1.0),
-            "plate_heat_j": float(result.ledger["plate_heat_j"][-1])}
+            "plate_heat_j": float(result.ledger["plate_heat_j"][-1]), "time_s": result.time_s, "twist_rad": twist}
 
 
 def idle_twist(params) -> tuple[float, float]:
@@ -148,6 +149,20 @@ def plate_loop(dmf) -> None:
               f"plate heat over the last cycle {heat[-1] - heat[rows][0]:.3f} J against "
               f"{2 * t_p * (stroke - alpha - 2 * t_p / k_p) if on else 0.0:.3f} J; ledger residual {residual:.1e} J of "
               f"{r.ledger['input_work_j'][-1]:.1f} J input")
+
+
+def speed(dmf, disc, rounds: int = 2) -> None:
+    """Real-time factors of the tip-in (paper_step) and the launch, the two installations taking
+    turns ``rounds`` times (after a first run each that compiles and warms)."""
+    cases = [(name, p, scenario) for scenario in ("paper_step", "launch") for name, p in (("dmf", dmf), ("clutch disc", disc))]
+    for _, p, scenario in cases:
+        run_scenario(p, named(p, scenario))
+    rtf: dict[tuple[str, str], list[float]] = {}
+    for _ in range(rounds):
+        for name, p, scenario in cases:
+            rtf.setdefault((name, scenario), []).append(run_scenario(p, named(p, scenario)).real_time_factor)
+    for (name, scenario), values in rtf.items():
+        print(f"speed, {scenario}, {name}: real-time factor {', '.join(f'{x:.0f}' for x in values)}")
 
 
 def study_tables(folder: Path) -> None:
@@ -209,8 +224,9 @@ def main() -> None:
               f"{rpm:.0f} rpm (idle {p['engine.idle_speed_rpm']:g})")
     plate_loop(dmf)
     no_plate = dmf.with_overrides({"control_plate.enabled": False})
+    starts = {}
     for name, p in (("dmf", dmf), ("dmf without the control plate", no_plate), ("clutch disc", disc)):
-        s = engine_start(p)
+        s = starts[name] = engine_start(p)
         print(f"{name} engine start: peak twist {s['peak_twist_deg']:.2f} deg, peak damper torque (springs and plate) "
               f"{s['peak_torque_nm']:.1f} N*m, end stop {'yes' if s['end_stop'] else 'no'}, idle {s['idle_at_s']:.3f} s "
               f"after the key, overshoot {s['overshoot']:.1%}, plate heat {s['plate_heat_j']:.2f} J")
@@ -225,7 +241,7 @@ def main() -> None:
     for title, overrides in LAUNCHES.items():
         for name, p in (("dmf", dmf), ("clutch disc", disc)):
             s = launch(p, overrides)
-            print(f"  {title}, {name}: peak spring torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x "
+            print(f"  {title}, {name}: peak damper torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x "
                   f"the engine's maximum, at {s['at_s']:.3f} s; the clutch locks at {s['lock_s']:.3f} s ({s['locks']} "
                   f"lock, {s['unlocks']} unlocks), the engine up to {s['engine_max_rpm']:.0f} rpm before; heat "
                   f"{s['heat_kj']:.3f} kJ; peak twist {s['twist_deg']:.1f} deg, end stop "
@@ -236,35 +252,43 @@ def main() -> None:
             stronger = dmf.with_overrides({"clutch.clamp_load_n": [f * scale for f in dmf["clutch.clamp_load_n"]]})
             s = launch(stronger, LAUNCHES[title])
             print(f"  {title}, dmf, the clutch {scale:g} x as strong ({scale * capacity / engine_max:.2f} x the engine's "
-                  f"maximum): peak spring torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x, the lock at "
+                  f"maximum): peak damper torque {s['peak_nm']:.1f} N*m = {s['peak_nm'] / engine_max:.2f} x, the lock at "
                   f"{s['lock_s']:.3f} s, the engine up to {s['engine_max_rpm']:.0f} rpm")
+    speed(dmf, disc)
     if args.quick:
         return
     identify(dmf)
     print(f"loops at speed (bench, {LOOP_STROKE[0]:g} -> {LOOP_STROKE[1]:g} rad, 2 Hz, last of 3 cycles), dmf:")
-    for row in loops(dmf):
+    at_speed = loops(dmf)
+    for row in at_speed:
         print(f"  {row['rpm']:5.0f} rpm: area {row['area_j']:7.2f} J, thickness at mid-stroke {row['thickness_nm']:6.2f} "
               f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} coils sliding")
+    print("  without the control plate:", ", ".join(f"{row['rpm']:.0f} rpm {row['area_j']:.2f} J" for row in loops(no_plate)))
     for row in loops(dmf, LOCK_UP_RPM):
         print(f"  {row['rpm']:5.0f} rpm: {row['sliding_coils']} of {row['coils']} coils sliding, element 1 "
               f"(primary's end) to J: {row['pattern']}")
     print(f"isolation, gearbox input's 2nd-order speed amplitude in gear {GEAR}, 50 N*m "
           f"({dmf['engine.amplitudes_nm'][0]:g} N*m of 2nd order on both): rpm, time domain / linear")
-    table = {"dmf": [], "disc": []}
+    table = {"dmf": [], "disc": [], "no_plate": []}
     for rpm in ISOLATION_RPM:
         a = isolation(dmf, rpm)
         b = isolation(disc, rpm)
-        c = isolation(no_plate, rpm)
+        bare = isolation(no_plate, rpm)
         table["dmf"].append(a)
         table["disc"].append(b)
+        table["no_plate"].append(bare)
         print(f"  {rpm:5.0f} rpm: dmf {a[0]:7.3f} / {a[1]:7.3f}, clutch disc {b[0]:7.3f} / {b[1]:7.3f}, "
-              f"dmf / disc {a[0] / b[0]:.3f}; dmf without the plate {c[0]:7.3f} / {c[1]:7.3f}, / disc {c[0] / b[0]:.3f}")
+              f"dmf / disc {a[0] / b[0]:.3f}; dmf without the plate {bare[0]:7.3f} / {bare[1]:7.3f}, / disc "
+              f"{bare[0] / b[0]:.3f}")
     smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
     if args.picture is not None:
-        from clutch_damper_ros.visual.figures import dmf_figure
+        from clutch_damper_ros.visual.figures import dmf_figure, dmf_passage_figure
 
         dmf_figure(c, {"DMF": [(r, a[0]) for r, a in zip(ISOLATION_RPM, table["dmf"])],
+                       "DMF without the plate": [(r, a[0]) for r, a in zip(ISOLATION_RPM, table["no_plate"])],
                        "clutch disc": [(r, b[0]) for r, b in zip(ISOLATION_RPM, table["disc"])]}, args.picture)
+        dmf_passage_figure(at_speed, {name: (s["time_s"], s["twist_rad"]) for name, s in starts.items()},
+                           args.picture.with_name(args.picture.stem + "_passage.png"))
     print("isolation, dmf with the coils' friction off: rpm, time domain / linear")
     for rpm in ISOLATION_RPM:
         a = isolation(smooth, rpm)

@@ -13,10 +13,9 @@ from clutch_damper_ros.model.clutch import clutch_for
 from clutch_damper_ros.model.parameters import ParameterError, load_parameters
 from clutch_damper_ros.model.simulation import Result, Simulation
 from clutch_damper_ros.runs.runner import ScenarioRun
+from test.model.test_clutch import ENGAGEMENT, MU, slipping_run
 
-MU = 0.3  # flat mu_c(slip): the capacity does not move with the slip
-ENGAGEMENT = 0.3  # clamp load 1250 N, halfway between the file's (0.1, 0 N) and (0.5, 2500 N)
-CAPACITY = MU * 1250.0 * 0.1013 * 2  # 75.98 N*m
+CAPACITY = MU * 1250.0 * 0.1013 * 2  # 75.98 N*m: the same clutch.* as test_clutch's (ENGAGEMENT 0.3, MU 0.3)
 STAGES = ["engine", "primary_flywheel", "damper", "secondary_flywheel", "clutch", "disc", "input_shaft", "gearbox",
           "final_drive", "drive_shafts", "wheels", "tyres", "vehicle"]
 RIGID = "driveline.stages=[" + ", ".join(s for s in STAGES if s != "clutch") + "]"  # secondary + disc one body
@@ -40,12 +39,7 @@ def _slipping(params, engine_speed, engine_torque, seconds):
     sim.start(Scenario("slip", seconds, initial_gear=0))
     assert isinstance(clutch_for(sim, None), BlockClutch)
     clutch = BlockClutch(sim, engagement=ENGAGEMENT)
-    clutch.slip_from(engine_speed)
-    n = int(round(seconds / sim.time_step_s))
-    buf = sim.record_buffers(n + 2)
-    for k in range(n):
-        clutch.tick(engine_torque, ENGAGEMENT, 1, buf, 1, record_last=(k == n - 1))
-    return buf.to_result(sim, "slip", 0.0), clutch
+    return slipping_run(sim, clutch, engine_speed, engine_torque, seconds), clutch
 
 
 def _momenta(r: Result, params) -> tuple[np.ndarray, np.ndarray]:

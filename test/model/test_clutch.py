@@ -37,12 +37,17 @@ def _slipping(params, engine_speed, engine_torque, seconds, gear=0):
     sim = Simulation(params)
     sim.start(Scenario("slip", seconds, initial_gear=gear))
     clutch = Clutch(sim, engagement=ENGAGEMENT)
+    return slipping_run(sim, clutch, engine_speed, engine_torque, seconds), clutch, sim
+
+
+def slipping_run(sim, clutch, engine_speed, engine_torque, seconds) -> Result:
+    """``clutch`` slipping from ``engine_speed`` at ENGAGEMENT for ``seconds``, a tick at a time."""
     clutch.slip_from(engine_speed)
     n = int(round(seconds / sim.time_step_s))
     buf = sim.record_buffers(n + 2)
     for k in range(n):
         clutch.tick(engine_torque, ENGAGEMENT, 1, buf, 1, record_last=(k == n - 1))
-    return buf.to_result(sim, "slip", 0.0), clutch, sim
+    return buf.to_result(sim, "slip", 0.0)
 
 
 def _output_momentum(r: Result, params) -> np.ndarray:

@@ -72,8 +72,8 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
     clutch after the damper joins bodies 0 and 1: their rows are summed into row 0 and row 1
     says dv_1 = dv_0 (the clutch's torque is the constraint's, never a number), so the inverse
     kept is G = D'^-1 P, with P r = (r_0 + r_1, 0, r_2 ...): the step's solve is unchanged, and
-    because P e_0 = e_0 its Sherman-Morrison update on body 0 (linear_solve) still holds.  A geared link
-    (drive shafts) couples the gearbox at 1/G; in neutral (G = 0) it carries nothing.  Nothing
+    because P e_0 = e_0 its Sherman-Morrison update on body 0 (linear_solve) still holds.  A
+    geared link (drive shafts) couples the gearbox at 1/G; in neutral (G = 0) it carries nothing.  Nothing
     is done if they are there already for these inputs (DR_KEY)."""
     if _made_for(drive, p, ratio, on_bench, h, levels):
         return
@@ -125,8 +125,8 @@ def driveline_matrices(p, ratio, on_bench, drive, h, levels):
             dmat[1, 1] = m1
         inv = drive[DR_INV + level]
         invert_small(dmat, nb, inv)
-        if joined:  # G = D'^-1 P; its rows 0 and 1 are equal in exact arithmetic: made so in floating point,
-            for a in range(nb):  # so that the disc's speed stays the secondary's to the bit
+        if joined:  # G = D'^-1 P, whose rows 0 and 1 are equal in exact arithmetic: made equal in
+            for a in range(nb):  # floating point too, so that the disc's speed stays the secondary's to the bit
                 inv[a, 1] = inv[a, 0]
             for b in range(nb):
                 inv[1, b] = inv[0, b]
