@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.parameters import ParameterError
+from ..model.parameters import DEFAULT_CONFIG, ParameterError
 from .common import out_dir, write_json
 from .numbers import positive_int
 
@@ -85,7 +85,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """This family's commands on the ``clutch-damper`` parser."""
     sw = sub.add_parser("sweep", help="a design study on Dask: STUDY.yaml's cases, results.parquet and figures")
-    sw.add_argument("study", help="a study file, or a shipped one by name: paper_design, uneven_compression")
+    shipped = ", ".join(sorted(p.stem for p in (DEFAULT_CONFIG.parent / "studies").glob("*.yaml")))  # as study.py finds them
+    sw.add_argument("study", help=f"a study file, or a shipped one by name: {shipped}")
     sw.add_argument("--out", type=Path, default=Path("out/sweep"),
                     help="output folder; a rerun with the same folder skips the finished cases")
     sw.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",

@@ -4,6 +4,7 @@ damper's mode, isolation at the 2nd order, the engine start and the launch.
 
     .venv/bin/python doc/scripts/measure_dmf.py [--quick]
     .venv/bin/python doc/scripts/measure_dmf.py --study out/dmf_design   # after `clutch-damper sweep dmf_design`
+    .venv/bin/python doc/scripts/measure_dmf.py --study out/dmf_launch   # ... or dmf_launch
 
 Prints the figures doc/dmf.md quotes, from the shipped parameter files; ``--quick`` skips the
 loops at speed and the isolation table (a minute instead of several); ``--study`` prints the
@@ -171,6 +172,16 @@ def study_tables(folder: Path) -> None:
     import pyarrow.parquet as pq
 
     table = pq.read_table(str(folder / "results.parquet")).to_pandas()
+    if "clutch.clamp_load_n" in table:  # dmf_launch: the racing start's peak by rate and clutch
+        table["clamp closed [N]"] = [float(np.asarray(c)[-1]) for c in table["clutch.clamp_load_n"]]
+        for values in ("peak_damper_torque_nm", "end_stop_margin_rad"):
+            print(table.pivot_table(index="arc_spring.rate_n_per_m", columns="clamp closed [N]", values=values,
+                                    aggfunc="max" if values.startswith("peak") else "min").round(3).to_string())
+        print(table.pivot_table(index="control_plate.friction_torque_nm", columns="inner_damper.engage_angle_rad",
+                                values="peak_damper_torque_nm", aggfunc="max").round(1).to_string())
+        print(f"{len(table)} cases, {int((table['status'] == 'ok').sum())} ok; relative ledger residual at most "
+              f"{table['energy_residual_relative'].max():.1e}")
+        return
     table["peak twist [deg]"] = np.degrees(table["max_windup_rad"])
     for rows in ("arc_spring.rate_n_per_m", "control_plate.clearance_rad", "friction.static_coefficient"):
         print(table.pivot_table(index=rows, columns="control_plate.friction_torque_nm", values="peak twist [deg]",
