@@ -56,8 +56,12 @@ def cmd_modes(args: argparse.Namespace) -> int:
 def _clutch_note(params) -> str:
     """What the analysis assumes of the clutch (model/clutch.py): it holds, whatever its capacity."""
     pump = " + ".join(s for s in params.driveline.pump_stages if s != params.driveline.clutch)
-    if params.driveline.clutch is None:
+    line = params.driveline
+    if line.clutch is None:
         return f"no clutch: the pump is {pump} as one inertia"
+    if line.clutch_after_damper:  # model/block_clutch.py: the block's first two bodies joined
+        joined = " + ".join(line.bodies[0].stages + line.bodies[1].stages)
+        return f"the clutch locked throughout: {joined} as one inertia, whatever its capacity"
     return f"the clutch locked throughout: {pump} as one inertia, whatever its capacity"
 
 

@@ -229,9 +229,9 @@ def test_the_plate_dissipates_twice_its_torque_over_the_stroke_beyond_its_cleara
     sliding = np.abs(np.abs(added) - PLATE_T) < 1e-3
     free = np.abs(added) < 1e-3
     assert sliding.mean() > 0.4 and free.mean() > 0.15  # 72 % and 28 % of the travel, less the elastic ends
-    # measured 4.6e-6: the substep that reaches T_p pushes the holding spring past it, and the
-    # return map takes that back, 0.5 k_p (overshoot)^2 per engagement
-    assert np.abs(plate.energy_residual_j()).max() < 1e-5 * plate.ledger["input_work_j"][-1]
+    # measured 2.5e-7 (5.6e-6 J; 3.6e-6 J without the plate): the plate's kinks are refined
+    # (control.substep's EV_PLATE_ERROR), so the step's holding spring never runs far past T_p
+    assert np.abs(plate.energy_residual_j()).max() < 1e-6 * plate.ledger["input_work_j"][-1]
 
 
 def test_a_stroke_within_the_clearance_drags_the_plate_once_then_never():

@@ -52,9 +52,8 @@ from ..layout import (
     L_PLATE_HEAT, N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
     P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
-    P_PLATE_STIFFNESS, P_PLATE_TORQUE,
 )
-from ..powertrain import drag_plate, engine_pulsation_torque, plate_sliding
+from ..powertrain import drag_plate, engine_pulsation_torque, plate_torque
 from .driveline import driveline_matrices
 from .estimate import (
     crosses_zero_windup, difference_estimate, error_estimate, error_weights, excitation_estimate, torque_scale,
@@ -200,16 +199,23 @@ def substep(q, v, z, ledger, stats, t, h, level, held, p, bench, ws):
     te, extra, ratio, offset, t_gear_extra, t_wheel_extra = held
     step_rates(q, v, h, p, bench, elem, ev)
     it = z.shape[0] + 1
-    plate_slid = p[P_PLATE_ON] != 0.0 and plate_sliding(q[0] - q[it], v[0] - v[it], ledger[LG_PLATE], p)
+    plate_on = p[P_PLATE_ON] != 0.0
+    windup0 = q[0] - q[it]
+    t_plate0, k_plate0 = 0.0, 0.0
+    if plate_on:  # what the step applies at the plate: its torque and tangent at the start
+        t_plate0, k_plate0, _ = plate_torque(windup0, v[0] - v[it], ledger[LG_PLATE], p)
     status, solves, second = solve_and_update(q, v, z, ledger, t, h, drive[DR_INV + level], t_gear_extra,
                                               t_wheel_extra, ratio, p, bench, seg, elem, system, vec, drive, ev, shape)
     note_solves(stats, solves, second)
-    if p[P_PLATE_ON] != 0.0 and status == STATUS_OK:  # the plate slid where the step pushed it beyond T_p
-        ledger[LG_PLATE], heat = drag_plate(q[0] - q[it], ledger[LG_PLATE], p)
+    if plate_on and status == STATUS_OK:  # the plate slid where the step pushed it beyond T_p
+        windup1 = q[0] - q[it]
+        ledger[LG_PLATE], heat = drag_plate(windup1, ledger[LG_PLATE], p)
         ledger[L_PLATE_HEAT] += heat
-        # a step that began holding and ended beyond T_p applied the holding spring past it: k_p
-        # times the angle it slid is the torque that was wrong (the error control refines it)
-        ev[EV_PLATE_ERROR] = 0.0 if plate_slid else p[P_PLATE_STIFFNESS] * heat / p[P_PLATE_TORQUE]
+        # the step's line through the start against the plate's torque at the end: where it crossed
+        # a kink (into the clearance's end, beyond T_p, a reversal while sliding) they part, and
+        # that torque is the step's error there (the error control refines it)
+        t_plate1 = plate_torque(windup1, v[0] - v[it], ledger[LG_PLATE], p)[0]
+        ev[EV_PLATE_ERROR] = abs(t_plate0 + k_plate0 * (windup1 - windup0) - t_plate1)
     return status
 
 
