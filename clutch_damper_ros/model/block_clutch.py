@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .clutch import Clutch, ClutchCharacteristic
-from .kernel.workspace import EV_T_TURB, VC_FORCE
+from .kernel.control import block_clutch_lock_torque
 from .layout import N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_LOCKED, P_CLUTCH_TORQUE
 
 
@@ -63,11 +63,7 @@ class BlockClutch(Clutch):
     def lock_torque(self, engine_torque: float) -> float:
         """T_lock at the present state (the engine's torque reaches it through the damper)."""
         ws = self.sim.workspace
-        return self._lock_torque(float(ws[5][EV_T_TURB]), float(ws[3][VC_FORCE, 0]), float(ws[3][VC_FORCE, 1]))
-
-    def _lock_torque(self, t_0: float, f_0: float, f_1: float) -> float:
-        """T_0 the damper's torque on body 0, f_0 and f_1 the links' on bodies 0 and 1."""
-        return (self.j1 * (t_0 + f_0) - self.j0 * f_1) / (self.j0 + self.j1)
+        return float(block_clutch_lock_torque(self.sim.packed, ws[5], ws[3], ws[-1]))
 
     def reload(self, packed: np.ndarray) -> None:
         params = self.sim.params
@@ -140,18 +136,3 @@ class BlockClutch(Clutch):
             buf.clutch[row] = (buf.q[row, 0], buf.v[row, 0], buf.v[row, a] - buf.v[row, a + 1], t_c, 0.0,
                                heat_before if start else self.heat_j)
 
-
-def lock_torque_rows(driveline, first: int, q: np.ndarray, v: np.ndarray, t_turbine: np.ndarray) -> np.ndarray:
-    """T_lock of recorded rows with the clutch locked: q, v the rows' states (body 0 at column
-    ``first``), ``t_turbine`` the damper's torque on its output; the links' torque on the disc
-    (the input shaft) from the rows' angles and speeds.  No link reaches body 0, which the
-    clutch follows directly (stages.build_driveline)."""
-    j0, j1 = driveline.bodies[0].inertia_kg_m2, driveline.bodies[1].inertia_kg_m2
-    f_1 = np.zeros(q.shape[0])
-    for link in driveline.links:
-        if 1 in (link.upstream, link.downstream):
-            up, down = first + link.upstream, first + link.downstream
-            torque = (link.stiffness_nm_per_rad * (q[:, up] - q[:, down])
-                      + link.damping_nms_per_rad * (v[:, up] - v[:, down]))
-            f_1 += torque if link.downstream == 1 else -torque
-    return (j1 * t_turbine - j0 * f_1) / (j0 + j1)

@@ -95,19 +95,10 @@ def plate_torque(windup, windup_rate, offset, p):
         return 0.0, 0.0, 0.0
     k, limit = p[P_PLATE_STIFFNESS], p[P_PLATE_TORQUE]
     sign = 1.0 if e >= 0.0 else -1.0
-    if not plate_sliding(windup, windup_rate, offset, p):  # holding (or unloading): the spring
+    if k * over < limit or sign * windup_rate <= 0.0:  # holding (or unloading): the spring
         elastic = min(over, limit / k)
         return sign * k * elastic, k, 0.5 * k * elastic * elastic
-    return sign * limit, 0.0, 0.5 * limit * limit / k
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
-def plate_sliding(windup, windup_rate, offset, p):
-    """Whether the plate slides at this state: pushed to its friction torque, and moving on."""
-    e = windup - offset
-    over = abs(e) - 0.5 * p[P_PLATE_CLEARANCE]
-    outward = windup_rate > 0.0 if e >= 0.0 else windup_rate < 0.0
-    return over > 0.0 and p[P_PLATE_STIFFNESS] * over >= p[P_PLATE_TORQUE] and outward
+    return sign * limit, 0.0, 0.5 * limit * limit / k  # pushed to T_p and moving on: sliding
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")

@@ -13,11 +13,10 @@ from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_PARAMS, N_STATS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_DISC_SHARE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_STATS, P_BLOCK_LINKS, P_BLOCK_SIZE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
-from .block_clutch import lock_torque_rows
 from .kernel.driveline import link_torques
 from .kernel.workspace import VC_LINK
 from .parameters import Parameters
@@ -139,7 +138,7 @@ def compile_kernel(packed: np.ndarray | None = None) -> float:
                        *kernel.new_workspace(J, p))
         kernel.row_is_finite(buf.q, buf.v, buf.normal, buf.torque, 0)  # LiveRun's check of every tick
         buf.rows = 1
-        buf.fill_locked_clutch(0, 0.0)
+        buf.fill_locked_clutch(0, p)
         _COMPILED.add(shape)
     return time.perf_counter() - start
 
@@ -433,12 +432,8 @@ class Simulation:
 
     def _fill_locked_clutch(self, buf: "RecordBuffers", r0: int) -> None:
         """The clutch columns of the rows from ``r0`` as if locked (a slipping clutch writes its
-        own over them): before the damper model/clutch.py's, after it model/block_clutch.py's."""
-        buf.fill_locked_clutch(r0, self.packed[P_CLUTCH_DISC_SHARE], self.crank_lead_rad, self.clutch_heat_j)
-        if self.driveline.clutch_after_damper and buf.rows > r0:
-            rows = slice(r0, buf.rows)
-            buf.clutch[rows, 3] = lock_torque_rows(self.driveline, self.elements + 1, buf.q[rows], buf.v[rows],
-                                                   buf.torque[rows, 1])
+        own over them)."""
+        buf.fill_locked_clutch(r0, self.packed, self.crank_lead_rad, self.clutch_heat_j)
 
     def snapshot(self, buf: "RecordBuffers") -> dict:
         """The state, ledger, statistics and kernel scratch, to take a step again (model/clutch.py)."""
@@ -515,11 +510,11 @@ class RecordBuffers:
                    np.zeros((rows, elements)), np.zeros((rows, elements)), np.zeros((rows, 3)),
                    np.zeros((rows, N_LEDGER)), np.zeros(rows), np.zeros((rows, 6)))
 
-    def fill_locked_clutch(self, start: int, disc_share: float, slip_angle: float = 0.0, heat_j: float = 0.0) -> None:
+    def fill_locked_clutch(self, start: int, packed: np.ndarray, slip_angle: float = 0.0, heat_j: float = 0.0) -> None:
         """The clutch columns of the rows from ``start``, locked: the crank is the pump (ahead of
-        it by ``slip_angle``), the torque what keeps it locked (model/clutch.py)."""
+        it by ``slip_angle``), the torque what keeps it locked (kernel.fill_locked_clutch)."""
         if self.rows > start:
-            kernel.fill_locked_clutch(self.q, self.v, self.torque, self.clutch, start, self.rows, disc_share,
+            kernel.fill_locked_clutch(self.q, self.v, self.torque, self.clutch, start, self.rows, packed,
                                       slip_angle, heat_j)
 
     @classmethod

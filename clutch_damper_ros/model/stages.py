@@ -96,7 +96,11 @@ class Driveline:
     disc_inertia_kg_m2: float  # the pump's stages after the clutch (0 without one)
     bodies: tuple[Body, ...]
     links: tuple[Link, ...]
-    clutch_after_damper: bool = False  # the clutch joins the block's bodies 0 and 1 (model/block_clutch.py)
+
+    @property
+    def clutch_after_damper(self) -> bool:
+        """The clutch joins the block's bodies 0 and 1 (model/block_clutch.py), not the pump's."""
+        return self.clutch is not None and self.clutch not in self.pump_stages
 
     @property
     def engine_side_inertia_kg_m2(self) -> float:
@@ -285,12 +289,11 @@ def build_driveline(values: Mapping[str, Any]) -> Driveline:
                              f"the gearbox, the differential, wheels and the vehicle")
     if not after_differential or not any(b.role == ROLE_WHEEL for b in bodies):
         raise StageError(f"'{key}': wheels (a stage of kind wheel) must follow the differential")
-    after = clutch is not None and clutch not in names[:damper]
-    if after and bodies[1].role != ROLE_INERTIA:
+    if clutch is not None and clutch not in names[:damper] and bodies[1].role != ROLE_INERTIA:
         raise StageError(f"'{key}': the disc after the clutch '{clutch}' must be an inertia of its own, with a "
                          f"shaft to the gearbox, got '{bodies[1].name}'")
     return Driveline(tuple(zip(names, kinds)), tuple(names[:damper]), pump_inertia, clutch, disc, tuple(bodies),
-                     tuple(links), after)
+                     tuple(links))
 
 
 def body_names(driveline: Driveline) -> tuple[str, ...]:

@@ -49,7 +49,7 @@ from ..layout import (
     P_RADIUS, P_RELATIVE_TOLERANCE, P_SPRINGS, S_AT_FLOOR, S_LEVEL, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
-    L_PLATE_HEAT, N_PARAMS, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
+    LINK_C, LINK_DOWN, LINK_K, LINK_UP, LINK_WIDTH, L_PLATE_HEAT, N_PARAMS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
     P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
 )
@@ -550,13 +550,32 @@ def block_clutch_lock_torque(p, ev, vec, shape):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def fill_locked_clutch(rec_q, rec_v, rec_torque, rec_clutch, start, stop, disc_share, slip_angle, heat):
-    """The clutch columns of recorded rows with the clutch locked (model/clutch.py): crank angle
-    and speed, slip 0, T_lock = J_d/J T_e + J_e/J T_pump, locked, the heat so far."""
+def fill_locked_clutch(rec_q, rec_v, rec_torque, rec_clutch, start, stop, p, slip_angle, heat):
+    """The clutch columns of recorded rows with the clutch locked: crank angle and speed, slip 0,
+    the torque that keeps it locked, locked, the heat so far.  Before the damper (model/clutch.py)
+    T_lock = J_d/J T_e + J_e/J T_pump; after it (model/block_clutch.py) block_clutch_lock_torque's,
+    the links' torque on the disc from the row's angles and speeds (no link reaches body 0)."""
+    disc_share = p[P_CLUTCH_DISC_SHARE]
+    in_block = p[P_CLUTCH_IN_BLOCK] != 0.0
+    nb, nl = int(p[P_BLOCK_SIZE]), int(p[P_BLOCK_LINKS])
+    first = rec_q.shape[1] - nb  # body 0's column
+    links = N_PARAMS + 2 * nb
+    j0, j1 = p[N_PARAMS], p[N_PARAMS + 1]  # the block has the gearbox, wheels and vehicle: nb > 1
     for row in range(start, stop):
         rec_clutch[row, 0] = rec_q[row, 0] + slip_angle
         rec_clutch[row, 1] = rec_v[row, 0]
         rec_clutch[row, 2] = 0.0
-        rec_clutch[row, 3] = disc_share * rec_torque[row, 2] + (1.0 - disc_share) * rec_torque[row, 0]
+        if in_block:
+            f_1 = 0.0
+            for link in range(nl):
+                base = links + LINK_WIDTH * link
+                up, down = int(p[base + LINK_UP]), int(p[base + LINK_DOWN])
+                if up == 1 or down == 1:  # the input shaft: never geared (the disc is not the gearbox)
+                    t = (p[base + LINK_K] * (rec_q[row, first + up] - rec_q[row, first + down])
+                         + p[base + LINK_C] * (rec_v[row, first + up] - rec_v[row, first + down]))
+                    f_1 += t if down == 1 else -t
+            rec_clutch[row, 3] = (j1 * rec_torque[row, 1] - j0 * f_1) / (j0 + j1)
+        else:
+            rec_clutch[row, 3] = disc_share * rec_torque[row, 2] + (1.0 - disc_share) * rec_torque[row, 0]
         rec_clutch[row, 4] = 1.0
         rec_clutch[row, 5] = heat
