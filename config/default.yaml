@@ -63,6 +63,8 @@ clutch_damper:
       rate_n_per_m: 28000.0             # k_spring, straight rate; gives k_td = n_s R^2 k = 453.6 N*m/rad (7.9 N*m/deg)
       damping_ns_per_m: 2.0             # c_spring, coil material + grease damping, not in the paper: 5 % of
                                         # critical at the first coil mode (229 Hz); makes the model well-posed (doc/model-implementation.md)
+      springs: [outer]                  # the springs from the outside in (model/nested_springs.py): one, no nested
+                                        # coils; [outer, inner] nests a shorter spring inside (config/dmf.yaml)
     friction:                           # extended Dahl model, doc/model.md s2 / paper Eq. 5
       static_coefficient: 0.07          # mu_s, greased steel on steel 0.05-0.10 (Bhushan, Tribology)
       kinetic_coefficient: 0.07         # mu_k = mu_s: flat Stribeck curve by default (doc/model-implementation.md)

@@ -65,6 +65,16 @@ clutch_damper:
       rate_n_per_m: 14610.0             # k_spring, straight rate: n_s R^2 k = 292.2 N*m/rad = 5.10 N*m/deg, the first
                                         # stage of the Zhang et al. 2025 DMF (Shock and Vibration; INSTALLATIONS.md)
       damping_ns_per_m: 2.0             # c_spring, coil material + grease; as config/default.yaml, ASSUMED
+      springs: [outer, inner]           # the springs from the outside in (model/nested_springs.py): the outer one
+                                        # (arc_spring.*) and the inner spring nested in it, each a chain of coils
+      inner:                            # the second stage: nested inside the outer coils, shorter by its free angle
+        elements: 30                    # J_c, one per coil turn: 30 turns on the 134 deg it spans; ASSUMED
+        free_angle_rad: 0.5236          # phi, 30 deg: it carries load beyond 30 deg of wind-up (153 N*m on the
+                                        # first stage); ASSUMED
+        mass_kg: 0.13                   # per spring: 30 turns of 3.5 mm wire on an 18 mm coil, steel; ASSUMED
+        rate_n_per_m: 28360.0           # k_spring,c: n_s R^2 k = 567.2 N*m/rad = 9.90 N*m/deg, so that both stages
+                                        # give 15.0 N*m/deg, the second stage of Zhang et al. 2025 (INSTALLATIONS.md)
+        damping_ns_per_m: 2.0           # c_spring,c, coil material + grease; as the outer spring's, ASSUMED
     friction:                           # extended Dahl model, doc/model.md s2 / paper Eq. 5
       static_coefficient: 0.07          # mu_s, greased steel on steel 0.05-0.10 (Bhushan, Tribology)
       kinetic_coefficient: 0.07         # mu_k = mu_s: flat Stribeck curve by default (doc/model-implementation.md)
@@ -74,9 +84,9 @@ clutch_damper:
     conventional:                       # doc/model.md s4: a lumped spring of the same rate (damper.model: conventional)
       stiffness_nm_per_rad: 292.2       # k_td = n_s R^2 k_spring
       damping_nms_per_rad: 2.0          # c_td; as config/default.yaml
-    inner_damper:                       # the second stage: the inner springs nested in the outer ones, shorter by
-                                        # the free angle; lumped here (the nested coils: issue 36's next step)
-      enabled: true                     # the inner springs engage beyond engage_angle_rad
+    inner_damper:                       # a lumped second stage (a rate beyond a free angle): off, the inner springs
+                                        # are their own chains of coils here (arc_spring.inner)
+      enabled: false                    # true: a lumped stage engages beyond engage_angle_rad
       engage_angle_rad: 0.5236          # the free angle, 30 deg: 153 N*m on the first stage; ASSUMED
       stiffness_nm_per_rad: 567.2       # 9.90 N*m/deg, so that both stages give 15.0 N*m/deg, the second stage of
                                         # Zhang et al. 2025 (INSTALLATIONS.md): 320 N*m at 41 deg

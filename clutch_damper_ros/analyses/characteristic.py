@@ -2,8 +2,9 @@
 stroke at low speed, each stage's rate and where the stages and the end stop begin.
 
 The configured rates are closed forms: the arc springs' n_s R^2 k (doc/model.md s1, the rate of
-J + 1 segments of (J + 1) k in series at radius R, n_s springs in parallel), then with the second
-stage's rate added beyond its free angle (inner_damper.*), and the end stop beyond its angle.
+J + 1 segments of (J + 1) k in series at radius R, n_s springs in parallel), then each nested
+spring's n_s R^2 k_c added beyond its free angle (arc_spring.<name>, model/nested_springs.py; or a
+lumped stage, inner_damper.*), and the end stop beyond its angle.
 """
 
 from __future__ import annotations
@@ -22,13 +23,21 @@ SLOW_RPM = 100.0  # the bench's speed: the coils' centrifugal load 1/400 of its 
 SLOW_HZ = 0.2  # the stroke's frequency: the coils' inertia forces negligible
 
 
+def stage_starts(params: Parameters) -> list[tuple[float, float]]:
+    """(free angle in rad, rate it adds in N*m/rad) of each stage in order: the outer spring's
+    n_s R^2 k (doc/model.md s1) from 0, each nested spring's n_s R^2 k_c from its free angle, a
+    lumped stage (inner_damper.*) from its engage angle."""
+    scale = params["arc_spring.count"] * params["arc_spring.radius_m"] ** 2
+    stages = [(0.0, scale * params["arc_spring.rate_n_per_m"])]
+    stages += [(spring.free_angle_rad, scale * spring.rate_n_per_m) for spring in params.nested_springs]
+    if params["inner_damper.enabled"]:
+        stages.append((params["inner_damper.engage_angle_rad"], params["inner_damper.stiffness_nm_per_rad"]))
+    return sorted(stages)
+
+
 def stage_rates(params: Parameters) -> list[float]:
-    """The configured rates, N*m/rad: the arc springs' n_s R^2 k (doc/model.md s1), then, if the
-    second stage is on, with its rate added beyond the free angle."""
-    first = params["arc_spring.count"] * params["arc_spring.radius_m"] ** 2 * params["arc_spring.rate_n_per_m"]
-    if not params["inner_damper.enabled"]:
-        return [first]
-    return [first, first + params["inner_damper.stiffness_nm_per_rad"]]
+    """The configured rates, N*m/rad: each stage's, the sum of the springs carrying there."""
+    return [float(r) for r in np.cumsum([rate for _, rate in stage_starts(params)])]
 
 
 @dataclass(frozen=True)
@@ -39,6 +48,8 @@ class Characteristic:
     configured: list[float]  # stage_rates
     knee_rad: float  # where the first two stages' lines meet (NaN with one stage)
     free_angle_rad: float  # configured (NaN with one stage)
+    knees_rad: list[float]  # where each stage's line meets the next one's
+    free_angles_rad: list[float]  # configured: where each stage after the first begins
     solid_rad: float  # where the last stage's line meets the end stop's (NaN without one)
     stop_angle_rad: float  # configured (NaN without one)
     stroke_rad: float  # the stroke's top
@@ -56,10 +67,11 @@ def characteristic(params: Parameters) -> Characteristic:
     plate is off: it is friction, not a rate, and after each reversal it leaves one branch alone
     over its clearance, so the branches' mean would not cancel it (its own loop: doc/dmf.md)."""
     params = params.with_overrides({"control_plate.enabled": False})
-    two = bool(params["inner_damper.enabled"])
-    free = params["inner_damper.engage_angle_rad"] if two else math.nan
+    frees = [angle for angle, _ in stage_starts(params)[1:]]
+    two = bool(frees)
+    free = frees[0] if two else math.nan
     stop = params["end_stop.angle_rad"] if params["end_stop.enabled"] else math.nan
-    top = stop + 0.03 if params["end_stop.enabled"] else (free if two else 0.0) + 0.5
+    top = stop + 0.03 if params["end_stop.enabled"] else (frees[-1] if two else 0.0) + 0.5
     result = run_scenario(params, bench_hysteresis(params, engine_speed_rad_per_s=rpm_to_rad_per_s(SLOW_RPM),
                                                    amplitude_rad=top / 2, mean_windup_rad=top / 2,
                                                    frequency_hz=SLOW_HZ, cycles=1))
@@ -75,7 +87,7 @@ def characteristic(params: Parameters) -> Characteristic:
     def meet(a: np.ndarray, b: np.ndarray) -> float:
         return float((b[1] - a[1]) / (a[0] - b[0]))
 
-    edges = [0.0] + ([free] if two else []) + ([stop] if params["end_stop.enabled"] else [top])
+    edges = [0.0] + frees + ([stop] if params["end_stop.enabled"] else [top])
     lines = [line(lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
     solid = meet(lines[-1], line(stop, top)) if params["end_stop.enabled"] else math.nan
     mid = 0.5 * edges[1]
@@ -84,6 +96,7 @@ def characteristic(params: Parameters) -> Characteristic:
                   - np.interp(mid, *sorted_branch(w[near & ~rising], torque[near & ~rising])))
     return Characteristic(rates=[float(a[0]) for a in lines], configured=stage_rates(params),
                           knee_rad=meet(lines[0], lines[1]) if two else math.nan, free_angle_rad=free,
+                          knees_rad=[meet(a, b) for a, b in zip(lines[:-1], lines[1:])], free_angles_rad=frees,
                           solid_rad=solid, stop_angle_rad=stop, stroke_rad=top, hysteresis_nm=float(hysteresis),
                           windup_rad=w, torque_nm=torque)
 

@@ -2,7 +2,7 @@
 
 State vectors q (angles, displacements) and v (their rates) have J + 1 + N entries: 0 pump
 theta_p (the stages before the damper), 1..J element x_i (relative, turbine frame, doc/model.md
-s1), then the N bodies of the driveline's dense block in the order of driveline.stages
+s1; the outer spring's, then those of the springs nested in it, P_NESTED), then the N bodies of the driveline's dense block in the order of driveline.stages
 (model/stages.py), the first the damper's output theta_t.  The default: J+1 turbine (hub),
 J+2 gearbox, J+3 and J+4 the wheels, J+5 the vehicle.  The friction states z_i are a separate
 vector of length J.
@@ -54,7 +54,17 @@ P_PLATE_ON = P_CLUTCH_TORQUE + 1
 P_PLATE_TORQUE = P_PLATE_ON + 1
 P_PLATE_CLEARANCE = P_PLATE_TORQUE + 1
 P_PLATE_STIFFNESS = P_PLATE_CLEARANCE + 1
-N_PARAMS = P_PLATE_STIFFNESS + 1
+# the springs nested in the outer one (arc_spring.springs after the first; kernel/nested.py): how
+# many (up to NESTED_MAX), then per spring NESTED_WIDTH entries: its elements J_c, its free angle
+# phi (rad), element mass m_c (kg), chord stiffness and damping k_c, c_c (N/m, N*s/m), element
+# arc angle beta_c (rad).  Their elements follow the outer spring's in q, v and z, one chain
+# after the other, before the block's bodies; so the state's J counts them all.
+NESTED_MAX = 2
+N_COILS, N_FREE_ANGLE, N_MASS, N_CHORD_STIFFNESS, N_CHORD_DAMPING, N_BETA, NESTED_WIDTH = range(7)
+P_NESTED_COUNT = P_PLATE_STIFFNESS + 1
+P_NESTED = P_NESTED_COUNT + 1
+P_NESTED_ELEMENTS = P_NESTED + NESTED_MAX * NESTED_WIDTH  # all the nested chains' elements
+N_PARAMS = P_NESTED_ELEMENTS + 1
 # the driveline's dense block (model/stages.py), after the N_PARAMS fixed entries: P_BLOCK_SIZE
 # bodies' inertias, then their roles (stages.ROLE_*), then P_BLOCK_LINKS links of LINK_WIDTH:
 # upstream body, downstream body, stiffness, damping, geared (1: upstream at gearbox / G + offset;
@@ -168,6 +178,14 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         p[P_PLATE_TORQUE] = v["control_plate.friction_torque_nm"]
         p[P_PLATE_CLEARANCE] = v["control_plate.clearance_rad"]
         p[P_PLATE_STIFFNESS] = v["control_plate.stiffness_nm_per_rad"]
+    nested = params.nested_springs
+    p[P_NESTED_COUNT] = len(nested)
+    for c, spring in enumerate(nested):
+        base = P_NESTED + NESTED_WIDTH * c
+        p[base + N_COILS], p[base + N_FREE_ANGLE], p[base + N_MASS] = spring.elements, spring.free_angle_rad, spring.element_mass_kg
+        p[base + N_CHORD_STIFFNESS], p[base + N_CHORD_DAMPING] = spring.chord_stiffness_n_per_m, spring.chord_damping_ns_per_m
+        p[base + N_BETA] = spring.element_arc_angle_rad
+    p[P_NESTED_ELEMENTS] = sum(spring.elements for spring in nested)
     if driveline.clutch_after_damper:
         p[P_CLUTCH_IN_BLOCK] = p[P_CLUTCH_LOCKED] = 1.0  # locked until model/block_clutch.py lets it slip
     return np.concatenate([p, pack_block(driveline)])

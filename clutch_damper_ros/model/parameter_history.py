@@ -40,6 +40,7 @@ ADDED_KEYS: dict[str, Any] = {
     "control_plate.enabled": False,  # before: no friction control plate (the rest unused then)
     "control_plate.friction_torque_nm": 15.0, "control_plate.clearance_rad": 0.1396,
     "control_plate.stiffness_nm_per_rad": 5000.0,
+    "arc_spring.springs": ["outer"],  # before model/nested_springs.py: one spring, no nested coils
 }
 
 

@@ -35,6 +35,7 @@ from typing import Any, Callable, Mapping
 import yaml
 
 from .parameter_history import ADDED_KEYS, NODE_NAME, with_added_keys  # noqa: F401  (re-exported)
+from .nested_springs import NestedSpring, NestedSpringError, build_nested, nested_keys
 from .stages import KIND_KEYS, Driveline, StageError, build_driveline, stage_keys
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
@@ -116,6 +117,9 @@ PLANT_SCHEMA: dict[str, Spec] = {
     "arc_spring.mass_kg": Spec(*_POS),
     "arc_spring.rate_n_per_m": Spec(*_POS),
     "arc_spring.damping_ns_per_m": Spec(*_NONNEG),
+    # model/nested_springs.py: the springs from the outside in, the first the outer one (arc_spring.*);
+    # each later one nested in the one before it, its values under arc_spring.<name>.
+    "arc_spring.springs": Spec("strs", lambda v: len(v) >= 1, "must be a list of spring names, the outer one first"),
     "friction.static_coefficient": Spec(*_NONNEG),
     "friction.kinetic_coefficient": Spec(*_NONNEG),
     "friction.stribeck_velocity_m_per_s": Spec(*_POS),
@@ -265,13 +269,13 @@ _STAGE_SPECS = {"kind": Spec("str", choices=tuple(KIND_KEYS)), "pos": Spec(*_POS
 
 def schema_for(flat: Mapping[str, Any]) -> dict[str, Spec]:
     """SCHEMA and the keys of the stages ``flat`` lists (model/stages.py): ``driveline.<name>.kind``
-    and the values of its kind."""
-    return {**SCHEMA, **{key: _STAGE_SPECS[check] for key, check in stage_keys(flat).items()}}
+    and the values of its kind; and those of the nested springs it lists (model/nested_springs.py)."""
+    return {**SCHEMA, **{key: _STAGE_SPECS[check] for key, check in {**stage_keys(flat), **nested_keys(flat)}.items()}}
 
 
 def group_of(key: str) -> str:
     """The group (``GROUPS``) a key belongs to; KeyError for an unknown key."""
-    if key.startswith("driveline."):
+    if key.startswith("driveline.") or key.startswith("arc_spring."):
         return "plant"
     for name, group in GROUPS.items():
         if key in group:
@@ -359,13 +363,23 @@ class Parameters:
     def group(self, name: str) -> dict[str, Any]:
         """The values of one group of keys (``GROUPS``: plant, integrator, scenarios, node); the
         stages' keys are the plant's."""
-        keys = [key for key in self.values if key.startswith("driveline.")] if name == "plant" else []
+        keys = [key for key in self.values if key.startswith("driveline.") or (key.startswith("arc_spring.") and key not in SCHEMA)] if name == "plant" else []
         return {key: self.values[key] for key in (*GROUPS[name], *keys)}
 
     @cached_property
     def driveline(self) -> Driveline:
         """The bodies and links of ``driveline.stages`` (model/stages.py), checked at load."""
         return build_driveline(self.values)
+
+    @cached_property
+    def nested_springs(self) -> tuple[NestedSpring, ...]:
+        """The springs nested in the outer one, from the outside in (model/nested_springs.py)."""
+        return build_nested(self.values)
+
+    @property
+    def state_elements(self) -> int:
+        """The state's coil elements: the outer spring's J, then each nested spring's (layout.py)."""
+        return self.elements + sum(spring.elements for spring in self.nested_springs)
 
     @property
     def plant(self) -> dict[str, Any]:
@@ -490,6 +504,10 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
     try:
         build_driveline(values)
     except StageError as exc:
+        raise ParameterError(f"{source}: {exc}") from None
+    try:
+        build_nested(values)
+    except NestedSpringError as exc:
         raise ParameterError(f"{source}: {exc}") from None
     if len(values["engine.full_load_speed_rpm"]) != len(values["engine.full_load_torque_nm"]):
         raise ParameterError(f"{source}: 'engine.full_load_speed_rpm' and 'engine.full_load_torque_nm' must have the "

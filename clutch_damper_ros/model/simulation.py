@@ -9,11 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import kernel
+from .nested_springs import nested_rest_displacements
 from .layout import (
     B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_ON, B_SERIES, B_SPEED, B_TURBINE_OFFSET, B_WINDUP_RATE,
     BENCH_HARMONICS_MAX, IN_DIFF_OFFSET, IN_ENGINE_TORQUE, IN_EXTRA_RESISTANCE, IN_OVERALL_RATIO, L_SHIFT_RELEASE,
     LEDGER_NAMES,
-    N_BENCH, N_INPUTS, N_LEDGER, N_STATS, P_BLOCK_LINKS, P_BLOCK_SIZE, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
+    N_BENCH, N_INPUTS, N_LEDGER, N_STATS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_NESTED_COUNT, P_NESTED_ELEMENTS, S_AT_FLOOR, S_LIFTED_FIRST_END, S_LIFTED_LAST_END,
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_AT_KINK, S_DOUBLED, S_HISTORY, S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, pack_parameters, state_size,
 )
@@ -131,6 +132,7 @@ def compile_kernel(packed: np.ndarray | None = None) -> float:
         bodies = shape[0]
         buf = RecordBuffers.allocate(1, J, bodies)
         p = packed.copy()
+        p[P_NESTED_COUNT] = p[P_NESTED_ELEMENTS] = 0.0  # the same types; nested chains run through the same code
         n = J + 1 + bodies
         kernel.advance(np.zeros(n), np.zeros(n), np.zeros(J), 0, 0, 1e-4, p, np.zeros(N_INPUTS),
                        np.zeros(N_BENCH), 1, False, buf.t, buf.q, buf.v, buf.z, buf.normal, buf.friction,
@@ -151,7 +153,7 @@ class Simulation:
         self.time_step_s = float(params["integrator.time_step_s"])
         self.packed = pack_parameters(params)
         compile_kernel(self.packed)
-        self.elements = params.elements
+        self.elements = params.state_elements  # the outer spring's coils, then the nested springs' (layout.py)
         self.driveline = params.driveline
         self.bodies = len(self.driveline.bodies)  # the dense block's (layout.py)
         self._geared_links = [i for i, link in enumerate(self.driveline.links) if link.geared]
@@ -315,8 +317,11 @@ class Simulation:
             x_first, x_last = max(x_wind, 0.0), min(x_wind, 0.0)
         else:
             x_first, x_last = x_wind, 0.0
-        along = np.arange(1, J + 1) / (J + 1)
-        self.q[1:J + 1] = x_first + (x_last - x_first) * along
+        Jo = self.params.elements  # the outer spring's; the nested springs' coils after them
+        along = np.arange(1, Jo + 1) / (Jo + 1)
+        self.q[1:Jo + 1] = x_first + (x_last - x_first) * along
+        self.q[Jo + 1:J + 1] = nested_rest_displacements(self.params.nested_springs, self.params["arc_spring.radius_m"],
+                                                         self.q[0])
         self.v[0] = self.v[J + 1] = speed_rad_per_s
         self.v[0] += rate0
         self.ledger[:] = 0.0

@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from ..model.nested_springs import NESTED_KEYS, is_nested_key
 from ..model.parameters import SCHEMA, group_of, load_parameters, read_yaml, schema_for
 from .metrics import METRICS
 
@@ -101,13 +102,17 @@ def case_id(scenario: str, duration_s: float | None, fixed: dict, values: dict) 
 
 
 def _kind(key: str) -> str:
-    """A key's type (a stage's from the default stages; the case's own parameters check it)."""
+    """A key's type (a stage's from the default stages, a nested spring's from its name; the
+    case's own parameters check it)."""
+    if is_nested_key(key):
+        return "int" if NESTED_KEYS[key.rsplit(".", 1)[1]] == "count" else "float"
     spec = SCHEMA.get(key) or schema_for(load_parameters().values).get(key)
     return spec.kind if spec is not None else "float"
 
 
 def _key(key: str, where: str) -> str:
-    if key not in SCHEMA and not key.startswith("driveline."):  # a stage's key: checked with the case's stages
+    # a stage's or a nested spring's key: checked with the case's stages and springs
+    if key not in SCHEMA and not key.startswith("driveline.") and not is_nested_key(key):
         close = difflib.get_close_matches(key, SCHEMA.keys(), n=1)
         raise StudyError(f"{where}: unknown parameter '{key}'" + (f" (did you mean '{close[0]}'?)" if close else ""))
     if group_of(key) == "node":  # a case is an offline run: the node's, recorder's and viewer's keys never reach it

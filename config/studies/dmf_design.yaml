@@ -12,7 +12,7 @@ study:
   scenario: engine_start
   axes:
     arc_spring.rate_n_per_m: {start: 9000.0, stop: 24000.0, num: 3}   # n_s R^2 k 180 .. 480 N*m/rad (3.1 .. 8.4 N*m/deg)
-    inner_damper.engage_angle_rad: [0.35, 0.5236]                      # free angle 20, 30 deg
+    arc_spring.inner.free_angle_rad: [0.35, 0.5236]                    # the inner spring's free angle 20, 30 deg
     control_plate.friction_torque_nm: [5.0, 15.0, 30.0]                # the plate's T_p
     control_plate.clearance_rad: [0.0698, 0.1396, 0.2094]              # its clearance, 4, 8, 12 deg
     friction.static_coefficient: [0.05, 0.10]                          # greased steel on steel

@@ -18,7 +18,7 @@ study:
     launch.clutch_time_s: 0.1                                          # s: the clutch dumped
   axes:
     arc_spring.rate_n_per_m: {start: 9000.0, stop: 24000.0, num: 3}   # n_s R^2 k 180 .. 480 N*m/rad
-    inner_damper.engage_angle_rad: [0.35, 0.5236]                      # free angle 20, 30 deg
+    arc_spring.inner.free_angle_rad: [0.35, 0.5236]                    # the inner spring's free angle 20, 30 deg
     control_plate.friction_torque_nm: [5.0, 30.0]                      # the plate's T_p
     clutch.clamp_load_n: [[0.0, 0.0, 2500.0, 8000.0], [0.0, 0.0, 3200.0, 10240.0], [0.0, 0.0, 4000.0, 12800.0]]
                                                                        # closed 1.37, 1.75, 2.19 x the engine's 320 N*m

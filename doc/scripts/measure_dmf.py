@@ -136,7 +136,7 @@ def plate_loop(dmf) -> None:
     alpha - 2 T_p / k_p) (test/model/test_powertrain.py)."""
     stroke = 0.5
     base = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
-                               "inner_damper.enabled": False})
+                               "arc_spring.springs": ["outer"]})
     t_p, alpha, k_p = (dmf[f"control_plate.{k}"] for k in ("friction_torque_nm", "clearance_rad", "stiffness_nm_per_rad"))
     for on in (True, False):
         p = base.with_overrides({"control_plate.enabled": on})
@@ -177,7 +177,7 @@ def study_tables(folder: Path) -> None:
         for values in ("peak_damper_torque_nm", "end_stop_margin_rad"):
             print(table.pivot_table(index="arc_spring.rate_n_per_m", columns="clamp closed [N]", values=values,
                                     aggfunc="max" if values.startswith("peak") else "min").round(3).to_string())
-        print(table.pivot_table(index="control_plate.friction_torque_nm", columns="inner_damper.engage_angle_rad",
+        print(table.pivot_table(index="control_plate.friction_torque_nm", columns="arc_spring.inner.free_angle_rad",
                                 values="peak_damper_torque_nm", aggfunc="max").round(1).to_string())
         print(f"{len(table)} cases, {int((table['status'] == 'ok').sum())} ok; relative ledger residual at most "
               f"{table['energy_residual_relative'].max():.1e}")
@@ -226,6 +226,10 @@ def main() -> None:
     for stage, (got, want) in enumerate(zip(c.rates, c.configured), 1):
         print(f"  stage {stage}: {got:.1f} N*m/rad against {want:.1f} configured ({got / want - 1:+.2%}), "
               f"{math.radians(1) * got:.2f} N*m/deg")
+    smooth = characteristic(dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0}))
+    print("  the coils frictionless: " + ", ".join(f"stage {stage} {got:.1f} ({got / want - 1:+.2%})" for stage, (got, want)
+                                                   in enumerate(zip(smooth.rates, smooth.configured), 1))
+          + f", knee at {math.degrees(smooth.knee_rad):.3f} deg")
     print(f"  knee at {math.degrees(c.knee_rad):.2f} deg against the free angle {math.degrees(c.free_angle_rad):.2f}; "
           f"solid at {math.degrees(c.solid_rad):.2f} deg against {math.degrees(c.stop_angle_rad):.2f}; "
           f"hysteresis at {math.degrees(c.free_angle_rad / 2):.0f} deg {c.hysteresis_nm:.2f} N*m")

@@ -162,13 +162,14 @@ def test_the_excitation_converges_in_the_step_at_second_order(params):
 
 @pytest.mark.parametrize("rpm", [800.0, 3000.0])
 def test_the_dual_mass_flywheels_coils_without_friction_respond_as_its_linear_model(rpm):
-    """config/dmf.yaml: 36 coils per spring, a second stage beyond 30 deg (not reached here).
-    With the coils' friction off, the time domain is the linear response within 2 % (measured
-    +0.08 % at 800 rpm, -0.61 % at 3000 rpm, doc/dmf.md)."""
+    """config/dmf.yaml: 36 coils per spring, the inner spring's 30 beyond 30 deg (not reached
+    here: it floats in the window).  With the coils' friction and the plate off, the time domain
+    is the linear response within 2 % (measured -0.25 % at 800 rpm, doc/dmf.md).  (With the
+    plate on and no friction the floating inner spring rattles between the flange edges: +4 %.)"""
     from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
 
     dmf = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml").with_overrides(
-        {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+        {"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0, "control_plate.enabled": False})
     response = steady_response(dmf, 3, rpm, 50.0, linear=True)
     k = response.orders.index(2.0)
     got, linear = response.speed_amplitude_rad_per_s["gearbox"][k], response.linear_speed_amplitude_rad_per_s["gearbox"][k]

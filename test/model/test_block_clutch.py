@@ -43,15 +43,18 @@ def _slipping(params, engine_speed, engine_torque, seconds):
 
 
 def _momenta(r: Result, params) -> tuple[np.ndarray, np.ndarray]:
-    """Angular momentum (kg m^2/s) before the clutch (engine and primary, coils, secondary) and
+    """Angular momentum (kg m^2/s) before the clutch (engine and primary, both springs' coils, secondary) and
     after it (disc, gearbox), from the recorded speeds."""
     d = "driveline."
     R = params["arc_spring.radius_m"]
-    coils = params["arc_spring.count"] * params["arc_spring.mass_kg"] / params.elements
+    # each coil's mass, both springs of each chain: the outer spring's, then the inner spring's
+    coils = params["arc_spring.count"] * np.concatenate(
+        [np.full(params.elements, params["arc_spring.mass_kg"] / params.elements)]
+        + [np.full(spring.elements, spring.mass_kg / spring.elements) for spring in params.nested_springs])
     w = r.speeds_rad_per_s  # pump, secondary, disc, gearbox ...
     absolute = r.element_velocity_m_per_s + R * w[:, 1:2]
     before = ((params[d + "engine.inertia_kg_m2"] + params[d + "primary_flywheel.inertia_kg_m2"]) * w[:, 0]
-              + coils * R * absolute.sum(axis=1) + params[d + "secondary_flywheel.inertia_kg_m2"] * w[:, 1])
+              + R * absolute @ coils + params[d + "secondary_flywheel.inertia_kg_m2"] * w[:, 1])
     after = params[d + "disc.inertia_kg_m2"] * w[:, 2] + params[d + "gearbox.inertia_kg_m2"] * w[:, 3]
     return before, after
 

@@ -205,7 +205,7 @@ def _plate_loops(stroke: float):
     from clutch_damper_ros.model import load_parameters
 
     base = load_parameters("config/dmf.yaml").with_overrides({
-        "friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0, "inner_damper.enabled": False})
+        "friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0, "arc_spring.springs": ["outer"]})
     runs = []
     for on in (True, False):
         p = base.with_overrides({"control_plate.enabled": on})

@@ -33,7 +33,8 @@ def bench_windup(bench, t):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, seg, inv_2r, two_r, cb, sb, kc):
+def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench, t, seg, inv_2r, two_r, cb, sb, kc,
+               J, e0, s0, gap, it):
     """The next pass's segment forces for the step whose solve gave ``dv``: (again, lam).
 
     ``again`` is True unless converged.  The step's elastic force of each segment is its
@@ -45,9 +46,10 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
     as max(w, 0) splits its change (``lam``, the pump's share of the end next to element 1).
     The matrix stays the start's tangent: SG_T_CMP adds back what it applies, so that a converged
     pass solves the discrete-gradient step itself.  The damping stays the trapezoid's.
+    The chain: J elements from state index 1 + e0, its segments from column s0 of ``seg``, its
+    end nodes ``gap`` inside the flange edges (0 for the outer spring; a nested one's phi R / 2,
+    kernel/nested.py); ``it`` the turbine's state index.
     """
-    J = seg.shape[1] - 1
-    it = J + 1
     rate_end = windup_rate + dv[0] - dv[it]
     if on_bench:  # the update puts the flanges exactly where the bench has them
         windup_end = bench_windup(bench, t + h)[0]
@@ -58,27 +60,29 @@ def chord_pass(q, v, dv, windup, windup_rate, R, h, drive_order, on_bench, bench
     else:
         lam = (max(windup_end, 0.0) - max(windup, 0.0)) / (windup_end - windup)
     dv_pump, dv_turb = R * dv[0], R * dv[it]
-    x0_start, x0_end = R * max(windup, 0.0), R * max(windup_end, 0.0)
+    x0_start, x0_end = R * max(windup, 0.0) - gap, R * max(windup_end, 0.0) - gap
     dv_before = dv_pump if drive_order else dv_turb
     scale = 0.0
     change = 0.0
     for j in range(J + 1):
         if j < J:
-            x1_start = q[1 + j]
-            x1_end = q[1 + j] + 0.5 * h * (2.0 * v[1 + j] + dv[1 + j] - dv_turb)
-            dv_after = dv[1 + j]
+            e = 1 + e0 + j
+            x1_start = q[e]
+            x1_end = q[e] + 0.5 * h * (2.0 * v[e] + dv[e] - dv_turb)
+            dv_after = dv[e]
         else:
-            x1_start, x1_end = R * min(windup, 0.0), R * min(windup_end, 0.0)
+            x1_start, x1_end = R * min(windup, 0.0) + gap, R * min(windup_end, 0.0) + gap
             dv_after = dv_turb if drive_order else dv_pump
-        force = chord_secant_force(seg[SG_COMP, j], x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc,
+        col = s0 + j
+        force = chord_secant_force(seg[SG_COMP, col], x1_start - x0_start, x1_end - x0_end, inv_2r, two_r, cb, sb, kc,
                                    j == 0 or j == J)
-        compensation = seg[SG_TANG, j] - seg[SG_TANG_EL, j] + 0.25 * h * seg[SG_KAPPA, j] * (dv_after - dv_before)
+        compensation = seg[SG_TANG, col] - seg[SG_TANG_EL, col] + 0.25 * h * seg[SG_KAPPA, col] * (dv_after - dv_before)
         total = force + compensation
-        change = max(change, abs(total - seg[SG_T_ELEM, j]))
+        change = max(change, abs(total - seg[SG_T_ELEM, col]))
         scale = max(scale, abs(total))
-        seg[SG_T_ELEM, j] = total
-        seg[SG_T_BAR, j] = force
-        seg[SG_T_CMP, j] = compensation
+        seg[SG_T_ELEM, col] = total
+        seg[SG_T_BAR, col] = force
+        seg[SG_T_CMP, col] = compensation
         x0_start, x0_end = x1_start, x1_end
         dv_before = dv_after
     return change > CHORD_TOLERANCE * (1.0 + scale), lam

@@ -50,7 +50,7 @@ from ..layout import (
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
     LINK_C, LINK_DOWN, LINK_K, LINK_UP, LINK_WIDTH, L_PLATE_HEAT, N_PARAMS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
-    P_HOLD_GRID_STEP_AT_KINK, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
+    P_HOLD_GRID_STEP_AT_KINK, P_NESTED_ELEMENTS, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
 )
 from ..powertrain import drag_plate, engine_pulsation_torque, plate_torque
@@ -478,7 +478,7 @@ def advance(q, v, z, step_offset, n_steps, h, p, inputs, bench, record_every, re
     tol_of = (p[P_RELATIVE_TOLERANCE], p[P_ABSOLUTE_TOLERANCE_NM], p[P_TOLERANCE_OF_ENGINE] != 0.0)
     driveline_matrices(p, ratio, on_bench, drive, h, LEVELS if controlled else 1)
     weights = ev[EV_WEIGHTS:]  # element displacement and velocity, the bodies' angles and speeds (workspace.py)
-    error_weights(p, ratio, J, weights)
+    error_weights(p, ratio, J - int(p[P_NESTED_ELEMENTS]), weights)  # the outer spring's J: its k = (J + 1) k_spring
     bristle_weight = p[P_SPRINGS] * p[P_RADIUS] * p[P_BRISTLE_STIFFNESS]
     level = int(stats[S_LEVEL]) if controlled else 0  # the kept substep's: h / 2^level
     by_differences = p[P_ERROR_ESTIMATE] == ESTIMATE_DIVIDED_DIFFERENCES

@@ -64,15 +64,17 @@ from ..layout import (
     P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_DISCRETE,
     N_PARAMS, P_BLOCK_SIZE, P_ELEMENT_MASS, P_FRICTION_PASSES, P_FRICTION_TOL, P_I_PUMP,
     P_MU_K, P_MU_S, P_PULSE_COUNT, P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS,
-    P_STRIBECK_VELOCITY,
+    P_NESTED_COUNT, P_NESTED_ELEMENTS, P_STRIBECK_VELOCITY,
 )
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
 from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
 from .driveline import block_shape, link_torques, role_of
 from .linear_solve import solve_bordered
+from .nested import (nested_back_substitute, nested_bench_work, nested_chain, nested_eliminate, nested_forces,
+                     nested_mid_forces)
 from .workspace import (
-    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
+    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_LOAD, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
     EV_BRISTLE, EV_C_COUPLE, EV_DRIVE, EV_K_COUPLE, EV_KINETIC, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_P_DRIVE,
     EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_PUMP,
     EV_T_ROAD, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
@@ -118,6 +120,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
     """
     J = z.shape[0]
     it = J + 1
+    Jo = J - int(p[P_NESTED_ELEMENTS])  # the outer spring's; the nested ones' follow (kernel/nested.py)
+    nested_on = p[P_NESTED_COUNT] > 0.0
     nb = block_shape(shape)[0]
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
@@ -146,14 +150,14 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
         # the ends sit on whichever flange edge reaches further in (doc/model.md s6.1)
         x_before = R * windup if drive else 0.0
         xd_before = R * windup_rate if drive else 0.0
-        for j in range(J + 1):
-            if j < J:
+        for j in range(Jo + 1):
+            if j < Jo:
                 x_after, xd_after = q[1 + j], v[1 + j]
             else:
                 x_after = 0.0 if drive else R * windup
                 xd_after = 0.0 if drive else R * windup_rate
             f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
-                x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == J)
+                x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jo)
             seg[SG_KAPPA, j] = kappa
             seg[SG_C_TAN, j] = c_tan
             seg[SG_FORCE, j] = f_chord
@@ -165,22 +169,28 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
             p_coil += (f_chord - elastic) * rate
             if j == 0 and compression < -LIFT_GAP_M:
                 lifted_first = 1.0
-            if j == J and compression < -LIFT_GAP_M:
+            if j == Jo and compression < -LIFT_GAP_M:
                 lifted_last = 1.0
             x_before, xd_before = x_after, xd_after
+    n_first = n_last = n_sum_f = n_heat = n_ke = n_energy = n_coil = n_bristle = 0.0
+    if nested_on:  # before the outer coils: their N carries the nested coils' load
+        n_first, n_last, n_sum_f, n_heat, n_ke, n_energy, n_coil, n_bristle = nested_forces(
+            q, v, z, p, seg, elem, Jo, windup, windup_rate, vt, R, frictional, mu_s, mu_k, inv_vc, ks, kd)
     if discrete:
         x_before = R * windup  # the paper's x_0, pump end plate
         xd_before = R * windup_rate
-        for i in range(J):
+        for i in range(Jo):
             u = v[1 + i]
             wabs = u + R * vt
             if consistent:
                 nf = normal_force(m, inv_r, R * vt, u, 1.0, seg[SG_RADIAL, i], seg[SG_RADIAL, i + 1])
+                if nested_on:
+                    nf += elem[EL_LOAD, i]
             else:
                 x_i = q[1 + i]
-                x_after = q[2 + i] if i < J - 1 else 0.0
+                x_after = q[2 + i] if i < Jo - 1 else 0.0
                 xd_i = v[1 + i]
-                xd_after = v[2 + i] if i < J - 1 else 0.0
+                xd_after = v[2 + i] if i < Jo - 1 else 0.0
                 elastic = k * (x_before - x_i)
                 e_chain += elastic * elastic
                 f_in = segment_force(x_before, x_i, xd_before, xd_i, k, c_seg)
@@ -213,18 +223,26 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
         t_pump = t_couple
         t_turb = t_couple
     elif consistent:  # the flange torques: R times the tangential end forces at its edges (s6.2, s6.4)
+        first_end, last_end = seg[SG_TANG, 0], seg[SG_TANG, Jo]
+        if nested_on:  # the nested springs' ends on the same edges, their coils' friction on the guide
+            first_end += n_first
+            last_end += n_last
+            sum_f += n_sum_f
+            p_heat += n_heat
+            p_coil += n_coil
+            e_bristle += n_bristle
         if drive:
-            t_pump = ns * R * seg[SG_TANG, 0] + t_couple
-            t_turb = ns * R * (seg[SG_TANG, J] - sum_f) + t_couple
+            t_pump = ns * R * first_end + t_couple
+            t_turb = ns * R * (last_end - sum_f) + t_couple
         else:
-            t_pump = -ns * R * seg[SG_TANG, J] + t_couple
-            t_turb = -ns * R * (seg[SG_TANG, 0] + sum_f) + t_couple
+            t_pump = -ns * R * last_end + t_couple
+            t_turb = -ns * R * (first_end + sum_f) + t_couple
     else:
-        seg[SG_FORCE, J] = segment_force(x_before, 0.0, xd_before, 0.0, k, c_seg)
+        seg[SG_FORCE, Jo] = segment_force(x_before, 0.0, xd_before, 0.0, k, c_seg)
         e_chain += k * x_before * k * x_before
         p_coil += c_seg * xd_before * xd_before
         t_pump = ns * R * seg[SG_FORCE, 0] + t_couple
-        t_turb = ns * R * (seg[SG_FORCE, J] - sum_f) + t_couple
+        t_turb = ns * R * (seg[SG_FORCE, Jo] - sum_f) + t_couple
     e_shaft, p_shaft = link_torques(q, v, it, ratio, offset, p, vec, shape)
     vehicle = nb - 1  # the vehicle ends the stage list (stages.build_driveline)
 
@@ -247,11 +265,15 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
     else:
         ev[EV_P_DRIVE] = t_pump * v[0] - (t_turb + ns * R * sum_f) * vt  # friction's share: booked per step
     e_damper = (ns * e_chain / (2.0 * (kc if consistent else k)) if discrete else 0.0) + e_couple
+    if nested_on:
+        e_damper += ns * n_energy
     if on_bench:  # the drives supply the inertias' energy: keep only the damper's own
-        ev[EV_KINETIC] = 0.5 * ns * m * ke_el
+        ev[EV_KINETIC] = 0.5 * ns * m * ke_el + (0.5 * ns * n_ke if nested_on else 0.0)
         ev[EV_POTENTIAL] = e_damper
     else:
         kinetic = p[P_I_PUMP] * v[0] * v[0] + ns * m * ke_el
+        if nested_on:
+            kinetic += ns * n_ke
         for a in range(nb):
             kinetic += p[N_PARAMS + a] * v[it + a] * v[it + a]
         ev[EV_KINETIC] = 0.5 * kinetic
@@ -310,7 +332,9 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     """
     J = z.shape[0]
     n = q.shape[0]
-    nc = J + 1
+    Jo = J - int(p[P_NESTED_ELEMENTS])  # the outer spring's elements; the nested ones' follow (kernel/nested.py)
+    nested_on = p[P_NESTED_COUNT] > 0.0
+    nc = Jo + 1  # the bordered system's tridiagonal part: pump and outer coils; the block after it
     it = J + 1
     nb = block_shape(shape)[0]
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
@@ -339,8 +363,8 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
     # Q(q0) - h/2 K v0 for the chain (absolute element velocities w_i = x_i' + R w_t).
     if consistent:
         xd_before = R * windup_rate if drive_dir else 0.0
-        for j in range(J + 1):
-            if j < J:
+        for j in range(Jo + 1):
+            if j < Jo:
                 xd_after = v[1 + j]
             else:
                 xd_after = 0.0 if drive_dir else R * windup_rate
@@ -351,14 +375,16 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             seg[SG_T_BAR, j] = tang_mid
             seg[SG_T_CMP, j] = 0.0
             xd_before = xd_after
+        if nested_on:
+            nested_mid_forces(v, p, seg, Jo, windup_rate, drive_dir, R, ns, h)
         lam = 1.0 if drive_dir else 0.0
     elif discrete:
         w_before = R * v[0]
-        for i in range(J):
+        for i in range(Jo):
             w_i = v[1 + i] + R * vt
             seg[SG_MID, i] = seg[SG_FORCE, i] + a2 * k * (w_before - w_i)
             w_before = w_i
-        seg[SG_MID, J] = seg[SG_FORCE, J] + a2 * k * (w_before - R * vt)
+        seg[SG_MID, Jo] = seg[SG_FORCE, Jo] + a2 * k * (w_before - R * vt)
     # pump row
     chain_pump = ns * k_eff * R * R if discrete else 0.0
     rhs_pump = te_step - t_couple - a2 * (k_couple * windup_rate)
@@ -376,7 +402,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         if a == 0:
             torque = t_couple + torque + a2 * k_couple * windup_rate
             if discrete and not consistent:
-                torque += ns * R * seg[SG_MID, J]
+                torque += ns * R * seg[SG_MID, Jo]
         role = role_of(p, a, nb)
         if role == ROLE_GEARBOX:
             torque = torque + t_gear_extra
@@ -401,12 +427,12 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         # A = M + h^2/4 K + h/2 C - h J_f with the friction as f(v1) = f0 + slope (v1 - v0)
         # tridiagonal order: pump, elements 1..J; in coast (consistent formulation) the pump
         # pushes element J: elements 1..J, pump
-        pp = 0 if (drive_dir or not consistent) else J
+        pp = 0 if (drive_dir or not consistent) else Jo
         off = 1 if pp == 0 else 0
         k_turb = 0.0
         if consistent:
-            k_pump = seg[SG_K_SEG, 0] if drive_dir else seg[SG_K_SEG, J]
-            k_turb = seg[SG_K_SEG, J] if drive_dir else seg[SG_K_SEG, 0]
+            k_pump = seg[SG_K_SEG, 0] if drive_dir else seg[SG_K_SEG, Jo]
+            k_turb = seg[SG_K_SEG, Jo] if drive_dir else seg[SG_K_SEG, 0]
             system[SY_DI, pp] = p[P_I_PUMP] + a4 * k_couple + a2 * c_couple + k_pump * R * R
             system[SY_LO, pp] = -k_pump * R if pp > 0 else 0.0
             system[SY_UP, pp] = -k_pump * R if pp == 0 else 0.0
@@ -418,7 +444,7 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         rhs[pp] = h * rhs_pump
         jf_tt = 0.0
         qf_t = 0.0
-        for i in range(J):
+        for i in range(Jo):
             row = 1 + i
             jf = 0.0
             f0 = 0.0
@@ -435,14 +461,14 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
                 if drive_dir:
                     if i == 0:  # after the pump
                         lo_c *= R
-                    if i == J - 1:  # before the turbine
-                        border -= seg[SG_K_SEG, J] * R
+                    if i == Jo - 1:  # before the turbine
+                        border -= seg[SG_K_SEG, Jo] * R
                         up_c = 0.0
                 else:
                     if i == 0:  # after the turbine
                         border -= seg[SG_K_SEG, 0] * R
                         lo_c = 0.0
-                    if i == J - 1:  # before the pump
+                    if i == Jo - 1:  # before the pump
                         up_c *= R
                 system[SY_DI, pos] = ns * m + k_here + k_next - h * jf
                 system[SY_LO, pos] = lo_c
@@ -454,9 +480,9 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
                 coef = ns * elem[EL_CH, i] * k_eff
                 system[SY_DI, row] = ns * m + 2.0 * coef - h * jf
                 system[SY_LO, row] = -coef * (R if i == 0 else 1.0)
-                system[SY_UP, row] = -coef if i < J - 1 else 0.0
-                system[SY_BCOL, row] = h * R * jf - (coef * R if i == J - 1 else 0.0)
-                system[SY_BROW, row] = h * R * jf - (ns * R * k_eff if i == J - 1 else 0.0)
+                system[SY_UP, row] = -coef if i < Jo - 1 else 0.0
+                system[SY_BCOL, row] = h * R * jf - (coef * R if i == Jo - 1 else 0.0)
+                system[SY_BROW, row] = h * R * jf - (ns * R * k_eff if i == Jo - 1 else 0.0)
                 rhs[row] = h * ns * (elem[EL_CH, i] * (seg[SG_MID, i] - seg[SG_MID, i + 1]) + f0)
             jf_tt += R * R * jf
             qf_t -= R * ns * f0
@@ -465,14 +491,17 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         else:
             delta = a4 * k_couple + a2 * c_couple + chain_pump - h * jf_tt
         for a in range(nb):
-            rhs[it + a] = block_rhs[a]
-        rhs[it] += h * qf_t
+            rhs[nc + a] = block_rhs[a]
+        rhs[nc] += h * qf_t
         if consistent:  # the chain's end forces on the flanges
-            t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, J]
+            t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, Jo]
             ends = -lam * t_bar_0 + (1.0 - lam) * t_bar_j
-            rhs[pp] += h * ns * R * (ends + (-seg[SG_T_CMP, 0] if pp == 0 else seg[SG_T_CMP, J]))
+            rhs[pp] += h * ns * R * (ends + (-seg[SG_T_CMP, 0] if pp == 0 else seg[SG_T_CMP, Jo]))
             ends = -(1.0 - lam) * t_bar_0 + lam * t_bar_j
-            rhs[it] += h * ns * R * (ends + (seg[SG_T_CMP, J] if pp == 0 else -seg[SG_T_CMP, 0]))
+            rhs[nc] += h * ns * R * (ends + (seg[SG_T_CMP, Jo] if pp == 0 else -seg[SG_T_CMP, 0]))
+        if nested_on:  # eliminated onto the pump's and the turbine's rows
+            delta = nested_eliminate(v, p, seg, elem, system, rhs, Jo, pp, nc, drive_dir, lam, frictional, R, ns, h,
+                                     delta)
         if on_bench:
             system[SY_DI, pp] = 1.0
             system[SY_UP, pp] = 0.0
@@ -480,21 +509,27 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
             system[SY_BCOL, pp] = 0.0
             rhs[pp] = bench[B_SPEED] + bench_windup(bench, t + h)[1] - v[0]
             for a in range(nb):
-                rhs[it + a] = 0.0
-            rhs[it] = bench[B_SPEED] - vt
+                rhs[nc + a] = 0.0
+            rhs[nc] = bench[B_SPEED] - vt
             delta = 0.0
             for i in range(nc):
                 system[SY_BROW, i] = 0.0
-        if pp == 0:
+        if pp == 0 and not nested_on:
             solve_bordered(system, dinv, delta, rhs, nc, shape, dv)
-        else:  # back from (elements, pump) order
+        else:  # back from (elements, pump) order, the block after the nested coils
             dv_pos = vec[VC_DV_POS]
             solve_bordered(system, dinv, delta, rhs, nc, shape, dv_pos)
-            dv[0] = dv_pos[J]
-            for i in range(J):
-                dv[1 + i] = dv_pos[i]
+            if pp == 0:
+                for i in range(nc):
+                    dv[i] = dv_pos[i]
+            else:
+                dv[0] = dv_pos[Jo]
+                for i in range(Jo):
+                    dv[1 + i] = dv_pos[i]
             for a in range(nb):
-                dv[nc + a] = dv_pos[nc + a]
+                dv[it + a] = dv_pos[nc + a]
+            if nested_on:
+                nested_back_substitute(dv, p, system, Jo, it)
         dvt = R * dv[it]  # turbine speed change as a guide velocity
         again = False  # the friction asks for another pass
         for i in range(J if frictional else 0):
@@ -523,7 +558,12 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         chord_again = False
         if consistent and iterations < CHORD_PASSES_MAX:
             chord_again, lam = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, seg,
-                                          inv_2r, two_r, cb, sb, kc)
+                                          inv_2r, two_r, cb, sb, kc, Jo, 0, 0, 0.0, it)
+            for c in range(int(p[P_NESTED_COUNT])):
+                Jc, phi, _, kc_c, _, cb_c, sb_c, e0, s0 = nested_chain(p, c, Jo)
+                again_c, _ = chord_pass(q, v, dv, windup, windup_rate, R, h, pp == 0, on_bench, bench, t, seg,
+                                        inv_2r, two_r, cb_c, sb_c, kc_c, Jc, e0, s0, 0.5 * R * phi, it)
+                chord_again = chord_again or again_c
         if again:
             second_passes += 1
         if not (again or chord_again):
@@ -554,14 +594,16 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         node_first = R * dv[0] if pp == 0 else R * dv[it]
         node_last = R * dv[it] if pp == 0 else R * dv[0]
         damp_first = seg[SG_TANG, 0] - seg[SG_TANG_EL, 0] - 0.5 * seg[SG_C_TAN, 0] * (dv[1] - node_first)
-        damp_last = seg[SG_TANG, J] - seg[SG_TANG_EL, J] - 0.5 * seg[SG_C_TAN, J] * (node_last - dv[J])
-        t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, J]
+        damp_last = seg[SG_TANG, Jo] - seg[SG_TANG_EL, Jo] - 0.5 * seg[SG_C_TAN, Jo] * (node_last - dv[Jo])
+        t_bar_0, t_bar_j = seg[SG_T_BAR, 0], seg[SG_T_BAR, Jo]
         on_pump = -lam * t_bar_0 + (1.0 - lam) * t_bar_j + (-damp_first if pp == 0 else damp_last)
         on_turb = -(1.0 - lam) * t_bar_0 + lam * t_bar_j + (damp_last if pp == 0 else -damp_first)
         t1 = t + h
         turb_step = bench[B_TURBINE_OFFSET] + bench[B_SPEED] * t1 - q[it]
         pump_step = turb_step + bench_windup(bench, t1)[0] - (q[0] - q[it])
         ledger[L_INPUT_WORK] -= ns * R * (on_pump * pump_step + on_turb * turb_step)
+        if nested_on:
+            ledger[L_INPUT_WORK] -= ns * R * nested_bench_work(dv, p, seg, Jo, it, pp == 0, lam, pump_step, turb_step, R)
     q0_pump = q[0]
     v_pump = v[0] + dv[0]
     q[0] += a2 * (v[0] + v_pump)

@@ -2,8 +2,9 @@
 
 Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a bare index:
 
-* ``seg`` (N_SEG_ROWS, J + 1): per spring segment j (joining chain nodes j and j + 1; node 0
-  is the end next to element 1, node J + 1 the one next to element J).
+* ``seg`` (N_SEG_ROWS, J + 1 + C): per spring segment j (joining chain nodes j and j + 1; node 0
+  is the end next to element 1, node J + 1 the one next to element J); the outer chain's first,
+  then each of the C nested chains' J_c + 1 (kernel/nested.py; J counts all chains' elements).
 * ``elem`` (N_EL_ROWS, J): per coil element.
 * ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + elements.
 * ``vec`` (N_VC_ROWS, n): right-hand side and solutions over the whole state (n = J + 1 + N,
@@ -25,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE
+from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE, P_NESTED_COUNT
 
 # per segment (consistent formulation: tangential force on the node after it, elastic part,
 # compression at the step's start, outward push on each node, tangent stiffness and damping,
@@ -36,7 +37,8 @@ from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE
 # for the friction (velocity, force, slope), the end velocity, the force the solve applied, the
 # new bristle state
 (EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_F_LIN, EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW,
- N_EL_ROWS) = range(13)
+ EL_LOAD, N_EL_ROWS) = range(14)
+# EL_LOAD: an outer coil's radial load from the nested coils inside it (kernel/nested.py)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
 # VC_FORCE: each body's torque from the links (kernel/driveline.link_torques), VC_LINK: each
 # link's torque, VC_BLOCK_RHS: the block's rows of the step's right-hand side, VC_Q0: its angles
@@ -87,11 +89,12 @@ def new_workspace(elements: int, packed: np.ndarray) -> tuple:
     compiled for the block's size and its loops over bodies and links have constant trip counts
     (``block_shape``)."""
     J = elements
+    chains = 1 + int(packed[P_NESTED_COUNT])
     bodies, links = int(packed[P_BLOCK_SIZE]), int(packed[P_BLOCK_LINKS])
     n = J + 1 + bodies
     key_slots = 6 + 2 * bodies + LINK_WIDTH * links  # DR_KEY: made, the inputs, the block's entries
     side = max(bodies, math.isqrt(key_slots - 1) + 1)
-    return (np.zeros((N_SEG_ROWS, J + 1)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
+    return (np.zeros((N_SEG_ROWS, J + chains)), np.zeros((N_EL_ROWS, max(J, 1))), np.zeros((N_SY_ROWS, J + 1)),
             np.zeros((N_VC_ROWS, max(n, links))), np.zeros((N_SV_ROWS, saved_width(J, bodies))),
             np.zeros(EV_WEIGHTS + n_weights(bodies)), np.zeros((DR_KEY + 1, side, side)),
             (tuple(range(bodies)), tuple(range(links))))
