@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.parameters import Parameters, load_parameters
+from ..model.nested_springs import nested_rest_displacements
 from ..model.simulation import Result, Simulation
 from ..units import kmh_to_m_per_s
 from .measures import last_cycle
@@ -24,13 +25,14 @@ def wound_up_start(p: Parameters, gear: int, windup_rad: float, speed_rad_per_s:
     neutral), the pump ``windup_rad`` ahead, the coils at rest in their static equilibrium."""
     sim = Simulation(p)
     sim.set_rolling(kmh_to_m_per_s(40.0), gear)
-    J, R = sim.elements, p["arc_spring.radius_m"]
+    J, R = p.elements, p["arc_spring.radius_m"]  # the outer spring's coils; any nested ones after them
     if speed_rad_per_s is not None:
         sim.v[sim.engine_side_indices] = speed_rad_per_s
     sim.q[0] = windup_rad
     x = R * windup_rad
     first, last = (max(x, 0.0), min(x, 0.0)) if p.consistent else (x, 0.0)
     sim.q[1:J + 1] = first + (last - first) * np.arange(1, J + 1) / (J + 1)
+    sim.q[J + 1:sim.elements + 1] = nested_rest_displacements(p.nested_springs, R, windup_rad)
     return sim
 
 

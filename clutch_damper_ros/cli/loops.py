@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.nested_springs import CoilLayout
 from ..model.parameters import ParameterError
 from ..model.simulation import Result
 from ..analyses.calibration import CALIBRATION_KEY, CALIBRATION_TARGET_NM, calibrate, write_yaml_value
@@ -23,7 +24,7 @@ def cmd_hysteresis(args: argparse.Namespace) -> int:
     models = [args.model] if args.model else ["discrete", "conventional"]
     out = out_dir(args.out)
     roots = [f"{model}_{rpm:.0f}rpm" for model in models for rpm in args.engine_speed_rpm]
-    elements = {f"{model}_{rpm:.0f}rpm": (params.elements if model == "discrete" else 0)
+    elements = {f"{model}_{rpm:.0f}rpm": (CoilLayout.of(params) if model == "discrete" else 0)
                 for model in models for rpm in args.engine_speed_rpm}
     view = open_view(args, out / "run.rrd", elements, roots=roots, name="hysteresis")
 

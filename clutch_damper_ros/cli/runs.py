@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.nested_springs import CoilLayout
 from ..model.parameters import ParameterError
 from ..model.simulation import Result
 from ..recording.bag import BagError
@@ -24,7 +25,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, params)
     out = out_dir(args.out)
     interval = args.record_interval if args.record_interval is not None else 1.0 / params["publish_rate_hz"]
-    view = open_view(args, out / "run.rrd", params.elements, name=f"simulate {scenario.name}")
+    view = open_view(args, out / "run.rrd", CoilLayout.of(params), name=f"simulate {scenario.name}")
     def frames_to_view(chunk: Result) -> None:
         from ..visual.rerun_view import Frames
 

@@ -61,6 +61,7 @@ def build_fmu(params: Parameters, out: Path, communication_step_s: float = 1e-3,
         initial_speed = params["paper_step.initial_vehicle_speed_m_per_s"] / params["vehicle.tyre_radius_m"] * \
             params.overall_ratio(params["paper_step.gear"])
         config.write_text(json.dumps({"elements": params.elements, "initial_gear": int(params["paper_step.gear"]),
+                                      "nested": [[spring.name, spring.elements] for spring in params.nested_springs],
                                       "communication_step_s": communication_step_s,
                                       "variant": "damper" if damper_only else "powertrain",
                                       "initial_speed_rad_per_s": initial_speed,

@@ -42,6 +42,9 @@ class ClutchDamper(Slave):
         if self.fmi3:
             self.modelName = (self.modelName or type(self).__name__) + "Fmi3"
         self.elements = int(config["elements"])
+        # every coil's output name: the outer spring's element_<i>, then each nested spring's <name>_<j>
+        self.coils = [f"element_{i}" for i in range(1, self.elements + 1)] + [
+            f"{name}_{j}" for name, count in config.get("nested", []) for j in range(1, int(count) + 1)]
         self.parameter_values = dict(config["parameters"])  # dotted key -> value
         self.base_parameters = config.get("base_parameters")  # the set built from (YAML); None: the default
         self.inputs = ({"pump_speed_rad_per_s": config["initial_speed_rad_per_s"],
@@ -85,8 +88,8 @@ class ClutchDamper(Slave):
         if not self.damper_only:
             names += [f"{body}_speed_rad_per_s" for body in SPEEDS] + ["vehicle_speed_m_per_s"]
             names += ["clutch_slip_rad_per_s", "clutch_torque_nm", "clutch_energy_j", "clutch_locked"]
-        names += [f"element_{i}_displacement_m" for i in range(1, self.elements + 1)]
-        names += [f"element_{i}_normal_force_n" for i in range(1, self.elements + 1)]
+        names += [f"{coil}_displacement_m" for coil in self.coils]
+        names += [f"{coil}_normal_force_n" for coil in self.coils]
         return names
 
     def _get_param(self, key):
@@ -205,13 +208,13 @@ class ClutchDamper(Slave):
         return True
 
     def _publish_damper(self) -> None:
-        b, out, J = self.buffer, self.outputs, self.elements
+        b, out, J = self.buffer, self.outputs, len(self.coils)
         out["damper_torque_pump_side_nm"] = float(b.torque[0, 0])
         out["damper_torque_turbine_side_nm"] = float(b.torque[0, 1])
         out["windup_rad"] = float(b.q[0, 0] - b.q[0, J + 1])
-        for i in range(J):
-            out[f"element_{i + 1}_displacement_m"] = float(b.q[0, 1 + i])
-            out[f"element_{i + 1}_normal_force_n"] = float(b.normal[0, i])
+        for i, coil in enumerate(self.coils):
+            out[f"{coil}_displacement_m"] = float(b.q[0, 1 + i])
+            out[f"{coil}_normal_force_n"] = float(b.normal[0, i])
         if not all(math.isfinite(v) for v in out.values()):
             raise RuntimeError("non-finite output")
 
@@ -230,9 +233,9 @@ class ClutchDamper(Slave):
         out["clutch_energy_j"] = clutch.heat_j if clutch is not None else 0.0
         out["clutch_locked"] = 1.0 if clutch is None or clutch.locked else 0.0
         x, _, normal = live.element_states()
-        for i in range(self.elements):
-            out[f"element_{i + 1}_displacement_m"] = float(x[i])
-            out[f"element_{i + 1}_normal_force_n"] = float(normal[i])
+        for i, coil in enumerate(self.coils):
+            out[f"{coil}_displacement_m"] = float(x[i])
+            out[f"{coil}_normal_force_n"] = float(normal[i])
         if not all(math.isfinite(v) for v in out.values()):
             raise RuntimeError("non-finite output")
 

@@ -134,3 +134,43 @@ def nested_rest_displacements(nested: tuple[NestedSpring, ...], radius_m: float,
         else:
             out += [min(max(0.0, first), last)] * J
     return out
+
+
+def coil_names(outer_elements: int, nested: tuple[NestedSpring, ...]) -> list[str]:
+    """The state's coils by name, as published (element_damper/joint_states): the outer spring's
+    element_01 ... element_J, then each nested spring's <name>_01 ... <name>_J_c."""
+    return ([f"element_{i + 1:02d}" for i in range(outer_elements)]
+            + [f"{spring.name}_{j + 1:02d}" for spring in nested for j in range(spring.elements)])
+
+
+@dataclass(frozen=True)
+class CoilLayout:
+    """The state's coils as a view draws them (visual/rerun_view.py): each chain's name and
+    count, the outer spring's first, and each coil's rest place along the arc in outer-coil
+    pitches (outer coil i at i; a nested coil where it sits inside the outer ones, so that the
+    chains overlay as the springs do)."""
+
+    chains: tuple[str, ...]
+    counts: tuple[int, ...]
+    places: tuple[float, ...]
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts)
+
+    @classmethod
+    def single(cls, elements: int) -> "CoilLayout":
+        return cls(("element",), (elements,), tuple(float(i) for i in range(1, elements + 1)))
+
+    @classmethod
+    def of(cls, params) -> "CoilLayout":
+        """From a parameter set (model/parameters.Parameters)."""
+        J = params.elements
+        outer = cls.single(J)
+        beta = params.element_arc_angle_rad
+        places = list(outer.places)
+        for spring in params.nested_springs:
+            places += [(0.5 * spring.free_angle_rad + spring.element_arc_angle_rad * (j + 1)) / beta
+                       for j in range(spring.elements)]
+        nested = params.nested_springs
+        return cls(("element",) + tuple(s.name for s in nested), (J,) + tuple(s.elements for s in nested), tuple(places))

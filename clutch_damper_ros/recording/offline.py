@@ -35,7 +35,7 @@ def record_scenario(params: Parameters, folder: Path, source: str = "clutch-damp
     if live.scenario is None:
         raise ValueError("record_scenario needs a scenario (the parameter 'scenario' is none)")
     recorder = Recorder(RecordSettings.from_parameters(params, folder), params, source, threaded=False)
-    encoder = TickEncoder(live.sim.elements, live.clutch is not None, live.body_names)
+    encoder = TickEncoder(live.coil_names, live.clutch is not None, live.body_names)
     tick_ns = int(round(1e9 / params["publish_rate_hz"]))
     flush_ns = int(params["record.flush_interval_s"] * 1e9)
     bag_ns, next_flush, next_diagnostics, ticks = 0, flush_ns, 1_000_000_000, 0

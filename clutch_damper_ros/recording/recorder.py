@@ -141,14 +141,16 @@ def topic_keys(folder) -> dict[str, str]:
     return keys
 
 
-def element_names(elements: int) -> list[str]:
-    return [f"element_{i + 1:02d}" for i in range(elements)]
+def element_names(elements: "int | list[str]") -> list[str]:
+    """The joints of the element states: J coils of one spring, or the names of every coil
+    (`LiveRun.coil_names`: the outer spring's, then the nested springs')."""
+    return list(elements) if not isinstance(elements, int) else [f"element_{i + 1:02d}" for i in range(elements)]
 
 
 class TickEncoder:
     """The bytes of one tick's outputs, from a `model.live.LiveRun` (published and recorded as they are)."""
 
-    def __init__(self, elements: int, clutch: bool = False, bodies: tuple[str, ...] = INERTIA_NAMES):
+    def __init__(self, elements: "int | list[str]", clutch: bool = False, bodies: tuple[str, ...] = INERTIA_NAMES):
         """``bodies``: the joints of powertrain/joint_states, `LiveRun.body_names` (the default's
         six, then any other body of the stage list); ``clutch``: a joint ``clutch`` after them: the
         slip angle taken up, the slip speed and the torque it transmits."""

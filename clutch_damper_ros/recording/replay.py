@@ -86,7 +86,7 @@ def _inputs(data: bytes) -> TickInputs:
 def resimulate(folder: str | Path) -> Resimulation:
     run, params = recorded_run(folder)
     live = LiveRun(params)
-    encoder = TickEncoder(live.sim.elements, live.clutch is not None, live.body_names)
+    encoder = TickEncoder(live.coil_names, live.clutch is not None, live.body_names)
     result = Resimulation(recorded_version=run.get("version", "?"), added_keys=run.get("added_keys", ""),
                           profile=(f"{run['profile_name']} (SHA-256 {run['profile_sha256'][:12]})"
                                    if "profile_text" in run else ""))

@@ -43,6 +43,7 @@ from std_msgs.msg import Float64, Int32
 from std_srvs.srv import SetBool, Trigger
 
 from ..runs.live import LiveRun, TickInputs, steps_per_tick
+from ..model.nested_springs import CoilLayout
 from ..model.parameters import NODE_NAME, SCHEMA, ParameterError, Parameters, load_parameters, schema_for
 from ..recording import cdr
 from ..recording.bag import BagError
@@ -79,7 +80,7 @@ class DamperNode(PacedLoop, Node):
         self.stats = Counter()
         self._over_budget_now = 0  # ticks over their compute budget since the last diagnostics
         self.live = LiveRun(self.params)
-        self.encoder = TickEncoder(self.live.sim.elements, self.live.clutch is not None, self.live.body_names)
+        self.encoder = TickEncoder(self.live.coil_names, self.live.clutch is not None, self.live.body_names)
         self.tick_ns = int(round(1e9 / self.params["publish_rate_hz"]))
         self.bag_time_ns = 0  # simulated time since start, across resets: the recording's clock
         self._pending_event: str | None = None
@@ -211,7 +212,7 @@ class DamperNode(PacedLoop, Node):
             rrd = Path(self.params["record.path"]) / (default_bag_name() + ".rrd")
         try:
             serve_every = max(1, round(self.params["publish_rate_hz"] / self.params["rerun_live_rate_hz"]))
-            view = RerunView(mode, self.live.sim.elements, rrd, self.params["rerun_grpc_port"],
+            view = RerunView(mode, CoilLayout.of(self.params), rrd, self.params["rerun_grpc_port"],
                              recording_name=f"{self.get_fully_qualified_name()} live", live=True,
                              server_memory_limit=self.params["rerun_server_memory_limit"], serve_every=serve_every)
         except (RerunError, OSError) as exc:

@@ -126,7 +126,7 @@ class MetricsAccumulator:
         out["energy_residual_relative"] = self.residual / abs(input_work) if input_work else 0.0
         if self.peak_state is not None and params.elements > 0 and params["damper.model"] == "discrete":
             x, w = self.peak_state
-            near, far = compression_evenness(x, w, params["arc_spring.radius_m"], params.consistent)
+            near, far = compression_evenness(x[:params.elements], w, params["arc_spring.radius_m"], params.consistent)
             out["far_end_compression_ratio"] = far / near if near else math.nan  # NaN / NaN unloaded
             out["far_end_share"] = far
         if self.scenario.bench is not None:

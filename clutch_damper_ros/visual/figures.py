@@ -78,14 +78,18 @@ def elements_figure(result: Result, path: Path, snapshots: list | None = None) -
     the peak (analysis.compression_evenness)."""
     from ..analyses.measures import compression_evenness
 
+    from ..model.nested_springs import CoilLayout
+
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    J = result.params.elements if result.params["damper.model"] == "discrete" else result.elements  # the outer spring's
+    layout = CoilLayout.of(result.params) if result.elements > J else None  # nested springs' coils after the outer's
     x_mm = result.element_displacement_m * 1e3
-    for i in range(result.elements):
-        left.plot(result.time_s, x_mm[:, i], lw=0.8, label=f"element {i + 1}" if result.elements <= 10 else None)
+    for i in range(J):
+        left.plot(result.time_s, x_mm[:, i], lw=0.8, label=f"element {i + 1}" if J <= 10 else None)
     left.set_xlabel("time [s]")
     left.set_ylabel("displacement x_i [mm]")
     left.set_title("Element displacements (cf. paper Fig. 8)")
-    if result.elements <= 10:
+    if J <= 10:
         left.legend(fontsize=6, ncol=2)
     left.grid(alpha=0.3)
     R = result.params["arc_spring.radius_m"]
@@ -97,16 +101,20 @@ def elements_figure(result: Result, path: Path, snapshots: list | None = None) -
                               result.element_displacement_m[row], float(result.damper_torque_pump_side_nm[row]))
                      for row, label in ((i_peak // 2, "half-way to the peak"), (i_peak, "at the peak torque"),
                                         (-1, "end of run"))]
-    positions = np.arange(0, result.elements + 2)
+    positions = np.arange(0, J + 2)
     consistent = result.params.consistent
     for snap in snapshots:
         x_wind = R * snap.windup_rad * 1e3
         ends = (max(x_wind, 0.0), min(x_wind, 0.0)) if consistent else (x_wind, 0.0)
-        profile = np.concatenate(([ends[0]], snap.element_displacement_m * 1e3, [ends[1]]))
-        right.plot(positions, profile, marker="o", ms=3, label=f"t = {snap.time_s:.3f} s, {snap.label}")
+        profile = np.concatenate(([ends[0]], snap.element_displacement_m[:J] * 1e3, [ends[1]]))
+        line, = right.plot(positions, profile, marker="o", ms=3, label=f"t = {snap.time_s:.3f} s, {snap.label}")
+        if layout is not None:  # the nested coils where they sit inside the outer ones
+            right.plot(layout.places[J:], snap.element_displacement_m[J:] * 1e3, ls="none", marker="x", ms=3,
+                       color=line.get_color())
     peak = max(snapshots, key=lambda s: s.damper_torque_pump_side_nm)
-    near, far = compression_evenness(peak.element_displacement_m, peak.windup_rad, R, consistent)
-    right.set_xlabel("position along the spring (0 = pump end, J+1 = turbine end)")
+    near, far = compression_evenness(peak.element_displacement_m[:J], peak.windup_rad, R, consistent)
+    right.set_xlabel("position along the spring (0 = pump end, J+1 = turbine end)"
+                     + ("; x: the nested coils" if layout is not None else ""))
     right.set_ylabel("displacement [mm]")
     right.set_title(f"Along the spring at the peak (t = {peak.time_s:.3f} s): segment compression\n"
                     f"far end {far:.0%}, loaded end {near:.0%} of the mean (linear: 100 %)", fontsize=10)

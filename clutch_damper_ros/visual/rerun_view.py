@@ -14,6 +14,8 @@ Entities (under ``root``, "" for a single run):
   elements/normal_force                                           J Scalars [N]
   spring/displacement     Points2D (element i, x_i [mm]) now (live: every 10th tick)   (Fig. 8)
   spring/normal_force     Points2D (element i, N_i [N]) now, red = outer guide, blue = inner
+  spring/<name>/...       the same of each nested spring (arc_spring.springs), its coils where
+                          they sit inside the outer ones (model/nested_springs.CoilLayout)
   hysteresis/loop         Points2D (wind-up x k_td [N*m], damper torque [N*m]), a trail  (Figs. 9-10)
   status/gear, status/command_age, status/rejected_inputs, status/real_time_factor    Scalars
 Timelines: ``sim_time`` always; ``wall_time`` where the node runs live.
@@ -29,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..model.nested_springs import CoilLayout
 from ..model.stages import published_bodies
 from ..units import RPM_PER_RAD_PER_S, m_per_s_to_kmh
 
@@ -249,17 +252,21 @@ class RerunView:
     its gRPC server keeps at most ``server_memory_limit`` for viewers that connect late and
     drops the oldest data beyond that."""
 
-    def __init__(self, mode: str, elements: int | dict[str, int], rrd_path: Path | None = None, grpc_port: int = 9876,
+    def __init__(self, mode: str, elements: "int | CoilLayout | dict[str, int | CoilLayout]", rrd_path: Path | None = None,
+                 grpc_port: int = 9876,
                  recording_name: str = "clutch damper", roots: list[str] | None = None, live: bool = False,
                  server_memory_limit: str = "1GiB", serve_every: int = 1,
                  comparisons: tuple[tuple[str, str], ...] = ()):
-        """``elements``: J, or J per root (the conventional model has none)."""
+        """``elements``: J (one spring), the coils' layout (``CoilLayout.of(params)``: nested
+        springs too), or either per root (the conventional model has none)."""
         import rerun as rr
 
         self.rr = rr
         self.mode = parse_mode(mode)
         self.roots = roots or [""]
-        self.elements = elements if isinstance(elements, dict) else {root: elements for root in self.roots}
+        per_root = elements if isinstance(elements, dict) else {root: elements for root in self.roots}
+        self.layouts = {root: CoilLayout.single(e) if isinstance(e, int) else e for root, e in per_root.items()}
+        self.elements = {root: layout.total for root, layout in self.layouts.items()}
         self.rrd_path = rrd_path
         self.snapshot_every = 10 if live else 1  # live: the along-the-spring snapshots at 1/10 of the tick rate
         self.url: str | None = None
@@ -328,9 +335,11 @@ class RerunView:
             return
         shades = [tuple(int(c) for c in (40 + 200 * i / max(J - 1, 1), 80, 240 - 200 * i / max(J - 1, 1)))
                   for i in range(J)]
-        rec.log(p("elements/displacement"), rr.SeriesLines(names=[f"element_{i + 1:02d} x [mm]" for i in range(J)],
+        layout = self.layouts[root]
+        names = [f"{chain}_{i + 1:02d}" for chain, count in zip(layout.chains, layout.counts) for i in range(count)]
+        rec.log(p("elements/displacement"), rr.SeriesLines(names=[f"{name} x [mm]" for name in names],
                                                          colors=shades), static=True)
-        rec.log(p("elements/normal_force"), rr.SeriesLines(names=[f"element_{i + 1:02d} N [N]" for i in range(J)],
+        rec.log(p("elements/normal_force"), rr.SeriesLines(names=[f"{name} N [N]" for name in names],
                                                          colors=shades), static=True)
 
     def _indexes(self, sim_time_s: np.ndarray, wall_time_ns: np.ndarray | None):
@@ -374,14 +383,23 @@ class RerunView:
         rows = slice(None, None, self.snapshot_every)
         m = len(frames.sim_time_s[rows])
         idx = self._indexes(frames.sim_time_s[rows], None if frames.wall_time_ns is None else frames.wall_time_ns[rows])
-        along = np.tile(np.arange(1, J + 1, dtype=float), m)
-        lengths = [J] * m
-        rec.send_columns(p("spring/displacement"), indexes=idx, columns=rr.Points2D.columns(
-            positions=np.column_stack([along, x_mm[rows].ravel()])).partition(lengths))
-        normal = frames.element_normal_n[rows].ravel()
-        colours = np.where((normal >= 0.0)[:, None], np.array(OUTER), np.array(INNER)).astype(np.uint8)
-        rec.send_columns(p("spring/normal_force"), indexes=idx, columns=rr.Points2D.columns(
-            positions=np.column_stack([along, normal]), colors=colours).partition(lengths))
+        layout = self.layouts.get(root)
+        if layout is None or layout.total != J:
+            layout = CoilLayout.single(J)
+        start = 0
+        for k, (chain, count) in enumerate(zip(layout.chains, layout.counts)):
+            cols = slice(start, start + count)
+            start += count
+            along = np.tile(np.array(layout.places[cols]), m)
+            lengths = [count] * m
+            entity = "spring" if k == 0 else f"spring/{chain}"
+            rec.send_columns(p(f"{entity}/displacement"), indexes=idx, columns=rr.Points2D.columns(
+                positions=np.column_stack([along, x_mm[rows, cols].ravel()]),
+                radii=np.full(along.size, 0.6 if k == 0 else 0.35)).partition(lengths))
+            normal = frames.element_normal_n[rows, cols].ravel()
+            colours = np.where((normal >= 0.0)[:, None], np.array(OUTER), np.array(INNER)).astype(np.uint8)
+            rec.send_columns(p(f"{entity}/normal_force"), indexes=idx, columns=rr.Points2D.columns(
+                positions=np.column_stack([along, normal]), colors=colours).partition(lengths))
 
     def log_compared(self, entity: str, sim_time_s: np.ndarray, series: dict[str, np.ndarray]) -> None:
         """Several runs' values of one quantity on the same axes (``series``: label -> values at
@@ -439,7 +457,7 @@ def status_from_diagnostics(values: dict[str, str]) -> tuple[float, float, float
 
 def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str]], int]:
     """The view's columns from a recorded bag (a node's or an offline one): frames, status,
-    events (sim time, text) and J."""
+    events (sim time, text) and the coils' layout (0 without coils)."""
     from ..recording import cdr
     from ..recording.bag import read_bag
     from ..recording.recorder import recorded_run, topic_keys
@@ -480,7 +498,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         elif key == "events":
             events.append((last_time, cdr.decode_string(m.data).split("\n", 1)[0]))
     n = min(len(torque), len(turbine), len(elements), len(powertrain))
-    J = params.elements
+    J = params.state_elements
     frames = Frames(
         np.array([t for t, _ in torque[:n]]), np.array([z for _, z in torque[:n]]), np.array(turbine[:n]),
         np.array([e for _, _, e in powertrain[:n]]), np.array([w for _, w, _ in powertrain[:n]]).reshape(n, 6),
@@ -489,7 +507,7 @@ def frames_from_bag(folder) -> tuple[Frames, StatusFrames, list[tuple[float, str
         clutch=np.array(clutch[:n]).reshape(n, 2) if len(clutch) >= n > 0 else None)
     rows = [r for r in status if not math.isnan(r[0])]
     st = StatusFrames(*(np.array([r[k] for r in rows]) for k in range(5)))
-    return frames, st, events, J
+    return frames, st, events, CoilLayout.of(params) if J else 0
 
 
 class ViewWorker:

@@ -157,8 +157,9 @@ def test_simulate_whose_table_meets_a_full_disk_exits_3_naming_what_was_kept(sma
 
 
 def test_a_dual_mass_flywheel_run_is_recorded_and_resimulates_bit_for_bit(tmp_path):
-    """config/dmf.yaml (doc/dmf.md): 36 coils per spring on /damper/elements, the stage list's own
-    bodies on the joint states; the bag carries the file and re-simulates bit for bit."""
+    """config/dmf.yaml (doc/dmf.md): both chains' coils on /damper/elements (the outer spring's 36,
+    then the inner spring's 30), the stage list's own bodies on the joint states; the bag carries
+    the file and re-simulates bit for bit."""
     from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
 
     params = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml").with_overrides({"scenario": "paper_step"})
@@ -168,7 +169,8 @@ def test_a_dual_mass_flywheel_run_is_recorded_and_resimulates_bit_for_bit(tmp_pa
     with AnyReader([folder], default_typestore=TYPESTORE) as reader:
         connection = next(c for c in reader.connections if c.topic == "/damper/elements")
         first = reader.deserialize(next(reader.messages(connections=[connection]))[2], connection.msgtype)
-    assert len(first.position) == 36
+    assert list(first.name) == [f"element_{i:02d}" for i in range(1, 37)] + [f"inner_{j:02d}" for j in range(1, 31)]
+    assert len(first.position) == 66 and np.all(np.isfinite(first.effort))
     again = resimulate(folder)
     assert again.ticks == 600 and again.identical, again.report()
 

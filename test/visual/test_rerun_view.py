@@ -136,14 +136,24 @@ def test_serve_listens_on_loopback_until_interrupted(tmp_path):
     verify(tmp_path / "run.rrd")  # file + live together
 
 
-def test_the_dual_mass_flywheels_view_verifies_and_shows_its_36_coils(tmp_path):
-    """config/dmf.yaml (doc/dmf.md): the same view, one displacement per coil of 36."""
-    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG
+def test_the_dual_mass_flywheels_view_verifies_and_shows_its_nested_coils(tmp_path):
+    """config/dmf.yaml (doc/dmf.md): the same view, one displacement per coil, the outer spring's
+    36 and the inner spring's 30; along the spring the inner coils drawn where they sit inside
+    the outer ones (spring/inner/...)."""
+    from clutch_damper_ros.model.parameters import DEFAULT_CONFIG, load_parameters
 
+    dmf = load_parameters(DEFAULT_CONFIG.parent / "dmf.yaml")
     _cli("simulate", "--config", str(DEFAULT_CONFIG.parent / "dmf.yaml"), "--scenario", "engine_start",
          "--duration", "0.5", "--out", str(tmp_path), "--rerun", "save")
     verify(tmp_path / "run.rrd")
     t = table(tmp_path / "run.rrd")
-    assert VIEW_ENTITIES <= entities(t)
+    assert VIEW_ENTITIES | {"/spring/inner/displacement", "/spring/inner/normal_force"} <= entities(t)
     rows = [v for v in t.column("/elements/displacement:Scalars:scalars").to_pylist() if v]
-    assert len(rows[-1]) == 36 and max(abs(x) for x in rows[-1]) > 0.0  # the start has wound the springs
+    assert len(rows[-1]) == 36 + 30 and max(abs(x) for x in rows[-1][:36]) > 0.0  # the start has wound the springs
+    outer = [v for v in t.column("/spring/displacement:Points2D:positions").to_pylist() if v][-1]
+    inner = [v for v in t.column("/spring/inner/displacement:Points2D:positions").to_pylist() if v][-1]
+    assert len(outer) == 36 and len(inner) == 30
+    beta, spring = dmf.element_arc_angle_rad, dmf.nested_springs[0]
+    # the inner spring's first coil half its free angle and one of its pitches in, in outer pitches
+    assert inner[0][0] == pytest.approx((0.5 * spring.free_angle_rad + spring.element_arc_angle_rad) / beta, rel=1e-6)
+    assert outer[0][0] < inner[0][0] < inner[-1][0] < outer[-1][0]  # inside the outer spring, shorter
