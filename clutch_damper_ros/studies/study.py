@@ -23,6 +23,14 @@
           arc_spring.rate_n_per_m: {low: 20000, high: 36000}          # sobol / latin_hypercube
           friction.static_coefficient: {normal: {mean: 0.07, std: 0.005}}  # monte_carlo: normal | uniform
       metrics: [peak_damper_torque_nm, max_windup_rad, ...]            # default: all
+      also:                           # optional: more runs of every case, their metrics named <run>.<metric>
+        launch:                       # a run's name
+          scenario: launch            # another scenario, with its own duration_s and set: (over the case's)
+          set: {launch.pedal: 1.0}
+          metrics: [peak_damper_torque_nm, end_stop_margin_rad]
+        idle:
+          isolation: {gear: 3, engine_speed_rpm: 800, mean_torque_nm: 50}  # a steady response (analyses/isolation.py)
+          metrics: [gearbox_speed_amplitude_rpm, gearbox_to_engine_speed_ratio]
       design:                         # optional: feasible set and Pareto front
         minimise: [arc_spring.rate_n_per_m, peak_damper_torque_nm]
         constraints: {peak_damper_torque_nm: {max: 160.0}, end_stop_margin_rad: {min: 0.0}}
@@ -53,7 +61,10 @@ SCENARIOS = ("paper_step", "tip_in_tip_out", "bench_hysteresis", "engine_start",
              "stall")
 SAMPLING = ("sobol", "latin_hypercube", "monte_carlo")
 _TOP = ("name", "description", "scenario", "duration_s", "config", "set", "tie", "axes", "zip", "samples", "metrics",
-        "design", "closed_loop")
+        "design", "closed_loop", "also")
+# a steady response's metrics (``also: <run>: isolation:``), of the engine's first order in engine.orders
+ISOLATION_METRICS = ("gearbox_speed_amplitude_rpm", "gearbox_to_engine_speed_ratio", "engine_speed_amplitude_rpm")
+_ISOLATION_KEYS = ("gear", "engine_speed_rpm", "mean_torque_nm")
 
 
 class StudyError(ValueError):
@@ -77,6 +88,7 @@ class Study:
     description: str = ""
     cases: list[dict[str, Any]] = field(default_factory=list)
     closed_loop: dict[str, Any] | None = None  # studies/loops.py: controllers, profiles, period_ticks
+    also: dict[str, dict[str, Any]] = field(default_factory=dict)  # more runs per case (_also), by name
 
     @property
     def varied(self) -> list[str]:
@@ -90,7 +102,7 @@ class Study:
         """What a worker needs to run a case (plain data, pickled to the workers)."""
         return {"scenario": self.scenario, "duration_s": self.duration_s, "config": self.config,
                 "fixed": self.fixed, "metrics": list(self.metrics),  # tied values are in each case's values
-                "closed_loop": dict(self.closed_loop) if self.closed_loop else None}
+                "closed_loop": dict(self.closed_loop) if self.closed_loop else None, "also": dict(self.also)}
 
 
 def case_id(scenario: str, duration_s: float | None, fixed: dict, values: dict) -> str:
@@ -312,16 +324,68 @@ def load_study(path: str | Path) -> Study:
             close = difflib.get_close_matches(str(m), METRICS, n=1)
             raise StudyError(f"{source}: 'study.metrics': unknown metric '{m}'"
                              + (f" (did you mean '{close[0]}'?)" if close else f"; known: {', '.join(METRICS)}"))
+    also = _also(body["also"], source, closed_loop is not None) if body.get("also") is not None else {}
+    metrics = [*metrics, *(f"{run}.{m}" for run, spec in also.items() for m in spec["metrics"])]
     design = body.get("design")
     if design is not None:
         design = _design(design, f"{source}: 'study.design'", varied, metrics, axes)
     name = str(body.get("name") or path.stem)
-    cases = _cases(scenario, duration, fixed, tied, axes, zipped, sampling)
+    # the extra runs are part of what a case is: another also gives other ids
+    cases = _cases(scenario + (" also " + json.dumps(also, sort_keys=True) if also else ""), duration, fixed, tied,
+                   axes, zipped, sampling)
     if len({c["case_id"] for c in cases}) != len(cases):
         raise StudyError(f"{source}: two cases have the same values (a repeated axis value?)")
     return Study(name=name, source=source, scenario=scenario, duration_s=duration, config=config, fixed=dict(fixed),
                  tied=dict(tied), axes=axes, zipped=zipped, sampling=sampling, metrics=tuple(metrics), design=design,
-                 description=str(body.get("description", "")), cases=cases, closed_loop=closed_loop)
+                 description=str(body.get("description", "")), cases=cases, closed_loop=closed_loop, also=also)
+
+
+def _also(spec: Any, source: str, closed_loop: bool) -> dict[str, dict[str, Any]]:
+    """The ``also`` section: per run name, a scenario (with its duration_s and set) or a steady
+    response (``isolation``), and its metrics; checked."""
+    where = f"{source}: 'study.also'"
+    if closed_loop:
+        raise StudyError(f"{where}: a closed-loop study runs its profiles, not more runs")
+    if not isinstance(spec, dict) or not spec:
+        raise StudyError(f"{where} must be a mapping of run name -> {{scenario: ..., metrics: [...]}}")
+    out: dict[str, dict[str, Any]] = {}
+    for run, body in spec.items():
+        at = f"{source}: 'study.also.{run}"  # closed by each message's key
+        if not isinstance(run, str) or not run.isidentifier():
+            raise StudyError(f"{at}': a run's name must be a plain word (its metrics are named <run>.<metric>)")
+        if not isinstance(body, dict):
+            raise StudyError(f"{at}' must be a mapping")
+        unknown = set(body) - {"scenario", "duration_s", "set", "isolation", "metrics"}
+        if unknown:
+            raise StudyError(f"{at}': unknown key '{sorted(unknown)[0]}' (scenario, duration_s, set, isolation, metrics)")
+        if ("scenario" in body) == ("isolation" in body):
+            raise StudyError(f"{at}': give either 'scenario' (a built-in one) or 'isolation' (a steady response)")
+        fixed = body.get("set") or {}
+        if not isinstance(fixed, dict):
+            raise StudyError(f"{at}.set' must be a mapping of parameter -> value")
+        for key in fixed:
+            _key(key, f"{at}.set'")
+        metrics = body.get("metrics")
+        if "isolation" in body:
+            steady = body["isolation"]
+            if not isinstance(steady, dict) or set(steady) != set(_ISOLATION_KEYS):
+                raise StudyError(f"{at}.isolation' must give {', '.join(_ISOLATION_KEYS)}")
+            steady = {k: _number(steady[k], f"{at}.isolation.{k}'") for k in _ISOLATION_KEYS}
+            known, entry = ISOLATION_METRICS, {"isolation": steady}
+        else:
+            if body["scenario"] not in SCENARIOS:
+                raise StudyError(f"{at}.scenario': {body['scenario']!r} is no built-in scenario ({', '.join(SCENARIOS)})")
+            duration = body.get("duration_s")
+            if duration is not None and _number(duration, f"{at}.duration_s'") <= 0:
+                raise StudyError(f"{at}.duration_s' must be > 0")
+            known, entry = METRICS, {"scenario": body["scenario"], "duration_s": duration}
+        if not isinstance(metrics, list) or not metrics:
+            raise StudyError(f"{at}.metrics' must be a list of metrics ({', '.join(known)})")
+        for m in metrics:
+            if m not in known:
+                raise StudyError(f"{at}.metrics': unknown metric '{m}'; known: {', '.join(known)}")
+        out[run] = {**entry, "set": dict(fixed), "metrics": list(metrics)}
+    return out
 
 
 def _closed_loop(spec: Any, source: str) -> dict[str, Any]:

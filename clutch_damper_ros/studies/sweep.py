@@ -90,14 +90,42 @@ def run_case(spec: dict, case: dict) -> dict:
         for chunk in run.chunks():
             metrics.add(chunk)
         values = metrics.values(run.sim.statistics())
-        row.update({name: values[name] for name in spec["metrics"]})
+        row.update({name: values[name] for name in spec["metrics"] if name in values})
         row["simulation_time_s"] = run.wall_time_s
+        for name, extra in (spec.get("also") or {}).items():
+            clock = time.perf_counter()
+            more = _also_metrics(params.with_overrides(extra["set"]) if extra["set"] else params, extra)
+            row.update({f"{name}.{m}": more[m] for m in extra["metrics"]})
+            row["simulation_time_s"] += time.perf_counter() - clock
     except Exception as exc:  # recorded, never raised: one bad case must not stop a study
         row.update(status="failed", reason=f"{type(exc).__name__}: {exc}")
         row.update({name: math.nan for name in spec["metrics"]})
         row["simulation_time_s"] = math.nan
     row["wall_time_s"] = time.perf_counter() - started
     return row
+
+
+def _also_metrics(params, extra: dict) -> dict[str, float]:
+    """An extra run's metrics (study.also): a scenario's, as the case's own, or a steady
+    response's: the engine's first order in engine.orders at the gearbox input and the crank, rpm."""
+    if "isolation" in extra:
+        from ..analyses.isolation import steady_response
+        from ..units import rad_per_s_to_rpm
+
+        at = extra["isolation"]
+        response = steady_response(params, int(at["gear"]), at["engine_speed_rpm"], at["mean_torque_nm"])
+        gearbox = rad_per_s_to_rpm(response.speed_amplitude_rad_per_s["gearbox"][0])
+        engine = rad_per_s_to_rpm(response.speed_amplitude_rad_per_s["engine"][0])
+        return {"gearbox_speed_amplitude_rpm": gearbox, "engine_speed_amplitude_rpm": engine,
+                "gearbox_to_engine_speed_ratio": gearbox / engine if engine else math.nan}
+    from ..runs.runner import ScenarioRun
+
+    scenario = _scenario({"scenario": extra["scenario"], "duration_s": extra["duration_s"]}, params)
+    run = ScenarioRun(params, scenario, record_interval_s=1.0 / params["publish_rate_hz"])
+    metrics = MetricsAccumulator(scenario, _last_change_s(scenario))
+    for chunk in run.chunks():
+        metrics.add(chunk)
+    return metrics.values(run.sim.statistics())
 
 
 def run_cases(spec: dict, cases: list[dict]) -> list[dict]:

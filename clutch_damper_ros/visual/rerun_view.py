@@ -189,9 +189,11 @@ def _path(root: str, name: str) -> str:
     return f"/{root}/{name}" if root else f"/{name}"
 
 
-def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str, str], ...] = ()):
+def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str, str], ...] = (),
+              nested: dict[str, tuple[str, ...]] | None = None):
     """The project's layout: one grid per run (tabs when there are several); ``comparisons``
-    (entity, title) add a first tab of runs compared on the same axes."""
+    (entity, title) add a first tab of runs compared on the same axes; ``nested``: per root the
+    nested springs' names, drawn with the outer spring in its along-the-spring panels."""
     import rerun.blueprint as rrb
 
     timeline = "sim_time"
@@ -202,6 +204,13 @@ def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str
 
     def grid(root: str):
         p = lambda name: _path(root, name)  # noqa: E731
+        inside = (nested or {}).get(root, ())
+
+        def along(what: str, title: str):  # the outer spring's coils, and the nested springs' over them
+            if not inside:
+                return rrb.Spatial2DView(origin=p(f"spring/{what}"), name=title)
+            return rrb.Spatial2DView(origin=p("spring"), name=title + "; nested coils small, where they sit",
+                                     contents=[f"+ {p(f'spring/{what}')}"] + [f"+ {p(f'spring/{n}/{what}')}" for n in inside])
         # legends in the corner the curves leave free (after a tip-in they settle high), or none
         # where a colour ramp says it (element 1 blue ... element J red)
         low = rrb.PlotLegend(corner=rrb.Corner2D.RightBottom)
@@ -215,11 +224,10 @@ def blueprint(roots: list[str], live: bool = False, comparisons: tuple[tuple[str
             rrb.TimeSeriesView(origin=p("elements/displacement"),
                                name="Element displacements x_i [mm], element 1 blue ... J red (Fig. 8)",
                                time_ranges=recent, plot_legend=hidden),
-            rrb.Spatial2DView(origin=p("spring/displacement"), name="Along the spring now: x_i [mm] vs element (y grows downward)"),
+            along("displacement", "Along the spring now: x_i [mm] vs element (y grows downward)"),
             rrb.TimeSeriesView(origin=p("elements/normal_force"), name="Normal forces N_i [N], element 1 blue ... J red",
                                time_ranges=recent, plot_legend=hidden),
-            rrb.Spatial2DView(origin=p("spring/normal_force"),
-                              name="Contact now: N_i [N] vs element, red outer, blue inner guide (y grows downward)"),
+            along("normal_force", "Contact now: N_i [N] vs element, red outer, blue inner guide (y grows downward)"),
             rrb.Spatial2DView(origin=p("hysteresis"),
                               name="Hysteresis: damper torque [N·m] vs wind-up x k_td [N·m], y grows downward (Figs. 9-10)",
                               time_ranges=trail),
@@ -297,7 +305,8 @@ class RerunView:
             rec = rr.RecordingStream("clutch_damper_ros", recording_id=str(uuid.uuid4()))
             rec.set_sinks(*sinks)
             rec.send_recording_name(recording_name if k == 1 else f"{recording_name} (every {k}th tick)")
-            rec.send_blueprint(blueprint(self.roots, live, comparisons))
+            rec.send_blueprint(blueprint(self.roots, live, comparisons,
+                                         {root: layout.chains[1:] for root, layout in self.layouts.items()}))
             self.streams.append((rec, k))
             for root in self.roots:
                 self._static(rec, root)

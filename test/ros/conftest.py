@@ -140,7 +140,11 @@ class Probe:
 
 
 @pytest.fixture
-def probe(ros):
+def probe(ros, start_node):
+    # after start_node, so torn down before it: the probe leaves while the nodes still publish.
+    # Destroyed after a node it subscribes to had stopped, its subscriptions raced Fast DDS's
+    # thread that reports the gone participant, and rclpy's destroy_node segfaulted the test
+    # process (ros2/rclpy#663; once, at the full-disk test's teardown)
     p = Probe(ros)
     yield p
     p.destroy()

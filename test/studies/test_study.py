@@ -163,3 +163,52 @@ def test_a_launch_case_varies_the_clutch_and_reports_its_energy_as_the_run_does(
     assert rows[1]["clutch_energy_j"] == pytest.approx(run.ledger["clutch_heat_j"][-1], rel=1e-12)
     assert rows[1]["lowest_engine_speed_rpm"] == pytest.approx(run.crank_speed_rad_per_s.min() * 30 / math.pi, rel=1e-12)
     assert rows[0]["clutch_energy_j"] < rows[1]["clutch_energy_j"]
+
+
+ALSO = """  metrics: [peak_damper_torque_nm]
+  also:
+    start:
+      scenario: engine_start
+      duration_s: 1.0
+      metrics: [max_windup_rad]
+    idle:
+      isolation: {gear: 3, engine_speed_rpm: 1500.0, mean_torque_nm: 50.0}
+      metrics: [gearbox_speed_amplitude_rpm, gearbox_to_engine_speed_ratio]
+"""
+
+
+def test_more_runs_of_a_case_give_their_metrics_as_those_runs_do(tmp_path, params):
+    """``also``: each case runs an engine start and a steady response too; their metrics are the
+    runs' own (the start's twist by its rows, the steady response's 2nd order by
+    analyses/isolation.py), prefixed with the run's name."""
+    from clutch_damper_ros.analyses.isolation import steady_response
+    from clutch_damper_ros.inputs.scenarios import named
+    from clutch_damper_ros.runs import run_scenario
+
+    study = load_study(write(tmp_path, BASE.replace("num: 3", "num: 1") + ALSO))
+    assert study.metrics == ("peak_damper_torque_nm", "start.max_windup_rad", "idle.gearbox_speed_amplitude_rpm",
+                             "idle.gearbox_to_engine_speed_ratio")
+    plain = load_study(write(tmp_path, BASE.replace("num: 3", "num: 1"), "plain.yaml"))
+    assert not {c["case_id"] for c in study.cases} & {c["case_id"] for c in plain.cases}  # other runs, other cases
+    case = study.cases[0]
+    row = run_case(study.spec(), case)
+    assert row["status"] == "ok", row["reason"]
+    p = params.with_overrides(case["values"])
+    start = run_scenario(p, named(p, "engine_start", 1.0), record_interval_s=1e-3)
+    assert row["start.max_windup_rad"] == pytest.approx(np.abs(start.windup_rad).max(), rel=1e-12)
+    steady = steady_response(p, 3, 1500.0, 50.0)
+    gearbox, engine = (steady.speed_amplitude_rad_per_s[k][0] * 30 / math.pi for k in ("gearbox", "engine"))
+    assert row["idle.gearbox_speed_amplitude_rpm"] == pytest.approx(gearbox, rel=1e-12)
+    assert row["idle.gearbox_to_engine_speed_ratio"] == pytest.approx(gearbox / engine, rel=1e-12)
+    assert 0.0 < gearbox < engine  # the damper isolates at 1500 rpm
+
+
+@pytest.mark.parametrize("change, message", [
+    (("scenario: engine_start", "scenario: start"), "'study.also.start.scenario': 'start' is no built-in scenario"),
+    (("metrics: [max_windup_rad]", "metrics: [gearbox_speed_amplitude_rpm]"), "unknown metric 'gearbox_speed_amplitude_rpm'"),
+    (("{gear: 3, engine_speed_rpm: 1500.0, mean_torque_nm: 50.0}", "{gear: 3}"), "isolation' must give gear"),
+    (("    idle:\n", "    idle two:\n"), "a run's name must be a plain word"),
+])
+def test_a_bad_extra_run_is_refused_by_name(tmp_path, change, message):
+    with pytest.raises(StudyError, match=message):
+        load_study(write(tmp_path, BASE + ALSO.replace(*change)))
