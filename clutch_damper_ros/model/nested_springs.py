@@ -2,7 +2,8 @@
 
 ``arc_spring.springs`` lists the springs from the outside in: the first is the outer spring,
 whose values are ``arc_spring.*`` themselves; each later one rides inside the one before it and
-has its values under ``arc_spring.<name>.*``.  ``[outer]`` is a single-stage spring,
+has its values under ``arc_spring.<name>.*``; the conventional model (``damper.model``) has no
+coils and leaves them out.  ``[outer]`` is a single-stage spring,
 ``[outer, inner]`` a two-stage one, ``[outer, inner, innermost]`` three stages (DMF guides:
 LuK, Valeo; Zhang et al. 2025).
 
@@ -90,11 +91,11 @@ def build_nested(values: Mapping[str, Any]) -> tuple[NestedSpring, ...]:
     if len(names) - 1 > NESTED_MAX:
         raise NestedSpringError(f"'{key}' may nest {NESTED_MAX} springs in the outer one at most (three stages), "
                                 f"got {len(names) - 1}")
-    if len(names) == 1:
+    if len(names) == 1 or values["damper.model"] == "conventional":  # the lumped model has no coils at all
         return ()
-    if values["damper.model"] != "discrete" or values["arc_spring.formulation"] != "consistent":
-        raise NestedSpringError(f"'{key}': nested springs need 'damper.model: discrete' and "
-                                f"'arc_spring.formulation: consistent' (their ends are unilateral, doc/model.md s6)")
+    if values["arc_spring.formulation"] != "consistent":
+        raise NestedSpringError(f"'{key}': nested springs need 'arc_spring.formulation: consistent' (their ends "
+                                f"are unilateral, doc/model.md s6)")
     J = values["arc_spring.elements"]
     span = (J + 1) * values["arc_spring.arc_angle_rad"] / J  # what the outer spring's nodes span
     out = []

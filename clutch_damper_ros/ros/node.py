@@ -59,7 +59,7 @@ from .timing import TimingHistogram
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # keys that change the state layout, the step or the recording: refused at run time
-RESTART_KEYS = {"damper.model", "arc_spring.elements", "driveline.stages", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
+RESTART_KEYS = {"damper.model", "arc_spring.elements", "arc_spring.springs", "driveline.stages", "integrator.time_step_s", "publish_rate_hz", "scenario", "profile.path",
                 "shift_time_s", "realtime_priority", "lockstep", "lockstep_period_ticks", "rerun", "rerun_grpc_port",
                 "rerun_live_rate_hz", "rerun_server_memory_limit", *(k for k in SCHEMA if k.startswith("record."))}
 
@@ -141,8 +141,9 @@ class DamperNode(PacedLoop, Node):
                                          f"{keys[key].requirement} ({exc})") from None
 
         declare(SCHEMA)
-        # the stages (model/stages.py): the list gives each stage's kind key, the kind its values
-        raw = {"driveline.stages": self.get_parameter("driveline.stages").value}
+        # the stages (model/stages.py): the list gives each stage's kind key, the kind its values;
+        # the nested springs (model/nested_springs.py): the list gives each one's keys
+        raw = {key: self.get_parameter(key).value for key in ("driveline.stages", "arc_spring.springs")}
         kinds = {key: spec for key, spec in schema_for(raw).items() if key not in SCHEMA}
         declare(kinds)
         raw.update({key: self.get_parameter(key).value for key in kinds})

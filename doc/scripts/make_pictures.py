@@ -95,10 +95,17 @@ def launch_picture(out: Path) -> None:
 
 
 def dmf_pictures(out: Path) -> None:
-    """The dual-mass flywheel's characteristic and isolation against the clutch disc, and the
-    Campbell diagrams of both installations from 300 rpm (doc/dmf.md)."""
+    """The dual-mass flywheel's characteristic and isolation against the clutch disc, the
+    Campbell diagrams of both installations from 300 rpm, and a racing start's nested coils:
+    the elements figure and, with chromium, its Rerun view (doc/dmf.md)."""
     subprocess.run([sys.executable, str(Path(__file__).with_name("measure_dmf.py")), "--picture",
                     str(IMAGES / "dmf.png")], check=True)
+    racing = ["launch.pedal=1.0", "launch.pedal_time_s=0.1", "launch.clutch_delay_s=0.2", "launch.clutch_time_s=0.1"]
+    _cli("simulate", "--config", str(ROOT / "config" / "dmf.yaml"), "--scenario", "launch", "--duration", "1.0",
+         *(a for change in racing for a in ("--set", change)), "--out", str(out / "racing"), "--rerun", "save")
+    shutil.copy(out / "racing" / "element_displacements.png", IMAGES / "dmf_elements.png")
+    if Path(CHROMIUM).exists():
+        rerun_screenshot(out / "racing" / "run.rrd", IMAGES / "rerun_dmf.png")
     for name, config in (("dmf", "dmf.yaml"), ("clutch_disc", "default.yaml")):
         _cli("campbell", "--config", str(ROOT / "config" / config), "--rpm", "300", "3000", "--points", "28",
              "--orders", "2", "--out", str(out / name))
