@@ -50,7 +50,7 @@ def speeds_figure(result: Result, path: Path) -> Path:
     ax.set_title("Angular speeds of the six inertias (cf. paper Fig. 6)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _finish(fig, path)
+    return _finish(fig, path, parameters_note(result.params))
 
 
 def torque_figure(result: Result, path: Path) -> Path:
@@ -67,7 +67,7 @@ def torque_figure(result: Result, path: Path) -> Path:
     ax.set_title("Torque through the clutch damper (cf. paper Fig. 7)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _finish(fig, path)
+    return _finish(fig, path, parameters_note(result.params))
 
 
 def elements_figure(result: Result, path: Path, snapshots: list | None = None) -> Path:
@@ -114,13 +114,13 @@ def elements_figure(result: Result, path: Path, snapshots: list | None = None) -
     peak = max(snapshots, key=lambda s: s.damper_torque_pump_side_nm)
     near, far = compression_evenness(peak.element_displacement_m[:J], peak.windup_rad, R, consistent)
     right.set_xlabel("position along the spring (0 = pump end, J+1 = turbine end)"
-                     + ("; x: the nested coils" if layout is not None else ""))
+                     + ("\nx: the nested coils, where they sit inside" if layout is not None else ""))
     right.set_ylabel("displacement [mm]")
     right.set_title(f"Along the spring at the peak (t = {peak.time_s:.3f} s): segment compression\n"
                     f"far end {far:.0%}, loaded end {near:.0%} of the mean (linear: 100 %)", fontsize=10)
     right.legend(fontsize=7)
     right.grid(alpha=0.3)
-    return _finish(fig, path)
+    return _finish(fig, path, parameters_note(result.params))
 
 
 def hysteresis_figure(loops: list[dict], path: Path) -> Path:
@@ -291,7 +291,7 @@ def clutch_figure(result: Result, path: Path, engine_max_torque_nm: float | None
     twin.plot(t, result.clutch_slip_rad_per_s * RAD_S_TO_RPM, color="C4", lw=0.9, label="slip")
     twin.set_ylabel("slip [rpm]", color="C4")
     ax.set_xlabel("time [s]" + ("; dotted: the clutch locks" if locked.size else ""))
-    return _finish(fig, path)
+    return _finish(fig, path, parameters_note(result.params))
 
 
 def dmf_figure(found, isolation: dict[str, list[tuple[float, float]]], path: Path) -> Path:

@@ -66,12 +66,48 @@ def loops(params, speeds=LOOP_RPM) -> list[dict]:
                      - np.interp(mean, *sorted_branch(w[~rising], torque[~rising])))
         coils = result.element_velocity_m_per_s[rows]
         sliding = np.abs(coils).max(axis=0) > 1e-4  # coils that still slide on their guide (x_i' > 0.1 mm/s)
-        moving = int(np.sum(sliding))
+        J = params.elements  # the outer spring's; the inner spring's after them
         out.append({"rpm": rpm, "area_j": figures.loop_area_j, "thickness_nm": float(thickness),
-                    "peak_nm": float(result.damper_torque_pump_side_nm[rows].max()), "sliding_coils": moving,
-                    "coils": coils.shape[1], "pattern": "".join("s" if x else "." for x in sliding),
+                    "peak_nm": float(result.damper_torque_pump_side_nm[rows].max()),
+                    "sliding_coils": int(np.sum(sliding[:J])), "coils": J,
+                    "inner_sliding": int(np.sum(sliding[J:])), "inner_coils": coils.shape[1] - J,
+                    "pattern": "".join("s" if x else "." for x in sliding[:J]) + " | "
+                               + "".join("s" if x else "." for x in sliding[J:]),
                     "windup_rad": w, "torque_nm": torque})
     return out
+
+
+def nested_checks(dmf) -> None:
+    """The inner spring's chain against closed forms (test/model/test_nested_springs.py): a
+    frictionless, undamped stroke of 42 +- 5 deg at 2000 rpm, 10 Hz (both springs carrying), its
+    ledger and its peak against both rates; spinning unloaded at 3000 rpm, the channel's load."""
+    from clutch_damper_ros.model.simulation import Simulation
+
+    p = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+                            "control_plate.enabled": False, "arc_spring.damping_ns_per_m": 0.0,
+                            "arc_spring.inner.damping_ns_per_m": 0.0})
+    inner = p.nested_springs[0]
+    scale = p["arc_spring.count"] * p["arc_spring.radius_m"] ** 2
+    want = p.torsional_rate_nm_per_rad * math.radians(47.0) + scale * inner.rate_n_per_m * math.radians(17.0)
+    for mean in (42.0, -42.0):
+        r = run_scenario(p, bench_hysteresis(p, engine_speed_rad_per_s=rpm_to_rad_per_s(2000.0),
+                                             amplitude_rad=math.radians(5.0), mean_windup_rad=math.radians(mean),
+                                             frequency_hz=10.0, cycles=3))
+        peak = float(np.abs(r.damper_torque_pump_side_nm).max())
+        print(f"  frictionless, undamped, {mean:+.0f} +- 5 deg at 2000 rpm: ledger residual "
+              f"{np.abs(r.energy_residual_j()).max() / r.ledger['spring_energy_j'].max():.1e} of the spring energy; "
+              f"peak {peak:.1f} N*m against {want:.1f} from both rates ({peak / want - 1:+.2%})")
+    w = rpm_to_rad_per_s(3000.0)
+    sim = Simulation(dmf.with_overrides({"control_plate.enabled": False}))
+    J = sim.elements
+    sim.v[0] = sim.v[J + 1] = w
+    sim.hold_flange_speeds(w, w)
+    buf = sim.record_buffers(3)
+    sim.advance(2, buf, record_last=True)
+    load = float(buf.normal[buf.rows - 1, :dmf.elements].sum())
+    closed = (dmf["arc_spring.mass_kg"] + inner.mass_kg) * dmf["arc_spring.radius_m"] * w * w
+    print(f"  spinning unloaded at 3000 rpm: the outer coils press the channel with {load:.2f} N, both springs' "
+          f"(m + m_inner) R w^2 = {closed:.2f} N ({load / closed - 1:+.1e})")
 
 
 def first_resonance(params, rpm: float = 1000.0, torque_nm: float = 50.0) -> tuple[float, float]:
@@ -186,9 +222,27 @@ def study_tables(folder: Path) -> None:
     for rows in ("arc_spring.rate_n_per_m", "control_plate.clearance_rad", "friction.static_coefficient"):
         print(table.pivot_table(index=rows, columns="control_plate.friction_torque_nm", values="peak twist [deg]",
                                 aggfunc="max").round(2).to_string())
+    if "idle.gearbox_speed_amplitude_rpm" in table:  # the launch and idle runs of each design (study.also)
+        for values, how in (("idle.gearbox_speed_amplitude_rpm", "min"), ("launch.peak_damper_torque_nm", "max"),
+                            ("launch.end_stop_margin_rad", "min")):
+            print(f"{values} ({how} over the other axes):")
+            print(table.pivot_table(index="arc_spring.rate_n_per_m", columns="arc_spring.inner.free_angle_rad",
+                                    values=values, aggfunc=how).round(3).to_string())
+        print(table.pivot_table(index="control_plate.friction_torque_nm", columns="control_plate.clearance_rad",
+                                values="idle.gearbox_speed_amplitude_rpm", aggfunc="min").round(3).to_string())
+        a, b = "idle.gearbox_speed_amplitude_rpm", "launch.peak_damper_torque_nm"
+        ok = table[(table["end_stop_margin_rad"] >= 0.0) & (table["launch.end_stop_margin_rad"] >= 0.0)]
+        front = ok[[not ((ok[a] <= r[a]) & (ok[b] <= r[b]) & ((ok[a] < r[a]) | (ok[b] < r[b]))).any()
+                    for _, r in ok.iterrows()]].sort_values(a)
+        print(f"Pareto front, idle isolation against the launch's peak ({len(front)} of {len(ok)} feasible designs):")
+        keys = ["arc_spring.rate_n_per_m", "arc_spring.inner.free_angle_rad", "control_plate.friction_torque_nm",
+                "control_plate.clearance_rad", "friction.static_coefficient", a, b, "max_windup_rad"]
+        print(front[keys].round(4).to_string(index=False))
     print(f"{len(table)} cases, {int((table['status'] == 'ok').sum())} ok; end-stop margin at least "
           f"{table['end_stop_margin_rad'].min():.3f} rad; relative ledger residual at most "
-          f"{table['energy_residual_relative'].max():.1e}; plate heat at most {table['plate_heat_j'].max():.2f} J")
+          f"{table['energy_residual_relative'].max():.1e}; plate heat at most {table['plate_heat_j'].max():.2f} J"
+          + (f"; launch residual at most {table['launch.energy_residual_relative'].max():.1e}"
+             if "launch.energy_residual_relative" in table else ""))
 
 
 def identify(dmf) -> None:
@@ -233,6 +287,8 @@ def main() -> None:
     print(f"  knee at {math.degrees(c.knee_rad):.2f} deg against the free angle {math.degrees(c.free_angle_rad):.2f}; "
           f"solid at {math.degrees(c.solid_rad):.2f} deg against {math.degrees(c.stop_angle_rad):.2f}; "
           f"hysteresis at {math.degrees(c.free_angle_rad / 2):.0f} deg {c.hysteresis_nm:.2f} N*m")
+    print("the inner spring, its own chain of coils:")
+    nested_checks(dmf)
     for name, p in (("dmf", dmf), ("clutch disc", disc)):
         hz, rpm = first_resonance(p)
         print(f"{name}: the damper's mode in gear {GEAR} at 1000 rpm, 50 N*m: {hz:.2f} Hz, the 2nd order's at "
@@ -277,11 +333,13 @@ def main() -> None:
     at_speed = loops(dmf)
     for row in at_speed:
         print(f"  {row['rpm']:5.0f} rpm: area {row['area_j']:7.2f} J, thickness at mid-stroke {row['thickness_nm']:6.2f} "
-              f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} coils sliding")
+              f"N*m, peak {row['peak_nm']:6.1f} N*m, {row['sliding_coils']} of {row['coils']} outer coils sliding, "
+              f"{row['inner_sliding']} of {row['inner_coils']} inner")
     print("  without the control plate:", ", ".join(f"{row['rpm']:.0f} rpm {row['area_j']:.2f} J" for row in loops(no_plate)))
     for row in loops(dmf, LOCK_UP_RPM):
-        print(f"  {row['rpm']:5.0f} rpm: {row['sliding_coils']} of {row['coils']} coils sliding, element 1 "
-              f"(primary's end) to J: {row['pattern']}")
+        print(f"  {row['rpm']:5.0f} rpm: {row['sliding_coils']} of {row['coils']} outer coils sliding, "
+              f"{row['inner_sliding']} of {row['inner_coils']} inner; element 1 (primary's end) to J, then the "
+              f"inner spring's: {row['pattern']}")
     print(f"isolation, gearbox input's 2nd-order speed amplitude in gear {GEAR}, 50 N*m "
           f"({dmf['engine.amplitudes_nm'][0]:g} N*m of 2nd order on both): rpm, time domain / linear")
     table = {"dmf": [], "disc": [], "no_plate": []}
@@ -295,7 +353,8 @@ def main() -> None:
         print(f"  {rpm:5.0f} rpm: dmf {a[0]:7.3f} / {a[1]:7.3f}, clutch disc {b[0]:7.3f} / {b[1]:7.3f}, "
               f"dmf / disc {a[0] / b[0]:.3f}; dmf without the plate {bare[0]:7.3f} / {bare[1]:7.3f}, / disc "
               f"{bare[0] / b[0]:.3f}")
-    smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0})
+    smooth = dmf.with_overrides({"friction.static_coefficient": 0.0, "friction.kinetic_coefficient": 0.0,
+                                 "control_plate.enabled": False})
     if args.picture is not None:
         from clutch_damper_ros.visual.figures import dmf_figure, dmf_passage_figure
 
@@ -304,7 +363,7 @@ def main() -> None:
                        "clutch disc": [(r, b[0]) for r, b in zip(ISOLATION_RPM, table["disc"])]}, args.picture)
         dmf_passage_figure(at_speed, {name: (s["time_s"], s["twist_rad"]) for name, s in starts.items()},
                            args.picture.with_name(args.picture.stem + "_passage.png"))
-    print("isolation, dmf with the coils' friction off: rpm, time domain / linear")
+    print("isolation, dmf with the coils' friction and the plate off: rpm, time domain / linear")
     for rpm in ISOLATION_RPM:
         a = isolation(smooth, rpm)
         print(f"  {rpm:5.0f} rpm: {a[0]:7.3f} / {a[1]:7.3f} ({a[0] / a[1] - 1:+.2%})")
