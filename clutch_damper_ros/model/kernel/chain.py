@@ -6,9 +6,10 @@ import math
 
 from numba import njit
 
-from ..arc_spring import chord_secant_force
+from ..arc_spring import chord_secant_force, chord_segment
 from ..layout import B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_SERIES, B_WINDUP_RATE
-from .workspace import SG_COMP, SG_KAPPA, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL
+from .workspace import (SG_C_TAN, SG_COMP, SG_FORCE, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
+                        SG_TANG_EL)
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 # _nrt=False: no allocation, no reference counting (kernel/step.py)
@@ -30,6 +31,23 @@ def bench_windup(bench, t):
         windup += a * c + b * sn
         rate += kw * (b * c - a * sn)
     return windup, rate
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, unilateral):
+    """One consistent chain segment at the state (arc_spring.chord_segment) into ``seg``'s column
+    ``col``: its force, tangential and radial parts, tangent stiffness and damping, compression.
+    Returns (its elastic force squared, its damping's power, its compression)."""
+    f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
+        x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, unilateral)
+    seg[SG_KAPPA, col] = kappa
+    seg[SG_C_TAN, col] = c_tan
+    seg[SG_FORCE, col] = f_chord
+    seg[SG_TANG, col] = f_chord * c_half
+    seg[SG_TANG_EL, col] = elastic * c_half
+    seg[SG_RADIAL, col] = f_chord * s_half
+    seg[SG_COMP, col] = compression
+    return elastic * elastic, (f_chord - elastic) * rate, compression
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)

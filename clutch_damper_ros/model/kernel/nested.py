@@ -29,11 +29,12 @@ import math
 
 from numba import njit
 
-from ..arc_spring import chord_segment, normal_force
+from ..arc_spring import normal_force
 from ..friction import dissipation_rate, friction_force, stribeck_terms
 from ..layout import (N_BETA, N_CHORD_DAMPING, N_CHORD_STIFFNESS, N_COILS, N_FREE_ANGLE, N_MASS, NESTED_WIDTH,
                       P_BETA, P_NESTED, P_NESTED_COUNT)
-from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_DG, EL_G, EL_LOAD, EL_N, EL_U_LIN, SG_C_TAN, SG_COMP, SG_FORCE,
+from .chain import store_segment
+from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_DG, EL_G, EL_LOAD, EL_N, EL_U_LIN, SG_C_TAN,
                         SG_K_SEG, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL,
                         SG_TANG_MID, SY_BCOL, SY_BROW, SY_CP, SY_DI, SY_LO, SY_UP, SY_W, SY_Y)
 
@@ -88,18 +89,10 @@ def nested_forces(q, v, z, p, seg, elem, J_outer, windup, windup_rate, vt, R, fr
             else:
                 x_after = gap if drive else R * windup + gap
                 xd_after = 0.0 if drive else R * windup_rate
-            f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
-                x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jc)
-            col = s0 + j
-            seg[SG_KAPPA, col] = kappa
-            seg[SG_C_TAN, col] = c_tan
-            seg[SG_FORCE, col] = f_chord
-            seg[SG_TANG, col] = f_chord * c_half
-            seg[SG_TANG_EL, col] = elastic * c_half
-            seg[SG_RADIAL, col] = f_chord * s_half
-            seg[SG_COMP, col] = compression
-            e_chain += elastic * elastic
-            p_coil += (f_chord - elastic) * rate
+            elastic_2, damping_power, _ = store_segment(
+                seg, s0 + j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jc)
+            e_chain += elastic_2
+            p_coil += damping_power
             x_before, xd_before = x_after, xd_after
         energy += e_chain / (2.0 * kc)
         first_end += seg[SG_TANG, s0]

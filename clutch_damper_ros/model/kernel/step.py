@@ -33,7 +33,9 @@ Scheme (doc/integrator.md):
   force implies.  N_i and cos(gamma_i/2) are taken at the start of the step.
 * The linear system is tridiagonal over pump + elements, bordered by the turbine (spring to
   element J, friction reactions of all elements), coupled to the constant dense driveline
-  block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.
+  block: one Thomas sweep with two right-hand sides and a Sherman-Morrison update.  The
+  springs nested in the outer one (kernel/nested.py) are eliminated onto the pump's and the
+  turbine's rows first.
 
 Energy ledger: input and road work are exact for the held inputs (torque times angle step);
 friction work is the impulse the solve applied times the step's mean sliding velocity; viscous
@@ -54,7 +56,7 @@ import math
 
 from numba import njit
 
-from ..arc_spring import chord_segment, half_angle_cos_sin, normal_force, segment_force
+from ..arc_spring import half_angle_cos_sin, normal_force, segment_force
 from ..friction import (dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction,
                         stribeck_terms)
 from ..layout import (
@@ -68,7 +70,7 @@ from ..layout import (
 )
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
-from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass
+from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass, store_segment
 from .driveline import block_shape, link_torques, role_of
 from .linear_solve import solve_bordered
 from .nested import (nested_back_substitute, nested_bench_work, nested_chain, nested_eliminate, nested_forces,
@@ -79,7 +81,7 @@ from .workspace import (
     EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_PUMP,
     EV_T_ROAD, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
     LG_DRIVE, LG_H, LG_HEAT, LG_READY, LG_REDIR, LG_VISC,
-    SG_C_TAN, SG_COMP, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
+    SG_C_TAN, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
     SG_TANG_EL, SG_TANG_MID, SY_BCOL, SY_BROW, SY_DI, SY_LO, SY_UP, VC_BLOCK_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_Q0,
     VC_RHS,
 )
@@ -156,17 +158,10 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
             else:
                 x_after = 0.0 if drive else R * windup
                 xd_after = 0.0 if drive else R * windup_rate
-            f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
-                x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jo)
-            seg[SG_KAPPA, j] = kappa
-            seg[SG_C_TAN, j] = c_tan
-            seg[SG_FORCE, j] = f_chord
-            seg[SG_TANG, j] = f_chord * c_half
-            seg[SG_TANG_EL, j] = elastic * c_half
-            seg[SG_RADIAL, j] = f_chord * s_half
-            seg[SG_COMP, j] = compression
-            e_chain += elastic * elastic
-            p_coil += (f_chord - elastic) * rate
+            elastic_2, damping_power, compression = store_segment(
+                seg, j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jo)
+            e_chain += elastic_2
+            p_coil += damping_power
             if j == 0 and compression < -LIFT_GAP_M:
                 lifted_first = 1.0
             if j == Jo and compression < -LIFT_GAP_M:

@@ -6,7 +6,8 @@ Rows are named so that the step's code reads ``seg[SG_KAPPA, j]`` rather than a 
   is the end next to element 1, node J + 1 the one next to element J); the outer chain's first,
   then each of the C nested chains' J_c + 1 (kernel/nested.py; J counts all chains' elements).
 * ``elem`` (N_EL_ROWS, J): per coil element.
-* ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + elements.
+* ``system`` (N_SY_ROWS, J + 1): the bordered tridiagonal system over pump + the outer
+  spring's elements; a nested chain's rows in its own elements' columns (kernel/nested.py).
 * ``vec`` (N_VC_ROWS, n): right-hand side and solutions over the whole state (n = J + 1 + N,
   N the driveline's bodies, layout.py), and the block's link torques, body torques and rows.
 * ``saved`` (N_SV_ROWS, 2 n + J + LEDGER_SIZE): packed copies of (q, v, z, ledger) for the
