@@ -7,8 +7,9 @@ import math
 from numba import njit
 
 from ..arc_spring import chord_secant_force, chord_segment
+from ..friction import dissipation_rate, friction_force, stribeck_terms
 from ..layout import B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_SERIES, B_WINDUP_RATE
-from .workspace import (SG_C_TAN, SG_COMP, SG_FORCE, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
+from .workspace import (EL_DG, EL_G, SG_C_TAN, SG_COMP, SG_FORCE, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
                         SG_TANG_EL)
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -48,6 +49,17 @@ def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_
     seg[SG_RADIAL, col] = f_chord * s_half
     seg[SG_COMP, col] = compression
     return elastic * elastic, (f_chord - elastic) * rate, compression
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def coil_friction(elem, col, na, z, u, mu_s, mu_k, inv_vc, ks, kd):
+    """A coil's friction at the state (doc/model.md s2): g(v) and dg/d|v| into ``elem``'s column
+    ``col`` (the decay over a step: step.step_rates); returns (f_i, its heat rate)."""
+    g, dg = stribeck_terms(u, mu_s, mu_k, inv_vc, ks)
+    elem[EL_G, col] = g
+    elem[EL_DG, col] = dg
+    inv_g = 1.0 / g
+    return friction_force(na, z, u, inv_g, ks, kd), dissipation_rate(na, z, u, inv_g, ks, kd)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)

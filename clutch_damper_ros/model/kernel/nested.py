@@ -30,11 +30,10 @@ import math
 from numba import njit
 
 from ..arc_spring import normal_force
-from ..friction import dissipation_rate, friction_force, stribeck_terms
 from ..layout import (N_BETA, N_CHORD_DAMPING, N_CHORD_STIFFNESS, N_COILS, N_FREE_ANGLE, N_MASS, NESTED_WIDTH,
                       P_BETA, P_NESTED, P_NESTED_COUNT)
-from .chain import store_segment
-from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_DG, EL_G, EL_LOAD, EL_N, EL_U_LIN, SG_C_TAN,
+from .chain import coil_friction, store_segment
+from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_LOAD, EL_N, EL_U_LIN, SG_C_TAN,
                         SG_K_SEG, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL,
                         SG_TANG_MID, SY_BCOL, SY_BROW, SY_CP, SY_DI, SY_LO, SY_UP, SY_W, SY_Y)
 
@@ -109,12 +108,8 @@ def nested_forces(q, v, z, p, seg, elem, J_outer, windup, windup_rate, vt, R, fr
             na = abs(nf)
             f = 0.0
             if frictional:
-                g, dg = stribeck_terms(u, mu_s, mu_k, inv_vc, ks)
-                elem[EL_G, col] = g
-                elem[EL_DG, col] = dg
-                inv_g = 1.0 / g
-                f = friction_force(na, z[col], u, inv_g, ks, kd)
-                p_heat += dissipation_rate(na, z[col], u, inv_g, ks, kd)
+                f, heat = coil_friction(elem, col, na, z[col], u, mu_s, mu_k, inv_vc, ks, kd)
+                p_heat += heat
             elem[EL_FR, col] = f
             sum_f += f
             ke += mc * wabs * wabs

@@ -57,8 +57,7 @@ import math
 from numba import njit
 
 from ..arc_spring import half_angle_cos_sin, normal_force, segment_force
-from ..friction import (dissipation_rate, friction_force, held_rate_step, sliding_terms, stepped_friction,
-                        stribeck_terms)
+from ..friction import held_rate_step, sliding_terms, stepped_friction
 from ..layout import (
     B_ON, B_SPEED, B_TURBINE_OFFSET,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL, L_REDIRECTION_WORK,
@@ -70,7 +69,7 @@ from ..layout import (
 )
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
-from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass, store_segment
+from .chain import CHORD_PASSES_MAX, bench_windup, chord_pass, coil_friction, store_segment
 from .driveline import block_shape, link_torques, role_of
 from .linear_solve import solve_bordered
 from .nested import (nested_back_substitute, nested_bench_work, nested_chain, nested_eliminate, nested_forces,
@@ -201,13 +200,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
             elem[EL_N, i] = nf
             na = abs(nf)
             if frictional:
-                # g(v) and dg/d|v| at the element's velocity (the decay E over a step: step_rates)
-                g, dg = stribeck_terms(u, mu_s, mu_k, inv_vc, ks)
-                elem[EL_G, i] = g
-                elem[EL_DG, i] = dg
-                inv_g = 1.0 / g
-                f = friction_force(na, z[i], u, inv_g, ks, kd)
-                p_heat += dissipation_rate(na, z[i], u, inv_g, ks, kd)
+                f, heat = coil_friction(elem, i, na, z[i], u, mu_s, mu_k, inv_vc, ks, kd)
+                p_heat += heat
             else:
                 f = 0.0
             elem[EL_FR, i] = f
