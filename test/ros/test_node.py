@@ -200,6 +200,10 @@ def test_a_gear_change_shifts_without_a_jump(probe, start_node, tmp_path):
     assert spin_until(probe.node, lambda: len(probe.diagnostics) > 0 and probe.diagnostic_values()["gear"] == "4"
                       and _t(probe.powertrain[-1]) > shift_requested + 1.5, 8.0)
     spin_until(probe.node, lambda: False, 0.3)
+    # the last tick seen while the probe still spun, and so still sent the pedal: after it the
+    # node runs on until SIGINT stops it, and under load its command went stale there (0.62 s
+    # old at the bag's end once: 46 of the 60 N*m, command_timeout_s ramping it down)
+    last_seen = _t(probe.powertrain[-1])
     assert node.stop() == 0
     # what the node published, every tick of it (its bag): a subscriber here misses ticks on a
     # loaded machine (60 % of them received 1 ms apart once, under load; issue 21)
@@ -211,7 +215,7 @@ def test_a_gear_change_shifts_without_a_jump(probe, start_node, tmp_path):
     assert abs(drive[0]) > 50.0 and np.abs(drive).min() < 1e-6  # loaded, then unloaded while shifting
     # no step out of gear, in neutral, back in
     assert np.abs(np.diff(drive)).max() < 0.05 * abs(drive[0])
-    engine = [m.effort[0] for m in shift]
+    engine = [m.effort[0] for m in shift if _t(m) <= last_seen]
     assert min(engine) == 0.0 and engine[-1] == 60.0  # torque cut during the shift, back afterwards
     last = published[-1]
     assert last.velocity[2] == pytest.approx(load_parameters().overall_ratio(4) * last.velocity[3], rel=5e-3)
