@@ -46,7 +46,7 @@ def test_a_slow_stroke_shows_the_configured_stage_rates_knee_and_end_stop(dmf):
     # with it: the inner spring's radial load presses the outer coils onto the channel, more of
     # them stick, and the second stage reads stiffer (doc/dmf.md)
     found = characteristic(dmf)
-    assert found.rates[0] == pytest.approx(found.configured[0], rel=0.01)  # measured +0.20 %
+    assert found.rates[0] == pytest.approx(found.configured[0], rel=0.01)  # measured +0.22 %
     assert 1.0 < found.rates[1] / found.configured[1] < 1.02  # measured +1.2 %
     assert abs(math.degrees(found.knee_rad - inner.free_angle_rad)) < 0.2  # measured 0.14 deg
     assert abs(math.degrees(found.solid_rad - dmf["end_stop.angle_rad"])) < 0.2

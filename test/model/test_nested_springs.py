@@ -63,7 +63,7 @@ def test_a_frictionless_undamped_stroke_keeps_the_energy_and_mirrors_in_coast(dm
     p = dmf.with_overrides({**FRICTIONLESS, "arc_spring.damping_ns_per_m": 0.0, "arc_spring.inner.damping_ns_per_m": 0.0})
     drive, coast = _stroke(p, 42.0, 5.0), _stroke(p, -42.0, 5.0)  # both springs carrying all the way
     for r in (drive, coast):
-        assert np.max(np.abs(r.energy_residual_j())) < 1e-5 * r.ledger["spring_energy_j"].max()  # measured 1.4e-9
+        assert np.max(np.abs(r.energy_residual_j())) < 1e-5 * r.ledger["spring_energy_j"].max()  # measured 1.2e-9, 1.4e-9
     # the discrete gradient across the chain's own contacts: a stroke over the inner spring's first touch
     touch = _stroke(p, 20.0, 10.0)
     assert np.max(np.abs(touch.energy_residual_j())) < 1e-6 * touch.ledger["spring_energy_j"].max()  # measured 4e-10
@@ -73,7 +73,7 @@ def test_a_frictionless_undamped_stroke_keeps_the_energy_and_mirrors_in_coast(dm
     k_outer = p.torsional_rate_nm_per_rad
     k_inner = p["arc_spring.count"] * p["arc_spring.radius_m"] ** 2 * p.nested_springs[0].rate_n_per_m
     want = k_outer * math.radians(47.0) + k_inner * math.radians(17.0)
-    assert drive.damper_torque_pump_side_nm.max() == pytest.approx(want, rel=0.02)  # measured -0.15 %
+    assert drive.damper_torque_pump_side_nm.max() == pytest.approx(want, rel=0.02)  # measured -0.14 %
     assert -coast.damper_torque_pump_side_nm.min() == pytest.approx(want, rel=0.02)  # measured +0.04 %
 
 
@@ -87,3 +87,25 @@ def test_the_rest_state_compresses_an_engaged_inner_spring_evenly(dmf):
     first, last = R * 0.7 - gap, gap
     steps = np.diff(np.concatenate([[first], x, [last]]))
     assert steps == pytest.approx(np.full(inner.elements + 1, (last - first) / (inner.elements + 1)))
+
+
+def test_the_error_control_weighs_the_inner_coils_by_their_own_rate_and_mass(dmf):
+    """estimate.error_weights: an element's displacement error in N*m is n_s R k_seg, its speed's
+    n_s R sqrt(k_seg m); the inner spring's coils by their own (J_c + 1) k_spring,c and mass, not
+    the outer spring's (1.6 times as stiff here)."""
+    from clutch_damper_ros.model.kernel.estimate import error_weights, nested_weights
+    from clutch_damper_ros.model.kernel.workspace import n_weights
+    from clutch_damper_ros.model.layout import pack_parameters
+
+    p = pack_parameters(dmf)
+    bodies = len(dmf.driveline.bodies)
+    weights = np.zeros(n_weights(bodies))
+    error_weights(p, dmf.overall_ratio(3), dmf.elements, weights)
+    ns, R = dmf["arc_spring.count"], dmf["arc_spring.radius_m"]
+    outer = (dmf.elements + 1) * dmf["arc_spring.rate_n_per_m"], dmf["arc_spring.mass_kg"] / dmf.elements
+    inner_spring = dmf.nested_springs[0]
+    inner = (inner_spring.elements + 1) * inner_spring.rate_n_per_m, inner_spring.mass_kg / inner_spring.elements
+    for (k, m), got in ((outer, weights[:2]), (inner, nested_weights(p, dmf.state_elements, bodies, weights,
+                                                                       dmf.elements + 1))):
+        assert tuple(got) == pytest.approx((ns * R * k, ns * R * math.sqrt(k * m)), rel=1e-12)
+    assert inner[0] / outer[0] == pytest.approx(1.63, abs=0.01)

@@ -330,7 +330,7 @@ def doubling_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, ki
         st2 = substep(q, v, z, ledger, stats, t + half, half, whole_level + 1, held, p, bench, ws)
         plate_error = max(plate_error, ev[EV_PLATE_ERROR])
     halves_ok = st1 == STATUS_OK and st2 == STATUS_OK
-    err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight) / tol if halves_ok and whole_ok \
+    err = error_estimate(q, v, z, saved[SV_WHOLE], weights, elem, bristle_weight, p) / tol if halves_ok and whole_ok \
         else math.inf
     if p[P_PLATE_ON] != 0.0:
         err = max(err, plate_error / tol)

@@ -14,6 +14,7 @@ from ..layout import (
     LINK_DOWN, LINK_GEARED, LINK_K, LINK_UP, LINK_WIDTH,
     P_BRISTLE_STIFFNESS, P_CONV_STIFFNESS, P_DISCRETE, P_ELEMENT_MASS, P_I_PUMP, P_PULSE_AMPLITUDE, P_PULSE_COUNT,
     P_PULSE_ORDER, P_RADIUS, P_SEGMENT_STIFFNESS, P_SPRINGS, P_MU_K, P_MU_S, P_STRIBECK_VELOCITY, P_BRISTLE_ON_RAMP,
+    N_BETA, N_CHORD_STIFFNESS, N_COILS, N_MASS, NESTED_WIDTH, P_NESTED, P_NESTED_COUNT, P_NESTED_ELEMENTS,
 )
 from ..friction import bristle_along_ramp, ramp_reach
 from .driveline import block_layout
@@ -32,7 +33,9 @@ def error_weights(p, ratio, J, weights):
     element velocity: n_s R sqrt(k m) (the same energy at the coil's frequency sqrt(k / m));
     a body's angle: the stiffness of the springs attached to it (a geared link's at the gearbox
     k / G^2); its speed: sqrt(that x its inertia).  The bristle state z_i is weighed with
-    n_s R K_s |N_i| in ``error_estimate``.  ``weights``: 2 + 2 (1 + N) entries (workspace.py)."""
+    n_s R K_s |N_i| in ``error_estimate``.  A nested spring's coils (kernel/nested.py) by its own
+    segment k_c cos^2(beta_c / 2) and coil mass, after the bodies' (``nested_weights``).
+    ``weights``: 2 + 2 (1 + N) + 2 NESTED_MAX entries (workspace.py)."""
     R, ns, k, m = p[P_RADIUS], p[P_SPRINGS], p[P_SEGMENT_STIFFNESS], p[P_ELEMENT_MASS]
     discrete = p[P_DISCRETE] != 0.0 and J > 0
     k_damper = ns * R * R * k / (J + 1) if discrete else p[P_CONV_STIFFNESS]
@@ -61,20 +64,45 @@ def error_weights(p, ratio, J, weights):
     weights[speeds] = math.sqrt(weights[2] * p[P_I_PUMP])
     for b in range(nb):
         weights[speeds + 1 + b] = math.sqrt(weights[3 + b] * p[masses + b])
+    base = speeds + 1 + nb
+    for c in range(int(p[P_NESTED_COUNT])):
+        entry = P_NESTED + NESTED_WIDTH * c
+        k_c = p[entry + N_CHORD_STIFFNESS] * math.cos(0.5 * p[entry + N_BETA]) ** 2
+        weights[base + 2 * c] = ns * R * k_c
+        weights[base + 2 * c + 1] = ns * R * math.sqrt(k_c * p[entry + N_MASS])
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
+def nested_weights(p, J, nb, weights, i):
+    """(displacement, velocity) weights of the state's element i (1-based) beyond the outer
+    spring's: its nested chain's (``error_weights``)."""
+    last = J - int(p[P_NESTED_ELEMENTS])
+    c = 0
+    while c < int(p[P_NESTED_COUNT]) - 1:
+        last += int(p[P_NESTED + NESTED_WIDTH * c + N_COILS])
+        if i <= last:
+            break
+        c += 1
+    base = 2 + 2 * (1 + nb)
+    return weights[base + 2 * c], weights[base + 2 * c + 1]
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
-def error_estimate(q, v, z, whole, weights, elem, bristle_weight):
+def error_estimate(q, v, z, whole, weights, elem, bristle_weight, p):
     """max over the state of weight x |half-step solution - whole-step solution|, in N*m."""
     n = q.shape[0]
     J = z.shape[0]
     speeds = 2 + n - J  # 2 + (1 + N)
+    Jo = J - int(p[P_NESTED_ELEMENTS])  # the outer spring's coils; a nested spring's weighed by its own
     worst = 0.0
     for b in range(n - J):
         i = 0 if b == 0 else J + b
         worst = max(worst, weights[2 + b] * abs(q[i] - whole[i]), weights[speeds + b] * abs(v[i] - whole[n + i]))
     for i in range(J):
-        worst = max(worst, weights[0] * abs(q[1 + i] - whole[1 + i]), weights[1] * abs(v[1 + i] - whole[n + 1 + i]),
+        w_q, w_v = weights[0], weights[1]
+        if i >= Jo:
+            w_q, w_v = nested_weights(p, J, n - J - 1, weights, 1 + i)
+        worst = max(worst, w_q * abs(q[1 + i] - whole[1 + i]), w_v * abs(v[1 + i] - whole[n + 1 + i]),
                     bristle_weight * abs(elem[EL_N, i]) * abs(z[i] - whole[2 * n + i]))
     return worst
 
@@ -93,6 +121,7 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     n = q.shape[0]
     J = z.shape[0]
     speeds = 2 + n - J
+    Jo = J - int(p[P_NESTED_ELEMENTS])
     older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
     c_q = h * h * h / 6.0
     c_v = h * h * h / 2.0
@@ -107,8 +136,10 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
         dd012 = (d12 - d01) * i012
         dd123 = (d23 - d12) * i123
         ddd = (dd123 - dd012) * i0123
-        if 1 <= i <= J:
+        if 1 <= i <= Jo:
             w_q, w_v = weights[0], weights[1]
+        elif 1 <= i <= J:  # a nested spring's coil
+            w_q, w_v = nested_weights(p, J, n - J - 1, weights, i)
         else:
             b = 0 if i == 0 else i - J
             w_q, w_v = weights[2 + b], weights[speeds + b]

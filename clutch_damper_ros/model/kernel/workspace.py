@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from ..layout import LINK_WIDTH, N_LEDGER, P_BLOCK_LINKS, P_BLOCK_SIZE, P_NESTED_COUNT
+from ..layout import LINK_WIDTH, N_LEDGER, NESTED_MAX, P_BLOCK_LINKS, P_BLOCK_SIZE, P_NESTED_COUNT
 
 # per segment (consistent formulation: tangential force on the node after it, elastic part,
 # compression at the step's start, outward push on each node, tangent stiffness and damping,
@@ -55,11 +55,12 @@ SV_START, SV_WHOLE, SV_HALF, SV_OLDER, SV_OLD, SV_LAST, N_SV_ROWS = range(7)
  EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_EXTRA, EV_PLATE_ERROR, EV_WEIGHTS) = range(24)
 # EV_PLATE_ERROR: the last substep's error at the friction control plate, N*m (control.substep)
 # from EV_WEIGHTS on, the error estimate's weights (estimate.error_weights): element displacement
-# and velocity, then each body's angle (pump, the block's bodies), then each body's speed
+# and velocity, then each body's angle (pump, the block's bodies), then each body's speed, then
+# each nested spring's element displacement and velocity
 
 
 def n_weights(bodies: int) -> int:
-    return 2 + 2 * (1 + bodies)
+    return 2 + 2 * (1 + bodies) + 2 * NESTED_MAX  # elements, bodies' angles and speeds, nested springs' elements
 
 # ledger array: the N_LEDGER values, then the trapezoid's memory of the last point's powers and
 # the step that led there, then the friction control plate's offset (the wind-up at the middle
