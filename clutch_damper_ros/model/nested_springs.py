@@ -137,13 +137,6 @@ def nested_rest_displacements(nested: tuple[NestedSpring, ...], radius_m: float,
     return out
 
 
-def coil_names(outer_elements: int, nested: tuple[NestedSpring, ...]) -> list[str]:
-    """The state's coils by name, as published (element_damper/joint_states): the outer spring's
-    element_01 ... element_J, then each nested spring's <name>_01 ... <name>_J_c."""
-    return ([f"element_{i + 1:02d}" for i in range(outer_elements)]
-            + [f"{spring.name}_{j + 1:02d}" for spring in nested for j in range(spring.elements)])
-
-
 @dataclass(frozen=True)
 class CoilLayout:
     """The state's coils as a view draws them (visual/rerun_view.py): each chain's name and
@@ -158,6 +151,12 @@ class CoilLayout:
     @property
     def total(self) -> int:
         return sum(self.counts)
+
+    @property
+    def names(self) -> list[str]:
+        """Every coil by name, as published (element_damper/joint_states) and drawn: the outer
+        spring's element_01 ... element_J, then each nested spring's <name>_01 ... <name>_J_c."""
+        return [f"{chain}_{i + 1:02d}" for chain, count in zip(self.chains, self.counts) for i in range(count)]
 
     @classmethod
     def single(cls, elements: int) -> "CoilLayout":

@@ -18,7 +18,7 @@ from ..model.engine import FullLoad, engine_for, engine_tick
 from ..model.gearshift import GearShift
 from ..model.kernel import row_is_finite
 from ..model.layout import IN_OVERALL_RATIO, pack_parameters
-from ..model.nested_springs import coil_names
+from ..model.nested_springs import CoilLayout
 from ..model.parameters import ParameterError, Parameters
 from ..inputs.profiles import ProfileError
 from ..inputs.scenarios import Scenario, named, step_at
@@ -89,7 +89,7 @@ class LiveRun:
             self.sim.set_rolling(p["paper_step.initial_vehicle_speed_m_per_s"], p["paper_step.gear"])
         self.buffer = self.sim.record_buffers(1)
         self.body_names, order = published_bodies(self.sim.driveline)
-        self.coil_names = coil_names(p.elements, p.nested_springs)  # the element states' joints, both chains
+        self.coil_names = CoilLayout.of(p).names  # the element states' joints, both chains
         self._order = np.array(order)
         self._body = np.array(self.sim.body_indices)[self._order]
         self._body_q, self._body_v, self._effort, self._effort_all = (np.zeros(self._body.size) for _ in range(4))

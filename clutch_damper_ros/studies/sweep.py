@@ -72,8 +72,6 @@ def run_case(spec: dict, case: dict) -> dict:
     started = time.perf_counter()
     row: dict[str, Any] = {"case_id": case["case_id"], "status": "ok", "reason": "", "worker_pid": os.getpid()}
     try:
-        from ..runs.runner import ScenarioRun
-
         params = _base_parameters(spec["config"]).with_overrides({**spec["fixed"], **case["values"]},
                                                                   origin=f"case {case['case_id']}")
         if spec.get("closed_loop"):  # the case's plant in closed loop with the nominal plant's controllers
@@ -84,14 +82,8 @@ def run_case(spec: dict, case: dict) -> dict:
             row["simulation_time_s"] = time.perf_counter() - clock
             row["wall_time_s"] = time.perf_counter() - started
             return row
-        scenario = _scenario(spec, params)
-        run = ScenarioRun(params, scenario, record_interval_s=1.0 / params["publish_rate_hz"])
-        metrics = MetricsAccumulator(scenario, _last_change_s(scenario))
-        for chunk in run.chunks():
-            metrics.add(chunk)
-        values = metrics.values(run.sim.statistics())
+        values, row["simulation_time_s"] = _scenario_metrics(params, _scenario(spec, params))
         row.update({name: values[name] for name in spec["metrics"] if name in values})
-        row["simulation_time_s"] = run.wall_time_s
         for name, extra in (spec.get("also") or {}).items():
             clock = time.perf_counter()
             more = _also_metrics(params.with_overrides(extra["set"]) if extra["set"] else params, extra)
@@ -103,6 +95,18 @@ def run_case(spec: dict, case: dict) -> dict:
         row["simulation_time_s"] = math.nan
     row["wall_time_s"] = time.perf_counter() - started
     return row
+
+
+def _scenario_metrics(params, scenario) -> tuple[dict[str, float], float]:
+    """A scenario's metrics (studies/metrics.py) from its run's chunks as they come, and the run's
+    wall time, s."""
+    from ..runs.runner import ScenarioRun
+
+    run = ScenarioRun(params, scenario, record_interval_s=1.0 / params["publish_rate_hz"])
+    metrics = MetricsAccumulator(scenario, _last_change_s(scenario))
+    for chunk in run.chunks():
+        metrics.add(chunk)
+    return metrics.values(run.sim.statistics()), run.wall_time_s
 
 
 def _also_metrics(params, extra: dict) -> dict[str, float]:
@@ -118,14 +122,8 @@ def _also_metrics(params, extra: dict) -> dict[str, float]:
         engine = rad_per_s_to_rpm(response.speed_amplitude_rad_per_s["engine"][0])
         return {"gearbox_speed_amplitude_rpm": gearbox, "engine_speed_amplitude_rpm": engine,
                 "gearbox_to_engine_speed_ratio": gearbox / engine if engine else math.nan}
-    from ..runs.runner import ScenarioRun
-
-    scenario = _scenario({"scenario": extra["scenario"], "duration_s": extra["duration_s"]}, params)
-    run = ScenarioRun(params, scenario, record_interval_s=1.0 / params["publish_rate_hz"])
-    metrics = MetricsAccumulator(scenario, _last_change_s(scenario))
-    for chunk in run.chunks():
-        metrics.add(chunk)
-    return metrics.values(run.sim.statistics())
+    return _scenario_metrics(params, _scenario({"scenario": extra["scenario"], "duration_s": extra["duration_s"]},
+                                               params))[0]
 
 
 def run_cases(spec: dict, cases: list[dict]) -> list[dict]:

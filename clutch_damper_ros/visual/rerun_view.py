@@ -344,8 +344,7 @@ class RerunView:
             return
         shades = [tuple(int(c) for c in (40 + 200 * i / max(J - 1, 1), 80, 240 - 200 * i / max(J - 1, 1)))
                   for i in range(J)]
-        layout = self.layouts[root]
-        names = [f"{chain}_{i + 1:02d}" for chain, count in zip(layout.chains, layout.counts) for i in range(count)]
+        names = self.layouts[root].names
         rec.log(p("elements/displacement"), rr.SeriesLines(names=[f"{name} x [mm]" for name in names],
                                                          colors=shades), static=True)
         rec.log(p("elements/normal_force"), rr.SeriesLines(names=[f"{name} N [N]" for name in names],
