@@ -201,6 +201,8 @@ clutch_damper:
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
       friction_tolerance: 1.0e-3        # ... unless the last pass already has f within this x mu_s |N|
+      friction_step: end                # a sliding coil's friction over a step: N_i at the step's start and g at its
+                                        # end velocity (end), or both at the step's middle (midpoint; doc/integrator.md)
     # --- scenarios: the built-in experiments' inputs ---------------------------------------------
     paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h

@@ -59,6 +59,20 @@ def sliding_terms(v, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
+def midpoint_sliding_terms(u0, u1, h, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness):
+    """(g, dg/du1 along u1's sign, E) for ``stepped_friction`` over a step whose velocity goes
+    from u0 to u1 (``integrator.friction_step: midpoint``): g at the step's mean velocity, the
+    ramp's midpoint (u0 + u1) / 2, or, where v changes sign, the midpoint u1 / 2 of the part
+    after the reversal (as ``bristle_along_ramp``); E = exp(-|u1| h / g).  The held step's
+    force then carries g's mean over the step, not its end value: second order in h while the
+    coil slides, and the same L-stable step where it sticks."""
+    mean = 0.5 * (u0 + u1) if u0 * u1 >= 0.0 else 0.5 * u1
+    g, dg = stribeck_terms(mean, mu_s, mu_k, inv_stribeck_velocity, bristle_stiffness)
+    a = abs(u1) * h / g
+    return g, 0.5 * dg, (math.exp(-a) if a < 40.0 else 0.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always")
 def held_rate_step(rate, h):
     """(E, phi) with z_end = E z0 + phi v: z' = v - r z solved exactly with the rate r held.
 

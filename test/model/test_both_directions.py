@@ -142,15 +142,16 @@ def test_the_paper_run_in_both_formulations():
     assert results["consistent"]["element_1_end_lifted_s"] == 0.0  # drive throughout: no lift-off
 
 
+@pytest.mark.parametrize("friction_step", ["end", "midpoint"])
 @pytest.mark.parametrize("formulation,bound", [("consistent", 5e-5), ("paper", 1e-3)])
-def test_bench_ledger_closes_with_friction_at_speed(params, formulation, bound):
+def test_bench_ledger_closes_with_friction_at_speed(params, formulation, bound, friction_step):
     """Both flanges driven at 2000 rpm: the drives' work must equal what the damper stores and
     dissipates.  Booked from the state's friction force instead of the applied impulse, this
     missed 6.5 J of 20.8 J (the guide moves at R w_t = 18.8 m/s).  Measured: 1.4e-5 of the
     input (consistent; its flange forces are booked as applied, the heat is the trapezoid of
     the dissipation rate, 1.1e-6 at 1/10 of the tolerance) and 1.9e-4 (paper, whose
-    redirection power is a trapezoid too)."""
-    p = params.with_overrides({"arc_spring.formulation": formulation})
+    redirection power is a trapezoid too); the midpoint friction step the same to 3 digits."""
+    p = params.with_overrides({"arc_spring.formulation": formulation, "integrator.friction_step": friction_step})
     r = run_scenario(p, bench_hysteresis(p))
     input_work = r.ledger["input_work_j"][-1]
     assert input_work > 5.0 and r.ledger["friction_heat_j"][-1] > 5.0

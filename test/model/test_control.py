@@ -75,8 +75,9 @@ def test_substep_statistics_say_what_the_control_did():
     assert np.isnan(fixed["largest_error_estimate"])
 
 
-def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut():
-    p = load_parameters()
+@pytest.mark.parametrize("friction_step", ["end", "midpoint"])
+def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut(friction_step):
+    p = load_parameters().with_overrides({"integrator.friction_step": friction_step})
     scenario = paper_step(p, 0.12)
     whole = run_scenario(p, scenario, record_interval_s=1e-3)
     again = run_scenario(p, scenario, record_interval_s=1e-3)
@@ -95,11 +96,13 @@ def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut():
     assert sim.statistics()["substeps"] == whole.stats["substeps"]
 
 
-@pytest.mark.parametrize("formulation", ["consistent", "paper"])
-def test_a_tiny_change_of_the_stroke_changes_the_torque_tinily(formulation):
+@pytest.mark.parametrize("formulation, friction_step", [("consistent", "end"), ("paper", "end"),
+                                                        ("consistent", "midpoint"), ("paper", "midpoint")])
+def test_a_tiny_change_of_the_stroke_changes_the_torque_tinily(formulation, friction_step):
     """Continuity in the inputs: 1e-9 rad more stroke, clear of w = 0, mu_k = mu_s."""
-    base, _, a = bench_loop(2000.0, arc_spring__formulation=formulation, bench__mean_windup_rad=0.2)
-    moved, _, b = bench_loop(2000.0, arc_spring__formulation=formulation, bench__mean_windup_rad=0.2 + 1e-9)
+    over = {"arc_spring__formulation": formulation, "integrator__friction_step": friction_step}
+    base, _, a = bench_loop(2000.0, bench__mean_windup_rad=0.2, **over)
+    moved, _, b = bench_loop(2000.0, bench__mean_windup_rad=0.2 + 1e-9, **over)
     change = np.abs(a.damper_torque_pump_side_nm - b.damper_torque_pump_side_nm).max()
     assert change < 1e-5  # N*m
 

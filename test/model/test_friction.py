@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from clutch_damper_ros.model.friction import (
-    bristle_along_ramp, bristle_rate, dissipation_rate, friction_force, ramp_reach, sliding_terms, steady_deflection,
-    steady_friction_coefficient, stepped_friction,
+    bristle_along_ramp, bristle_rate, dissipation_rate, friction_force, midpoint_sliding_terms, ramp_reach,
+    sliding_terms, steady_deflection, steady_friction_coefficient, stepped_friction, stribeck_terms,
 )
 
 MU_S, MU_K, VC, KS, KD = 0.12, 0.08, 0.01, 1e5, 0.01
@@ -131,3 +131,20 @@ def test_dissipation_is_non_negative_inside_the_bristle_bound():
         g = steady_deflection(v, MU_S, MU_K, VC, KS)
         z = rng.uniform(-1.0, 1.0) * MU_S / KS  # |z| <= mu_s / K_s, reachable from z = 0
         assert dissipation_rate(rng.uniform(0, 500), z, v, 1 / g, KS, KD) >= -1e-12
+
+
+def test_the_midpoint_terms_take_g_after_a_reversal_and_keep_the_stuck_bristle_implicit():
+    """Across a reversal g is the part after it (its mean velocity u1 / 2, as bristle_along_ramp);
+    E stays at the end velocity, so a stuck bristle's step is backward Euler (L-stable), not the
+    trapezoid that rang at the bristle's 4 kHz."""
+    h = 1e-4
+    g, dg, decay = midpoint_sliding_terms(-0.004, 0.01, h, MU_S, MU_K, 1 / VC, KS)
+    g_after, dg_after = stribeck_terms(0.005, MU_S, MU_K, 1 / VC, KS)
+    assert g == g_after and dg == 0.5 * dg_after
+    assert decay == math.exp(-0.01 * h / g)
+    g, _, _ = midpoint_sliding_terms(0.02, 0.04, h, MU_S, MU_K, 1 / VC, KS)
+    assert g == stribeck_terms(0.03, MU_S, MU_K, 1 / VC, KS)[0]
+    # stuck: the end force's slope in v1 is the backward-Euler bristle's, -|N| (K_s h + K_d)
+    normal, v1 = 150.0, 1e-9
+    f, df, _ = stepped_friction(normal, 0.0, v1, h, *midpoint_sliding_terms(0.0, v1, h, MU_S, MU_K, 1 / VC, KS), KS, KD)
+    assert df == pytest.approx(-normal * (KS * h + KD), rel=1e-3)

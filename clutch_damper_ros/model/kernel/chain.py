@@ -9,8 +9,8 @@ from numba import njit
 from ..arc_spring import chord_secant_force, chord_segment
 from ..friction import dissipation_rate, friction_force, stribeck_terms
 from ..layout import B_AMPLITUDE, B_ANGULAR_FREQ, B_HARMONICS, B_MEAN, B_SERIES, B_WINDUP_RATE
-from .workspace import (EL_DG, EL_G, SG_C_TAN, SG_COMP, SG_FORCE, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
-                        SG_TANG_EL)
+from .workspace import (EL_DG, EL_G, SG_C_TAN, SG_COMP, SG_FORCE, SG_KAPPA, SG_RADIAL, SG_RADIAL_RATE, SG_T_BAR,
+                        SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL)
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 # _nrt=False: no allocation, no reference counting (kernel/step.py)
@@ -48,6 +48,8 @@ def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_
     seg[SG_TANG_EL, col] = elastic * c_half
     seg[SG_RADIAL, col] = f_chord * s_half
     seg[SG_COMP, col] = compression
+    # d/dt (k_c e sin(delta/2)), e' = rate, d(delta/2)/dt = -rate / (2R cos(delta/2)): the outward push's rate
+    seg[SG_RADIAL_RATE, col] = rate * (kc * s_half - f_chord * inv_2r) if f_chord != 0.0 else 0.0
     return elastic * elastic, (f_chord - elastic) * rate, compression
 
 

@@ -31,10 +31,10 @@ from numba import njit
 
 from ..arc_spring import normal_force
 from ..layout import (N_BETA, N_CHORD_DAMPING, N_CHORD_STIFFNESS, N_COILS, N_FREE_ANGLE, N_MASS, NESTED_WIDTH,
-                      P_BETA, P_NESTED, P_NESTED_COUNT)
+                      P_BETA, P_FRICTION_MIDPOINT, P_NESTED, P_NESTED_COUNT)
 from .chain import coil_friction, store_segment
-from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_LOAD, EL_N, EL_U_LIN, SG_C_TAN,
-                        SG_K_SEG, SG_KAPPA, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL,
+from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_LOAD, EL_N, EL_N_RATE, EL_U_LIN, SG_C_TAN,
+                        SG_K_SEG, SG_KAPPA, SG_RADIAL, SG_RADIAL_RATE, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL,
                         SG_TANG_MID, SY_BCOL, SY_BROW, SY_CP, SY_DI, SY_LO, SY_UP, SY_W, SY_Y)
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
@@ -105,6 +105,8 @@ def nested_forces(q, v, z, p, seg, elem, J_outer, windup, windup_rate, vt, R, fr
             wabs = u + R * vt
             nf = normal_force(mc, inv_r, R * vt, u, 1.0, seg[SG_RADIAL, s0 + j], seg[SG_RADIAL, s0 + j + 1])
             elem[EL_N, col] = nf
+            if p[P_FRICTION_MIDPOINT] != 0.0:  # dN/dt only for the midpoint friction step
+                elem[EL_N_RATE, col] = seg[SG_RADIAL_RATE, s0 + j] + seg[SG_RADIAL_RATE, s0 + j + 1]
             na = abs(nf)
             f = 0.0
             if frictional:

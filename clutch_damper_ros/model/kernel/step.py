@@ -57,7 +57,7 @@ import math
 from numba import njit
 
 from ..arc_spring import half_angle_cos_sin, normal_force, segment_force
-from ..friction import held_rate_step, sliding_terms, stepped_friction
+from ..friction import held_rate_step, midpoint_sliding_terms, sliding_terms, stepped_friction
 from ..layout import (
     B_ON, B_SPEED, B_TURBINE_OFFSET,
     L_BRISTLE, L_FRICTION_HEAT, L_FRICTION_WORK, L_INPUT_WORK, L_KINETIC, L_POTENTIAL, L_REDIRECTION_WORK,
@@ -65,7 +65,7 @@ from ..layout import (
     P_BETA, P_BRISTLE_DAMPING, P_BRISTLE_STIFFNESS, P_CHORD_DAMPING, P_CHORD_STIFFNESS, P_CONSISTENT, P_DISCRETE,
     N_PARAMS, P_BLOCK_SIZE, P_ELEMENT_MASS, P_FRICTION_PASSES, P_FRICTION_TOL, P_I_PUMP,
     P_MU_K, P_MU_S, P_PULSE_COUNT, P_RADIUS, P_SEGMENT_DAMPING, P_SEGMENT_STIFFNESS, P_SPRINGS,
-    P_NESTED_COUNT, P_NESTED_ELEMENTS, P_STRIBECK_VELOCITY,
+    P_NESTED_COUNT, P_NESTED_ELEMENTS, P_STRIBECK_VELOCITY, P_FRICTION_MIDPOINT,
 )
 from ..powertrain import engine_pulsation_torque, road_resistance_torque, wind_up_coupling
 from ..stages import ROLE_GEARBOX, ROLE_VEHICLE, ROLE_WHEEL
@@ -75,12 +75,13 @@ from .linear_solve import solve_bordered
 from .nested import (nested_back_substitute, nested_bench_work, nested_chain, nested_eliminate, nested_forces,
                      nested_mid_forces)
 from .workspace import (
-    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_LOAD, EL_N, EL_U_END, EL_U_LIN, EL_Z_NEW,
+    DR_K, EL_CH, EL_DF_LIN, EL_DG, EL_E, EL_F_APPLIED, EL_F_LIN, EL_FR, EL_G, EL_LOAD, EL_N, EL_N_RATE,
+    EL_N_STEP, EL_U_END, EL_U_LIN, EL_Z_NEW,
     EV_BRISTLE, EV_C_COUPLE, EV_DRIVE, EV_K_COUPLE, EV_KINETIC, EV_LIFTED_FIRST, EV_LIFTED_LAST, EV_P_DRIVE,
     EV_P_HEAT, EV_P_REDIR, EV_P_VISC, EV_POTENTIAL, EV_SUM_F, EV_T_COUPLE, EV_T_PUMP,
     EV_T_ROAD, EV_T_TURB, EV_TE, EV_TE_STEP, EV_WINDUP, EV_WINDUP_RATE,
     LG_DRIVE, LG_H, LG_HEAT, LG_READY, LG_REDIR, LG_VISC,
-    SG_C_TAN, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
+    SG_C_TAN, SG_FORCE, SG_K_SEG, SG_KAPPA, SG_MID, SG_RADIAL, SG_RADIAL_RATE, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG,
     SG_TANG_EL, SG_TANG_MID, SY_BCOL, SY_BROW, SY_DI, SY_LO, SY_UP, VC_BLOCK_RHS, VC_DV, VC_DV_POS, VC_FORCE, VC_Q0,
     VC_RHS,
 )
@@ -123,6 +124,7 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
     it = J + 1
     Jo = J - int(p[P_NESTED_ELEMENTS])  # the outer spring's; the nested ones' follow (kernel/nested.py)
     nested_on = p[P_NESTED_COUNT] > 0.0
+    n_rates = p[P_FRICTION_MIDPOINT] != 0.0  # dN_i/dt only for the midpoint friction step
     nb = block_shape(shape)[0]
     (R, ns, k, c_seg, m, mu_s, mu_k, ks, kd, discrete, consistent, frictional, kc, cb, sb, inv_2r, two_r,
      inv_vc) = chain_constants(p, J)
@@ -178,6 +180,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
             wabs = u + R * vt
             if consistent:
                 nf = normal_force(m, inv_r, R * vt, u, 1.0, seg[SG_RADIAL, i], seg[SG_RADIAL, i + 1])
+                if n_rates:
+                    elem[EL_N_RATE, i] = seg[SG_RADIAL_RATE, i] + seg[SG_RADIAL_RATE, i + 1]
                 if nested_on:
                     nf += elem[EL_LOAD, i]
             else:
@@ -193,6 +197,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
                 ch_i, sh_i = half_angle_cos_sin(x_before, x_after, inv_4r, cb, sb)
                 elem[EL_CH, i] = ch_i
                 seg_next = segment_force(x_i, x_after, xd_i, xd_after, k, c_seg)
+                if n_rates:  # dN/dt: sin(gamma/2) k (F_i + F_i+1)' + cos(gamma/2) (gamma/2)' (F_i + F_i+1)
+                    elem[EL_N_RATE, i] = (xd_before - xd_after) * (sh_i * k - ch_i * inv_4r * (f_in + seg_next))
                 x_before = x_i
                 xd_before = xd_i
                 nf = normal_force(m, inv_r, R * vt, u, sh_i, f_in, seg_next)
@@ -277,9 +283,11 @@ def step_rates(q, v, h, p, bench, elem, ev):
     the step's crank travel (powertrain.engine_pulsation_torque)."""
     J = q.shape[0] - 1 - int(p[P_BLOCK_SIZE])
     if p[P_DISCRETE] != 0.0 and p[P_MU_S] > 0.0:
+        midpoint = p[P_FRICTION_MIDPOINT] != 0.0
         for i in range(J):
             a = abs(v[1 + i]) * h / elem[EL_G, i]
             elem[EL_E, i] = math.exp(-a) if a < 40.0 else 0.0
+            elem[EL_N_STEP, i] = elem[EL_N, i] + 0.5 * h * elem[EL_N_RATE, i] if midpoint else elem[EL_N, i]
     te_step = ev[EV_TE]
     if p[P_PULSE_COUNT] > 0.0 and bench[B_ON] == 0.0:
         te_step = te_step + engine_pulsation_torque(q[0], v[0], h, p)
@@ -402,11 +410,14 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         block_rhs[a] = h * (torque - a2 * acc)
 
     # ---------------- assemble and solve; a second pass where a coil reverses ------------
+    midpoint = p[P_FRICTION_MIDPOINT] != 0.0  # N_i and g at the step's middle (friction.midpoint_sliding_terms)
+    dg_share = 0.5 if midpoint else 1.0  # of dg/d|v| in the end velocity
     if frictional:
         for i in range(J):
             elem[EL_U_LIN, i] = v[1 + i]
             elem[EL_F_LIN, i], elem[EL_DF_LIN, i], _ = stepped_friction(
-                abs(elem[EL_N, i]), z[i], v[1 + i], h, elem[EL_G, i], elem[EL_DG, i], elem[EL_E, i], ks, kd)
+                abs(elem[EL_N_STEP, i]), z[i], v[1 + i], h, elem[EL_G, i], dg_share * elem[EL_DG, i], elem[EL_E, i],
+                ks, kd)
             elem[EL_DF_LIN, i] = min(elem[EL_DF_LIN, i], df_cap)
     iterations = 0
     second_passes = 0
@@ -524,8 +535,11 @@ def solve_and_update(q, v, z, ledger, t, h, dinv, t_gear_extra, t_wheel_extra, r
         for i in range(J if frictional else 0):
             u1 = v[1 + i] + dv[1 + i] - dvt
             elem[EL_U_END, i] = u1  # the update uses these very bits: calls of any length agree
-            g1, dg1, e1 = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
-            na = abs(elem[EL_N, i])
+            if midpoint:
+                g1, dg1, e1 = midpoint_sliding_terms(v[1 + i], u1, h, mu_s, mu_k, inv_vc, ks)
+            else:
+                g1, dg1, e1 = sliding_terms(u1, h, mu_s, mu_k, inv_vc, ks)
+            na = abs(elem[EL_N_STEP, i])
             gain = na * (ks + kd / h)
             u_lin, f_lin, df_lin = elem[EL_U_LIN, i], elem[EL_F_LIN, i], elem[EL_DF_LIN, i]
             f_used = f_lin + df_lin * (u1 - u_lin)  # what the solve applied

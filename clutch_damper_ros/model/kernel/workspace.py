@@ -33,13 +33,15 @@ from ..layout import LINK_WIDTH, N_LEDGER, NESTED_MAX, P_BLOCK_LINKS, P_BLOCK_SI
 # compression at the step's start, outward push on each node, tangent stiffness and damping,
 # their share of the system matrix; the paper's chain: segment force, its half-step value)
 (SG_FORCE, SG_TANG, SG_TANG_MID, SG_TANG_EL, SG_COMP, SG_T_ELEM, SG_T_BAR, SG_T_CMP, SG_RADIAL, SG_KAPPA, SG_C_TAN,
- SG_K_SEG, SG_MID, N_SEG_ROWS) = range(14)
+ SG_K_SEG, SG_MID, SG_RADIAL_RATE, N_SEG_ROWS) = range(15)
+# SG_RADIAL_RATE: d/dt of SG_RADIAL along the state's velocities (its elastic part; friction_step: midpoint)
 # per element: cos(gamma/2), N_i, f_i, g(v) and dg/d|v|, E = exp(-|v| h / g), the pass's line
 # for the friction (velocity, force, slope), the end velocity, the force the solve applied, the
 # new bristle state
 (EL_CH, EL_N, EL_FR, EL_G, EL_DG, EL_E, EL_U_LIN, EL_U_END, EL_F_LIN, EL_F_APPLIED, EL_DF_LIN, EL_Z_NEW,
- EL_LOAD, N_EL_ROWS) = range(14)
-# EL_LOAD: an outer coil's radial load from the nested coils inside it (kernel/nested.py)
+ EL_LOAD, EL_N_RATE, EL_N_STEP, N_EL_ROWS) = range(16)
+# EL_LOAD: an outer coil's radial load from the nested coils inside it (kernel/nested.py); EL_N_RATE: dN_i/dt
+# from the segments' rates; EL_N_STEP: the N_i the step's friction uses (step.step_rates)
 SY_LO, SY_DI, SY_UP, SY_BCOL, SY_BROW, SY_CP, SY_Y, SY_W, N_SY_ROWS = range(9)
 # VC_FORCE: each body's torque from the links (kernel/driveline.link_torques), VC_LINK: each
 # link's torque, VC_BLOCK_RHS: the block's rows of the step's right-hand side, VC_Q0: its angles
