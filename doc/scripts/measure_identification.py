@@ -3,7 +3,10 @@ torque noise, fitted from the defaults with the cycle-averaged residual and samp
 with mu_k tied to mu_s and free (started at 0.9 mu_s: at mu_k = mu_s the fit's clamp
 mu_k <= mu_s leaves it no slope upwards).
 
-    .venv/bin/python doc/scripts/measure_identification.py
+    .venv/bin/python doc/scripts/measure_identification.py [--friction-step midpoint]
+
+``--friction-step midpoint`` makes the loops and fits the Stribeck case, sample by sample, with
+``integrator.friction_step: midpoint`` (doc/integrator.md, "The friction step").
 
 Prints, per fit: the evaluations, each fitted value against the truth with its 95 % interval,
 and each loop's RMS residual against the noise put in.
@@ -11,6 +14,7 @@ and each loop's RMS residual against the noise put in.
 
 from __future__ import annotations
 
+import sys
 import tempfile
 from pathlib import Path
 
@@ -24,12 +28,13 @@ BASE_TRUTH = {"friction.static_coefficient": 0.09, "arc_spring.rate_n_per_m": 25
               "friction.stiffness_per_m": 150000.0, "arc_spring.damping_ns_per_m": 3.0}
 SPEEDS_RPM = (1000.0, 2000.0, 4000.0)
 NOISE = 0.01
+KERNEL: dict = {}  # integrator overrides for the loops and the fits (--friction-step)
 
 
 def run(label: str, truth: dict, keys: list[str], residual: str, folder: Path) -> None:
     loops = read_loops(folder)
     noise = [NOISE * float(np.std(l.torque_nm)) for l in loops]  # what synthetic_loops adds
-    start = load_parameters()
+    start = load_parameters().with_overrides(KERNEL)
     if "friction.kinetic_coefficient" in keys:  # below mu_s: mu_k = mu_s is the clamp's edge, where it has no slope up
         start = start.with_overrides({"friction.kinetic_coefficient": 0.9 * start["friction.static_coefficient"]})
     result = fit(start, loops, keys, residual=residual)
@@ -48,14 +53,20 @@ def run(label: str, truth: dict, keys: list[str], residual: str, folder: Path) -
 
 
 def main() -> None:
+    residuals = ("binned", "samples")
+    if "--friction-step" in sys.argv[1:]:
+        KERNEL["integrator.friction_step"] = sys.argv[sys.argv.index("--friction-step") + 1]
+        residuals = ("samples",)
     cases = [("flat Stribeck curve (mu_k = mu_s)", {**BASE_TRUTH, "friction.kinetic_coefficient": 0.09}, list(DEFAULT_FIT)),
              ("Stribeck drop (mu_k = 0.8 mu_s), mu_k free", {**BASE_TRUTH, "friction.kinetic_coefficient": 0.072},
               [*DEFAULT_FIT, "friction.kinetic_coefficient"])]
+    if KERNEL:
+        cases = cases[1:]
     for label, truth, keys in cases:
         with tempfile.TemporaryDirectory() as tmp:
-            model = load_parameters().with_overrides({**truth, "integrator.friction_passes": 4})
+            model = load_parameters().with_overrides({**truth, **KERNEL, "integrator.friction_passes": 4})
             synthetic_loops(model, list(SPEEDS_RPM), Path(tmp), noise=NOISE, seed=1)
-            for residual in ("binned", "samples"):
+            for residual in residuals:
                 run(label, truth, keys, residual, Path(tmp))
 
 

@@ -1,0 +1,256 @@
+"""The friction step's figures of doc/integrator.md ("The friction step"), end against midpoint.
+
+    .venv/bin/python doc/scripts/measure_friction_step.py [--quick | --grid | --long | --converged]
+
+One coil's local error against RK4, a loop's area against the tolerance (the observed order),
+where the consistent 6000 rpm loop differs, the paper run's peak, five hashed runs of the
+midpoint step, both steps' speed taken in turns, the Stribeck grid points at mu_s 0.2 (the
+grid's means over cycles 2-12) and the 6000 rpm stick-slip loop down to 1/10000 of the
+tolerance.  About 14 minutes; ``--quick`` skips the last two (about 12 of them); ``--grid`` runs
+the whole accuracy grid with the midpoint step instead (10 minutes), ``--long`` the stick-slip
+loops' means over 59 cycles (6 minutes), ``--converged`` the Stribeck points against 3e-5 of the
+tolerance (15 minutes).  The functions are clutch_damper_ros.benchmarks.
+friction_step's and .accuracy's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from clutch_damper_ros.benchmarks.accuracy import TARGET, accuracy_grid, bench_loop, grid_point, tolerance
+from clutch_damper_ros.benchmarks.friction_step import MU_S, area_order, paper_peak, sliding_coil_error
+from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.model import load_parameters
+from clutch_damper_ros.runs import run_scenario
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from measure_error_control import table  # noqa: E402  (this folder's markdown table)
+
+STEPS = ("end", "midpoint")
+
+
+def one_coil() -> None:
+    hs = (2e-4, 1e-4, 5e-5)
+    print("**One coil**, sliding at 5 cm/s with |N| and the push varying inside the step "
+          "(benchmarks.friction_step.sliding_coil_error): |v1 - v(h)| against RK4 over 2000 substeps, "
+          "and its fall as h halves (4: local error h^2, first order; 8: h^3, second order).\n")
+    rows = []
+    for mu_k, curve in ((MU_S, "flat"), (0.08, "Stribeck, mu_k 0.08")):
+        for step in STEPS:
+            e = [sliding_coil_error(mu_k, h, step) for h in hs]
+            rows.append([curve, step] + [f"{x:.2e}" for x in e] + [f"{e[0] / e[1]:.2f}, {e[1] / e[2]:.2f}"])
+    table(["curve", "step", "h 0.2 ms [m/s]", "0.1 ms", "0.05 ms", "ratios"], rows)
+
+
+def orders() -> None:
+    params = load_parameters().with_overrides({"friction.static_coefficient": 0.2})
+    cases = ((1000.0, 1.0, (1.0, 0.3, 0.1, 0.03, 0.01)), (6000.0, 1.0, (1.0, 0.3, 0.1, 0.03, 0.01)),
+             (1000.0, 0.8, (1.0, 0.3, 0.1, 0.03)))
+    print("**The area against the tolerance**, consistent, mu_s 0.2, against 1/1000 of the tolerance "
+          "(Stribeck: means over cycles 2-12); the order: the slope of log |error| against log tolerance.\n")
+    rows = []
+    for rpm, ratio, scales in cases:
+        for step in STEPS:
+            o = area_order(params, step, rpm, ratio, scales=scales)
+            first = step == STEPS[0]
+            rows.append([f"{rpm:.0f} (x {', '.join(f'{s:g}' for s in scales)})" if first else f"{rpm:.0f}",
+                         "flat" if ratio == 1.0 else f"mu_k {ratio} mu_s", step,
+                         ", ".join(f"{100 * e:+.3f} %" for e in o.area_errors_rel), f"{o.order:.2f}",
+                         ", ".join(str(n) for n in o.substeps)])
+    table(["rpm (tolerance x)", "curve", "step", "area error", "order", "substeps"], rows)
+
+
+def stribeck_grid() -> None:
+    params = load_parameters()
+    print("**The Stribeck grid points at mu_s 0.2** (mu_k 0.8 mu_s), each step against its own "
+          "reference at 1/1000 of the tolerance, means over cycles 2-12 (doc/integrator.md's grid).\n")
+    rows = []
+    for formulation, rpm in (("consistent", 1000.0), ("consistent", 2000.0), ("consistent", 4000.0),
+                             ("consistent", 6000.0), ("paper", 1000.0)):
+        for step in STEPS:
+            g = grid_point(params.with_overrides({"integrator.friction_step": step}), formulation, rpm, 0.2, 0.8)
+            rows.append([formulation, f"{rpm:.0f}", step, f"{100 * g.area_error_rel:+.2f} %",
+                         f"{100 * g.peak_error_rel:+.2f} %", f"{100 * g.area_standard_error_rel:.2f} %",
+                         "yes" if g.within else "no", str(g.substeps)])
+    table(["formulation", "rpm", "step", "area", "peak", "standard error", f"within {100 * TARGET:.1f} %",
+           "substeps"], rows)
+
+
+def stick_slip_at_6000_rpm(cycles: int = 24) -> None:
+    """consistent, 6000 rpm, mu_s 0.2, mu_k 0.16: the mean area over cycles 2..24 at tolerances
+    down to 1/10000, for both steps (does the loop converge at all?)."""
+    params = load_parameters().with_overrides({"friction.static_coefficient": 0.2, "friction.kinetic_coefficient": 0.16})
+    print(f"**consistent, 6000 rpm, mu_s 0.2, mu_k 0.16**, the mean area over cycles 2-{cycles} "
+          f"(standard error of the mean) at each tolerance:\n")
+    rows = []
+    for scale in (1.0, 1e-3, 3e-4, 1e-4):
+        row = [f"{scale:g}"]
+        for step in STEPS:
+            p = params.with_overrides({"integrator.friction_step": step})
+            loop = bench_loop(p.with_overrides(tolerance(p, scale)), 6000.0, cycles=cycles)
+            row += [f"{loop.area_j:.3f} J ({100 * loop.area_standard_error_rel:.2f} %)",
+                    str(int(loop.result.stats["substeps"]))]
+        rows.append(row)
+    table(["tolerance x", "area, end", "substeps", "area, midpoint", "substeps"], rows)
+
+
+def where_6000_rpm_differs() -> None:
+    """consistent, 6000 rpm, mu_s 0.2, flat curve, stroke 0.05 -> 0.3 rad: where the default
+    tolerance's last cycle differs from 1/1000 of it, and the paper formulation's area beside."""
+    clear = {"friction.static_coefficient": 0.2, "friction.kinetic_coefficient": 0.2,
+             "bench.mean_windup_rad": 0.175, "bench.amplitude_rad": 0.125}
+    for formulation in ("consistent", "paper"):
+        p = load_parameters().with_overrides({**clear, "arc_spring.formulation": formulation})
+        loop, ref = bench_loop(p, 6000.0), bench_loop(p.with_overrides(tolerance(p, 1e-3)), 6000.0)
+        n = min(loop.torque_nm.size, ref.torque_nm.size)
+        d = loop.torque_nm[:n] - ref.torque_nm[:n]
+        w = loop.result.windup_rad[-loop.torque_nm.size:][:n]
+        onset = int(np.argmax(np.abs(ref.torque_nm[:n]) > 1.0))  # where the spring takes torque on loading
+        worst = int(np.argmax(np.abs(d)))
+        print(f"- {formulation}, 6000 rpm, mu_s 0.2, flat, stroke 0.05 -> 0.3 rad, the default tolerance against "
+              f"1/1000 of it: area {100 * (loop.area_j / ref.area_j - 1):+.3f} %, largest difference "
+              f"{d[worst]:+.2f} N·m at {w[worst]:.4f} rad ({ref.torque_nm[worst]:.1f} N·m); the spring takes torque "
+              f"from {w[onset]:.4f} rad on loading, and from there on the difference is {np.median(d[onset:onset + 40]):+.2f} "
+              f"N·m (median of the next 40 samples), {np.median(d[n // 2:]):+.2f} N·m over the unloading half.")
+    print()
+
+
+def peaks_and_bits() -> None:
+    params = load_parameters()
+    rows = []
+    for elements in (10, 40):
+        for step in STEPS:
+            peak, substeps = paper_peak(params, step, elements)
+            rows.append([str(elements), step, f"{peak:.3f}", str(substeps)])
+    print("**The paper run** (0.3 s), peak damper torque (the paper: 145 N·m):\n")
+    table(["J", "step", "peak [N·m]", "substeps"], rows)
+    p = params.with_overrides({"integrator.friction_step": "midpoint"})
+    digests = set()
+    for _ in range(5):
+        r = run_scenario(p, paper_step(p, 0.3), record_interval_s=1e-3)
+        digests.add(hashlib.sha256(r.damper_torque_pump_side_nm.tobytes() + r.element_displacement_m.tobytes()).hexdigest()[:16])
+    print(f"Five runs of the paper run with the midpoint step: {len(digests)} distinct hash(es) "
+          f"({', '.join(sorted(digests))}).\n")
+
+
+def speed(rounds: int = 5) -> None:
+    """0.2 s of the paper run (measure_speed.py's case), end and midpoint taking turns in one
+    process, best of ``rounds``: the ratio is read within this run."""
+    params = load_parameters()
+    best: dict = {}
+    for _ in range(rounds):
+        for elements in (10, 40):
+            for formulation in ("consistent", "paper"):
+                for step in STEPS:
+                    p = params.with_overrides({"arc_spring.elements": elements, "arc_spring.formulation": formulation,
+                                               "integrator.friction_step": step})
+                    r = run_scenario(p, paper_step(p, 0.2), record_interval_s=1e-3)
+                    key = (elements, formulation, step)
+                    if key not in best or r.wall_time_s < best[key].wall_time_s:
+                        best[key] = r
+    print(f"**Speed**, 0.2 s of the paper run (measure_speed.py's case), the two steps taking turns in one "
+          f"process, best of {rounds}:\n")
+    rows = []
+    for elements in (10, 40):
+        for formulation in ("consistent", "paper"):
+            end, mid = best[(elements, formulation, "end")], best[(elements, formulation, "midpoint")]
+            rows.append([str(elements), formulation] + [f"{0.2 / r.wall_time_s:.0f}" for r in (end, mid)]
+                        + [str(int(r.stats["substeps"])) for r in (end, mid)]
+                        + [f"×{end.wall_time_s / mid.wall_time_s:.2f}"])
+    table(["J", "formulation", "RTF end", "RTF midpoint", "substeps end", "substeps midpoint",
+           "midpoint's speed / end's"], rows)
+
+
+def long_means(cycles: int = 60) -> None:
+    """consistent, mu_s 0.2, mu_k 0.8 mu_s, 6000 and 4000 rpm: the mean area over cycles 2..60
+    and over each half of them, both steps, at the tolerance and 1/1000 of it (``--long``,
+    6 minutes): are the grid's 11-cycle means a measure at all there?"""
+    params = load_parameters().with_overrides({"friction.static_coefficient": 0.2,
+                                               "friction.kinetic_coefficient": 0.2 * 0.8})
+    print(f"**Long means**, consistent, mu_s 0.2, mu_k 0.8 mu_s: the mean area over cycles 2-{cycles} "
+          "(its standard error, counting the cycles as independent) and over each half of them:\n")
+    rows = []
+    for rpm in (6000.0, 4000.0):
+        for scale in (1.0, 1e-3):
+            for step in STEPS:
+                p = params.with_overrides({"integrator.friction_step": step})
+                loop = bench_loop(p.with_overrides(tolerance(p, scale)), rpm, cycles=cycles)
+                a, half = loop.cycle_areas_j, loop.cycle_areas_j.size // 2
+                rows.append([f"{rpm:.0f}", f"{scale:g}", step, f"{loop.area_j:.3f} J",
+                             f"{100 * loop.area_standard_error_rel:.2f} %", f"{a[:half].mean():.3f} J",
+                             f"{a[half:].mean():.3f} J"])
+    table(["rpm", "tolerance x", "step", "mean area", "standard error", "first half", "second half"], rows)
+
+
+def against_a_converged_reference(scale: float = 3e-5) -> None:
+    """The Stribeck grid points at mu_s 0.2 (cycles 2-12, as the grid) at the default tolerance,
+    each step against the two steps' loops at ``scale`` x the tolerance, which agree where the
+    loop has converged (``--converged``, 15 minutes): is 1/1000 of the tolerance converged?"""
+    params = load_parameters().with_overrides({"friction.static_coefficient": 0.2,
+                                               "friction.kinetic_coefficient": 0.2 * 0.8})
+    print(f"**Against {scale:g} x the tolerance**, mu_s 0.2, mu_k 0.8 mu_s, means over cycles 2-12: the "
+          "two steps' references there, the grid's reference (1/1000) and the default tolerance against "
+          "their mean:\n")
+    rows = []
+    for formulation, rpm in (("consistent", 1000.0), ("consistent", 2000.0), ("consistent", 4000.0),
+                             ("paper", 1000.0), ("paper", 2000.0), ("paper", 4000.0)):
+        p = params.with_overrides({"arc_spring.formulation": formulation})
+        loops = {(step, s): bench_loop(q.with_overrides(tolerance(q, s)), rpm, cycles=12)
+                 for step in STEPS for q in [p.with_overrides({"integrator.friction_step": step})]
+                 for s in (1.0, 1e-3, scale)}
+        converged = 0.5 * (loops[("end", scale)].area_j + loops[("midpoint", scale)].area_j)
+        apart = loops[("midpoint", scale)].area_j / loops[("end", scale)].area_j - 1.0
+        peak = 0.5 * (loops[("end", scale)].peak_nm + loops[("midpoint", scale)].peak_nm)
+        rel = {key: loop.area_j / converged - 1.0 for key, loop in loops.items()}
+        rows.append([formulation, f"{rpm:.0f}", f"{converged:.4f} J", f"{100 * apart:+.2f} %",
+                     f"{100 * rel[('end', 1e-3)]:+.2f} %", f"{100 * rel[('midpoint', 1e-3)]:+.2f} %",
+                     f"{100 * rel[('end', 1.0)]:+.2f} %", f"{100 * rel[('midpoint', 1.0)]:+.2f} %",
+                     f"{100 * (loops[('end', 1.0)].peak_nm / peak - 1):+.2f} %",
+                     f"{100 * (loops[('midpoint', 1.0)].peak_nm / peak - 1):+.2f} %"])
+    table(["formulation", "rpm", f"area at {scale:g}", "midpoint's against end's there", "1/1000, end",
+           "1/1000, midpoint", "default, end", "default, midpoint", "peak, end", "peak, midpoint"], rows)
+
+
+def midpoint_grid() -> None:
+    """doc/integrator.md's whole grid (32 loops) with the midpoint step (``--grid``, 10 minutes)."""
+    points = accuracy_grid(load_parameters().with_overrides({"integrator.friction_step": "midpoint"}))
+    print(f"**The grid with the midpoint step**: {sum(p.within for p in points)} of {len(points)} loops within "
+          f"{100 * TARGET:.1f} % on area and peak. Outside:\n")
+    for p in points:
+        if not p.within:
+            print(f"- {p.formulation}, {p.engine_speed_rpm:.0f} rpm, mu_s {p.mu_s:g}, mu_k/mu_s {p.mu_k_over_mu_s:g}: "
+                  f"area {100 * p.area_error_rel:+.2f} % ({100 * p.area_standard_error_rel:.2f} % standard error), "
+                  f"peak {100 * p.peak_error_rel:+.2f} %")
+    print()
+
+
+def main() -> None:
+    if "--grid" in sys.argv[1:]:
+        midpoint_grid()
+        return
+    if "--long" in sys.argv[1:]:
+        long_means()
+        return
+    if "--converged" in sys.argv[1:]:
+        against_a_converged_reference()
+        return
+    quick = "--quick" in sys.argv[1:]
+    start = time.perf_counter()
+    one_coil()
+    orders()
+    where_6000_rpm_differs()
+    peaks_and_bits()
+    speed()
+    if not quick:
+        stribeck_grid()
+        stick_slip_at_6000_rpm()
+    print(f"({time.perf_counter() - start:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
