@@ -202,7 +202,8 @@ clutch_damper:
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
       friction_tolerance: 1.0e-3        # ... unless the last pass already has f within this x mu_s |N|
       friction_step: end                # a sliding coil's friction over a step: N_i at the step's start and g at its
-                                        # end velocity (end), or both at the step's middle (midpoint; doc/integrator.md)
+                                        # end velocity (end), or both at the step's middle (midpoint; doc/integrator.md);
+                                        # the clutch's mu_c at the step's start slip (end) or its mean slip (midpoint)
     # --- scenarios: the built-in experiments' inputs ---------------------------------------------
     paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h

@@ -15,7 +15,9 @@ Three measurements, none asserted here (the tests check their own points):
   with |N| and the push varying inside the step (the order in h);
 - ``area_order``: a bench loop's area against the tolerance, the observed order fitted over
   several tolerances against 1/1000 of the default;
-- ``paper_peak``: the paper run's peak torque.
+- ``paper_peak``: the paper run's peak torque;
+- ``clutch_lock``: a slipping clutch whose mu_c rises with slip, its lock time against the
+  closed form (the clutch takes the same ``friction_step``: model/clutch.py).
 """
 
 from __future__ import annotations
@@ -25,9 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..inputs.scenarios import paper_step
+from ..inputs.scenarios import Scenario, paper_step
+from ..model.clutch import Clutch
 from ..model.friction import midpoint_sliding_terms, sliding_terms, steady_deflection, stepped_friction
-from ..model.parameters import Parameters
+from ..model.parameters import Parameters, load_parameters
+from ..model.simulation import Simulation
 from ..runs.runner import run_scenario
 from .accuracy import STRIBECK_CYCLES, bench_loop, tolerance
 
@@ -113,3 +117,42 @@ def paper_peak(params: Parameters, friction_step: str, elements: int = 10) -> tu
     p = params.with_overrides({"integrator.friction_step": friction_step, "arc_spring.elements": elements})
     r = run_scenario(p, paper_step(p, 0.3), record_interval_s=1e-3)
     return float(r.stats["peak_damper_torque_nm"]), int(r.stats["substeps"])
+
+
+# the clutch case (test/model/test_clutch.py's bench): the engine side so heavy that it holds
+# its speed, the output one inertia J_d (hub and gearbox 1e-6 kg m^2 each), neutral, no
+# damping; mu_c from 0.15 at no slip to 0.45 at 100 rad/s, so that the capacity C0 + C1 s
+# moves with the slip; the engagement 0.3 (1250 N), r_eff 0.1013 m, 2 faces
+CLUTCH_DISC_KG_M2, CLUTCH_SLIP_RAD_PER_S, CLUTCH_ENGAGEMENT = 0.1, 100.0, 0.3
+CLUTCH_MU, CLUTCH_TOP_SLIP = (0.15, 0.45), 100.0
+
+
+def clutch_lock_closed_form() -> float:
+    """s: the lock of J ds/dt = -(C0 + C1 s) from s0, t = J / C1 ln(1 + C1 s0 / C0), with J the
+    disc's and the hub's and gearbox's 1e-6 kg m^2 each."""
+    face = 1250.0 * 0.1013 * 2
+    c0 = CLUTCH_MU[0] * face
+    c1 = (CLUTCH_MU[1] - CLUTCH_MU[0]) / CLUTCH_TOP_SLIP * face
+    inertia = CLUTCH_DISC_KG_M2 + 2e-6
+    return inertia / c1 * math.log(1.0 + c1 * CLUTCH_SLIP_RAD_PER_S / c0)
+
+
+def clutch_lock(grid_step_s: float, friction_step: str, seconds: float = 0.3) -> float:
+    """s: when the clutch of the case above locks, a tick of ``grid_step_s`` at a time."""
+    overrides = {"clutch.friction_coefficient": list(CLUTCH_MU), "clutch.slip_speed_rad_per_s": [0.0, CLUTCH_TOP_SLIP],
+                 "driveline.engine.inertia_kg_m2": 1.0e7, "driveline.disc.inertia_kg_m2": CLUTCH_DISC_KG_M2,
+                 "driveline.hub.inertia_kg_m2": 1e-6, "driveline.gearbox.inertia_kg_m2": 1e-6,
+                 "damper.model": "conventional", "conventional.damping_nms_per_rad": 0.0,
+                 "driveline.input_shaft.damping_nms_per_rad": 0.0, "integrator.time_step_s": grid_step_s,
+                 "integrator.friction_step": friction_step}
+    sim = Simulation(load_parameters(overrides=[f"{k}={v}" for k, v in overrides.items()]))
+    sim.start(Scenario("slip", seconds, initial_gear=0))
+    clutch = Clutch(sim, engagement=CLUTCH_ENGAGEMENT)
+    clutch.slip_from(CLUTCH_SLIP_RAD_PER_S)
+    n = int(round(seconds / grid_step_s))
+    buf = sim.record_buffers(n + 2)
+    for k in range(n):
+        clutch.tick(0.0, CLUTCH_ENGAGEMENT, 1, buf, 1, record_last=k == n - 1)
+    if len(clutch.log.locks) != 1:
+        raise RuntimeError(f"the clutch locked {len(clutch.log.locks)} times in {seconds} s, not once")
+    return clutch.log.locks[0]

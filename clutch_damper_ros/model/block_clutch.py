@@ -70,6 +70,7 @@ class BlockClutch(Clutch):
         self.curve = ClutchCharacteristic.of(params)
         self.j0, self.j1 = float(packed[N_PARAMS]), float(packed[N_PARAMS + 1])
         self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
+        self.midpoint = params["integrator.friction_step"] == "midpoint"
         self.locked_packed = packed.copy()
         self.locked_packed[P_CLUTCH_LOCKED] = 1.0
         self.locked_packed[P_CLUTCH_TORQUE] = 0.0
@@ -93,6 +94,7 @@ class BlockClutch(Clutch):
 
     def _unlock(self, direction: float, record: bool = True) -> None:
         self.locked = False
+        self.previous_slip = None
         self.direction = direction
         self.sim.packed[:] = self.slipping_packed
         self.sim.forget_history()

@@ -99,6 +99,7 @@ class Clutch:
         self.w_e = float(sim.v[0])
         self.direction = 1.0
         self.torque_nm = 0.0  # T_c of the last step (locked: T_lock)
+        self.previous_slip = None  # s at the start of the last slipping step (friction_step: midpoint)
         self.log = ClutchLog()
         self.reload(sim.packed)
 
@@ -146,6 +147,7 @@ class Clutch:
         self.disc = params.driveline.disc_inertia_kg_m2
         self.engine_side = params.driveline.engine_side_inertia_kg_m2
         self.tolerance = float(params["clutch.lock_tolerance_rad_per_s"])
+        self.midpoint = params["integrator.friction_step"] == "midpoint"
         self.crank_packed = packed.copy()  # the firing harmonics' phases at the crank angle
         self.locked_packed = packed.copy()
         self.slipping_packed = packed.copy()
@@ -181,6 +183,7 @@ class Clutch:
 
     def _unlock(self, direction: float, record: bool = True) -> None:
         self.locked = False
+        self.previous_slip = None
         self.w_e = float(self.sim.v[0])
         self.direction = direction
         self.sim.packed[:] = self.slipping_packed
@@ -271,7 +274,8 @@ class Clutch:
         s0 = self._slip_now()
         if abs(s0) > self.tolerance:
             self.direction = math.copysign(1.0, s0)
-        capacity = self.curve.sliding(self.engagement, s0)
+        capacity = self.curve.sliding(self.engagement, self._capacity_slip(s0))
+        self.previous_slip = s0
         t_c = self.direction * capacity
         t_engine = self._engine_torque_over(h, engine_torque)
         snapshot = sim.snapshot(buf) if capacity > 0.0 else None  # open, it cannot lock in this step
@@ -302,6 +306,18 @@ class Clutch:
             self._fill_locked(buf, rows0)
         sim.step_count += 1
         sim.time_s = sim.step_count * h
+
+    def _capacity_slip(self, s0: float) -> float:
+        """The slip speed mu_c is taken at over a slipping step: s0 at its start (friction_step:
+        end: first order in the grid step where mu_c rises with slip), or its mean over the step
+        (midpoint, as the coils' friction.midpoint_sliding_terms): the end extrapolated from the
+        last step's change, 2 s0 - s_prev, averaged with s0; where that end is past 0 the clutch
+        locks inside the step and the slipping part's mean is s0 / 2.  The first step after an
+        unlock has no history and takes s0."""
+        if not self.midpoint or self.previous_slip is None:
+            return s0
+        end = 2.0 * s0 - self.previous_slip
+        return 0.5 * s0 if end * s0 < 0.0 else 0.5 * (s0 + end)
 
     def _slip_part(self, t_c: float, t_engine: float, h: float, buf, every: int, record_last: bool) -> None:
         """The kernel's step of h with T_c on the disc; the engine side's exact step beside it."""

@@ -1,6 +1,6 @@
 """The friction step's figures of doc/integrator.md ("The friction step"), end against midpoint.
 
-    .venv/bin/python doc/scripts/measure_friction_step.py [--quick | --grid | --long | --converged]
+    .venv/bin/python doc/scripts/measure_friction_step.py [--quick | --grid | --long | --converged | --clutch]
 
 One coil's local error against RK4, a loop's area against the tolerance (the observed order),
 where the consistent 6000 rpm loop differs, the paper run's peak, five hashed runs of the
@@ -9,7 +9,7 @@ grid's means over cycles 2-12) and the 6000 rpm stick-slip loop down to 1/10000 
 tolerance.  About 14 minutes; ``--quick`` skips the last two (about 12 of them); ``--grid`` runs
 the whole accuracy grid with the midpoint step instead (10 minutes), ``--long`` the stick-slip
 loops' means over 59 cycles (6 minutes), ``--converged`` the Stribeck points against 3e-5 of the
-tolerance (15 minutes).  The functions are clutch_damper_ros.benchmarks.
+tolerance (15 minutes), ``--clutch`` the clutch's lock with each step (1 minute).  The functions are clutch_damper_ros.benchmarks.
 friction_step's and .accuracy's.
 """
 
@@ -23,10 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from clutch_damper_ros.benchmarks.accuracy import TARGET, accuracy_grid, bench_loop, grid_point, tolerance
-from clutch_damper_ros.benchmarks.friction_step import MU_S, area_order, paper_peak, sliding_coil_error
+from clutch_damper_ros.benchmarks.friction_step import (MU_S, area_order, clutch_lock, clutch_lock_closed_form, paper_peak,
+                                                        sliding_coil_error)
 from clutch_damper_ros.inputs import paper_step
+from clutch_damper_ros.inputs.scenarios import named
 from clutch_damper_ros.model import load_parameters
-from clutch_damper_ros.runs import run_scenario
+from clutch_damper_ros.model.simulation import Result
+from clutch_damper_ros.runs import ScenarioRun, run_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from measure_error_control import table  # noqa: E402  (this folder's markdown table)
@@ -229,7 +232,42 @@ def midpoint_grid() -> None:
     print()
 
 
+def clutch() -> None:
+    """The clutch with the two steps (``--clutch``, 1 minute): the lock against its closed form as
+    the grid step halves, and the two installations' launches at 1 ms against 0.25 ms."""
+    exact = clutch_lock_closed_form()
+    print(f"**The clutch**, slipping from 100 rad/s with mu_c from 0.15 (no slip) to 0.45 (100 rad/s), the "
+          f"engine side holding its speed, one inertia after it (benchmarks.friction_step.clutch_lock): its "
+          f"lock against the closed form J / C1 ln(1 + C1 s0 / C0) = {1e3 * exact:.4f} ms, and the error's fall "
+          f"as the grid step halves (2: first order, 4: second).\n")
+    hs = (2e-3, 1e-3, 5e-4, 2.5e-4)
+    rows = []
+    for step in STEPS:
+        e = [clutch_lock(h, step) - exact for h in hs]
+        rows.append([step] + [f"{1e6 * x:+.3f} µs" for x in e] + [", ".join(f"{a / b:.2f}" for a, b in zip(e, e[1:]))])
+    table(["step"] + [f"grid step {1e3 * h:g} ms" for h in hs] + ["ratios"], rows)
+    print("**The launches** (the default's mu_c 0.27 -> 0.30 over 100 rad/s), lock instant and clutch "
+          "heat at the 1 ms grid step, against the midpoint step at 0.25 ms:\n")
+    rows = []
+    for config in ("config/default.yaml", "config/dmf.yaml"):
+        runs = {}
+        for step, h in (("end", 1e-3), ("midpoint", 1e-3), ("midpoint", 2.5e-4)):
+            p = load_parameters(config).with_overrides({"integrator.friction_step": step, "integrator.time_step_s": h})
+            run = ScenarioRun(p, named(p, "launch"), 1e-3, chunk_s=1.0)
+            result = Result.concatenate(list(run.chunks()))
+            runs[(step, h)] = (run.clutch.log.locks[0], float(result.ledger["clutch_heat_j"][-1]))
+        lock, heat = runs[("midpoint", 2.5e-4)]
+        for step in STEPS:
+            l1, q1 = runs[(step, 1e-3)]
+            rows.append([config, step, f"{l1:.5f} s", f"{1e6 * (l1 - lock):+.1f} µs", f"{q1:.2f} J",
+                         f"{100 * (q1 / heat - 1):+.4f} %"])
+    table(["installation", "step", "lock", "against 0.25 ms", "clutch heat", "against 0.25 ms"], rows)
+
+
 def main() -> None:
+    if "--clutch" in sys.argv[1:]:
+        clutch()
+        return
     if "--grid" in sys.argv[1:]:
         midpoint_grid()
         return

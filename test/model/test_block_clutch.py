@@ -13,7 +13,7 @@ from clutch_damper_ros.model.clutch import clutch_for
 from clutch_damper_ros.model.parameters import ParameterError, load_parameters
 from clutch_damper_ros.model.simulation import Result, Simulation
 from clutch_damper_ros.runs.runner import ScenarioRun
-from test.model.test_clutch import ENGAGEMENT, MU, slipping_run
+from test.model.test_clutch import ENGAGEMENT, MU, lock_errors_with_a_capacity_rising_with_slip, slipping_run
 
 CAPACITY = MU * 1250.0 * 0.1013 * 2  # 75.98 N*m: the same clutch.* as test_clutch's (ENGAGEMENT 0.3, MU 0.3)
 STAGES = ["engine", "primary_flywheel", "damper", "secondary_flywheel", "clutch", "disc", "input_shaft", "gearbox",
@@ -99,6 +99,17 @@ def test_half_the_work_goes_into_heat_and_the_lock_comes_at_j_w_over_t_c():
     after_lock = r.time_s > clutch.log.locks[0] + 1e-3
     assert np.all(r.clutch_locked[after_lock] == 1.0)
     assert np.array_equal(r.speeds_rad_per_s[after_lock, 1], r.speeds_rad_per_s[after_lock, 2])
+
+
+@pytest.mark.parametrize("friction_step, fall", [("end", 2.0), ("midpoint", 4.0)])
+def test_a_capacity_that_rises_with_slip_locks_at_its_closed_form_at_the_step_s_order(friction_step, fall):
+    """As test_clutch's: first order with mu_c at the start slip, second at the mean slip."""
+    bench = {"driveline.secondary_flywheel.inertia_kg_m2": 1.0e7, "driveline.disc.inertia_kg_m2": 0.1,
+             "driveline.gearbox.inertia_kg_m2": 1e-6, "driveline.input_shaft.damping_nms_per_rad": 0.0}
+    errors = lock_errors_with_a_capacity_rising_with_slip(  # the disc and the gearbox
+        _slipping, lambda **o: _dmf(**bench, **o), 0.1 + 1e-6, friction_step)
+    assert errors[0] / errors[1] == pytest.approx(fall, rel=0.1)
+    assert abs(errors[0]) < (1e-6 if friction_step == "midpoint" else 1e-3)
 
 
 def test_the_dmf_launch_slips_once_locks_once_and_closes_the_ledger():

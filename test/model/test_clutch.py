@@ -5,6 +5,8 @@ numbers, momentum, J w / T_c, J w^2 / 2), not from model/clutch.py's functions."
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -77,13 +79,17 @@ def test_slipping_at_constant_capacity_accelerates_both_sides_as_newton_says():
     assert np.allclose(r.clutch_torque_nm, CAPACITY, rtol=1e-12)
 
 
+# the bench: an engine side so heavy that it holds its speed; the output side one inertia
+# J = the disc's 0.1 kg m^2 (the rest 1e-6 kg m^2 and 1e-6 of its momentum), no load, no damping
+ONE_INERTIA_BENCH = {"driveline.engine.inertia_kg_m2": 1.0e7, "driveline.disc.inertia_kg_m2": 0.1,
+                     "driveline.hub.inertia_kg_m2": 1e-6, "driveline.gearbox.inertia_kg_m2": 1e-6,
+                     "damper.model": "conventional", "conventional.damping_nms_per_rad": 0.0,
+                     "driveline.input_shaft.damping_nms_per_rad": 0.0}
+
+
 def test_half_the_work_goes_into_heat_and_the_lock_comes_at_j_w_over_t_c():
-    # the bench: an engine side so heavy that it holds its speed; the output side one inertia
-    # J = the disc's (the rest 1e-6 kg m^2 and 1e-6 of its momentum), no load, no damping
     J, w = 0.1, 100.0
-    params = _params(**{"driveline.engine.inertia_kg_m2": 1.0e7, "driveline.disc.inertia_kg_m2": J, "driveline.hub.inertia_kg_m2": 1e-6,
-                        "driveline.gearbox.inertia_kg_m2": 1e-6, "damper.model": "conventional",
-                        "conventional.damping_nms_per_rad": 0.0, "driveline.input_shaft.damping_nms_per_rad": 0.0})
+    params = _params(**ONE_INERTIA_BENCH)
     r, clutch, _ = _slipping(params, w, 0.0, 0.3)
     assert len(clutch.log.locks) == 1 and clutch.log.unlocks == []
     assert clutch.log.locks[0] == pytest.approx(J * w / CAPACITY, rel=5e-3)
@@ -92,6 +98,34 @@ def test_half_the_work_goes_into_heat_and_the_lock_comes_at_j_w_over_t_c():
     kinetic_gained = 0.5 * J * r.speeds_rad_per_s[-1, 0] ** 2
     assert heat == pytest.approx(kinetic_gained, rel=5e-3)
     assert np.all(r.clutch_locked[r.time_s > clutch.log.locks[0] + 1e-3] == 1.0)
+
+
+def lock_errors_with_a_capacity_rising_with_slip(slipping, params_for, inertia_kg_m2, friction_step):
+    """The lock's error (s) at grid steps of 1 and 0.5 ms, mu_c from 0.15 at no slip to 0.45 at
+    100 rad/s, from 100 rad/s: J ds/dt = -(C0 + C1 s) locks at t = J / C1 ln(1 + C1 s0 / C0).
+    ``slipping(params, w, T_e, seconds)`` runs it, ``params_for(**overrides)`` makes the bench."""
+    w, face = 100.0, 1250.0 * 0.1013 * 2
+    c0, c1 = 0.15 * face, 0.30 / 100.0 * face
+    exact = inertia_kg_m2 / c1 * math.log(1.0 + c1 * w / c0)
+    errors = []
+    for h in (1e-3, 5e-4):
+        params = params_for(**{"clutch.friction_coefficient": [0.15, 0.45], "integrator.time_step_s": h,
+                               "integrator.friction_step": friction_step})
+        clutch = slipping(params, w, 0.0, 0.2)[1]
+        assert len(clutch.log.locks) == 1
+        errors.append(clutch.log.locks[0] - exact)
+    return errors
+
+
+@pytest.mark.parametrize("friction_step, fall", [("end", 2.0), ("midpoint", 4.0)])
+def test_a_capacity_that_rises_with_slip_locks_at_its_closed_form_at_the_step_s_order(friction_step, fall):
+    """mu_c at the step's start slip (friction_step: end) is of first order in the grid step:
+    -0.55 ms at 1 ms, halving with it; at the step's mean slip (midpoint) of second order:
+    -0.35 us at 1 ms, a quarter with each halving."""
+    errors = lock_errors_with_a_capacity_rising_with_slip(  # the disc, the hub and the gearbox
+        _slipping, lambda **o: _params(**ONE_INERTIA_BENCH, **o), 0.1 + 2e-6, friction_step)
+    assert errors[0] / errors[1] == pytest.approx(fall, rel=0.1)
+    assert abs(errors[0]) < (1e-6 if friction_step == "midpoint" else 1e-3)
 
 
 def test_the_default_launch_books_the_engine_work_and_closes_the_ledger():
