@@ -204,6 +204,9 @@ clutch_damper:
       friction_step: end                # a sliding coil's friction over a step: N_i at the step's start and g at its
                                         # end velocity (end), or both at the step's middle (midpoint; doc/integrator.md);
                                         # the clutch's mu_c at the step's start slip (end) or its mean slip (midpoint)
+      coarsening: margin                # when the next substep may be twice as long (divided_differences): after an
+                                        # estimate below 0.02 tolerances (margin), or when each term grown by its order
+                                        # (x8 the trapezoid's, x4 the bristles') stays below 0.3 (by_order)
     # --- scenarios: the built-in experiments' inputs ---------------------------------------------
     paper_step:                         # paper s4.2 / doc/model.md s5 experiment 1
       initial_vehicle_speed_m_per_s: 11.1111111  # 40 km/h

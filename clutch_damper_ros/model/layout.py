@@ -30,8 +30,8 @@ from .stages import Driveline
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
     P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_BRISTLE_ON_RAMP, P_FRICTION_MIDPOINT,
-    P_PULSE_COUNT,
-) = range(43)
+    P_COARSEN_BY_ORDER, P_PULSE_COUNT,
+) = range(44)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -168,6 +168,7 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_HOLD_GRID_STEP_AT_KINK] = 1.0 if v["integrator.hold_at_zero_windup"] == "grid_step" else 0.0
     p[P_BRISTLE_ON_RAMP] = 1.0 if v["integrator.bristle_estimate"] == "ramp" else 0.0
     p[P_FRICTION_MIDPOINT] = 1.0 if v["integrator.friction_step"] == "midpoint" else 0.0
+    p[P_COARSEN_BY_ORDER] = 1.0 if v["integrator.coarsening"] == "by_order" else 0.0
     p[P_ABSOLUTE_TOLERANCE_NM] = v["integrator.absolute_tolerance_nm"]
     if v["engine.pulsation"]:
         orders = v["engine.orders"]

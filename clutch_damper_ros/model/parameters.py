@@ -197,6 +197,7 @@ INTEGRATOR_SCHEMA: dict[str, Spec] = {
     "integrator.friction_passes": Spec("int", lambda v: v >= 1, "must be >= 1"),
     "integrator.friction_tolerance": Spec(*_POS),
     "integrator.friction_step": Spec("str", choices=("end", "midpoint")),
+    "integrator.coarsening": Spec("str", choices=("margin", "by_order")),
 }
 SCENARIO_SCHEMA: dict[str, Spec] = {
     "paper_step.initial_vehicle_speed_m_per_s": Spec("float"),

@@ -2,12 +2,14 @@
 continuity, fixed-step convergence and the isolation gap, from the current default, in one run.
 
     .venv/bin/python doc/scripts/measure_error_control.py [--quick] [--friction-step end|midpoint]
+        [--coarsening margin|by_order]
 
 The tables come from clutch_damper_ros.benchmarks.accuracy, the functions `clutch-damper bench`
 prints from (`--accuracy-grid` for the grid and Radau).  Wall times: best of 3, on a shared
 2-core machine.  ``--quick`` skips the grid, its Stribeck checks and the Radau runs (about 11 of the 12
 minutes).  ``--friction-step`` runs every figure with that ``integrator.friction_step`` instead of
-the default's (doc/integrator.md, "The friction step").
+the default's (doc/integrator.md, "The friction step"), ``--coarsening`` that
+``integrator.coarsening`` ("Coarsening by order").
 """
 
 from __future__ import annotations
@@ -215,10 +217,11 @@ def isolation_lines(base) -> None:
 def main() -> None:
     quick = "--quick" in sys.argv
     base = load_parameters()
-    if "--friction-step" in sys.argv:
-        step = sys.argv[sys.argv.index("--friction-step") + 1]
-        base = base.with_overrides({"integrator.friction_step": step})
-        print(f"(integrator.friction_step: {step})\n")
+    for option, key in (("--friction-step", "integrator.friction_step"), ("--coarsening", "integrator.coarsening")):
+        if option in sys.argv:
+            value = sys.argv[sys.argv.index(option) + 1]
+            base = base.with_overrides({key: value})
+            print(f"({key}: {value})\n")
     compile_kernel()
     started = time.perf_counter()
     work_precision_tables(base)

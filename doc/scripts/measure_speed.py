@@ -2,7 +2,8 @@
 swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at two
 earlier defaults and at issue 19's baseline:
 
-* the default now;
+* the default now, and with ``integrator.coarsening: by_order`` (doc/integrator.md, "Coarsening
+  by order");
 * session 13's default: the bristles' error from their second difference
   (``integrator.bristle_estimate: second_difference``);
 * session 8's default: besides, the tolerance relative to the damper torque alone, a friction
@@ -39,6 +40,7 @@ from pathlib import Path
 
 SETTINGS = {
     "default": [],
+    "coarsening: by_order": ["integrator.coarsening=by_order"],
     "session 13's default": ["integrator.bristle_estimate=second_difference"],
     "session 8's default": ["integrator.bristle_estimate=second_difference", "integrator.relative_to=damper_torque",
                             "integrator.friction_tolerance=1e-6", "integrator.hold_at_zero_windup=substep"],
@@ -150,12 +152,15 @@ def main() -> int:
     for baseline in ([FILING] if tree is not None else []) + ["fixed 0.25 ms, today's kernel"]:
         if (baseline, "10 consistent") not in rows:
             continue
-        for elements in (10, 40):
-            now = rtf["default", f"{elements} consistent"]
-            print(f"- against {baseline}, J = {elements}: the default, consistent, runs at "
-                  f"×{now / rtf[baseline, f'{elements} consistent']:.2f} its consistent and "
-                  f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; the default's paper "
-                  f"formulation at ×{rtf['default', f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} its.")
+        for name in [n for n in ("default", "coarsening: by_order") if (n, "10 consistent") in rows]:
+            for elements in (10, 40):
+                now = rtf[name, f"{elements} consistent"]
+                who, whose = ("the default", "the default's") if name == "default" else (name, "its")
+                print(f"- against {baseline}, J = {elements}: {who}, "
+                      f"consistent, runs at ×{now / rtf[baseline, f'{elements} consistent']:.2f} its consistent and "
+                      f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; {whose} paper "
+                      f"formulation at ×{rtf[name, f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} "
+                      f"its.")
     for elements in (10, 40) if ("session 8's default", "10 paper") in rows else ():
         ratios = [rtf["default", f"{elements} {formulation}"] / rtf[earlier, f"{elements} {formulation}"]
                   for earlier in ("session 13's default", "session 8's default")

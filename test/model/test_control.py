@@ -75,9 +75,11 @@ def test_substep_statistics_say_what_the_control_did():
     assert np.isnan(fixed["largest_error_estimate"])
 
 
-@pytest.mark.parametrize("friction_step", ["end", "midpoint"])
-def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut(friction_step):
-    p = load_parameters().with_overrides({"integrator.friction_step": friction_step})
+@pytest.mark.parametrize("friction_step, coarsening", [("end", "margin"), ("midpoint", "margin"),
+                                                       ("end", "by_order")])
+def test_runs_repeat_bit_for_bit_and_do_not_depend_on_how_they_are_cut(friction_step, coarsening):
+    p = load_parameters().with_overrides({"integrator.friction_step": friction_step,
+                                          "integrator.coarsening": coarsening})
     scenario = paper_step(p, 0.12)
     whole = run_scenario(p, scenario, record_interval_s=1e-3)
     again = run_scenario(p, scenario, record_interval_s=1e-3)
@@ -121,6 +123,18 @@ def test_the_divided_differences_cost_fewer_solves_than_step_doubling_for_the_sa
     assert differences.stats["error_estimate"] == "divided_differences"
     assert 0 < differences.stats["substeps_by_step_doubling"] < 0.05 * differences.stats["substeps"]
     assert doubling.stats["substeps_by_step_doubling"] == doubling.stats["substeps"]
+
+
+def test_coarsening_by_order_keeps_the_loop_for_fewer_substeps():
+    """integrator.coarsening: by_order doubles the substep where each term of the estimate, grown
+    by its order, stays inside the tolerance: the 6000 rpm loop as close to the converged loop
+    (measured +0.01 % against the margin's +0.04 %) in fewer substeps (4 515 against 4 948)."""
+    reference, reference_peak, _ = bench_loop(6000.0, fixed_step_s=1e-3 / 128)
+    area, peak, by_order = bench_loop(6000.0, integrator__coarsening="by_order")
+    _, _, margin = bench_loop(6000.0)
+    assert abs(area / reference - 1.0) < 0.005 and abs(peak / reference_peak - 1.0) < 0.005
+    assert by_order.stats["substeps"] < 0.95 * margin.stats["substeps"]
+    assert 0.0 < by_order.stats["largest_error_estimate"] <= 1.0
 
 
 def test_a_changed_prescribed_motion_starts_the_history_again():

@@ -15,8 +15,9 @@ with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimate
   trapezoid's path, the velocity going linearly from start to end with a reversal located
   (friction.bristle_along_ramp: second order; ``integrator.bristle_estimate: ramp``, or
   ``second_difference``, the estimate before, for old bags).  After a substep with e <
-  ``COARSEN_DIFFERENCES`` the next may be twice as long
-  where the grid of that level allows.  Where the history does not lead to the present state
+  ``COARSEN_DIFFERENCES`` (``integrator.coarsening: margin``), or whose estimate at twice the
+  step, each term grown by its order, stays below ``COARSEN_BY_ORDER`` (``by_order``), the next
+  may be twice as long where the grid of that level allows.  Where the history does not lead to the present state
   (the run's start, a state set from outside, an input that changed at the grid point: its jump
   is exact there and differences across it would refuse good steps) the substep is estimated by
   step doubling instead, whose three points start a new history.
@@ -50,7 +51,7 @@ from ..layout import (
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
     LINK_C, LINK_DOWN, LINK_K, LINK_UP, LINK_WIDTH, L_PLATE_HEAT, N_PARAMS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
-    P_HOLD_GRID_STEP_AT_KINK, P_NESTED_ELEMENTS, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
+    P_HOLD_GRID_STEP_AT_KINK, P_NESTED_ELEMENTS, P_COARSEN_BY_ORDER, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
 )
 from ..powertrain import drag_plate, engine_pulsation_torque, plate_torque
@@ -74,6 +75,12 @@ COARSEN = 0.1  # step doubling: a step this far inside its tolerance may double 
 # divided differences: the bristle term (a first-order state against a second-order one) grows
 # 4-fold when the step doubles, and a refused substep costs a whole solve
 COARSEN_DIFFERENCES = 0.02
+# integrator.coarsening: by_order: the next substep may double where the estimate at twice the step
+# (each term grown by its order, estimate.difference_estimate) stays below this: e < 0.0375 where
+# the trapezoid's terms set it, e < 0.075 where a bristle does.  0.8 (e < 0.1 and 0.2) took 10-12 %
+# fewer substeps on the paper run, but left 28 of 32 grid loops within 0.5 % (30 at 0.3) and the
+# paper run 0.208 N*m from Radau (0.164; doc/integrator.md, "Coarsening by order")
+COARSEN_BY_ORDER = 0.3
 # The consistent chain's ends change flange edges where the wind-up crosses 0 (doc/model.md s6.1).
 # With the coils held compressed by friction, the pump-side torque jumps there between the two
 # edges' branches (0 and about -20 N*m in the drive cycle's coast), and the wind-up stays at 0
@@ -271,14 +278,19 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     hl = span * unit
     st = substep(q, v, z, ledger, stats, t, hl, level, held, p, bench, ws)
     err = math.inf
+    doubled = math.inf  # the estimate at twice hl (integrator.coarsening: by_order)
     if st == STATUS_OK:
-        err = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
-                                  bristle_weight, p)
-        if pulsing:
-            err = max(err, excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl))
-        if p[P_PLATE_ON] != 0.0:
+        err, doubled = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
+                                           bristle_weight, p)
+        if pulsing:  # of second order in h (sinc^2)
+            excitation = excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl)
+            err = max(err, excitation)
+            doubled = max(doubled, 4.0 * excitation)
+        if p[P_PLATE_ON] != 0.0:  # the plate's stick/slip is decided at the step's end: first order
             err = max(err, ev[EV_PLATE_ERROR])
+            doubled = max(doubled, 4.0 * ev[EV_PLATE_ERROR])
         err /= tol
+        doubled /= tol
     if not math.isfinite(err) and level >= MAX_LEVEL + 1:
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_DIVERGED, 0, level, hl, kinked
@@ -293,7 +305,8 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     stats[S_LIFTED_LAST_END] += hl * lifted_last
     push_history(stats, saved, q, v, z, hl)
     pos += span
-    if level > 0 and err < COARSEN_DIFFERENCES and pos % (2 * span) == 0:
+    coarser = doubled < COARSEN_BY_ORDER if p[P_COARSEN_BY_ORDER] != 0.0 else err < COARSEN_DIFFERENCES
+    if level > 0 and coarser and pos % (2 * span) == 0:
         level -= 1
     return STATUS_OK, 1, back_to_kink_level(level, pos, units, at_kink), hl, kinked or at_kink
 

@@ -117,7 +117,11 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
     state z_i (friction.stepped_friction, first order) against the same state taken along the
     trapezoid's path from the substep's start (friction.bristle_along_ramp, second order),
     weighed with n_s R K_s |N_i| as in the doubling's estimate (``integrator.bristle_estimate:
-    second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY)."""
+    second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY).
+
+    Returns (the estimate, the estimate at twice h): each term grown by its order, the
+    trapezoid's (h^3) 8-fold, the bristles' (h^2, a first-order state) 4-fold
+    (``integrator.coarsening: by_order``, kernel/control.py)."""
     n = q.shape[0]
     J = z.shape[0]
     speeds = 2 + n - J
@@ -144,6 +148,7 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
             b = 0 if i == 0 else i - J
             w_q, w_v = weights[2 + b], weights[speeds + b]
         worst = max(worst, w_q * c_q * abs(dd123), w_v * c_v * abs(ddd))
+    trapezoid = worst
     if p[P_BRISTLE_ON_RAMP] == 0.0:
         c_z = BRISTLE_SAFETY * h * h
         for i in range(J):
@@ -158,11 +163,12 @@ def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristl
             z0, u0, u1 = start[2 * n + i], start[n + 1 + i], v[1 + i]
             w = bristle_weight * abs(elem[EL_N, i])
             # where even the bound stays below the worst so far, max() would not change: the
-            # ramp's exponentials are skipped (the paper run -3 % at J = 10 and 40, bit for bit)
+            # ramp's exponentials are skipped (the paper run -3 % at J = 10 and 40, bit for bit);
+            # 4 x that term stays below max(8 x trapezoid, 4 x worst) too
             if 1.001 * w * (abs(z[i] - z0) + ramp_reach(z0, u0, u1, h, g_max, inv_g_min)) <= worst:
                 continue
             worst = max(worst, w * abs(z[i] - bristle_along_ramp(z0, u0, u1, h, mu_s, mu_k, inv_vc, ks)))
-    return worst
+    return worst, max(8.0 * trapezoid, 4.0 * worst)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
