@@ -17,10 +17,10 @@ with e <= 1 it is kept, otherwise it is done again at level L + 1.  Two estimate
   ``second_difference``, the estimate before, for old bags).  After a substep with e <
   ``COARSEN_DIFFERENCES`` (``integrator.coarsening: margin``), or whose estimate at twice the
   step, each term grown by its order, stays below ``COARSEN_BY_ORDER`` (``by_order``), the next
-  may be twice as long where the grid of that level allows.  Where the history does not lead to the present state
-  (the run's start, a state set from outside, an input that changed at the grid point: its jump
-  is exact there and differences across it would refuse good steps) the substep is estimated by
-  step doubling instead, whose three points start a new history.
+  may be twice as long where the grid of that level allows.  Where the history does not lead to
+  the present state (the run's start, a state set from outside, an input that changed at the
+  grid point: its jump is exact there and differences across it would refuse good steps) the
+  substep is estimated by step doubling instead, whose three points start a new history.
 * ``step_doubling``: the whole step h and two halves from the same state; the halves are kept
   and their difference from the whole step is e (not divided by 2^p - 1: at a stick/slip kink
   the step is first order).  After e < ``COARSEN`` the next may double.  Three solves for every
