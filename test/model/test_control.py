@@ -10,7 +10,7 @@ import pytest
 from clutch_damper_ros.model import load_parameters
 from clutch_damper_ros.runs import run_scenario
 from clutch_damper_ros.analyses.measures import last_cycle, loop_figures
-from clutch_damper_ros.inputs.scenarios import bench_hysteresis, paper_step
+from clutch_damper_ros.inputs.scenarios import bench_hysteresis, named, paper_step
 from clutch_damper_ros.units import rpm_to_rad_per_s
 from clutch_damper_ros.model.simulation import Simulation
 
@@ -135,6 +135,22 @@ def test_coarsening_by_order_keeps_the_loop_for_fewer_substeps():
     assert abs(area / reference - 1.0) < 0.005 and abs(peak / reference_peak - 1.0) < 0.005
     assert by_order.stats["substeps"] < 0.95 * margin.stats["substeps"]
     assert 0.0 < by_order.stats["largest_error_estimate"] <= 1.0
+
+
+@pytest.mark.parametrize("scenario", ["paper_step", "engine_start"])
+def test_coarsening_by_order_keeps_the_dmf_ledger_closed(scenario):
+    """On the DMF (nested springs, the control plate's h^2 term, the clutch on the secondary) the
+    energy ledger closes as with the margin (measured 3.3e-7 and 4.2e-6 of the input work,
+    margin 2.9e-7 and 4.3e-6) in fewer substeps (979 and 7 701 against 1 117 and 9 120)."""
+    runs = {}
+    for coarsening in ("margin", "by_order"):
+        p = load_parameters("config/dmf.yaml", [f"integrator.coarsening={coarsening}"])
+        runs[coarsening] = run_scenario(p, named(p, scenario), record_interval_s=1e-3)
+    result = runs["by_order"]
+    residual = np.abs(result.energy_residual_j()).max() / result.ledger["input_work_j"][-1]
+    assert residual < 1e-5
+    assert result.stats["substeps"] < 0.95 * runs["margin"].stats["substeps"]
+    assert abs(result.stats["peak_damper_torque_nm"] - runs["margin"].stats["peak_damper_torque_nm"]) < 0.1
 
 
 def test_a_changed_prescribed_motion_starts_the_history_again():
