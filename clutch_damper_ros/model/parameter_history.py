@@ -19,7 +19,7 @@ ADDED_KEYS: dict[str, Any] = {
     "integrator.hold_at_zero_windup": "substep",  # before: only the substep that crossed zero wind-up was held
     "integrator.bristle_estimate": "second_difference",  # before: the bristles' h^2/2 z'' x 4 from divided differences
     "integrator.coarsening": "margin",  # before: a substep doubled after an estimate below 0.02 tolerances
-    "integrator.friction_step": "end",  # before: N_i and g(v) of a coil's friction step at its end velocity and start
+    "integrator.friction_step": "end",  # before: a coil's friction step took N_i at its start and g(v) at its end
     "record.chunk_size_bytes": 786432,  # before: chunks ended by wall time only (recording only: no result moves)
     # before model/engine.py the command was the torque; the rest are the engine's, unused then
     "engine.model": "torque_source",
