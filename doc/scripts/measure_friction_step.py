@@ -265,18 +265,12 @@ def clutch() -> None:
 
 
 def main() -> None:
-    if "--clutch" in sys.argv[1:]:
-        clutch()
-        return
-    if "--grid" in sys.argv[1:]:
-        midpoint_grid()
-        return
-    if "--long" in sys.argv[1:]:
-        long_means()
-        return
-    if "--converged" in sys.argv[1:]:
-        against_a_converged_reference()
-        return
+    modes = {"--clutch": clutch, "--grid": midpoint_grid, "--long": long_means,
+             "--converged": against_a_converged_reference}
+    for flag, mode in modes.items():
+        if flag in sys.argv[1:]:
+            mode()
+            return
     quick = "--quick" in sys.argv[1:]
     start = time.perf_counter()
     one_coil()

@@ -35,10 +35,12 @@ def bench_windup(bench, t):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, unilateral):
+def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, unilateral,
+                  with_rate):
     """One consistent chain segment at the state (arc_spring.chord_segment) into ``seg``'s column
     ``col``: its force, tangential and radial parts, tangent stiffness and damping, compression.
-    Returns (its elastic force squared, its damping's power, its compression)."""
+    ``with_rate``: also the outward push's rate (SG_RADIAL_RATE), which only the midpoint friction
+    step reads.  Returns (its elastic force squared, its damping's power, its compression)."""
     f_chord, c_half, s_half, kappa, c_tan, compression, elastic, rate = chord_segment(
         x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, unilateral)
     seg[SG_KAPPA, col] = kappa
@@ -49,7 +51,8 @@ def store_segment(seg, col, x_before, x_after, xd_before, xd_after, inv_2r, two_
     seg[SG_RADIAL, col] = f_chord * s_half
     seg[SG_COMP, col] = compression
     # d/dt (k_c e sin(delta/2)), e' = rate, d(delta/2)/dt = -rate / (2R cos(delta/2)): the outward push's rate
-    seg[SG_RADIAL_RATE, col] = rate * (kc * s_half - f_chord * inv_2r) if f_chord != 0.0 else 0.0
+    if with_rate:
+        seg[SG_RADIAL_RATE, col] = rate * (kc * s_half - f_chord * inv_2r) if f_chord != 0.0 else 0.0
     return elastic * elastic, (f_chord - elastic) * rate, compression
 
 

@@ -89,7 +89,8 @@ def nested_forces(q, v, z, p, seg, elem, J_outer, windup, windup_rate, vt, R, fr
                 x_after = gap if drive else R * windup + gap
                 xd_after = 0.0 if drive else R * windup_rate
             elastic_2, damping_power, _ = store_segment(
-                seg, s0 + j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jc)
+                seg, s0 + j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jc,
+                p[P_FRICTION_MIDPOINT] != 0.0)
             e_chain += elastic_2
             p_coil += damping_power
             x_before, xd_before = x_after, xd_after

@@ -160,7 +160,8 @@ def evaluate_state(q, v, z, te, extra, ratio, offset, plate_offset, p, bench, se
                 x_after = 0.0 if drive else R * windup
                 xd_after = 0.0 if drive else R * windup_rate
             elastic_2, damping_power, compression = store_segment(
-                seg, j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jo)
+                seg, j, x_before, x_after, xd_before, xd_after, inv_2r, two_r, cb, sb, kc, cc, j == 0 or j == Jo,
+                n_rates)
             e_chain += elastic_2
             p_coil += damping_power
             if j == 0 and compression < -LIFT_GAP_M:
