@@ -30,10 +30,8 @@ from .stages import Driveline
     P_CONSISTENT, P_CHORD_STIFFNESS, P_CHORD_DAMPING,
     P_ERROR_CONTROL, P_RELATIVE_TOLERANCE, P_ABSOLUTE_TOLERANCE_NM,
     P_ERROR_ESTIMATE, P_TOLERANCE_OF_ENGINE, P_HOLD_GRID_STEP_AT_KINK, P_BRISTLE_ON_RAMP, P_FRICTION_MIDPOINT,
-    P_COARSEN_BY_ORDER, P_HALF_BETA_COS, P_HALF_BETA_SIN, P_PULSE_COUNT,
-) = range(46)
-# P_HALF_BETA_COS, P_HALF_BETA_SIN: cos and sin of beta / 2, made once here rather than at every
-# evaluation and step of the kernel (libm's, as the kernel's math.cos and math.sin: the same bits)
+    P_COARSEN_BY_ORDER, P_PULSE_COUNT,
+) = range(44)
 # the engine's firing harmonics (engine.*): up to PULSE_MAX orders, amplitudes and phases
 PULSE_MAX = 4
 P_PULSE_ORDER = P_PULSE_COUNT + 1
@@ -63,7 +61,7 @@ P_PLATE_STIFFNESS = P_PLATE_CLEARANCE + 1
 # arc angle beta_c (rad).  Their elements follow the outer spring's in q, v and z, one chain
 # after the other, before the block's bodies; so the state's J counts them all.
 NESTED_MAX = 2
-N_COILS, N_FREE_ANGLE, N_MASS, N_CHORD_STIFFNESS, N_CHORD_DAMPING, N_BETA, N_HALF_BETA_COS, N_HALF_BETA_SIN, NESTED_WIDTH = range(9)
+N_COILS, N_FREE_ANGLE, N_MASS, N_CHORD_STIFFNESS, N_CHORD_DAMPING, N_BETA, NESTED_WIDTH = range(7)
 P_NESTED_COUNT = P_PLATE_STIFFNESS + 1
 P_NESTED = P_NESTED_COUNT + 1
 P_NESTED_ELEMENTS = P_NESTED + NESTED_MAX * NESTED_WIDTH  # all the nested chains' elements
@@ -115,9 +113,8 @@ S_LIFTED_FIRST_END, S_LIFTED_LAST_END, S_MIN_TORQUE, S_MIN_TIME = range(6, 10)
 # the divided-difference estimate's history (kernel/control.py): accepted points held, the last
 # two substeps' sizes, the inputs they were taken with; substeps estimated by step doubling
 (S_HISTORY, S_H_OLDER, S_H_LAST, S_HIST_TE, S_HIST_EXTRA, S_HIST_RATIO, S_HIST_GEAR, S_HIST_WHEEL, S_DOUBLED,
- S_AT_KINK, S_HIST_RING, N_STATS) = range(17, 29)
-# S_AT_KINK: substeps kept over their tolerance where the wind-up crossed 0 (control.KINK_LEVEL);
-# S_HIST_RING: which of the workspace's three history rows holds the oldest point (control.history_rows)
+ S_AT_KINK, N_STATS) = range(17, 28)
+# S_AT_KINK: substeps kept over their tolerance where the wind-up crossed 0 (control.KINK_LEVEL)
 ESTIMATE_STEP_DOUBLING, ESTIMATE_DIVIDED_DIFFERENCES = 0.0, 1.0
 # a spring end counts as lifted when its gap exceeds this (below it is rounding of a free chain)
 LIFT_GAP_M = 1e-9
@@ -133,7 +130,6 @@ def pack_parameters(params: Parameters) -> np.ndarray:
     p[P_SEGMENT_STIFFNESS] = params.segment_stiffness_n_per_m
     p[P_SEGMENT_DAMPING] = params.segment_damping_ns_per_m
     p[P_BETA] = params.element_arc_angle_rad
-    p[P_HALF_BETA_COS], p[P_HALF_BETA_SIN] = math.cos(0.5 * p[P_BETA]), math.sin(0.5 * p[P_BETA])
     p[P_CONSISTENT] = 1.0 if params.consistent else 0.0
     p[P_CHORD_STIFFNESS] = params.chord_stiffness_n_per_m
     p[P_CHORD_DAMPING] = params.chord_damping_ns_per_m
@@ -192,8 +188,6 @@ def pack_parameters(params: Parameters) -> np.ndarray:
         p[base + N_COILS], p[base + N_FREE_ANGLE], p[base + N_MASS] = spring.elements, spring.free_angle_rad, spring.element_mass_kg
         p[base + N_CHORD_STIFFNESS], p[base + N_CHORD_DAMPING] = spring.chord_stiffness_n_per_m, spring.chord_damping_ns_per_m
         p[base + N_BETA] = spring.element_arc_angle_rad
-        half = 0.5 * p[base + N_BETA]
-        p[base + N_HALF_BETA_COS], p[base + N_HALF_BETA_SIN] = math.cos(half), math.sin(half)
     p[P_NESTED_ELEMENTS] = sum(spring.elements for spring in nested)
     if driveline.clutch_after_damper:
         p[P_CLUTCH_IN_BLOCK] = p[P_CLUTCH_LOCKED] = 1.0  # locked until model/block_clutch.py lets it slip

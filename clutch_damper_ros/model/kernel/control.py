@@ -51,7 +51,7 @@ from ..layout import (
     S_MAX_ERROR, S_MAX_ITERATIONS, S_MAX_SUBSTEPS_PER_STEP, S_MIN_STEP, S_MIN_TIME, S_MIN_TORQUE, S_PEAK_TIME,
     S_PEAK_TORQUE, S_REFUSED, S_SECOND_PASSES, S_SOLVES, S_STEPS, S_SUBSTEPS, ESTIMATE_DIVIDED_DIFFERENCES,
     LINK_C, LINK_DOWN, LINK_K, LINK_UP, LINK_WIDTH, L_PLATE_HEAT, N_PARAMS, P_BLOCK_LINKS, P_BLOCK_SIZE, P_CLUTCH_CAPACITY, P_CLUTCH_DISC_SHARE, P_CLUTCH_IN_BLOCK, P_ERROR_ESTIMATE,
-    P_HOLD_GRID_STEP_AT_KINK, P_NESTED_ELEMENTS, P_COARSEN_BY_ORDER, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA, S_HIST_RING,
+    P_HOLD_GRID_STEP_AT_KINK, P_NESTED_ELEMENTS, P_COARSEN_BY_ORDER, P_TOLERANCE_OF_ENGINE, S_DOUBLED, S_H_LAST, S_H_OLDER, S_HIST_EXTRA,
     S_HIST_GEAR, S_HIST_RATIO, S_HIST_TE, S_HIST_WHEEL, S_HISTORY, S_AT_KINK, P_CONSISTENT, P_PLATE_ON,
 )
 from ..powertrain import drag_plate, engine_pulsation_torque, plate_torque
@@ -124,15 +124,6 @@ def load_state(saved, row, q, v, z, ledger):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def history_rows(stats):
-    """The rows of ``saved`` holding the last three accepted points, oldest first: a ring over
-    SV_OLDER, SV_OLD and SV_LAST turned by ``push_history``, so that a push copies one point,
-    not three."""
-    r = int(stats[S_HIST_RING])
-    return SV_OLDER + r, SV_OLDER + (r + 1) % 3, SV_OLDER + (r + 2) % 3
-
-
-@njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
 def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel_extra):
     """Whether the last three accepted points lead to this state with these inputs: nothing set
     the state from outside (a reset, a held flange) and no input changed at the grid point (an
@@ -144,7 +135,7 @@ def history_holds(stats, q, v, z, saved, te, extra, ratio, t_gear_extra, t_wheel
         return False
     n = q.shape[0]
     J = z.shape[0]
-    last = saved[history_rows(stats)[2]]
+    last = saved[SV_LAST]
     for i in range(n):
         if q[i] != last[i] or v[i] != last[n + i]:
             return False
@@ -159,9 +150,11 @@ def push_history(stats, saved, q, v, z, h):
     """The state after an accepted substep of size h becomes the newest history point."""
     n = q.shape[0]
     J = z.shape[0]
-    last = saved[history_rows(stats)[0]]  # the oldest point's row becomes the newest's
-    stats[S_HIST_RING] = (stats[S_HIST_RING] + 1.0) % 3.0
-    for i in range(n):  # the state only: the history needs no ledger
+    for i in range(2 * n + J):  # the state only: the history needs no ledger
+        saved[SV_OLDER, i] = saved[SV_OLD, i]
+        saved[SV_OLD, i] = saved[SV_LAST, i]
+    last = saved[SV_LAST]
+    for i in range(n):
         last[i] = q[i]
         last[n + i] = v[i]
     for i in range(J):
@@ -178,7 +171,6 @@ def start_history(stats, saved, q, v, z, ledger, half, te, extra, ratio, t_gear_
         saved[SV_OLDER, i] = saved[SV_START, i]
         saved[SV_OLD, i] = saved[SV_HALF, i]
     save_state(saved, SV_LAST, q, v, z, ledger)
-    stats[S_HIST_RING] = 0.0  # the rows in order
     stats[S_H_OLDER] = half
     stats[S_H_LAST] = half
     stats[S_HISTORY] = 3.0
@@ -288,8 +280,8 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
     err = math.inf
     doubled = math.inf  # the estimate at twice hl (integrator.coarsening: by_order)
     if st == STATUS_OK:
-        err, doubled = difference_estimate(q, v, z, saved, history_rows(stats), stats[S_H_OLDER], stats[S_H_LAST], hl,
-                                           weights, elem, bristle_weight, p)
+        err, doubled = difference_estimate(q, v, z, saved, stats[S_H_OLDER], stats[S_H_LAST], hl, weights, elem,
+                                           bristle_weight, p)
         if pulsing:  # of second order in h (sinc^2)
             excitation = excitation_estimate(p, abs(saved[SV_START, q.shape[0]]), hl)
             err = max(err, excitation)
@@ -303,7 +295,7 @@ def difference_substep(q, v, z, ledger, stats, t, pos, units, unit, level, tol, 
         load_state(saved, SV_START, q, v, z, ledger)
         return STATUS_DIVERGED, 0, level, hl, kinked
     at_kink = (kinks and level >= KINK_LEVEL and err > 1.0 and math.isfinite(err)
-               and (kinked or crosses_zero_windup(saved, history_rows(stats), q, z.shape[0])))
+               and (kinked or crosses_zero_windup(saved, (SV_OLDER, SV_OLD, SV_LAST), q, z.shape[0])))
     if not (err <= 1.0 or level >= MAX_LEVEL + 1 or at_kink):
         stats[S_REFUSED] += 1
         load_state(saved, SV_START, q, v, z, ledger)

@@ -18,7 +18,7 @@ from ..layout import (
 )
 from ..friction import bristle_along_ramp, ramp_reach
 from .driveline import block_layout
-from .workspace import EL_N, EV_T_PUMP, EV_T_TURB, SV_START
+from .workspace import EL_N, EV_T_PUMP, EV_T_TURB, SV_LAST, SV_OLD, SV_OLDER, SV_START
 
 FAST = {"contract", "arcp", "nsz"}  # no reassoc (runs must repeat bit for bit), no nnan/ninf (finite checks)
 # integrator.bristle_estimate: second_difference (the estimate before the ramp, for old bags): the
@@ -108,17 +108,16 @@ def error_estimate(q, v, z, whole, weights, elem, bristle_weight, p):
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, inline="always", _nrt=False)
-def difference_estimate(q, v, z, saved, rows, h_older, h_old, h, weights, elem, bristle_weight, p):
-    """max over the state of weight x the substep's local error, in N*m, from the velocities at the
-    last three accepted points (``saved``'s ``rows``, oldest first: control.history_rows) and after
-    the step just taken (t0 < t1 < t2 < t3, steps h_older, h_old, h).  The trapezoid's local error
-    is h^3/12 of the third derivative: for an angle or displacement that is v'' (twice the second
-    divided difference of v over t1, t2, t3), for a speed v''' (six times the third divided
-    difference over all four).  A bristle state z_i (friction.stepped_friction, first order) against
-    the same state taken along the trapezoid's path from the substep's start
-    (friction.bristle_along_ramp, second order), weighed with n_s R K_s |N_i| as in the doubling's
-    estimate (``integrator.bristle_estimate: second_difference``, as before the ramp: h^2/2 z'' from
-    z at t1, t2, t3, x BRISTLE_SAFETY).
+def difference_estimate(q, v, z, saved, h_older, h_old, h, weights, elem, bristle_weight, p):
+    """max over the state of weight x the substep's local error, in N*m, from the velocities at
+    the last three accepted points and after the step just taken (t0 < t1 < t2 < t3, steps
+    h_older, h_old, h).  The trapezoid's local error is h^3/12 of the third derivative: for an
+    angle or displacement that is v'' (twice the second divided difference of v over t1, t2,
+    t3), for a speed v''' (six times the third divided difference over all four).  A bristle
+    state z_i (friction.stepped_friction, first order) against the same state taken along the
+    trapezoid's path from the substep's start (friction.bristle_along_ramp, second order),
+    weighed with n_s R K_s |N_i| as in the doubling's estimate (``integrator.bristle_estimate:
+    second_difference``, as before the ramp: h^2/2 z'' from z at t1, t2, t3, x BRISTLE_SAFETY).
 
     Returns (the estimate, the estimate at twice h): each term grown by its order, the
     trapezoid's (h^3) 8-fold, the bristles' (h^2, a first-order state) 4-fold
@@ -127,7 +126,7 @@ def difference_estimate(q, v, z, saved, rows, h_older, h_old, h, weights, elem, 
     J = z.shape[0]
     speeds = 2 + n - J
     Jo = J - int(p[P_NESTED_ELEMENTS])
-    older, old, last, start = saved[rows[0]], saved[rows[1]], saved[rows[2]], saved[SV_START]
+    older, old, last, start = saved[SV_OLDER], saved[SV_OLD], saved[SV_LAST], saved[SV_START]
     c_q = h * h * h / 6.0
     c_v = h * h * h / 2.0
     i01, i12, i23 = 1.0 / h_older, 1.0 / h_old, 1.0 / h  # no divisions in the loop: it runs every substep

@@ -25,11 +25,13 @@ edges the outer spring's ends sit on, and touch them through unilateral end segm
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from ..arc_spring import normal_force
-from ..layout import (N_BETA, N_CHORD_DAMPING, N_CHORD_STIFFNESS, N_COILS, N_FREE_ANGLE, N_HALF_BETA_COS,
-                      N_HALF_BETA_SIN, N_MASS, NESTED_WIDTH, P_BETA, P_FRICTION_MIDPOINT, P_NESTED, P_NESTED_COUNT)
+from ..layout import (N_BETA, N_CHORD_DAMPING, N_CHORD_STIFFNESS, N_COILS, N_FREE_ANGLE, N_MASS, NESTED_WIDTH,
+                      P_BETA, P_FRICTION_MIDPOINT, P_NESTED, P_NESTED_COUNT)
 from .chain import coil_friction, store_segment
 from .workspace import (EL_DF_LIN, EL_F_LIN, EL_FR, EL_LOAD, EL_N, EL_N_RATE, EL_U_LIN, SG_C_TAN,
                         SG_K_SEG, SG_KAPPA, SG_RADIAL, SG_RADIAL_RATE, SG_T_BAR, SG_T_CMP, SG_T_ELEM, SG_TANG, SG_TANG_EL,
@@ -48,8 +50,9 @@ def nested_chain(p, c, J_outer):
         e0 += coils
         s0 += coils + 1
     base = P_NESTED + NESTED_WIDTH * c
+    half = 0.5 * p[base + N_BETA]
     return (int(p[base + N_COILS]), p[base + N_FREE_ANGLE], p[base + N_MASS], p[base + N_CHORD_STIFFNESS],
-            p[base + N_CHORD_DAMPING], p[base + N_HALF_BETA_COS], p[base + N_HALF_BETA_SIN], e0, s0)
+            p[base + N_CHORD_DAMPING], math.cos(half), math.sin(half), e0, s0)
 
 
 @njit(cache=True, error_model="numpy", fastmath=FAST, _nrt=False)
