@@ -2,8 +2,8 @@
 swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at two
 earlier defaults and at issue 19's baseline:
 
-* the default now, and with ``integrator.coarsening: by_order`` (doc/integrator.md, "Coarsening
-  by order");
+* the default now, with ``integrator.coarsening: by_order`` (doc/integrator.md, "Coarsening
+  by order"), and with that and ``integrator.friction_step: midpoint`` ("The friction step");
 * session 13's default: the bristles' error from their second difference
   (``integrator.bristle_estimate: second_difference``);
 * session 8's default: besides, the tolerance relative to the damper torque alone, a friction
@@ -22,7 +22,7 @@ on these shared machines one CPU can be slower than the other for minutes (one s
 out x1.4 slower than in the run before, best of 18), and one long-lived process next to
 another drifted by as much against it.
 
-    .venv/bin/python doc/scripts/measure_speed.py [--rounds 6] [--runs 3]
+    .venv/bin/python doc/scripts/measure_speed.py [--rounds 6] [--runs 3] [--elements 10,40]
 
 The machines are shared: read the ratios within one run, not the RTF across runs.
 """
@@ -41,13 +41,15 @@ from pathlib import Path
 SETTINGS = {
     "default": [],
     "coarsening: by_order": ["integrator.coarsening=by_order"],
+    "midpoint step, by_order": ["integrator.friction_step=midpoint", "integrator.coarsening=by_order"],
     "session 13's default": ["integrator.bristle_estimate=second_difference"],
     "session 8's default": ["integrator.bristle_estimate=second_difference", "integrator.relative_to=damper_torque",
                             "integrator.friction_tolerance=1e-6", "integrator.hold_at_zero_windup=substep"],
     "fixed 0.25 ms, today's kernel": ["integrator.error_control=false", "integrator.time_step_s=0.00025",
                                       "integrator.friction_tolerance=1e-6"],
 }
-CASES = [(elements, formulation) for elements in (10, 40) for formulation in ("consistent", "paper")]
+ELEMENTS = (10, 40)
+CASES = [(elements, formulation) for elements in ELEMENTS for formulation in ("consistent", "paper")]
 SIMULATED_S = 0.2
 FILING_COMMIT = "2d01e59"
 FILING = "issue 19's kernel (2d01e59, fixed 0.25 ms)"
@@ -118,8 +120,17 @@ def main() -> int:
                         help=f"the tree to compare with (default {FILING_COMMIT}, issue 19's; a later one runs "
                              f"today's settings on its own default)")
     parser.add_argument("--today-only", action="store_true", help="only the default now, no earlier settings")
+    parser.add_argument("--elements", default="10,40", metavar="J,J",
+                        help="the coil counts to time (default 10,40; 2 shows what a step costs beside its coils)")
     args = parser.parse_args()
-    global FILING, AT_FILING
+    global FILING, AT_FILING, ELEMENTS, CASES
+    try:
+        ELEMENTS = tuple(int(j) for j in args.elements.split(","))
+    except ValueError:
+        parser.error(f"--elements {args.elements!r}: coil counts separated by commas, such as 10,40")
+    if not ELEMENTS or min(ELEMENTS) < 1:
+        parser.error("--elements: every coil count at least 1")
+    CASES = [(elements, formulation) for elements in ELEMENTS for formulation in ("consistent", "paper")]
     if args.baseline != FILING_COMMIT:
         FILING, AT_FILING = f"the tree of {args.baseline}", TODAY
     if args.today_only:
@@ -149,11 +160,12 @@ def main() -> int:
               f"| {row['refused']:.0f} | {1e6 * row['wall_time_s'] / row['substeps']:.2f} "
               f"| {row['solves']:.2f} | {row['peak']:.2f} |")
     print()
+    first = f"{ELEMENTS[0]} consistent"
     for baseline in ([FILING] if tree is not None else []) + ["fixed 0.25 ms, today's kernel"]:
-        if (baseline, "10 consistent") not in rows:
+        if (baseline, first) not in rows:
             continue
-        for name in [n for n in ("default", "coarsening: by_order") if (n, "10 consistent") in rows]:
-            for elements in (10, 40):
+        for name in [n for n in ("default", "coarsening: by_order", "midpoint step, by_order") if (n, first) in rows]:
+            for elements in ELEMENTS:
                 now = rtf[name, f"{elements} consistent"]
                 who, whose = ("the default", "the default's") if name == "default" else (name, "its")
                 print(f"- against {baseline}, J = {elements}: {who}, "
@@ -161,7 +173,7 @@ def main() -> int:
                       f"×{now / rtf[baseline, f'{elements} paper']:.2f} its paper formulation; {whose} paper "
                       f"formulation at ×{rtf[name, f'{elements} paper'] / rtf[baseline, f'{elements} paper']:.2f} "
                       f"its.")
-    for elements in (10, 40) if ("session 8's default", "10 paper") in rows else ():
+    for elements in ELEMENTS if ("session 8's default", f"{ELEMENTS[0]} paper") in rows else ():
         ratios = [rtf["default", f"{elements} {formulation}"] / rtf[earlier, f"{elements} {formulation}"]
                   for earlier in ("session 13's default", "session 8's default")
                   for formulation in ("consistent", "paper")]
