@@ -49,7 +49,14 @@ SETTINGS = {
                                       "integrator.friction_tolerance=1e-6"],
 }
 ELEMENTS = (10, 40)
-CASES = [(elements, formulation) for elements in ELEMENTS for formulation in ("consistent", "paper")]
+
+
+def cases(elements: tuple[int, ...]) -> list[tuple[int, str]]:
+    """The timed cases: each coil count J in both formulations."""
+    return [(j, formulation) for j in elements for formulation in ("consistent", "paper")]
+
+
+CASES = cases(ELEMENTS)
 SIMULATED_S = 0.2
 FILING_COMMIT = "2d01e59"
 FILING = "issue 19's kernel (2d01e59, fixed 0.25 ms)"
@@ -130,7 +137,7 @@ def main() -> int:
         parser.error(f"--elements {args.elements!r}: coil counts separated by commas, such as 10,40")
     if not ELEMENTS or min(ELEMENTS) < 1:
         parser.error("--elements: every coil count at least 1")
-    CASES = [(elements, formulation) for elements in ELEMENTS for formulation in ("consistent", "paper")]
+    CASES = cases(ELEMENTS)
     if args.baseline != FILING_COMMIT:
         FILING, AT_FILING = f"the tree of {args.baseline}", TODAY
     if args.today_only:

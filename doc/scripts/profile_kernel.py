@@ -7,11 +7,13 @@ lines.
 
 numba's code has no symbols for `perf`: this script reads the kernel's object file out of the
 numba cache (the ELF in the pickled library), finds where numba loaded it, and attributes every
-sampled address inside it to a function (`nm`) and a source line (`objdump -dl`).  The object is built with NUMBA_ENABLE_PROFILING (line tables)
-in a cache of its own, so the first run compiles the kernel once (about three minutes).  The line
-figures are of that build; the functions' shares match the release build's to a few per cent.
-``--fixed``: fixed 0.25 ms steps (the speed table's baseline) instead of the default's error
-control.  Needs `perf` (linux-tools) and binutils; without them it says so.
+sampled address inside it to a function (`nm`) and a source line (`objdump -dl`).  The object
+is built with NUMBA_ENABLE_PROFILING (line tables) in a cache of its own, so the first run
+compiles the kernel once (about three minutes).  The figures are of that build, whose inlining
+is not quite the release build's (numba's int() and max() stay calls in it), and a line's
+share includes what the compiler moved onto it (a function's first line: its argument
+handling).  ``--fixed``: fixed 0.25 ms steps (the speed table's baseline) instead of the
+default's error control.  Needs `perf` (linux-tools) and binutils; without them it says so.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ CACHE = Path(tempfile.gettempdir()) / "clutch_damper_profile_cache"
 
 
 def readable(symbol: str) -> str:
-    """``_ZN17clutch_damper_ros5model6kernel4step16solve_and_updateB3v99...`` -> ``step.solve_and_update``
-    (numba's Itanium-style names: length-prefixed parts, then its ABI tags)."""
+    """``_ZN17clutch_damper_ros5model6kernel4step16solve_and_updateB3v99...`` ->
+    ``step.solve_and_update`` (numba's Itanium-style names: length-prefixed parts, then ABI tags)."""
     wrapper = symbol.startswith("_ZN7cpython")
     rest, parts = symbol[len("_ZN7cpython") if wrapper else len("_ZN"):], []
     while rest[:1].isdigit():
@@ -48,8 +50,17 @@ def readable(symbol: str) -> str:
     return name + (" (its Python entry)" if wrapper else "")
 
 
+def symbols(path: str) -> list[tuple[int, int, str]]:
+    """(offset, size, name) of the object file's functions, from `nm`."""
+    lines = subprocess.run(["nm", "-S", "--defined-only", path], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    return sorted((int(f[0], 16), int(f[1], 16), f[3]) for f in (line.split() for line in lines)
+                  if len(f) == 4 and f[2] in "tTW")
+
+
 def child(args: argparse.Namespace) -> None:
-    """Run the case in a loop under perf, after writing the kernel's object file and where it was loaded."""
+    """Run the case in a loop (under perf), after writing the kernel's object file and where it
+    was loaded."""
     from clutch_damper_ros.inputs.scenarios import paper_step
     from clutch_damper_ros.model import load_parameters
     from clutch_damper_ros.model import simulation
@@ -71,9 +82,7 @@ def child(args: argparse.Namespace) -> None:
     if obj is None:
         sys.exit("the kernel's object file is not in the cache " + str(CACHE))
     Path(args.object).write_bytes(obj)
-    functions = [line.split() for line in subprocess.run(["nm", "-S", "--defined-only", args.object],
-                                                         capture_output=True, text=True, check=True).stdout.splitlines()]
-    functions = [(int(f[0], 16), int(f[1], 16), f[3]) for f in functions if len(f) == 4 and f[2] in "tTW"]
+    functions = symbols(args.object)
     base = compiled.library.get_pointer_to_function(name) - next(o for o, _, n in functions if n == name)
     Path(args.object + ".base").write_text(str(base))
     if args.warm:
@@ -85,26 +94,21 @@ def child(args: argparse.Namespace) -> None:
 
 def report(args: argparse.Namespace, samples: Path) -> None:
     base = int(Path(args.object + ".base").read_text())
-    lines = subprocess.run(["nm", "-S", "--defined-only", args.object], capture_output=True, text=True,
-                           check=True).stdout.splitlines()
-    functions = sorted((int(f[0], 16), int(f[1], 16), f[3]) for f in (line.split() for line in lines)
-                       if len(f) == 4 and f[2] in "tTW")
+    functions = symbols(args.object)
     ips = subprocess.run(["perf", "script", "-i", str(samples), "-F", "ip"], capture_output=True, text=True,
                          check=True).stdout.split()
     by_offset = collections.Counter()
     by_function = collections.Counter()
-    outside = 0
     for ip in ips:
         offset = int(ip, 16) - base
         owner = next((n for o, s, n in functions if o <= offset < o + s), None)
         if owner is None:
-            outside += 1
             continue
         by_offset[offset] += 1
         by_function[readable(owner)] += 1
     inside = sum(by_function.values())
     print(f"{len(ips)} samples, {inside} in the kernel's code ({100 * inside / max(len(ips), 1):.0f} %; the rest: "
-          "libm's exp and sincos, Python between the calls, the kernel's start)\n")
+          "libm's exp and sincos, Python between the calls, the process's start)\n")
     print("| function | share of the kernel's samples |\n|---|---|")
     for function, count in by_function.most_common(12):
         print(f"| {function} | {100 * count / inside:.1f} % |")
