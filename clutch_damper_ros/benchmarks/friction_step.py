@@ -17,7 +17,9 @@ Three measurements, none asserted here (the tests check their own points):
   several tolerances against 1/1000 of the default;
 - ``paper_peak``: the paper run's peak torque;
 - ``clutch_lock``: a slipping clutch whose mu_c rises with slip, its lock time against the
-  closed form (the clutch takes the same ``friction_step``: model/clutch.py).
+  closed form (the clutch takes the same ``friction_step``: model/clutch.py);
+- ``tolerance_held``: whether the control holds the tolerance it claims, grid step by grid
+  step, against a fine run started from the same state.
 """
 
 from __future__ import annotations
@@ -27,12 +29,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..inputs.scenarios import Scenario, paper_step
+from ..inputs.scenarios import Scenario, bench_hysteresis, paper_step
 from ..model.clutch import Clutch
+from ..model.kernel.workspace import EL_N, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS
+from ..model.layout import P_BRISTLE_STIFFNESS, P_RADIUS, P_SPRINGS, S_SUBSTEPS
 from ..model.friction import midpoint_sliding_terms, sliding_terms, steady_deflection, stepped_friction
 from ..model.parameters import Parameters, load_parameters
 from ..model.simulation import Simulation
 from ..runs.runner import run_scenario
+from ..units import rpm_to_rad_per_s
 from .accuracy import STRIBECK_CYCLES, bench_loop, tolerance
 
 # the one-coil case: a coil of 10 g sliding at 5 cm/s on its guide (mu_s 0.12, V_c 1 cm/s,
@@ -156,3 +161,82 @@ def clutch_lock(grid_step_s: float, friction_step: str, seconds: float = 0.3) ->
     if len(clutch.log.locks) != 1:
         raise RuntimeError(f"the clutch locked {len(clutch.log.locks)} times in {seconds} s, not once")
     return clutch.log.locks[0]
+
+
+# what a grid step's error is largest in (tolerance_held)
+STATE_PARTS = ("element displacement", "element velocity", "bristle state", "body angle", "body speed")
+
+
+@dataclass
+class ToleranceHeld:
+    case: str
+    friction_step: str
+    substeps: int
+    ratios: np.ndarray  # per grid step: the weighed error over the tolerance its substeps were held to
+    largest_in: np.ndarray  # per grid step: the index into STATE_PARTS of the error's largest part
+    grid_step_s: float
+
+    def over(self, limit: float = 1.0) -> float:
+        """The share of grid steps whose error exceeds ``limit`` x their substeps' tolerance."""
+        return float(np.mean(self.ratios > limit))
+
+
+def _weighed_parts(sim: Simulation, q, v, z, bristle_weight: float) -> np.ndarray:
+    """The largest weighed difference between sim's state and (q, v, z) in each of STATE_PARTS,
+    N*m, with the estimate's own weights (kernel/estimate.py: error_weights, after an advance) and
+    n_s R K_s |N_i| for a bristle state."""
+    w = sim.workspace[5][EV_WEIGHTS:]
+    n, J = q.shape[0], z.shape[0]
+    speeds = 2 + n - J
+    parts = np.zeros(len(STATE_PARTS))
+    if J:
+        parts[0] = w[0] * np.abs(sim.q[1:J + 1] - q[1:J + 1]).max()
+        parts[1] = w[1] * np.abs(sim.v[1:J + 1] - v[1:J + 1]).max()
+        parts[2] = bristle_weight * (np.abs(sim.workspace[1][EL_N, :J]) * np.abs(sim.z - z)).max()
+    bodies = [0] + list(range(J + 1, n))
+    parts[3] = max(w[2 + b] * abs(sim.q[i] - q[i]) for b, i in enumerate(bodies))
+    parts[4] = max(w[speeds + b] * abs(sim.v[i] - v[i]) for b, i in enumerate(bodies))
+    return parts
+
+
+def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps: int | None = None,
+                   reference_scale: float = 1e-4) -> ToleranceHeld:
+    """Whether the control holds its tolerance: each grid step of the controlled run against a
+    run at ``reference_scale`` x the tolerance started from the same state (so its difference is
+    that grid step's own error, not one carried from before), weighed as the estimate weighs it
+    (``_weighed_parts``), over the sum of the tolerances its substeps were held to (atol + rtol x
+    the torque scale at the step's end, kernel/estimate.torque_scale; the substeps' errors
+    add up along the step).  A ratio above 1: the error estimate let more through than the
+    tolerance.  ``case``: "paper" (the paper run's 0.3 s), or an engine speed in rpm for the
+    bench loop at mu_s 0.2, mu_k 0.8 mu_s (one cycle: 0.5 s)."""
+    p = params.with_overrides({"integrator.friction_step": friction_step, **tolerance(params, 1.0)})
+    if case == "paper":
+        scenario = paper_step(p, 0.3)
+    else:
+        p = p.with_overrides({"friction.static_coefficient": 0.2, "friction.kinetic_coefficient": 0.16})
+        scenario = bench_hysteresis(p, rpm_to_rad_per_s(float(case)))
+    sim, ref = Simulation(p), Simulation(p.with_overrides(tolerance(p, reference_scale)))
+    sim.start(scenario)
+    ref.start(scenario)
+    bristle_weight = float(sim.packed[P_SPRINGS] * sim.packed[P_RADIUS] * sim.packed[P_BRISTLE_STIFFNESS])
+    atol, rtol = float(p["integrator.absolute_tolerance_nm"]), float(p["integrator.relative_tolerance"])
+    of_engine = p["integrator.relative_to"] == "damper_or_engine_torque"
+    h = sim.time_step_s
+    steps = int(round(scenario.duration_s / h)) if grid_steps is None else grid_steps
+    changes = {int(round(s.time_s / h)): s.engine_torque_nm for s in scenario.steps}
+    ratios, largest = np.zeros(steps), np.zeros(steps, dtype=int)
+    for k in range(steps):
+        if k in changes:
+            sim.engine_torque_nm = ref.engine_torque_nm = changes[k]
+        ref.q[:], ref.v[:], ref.z[:], ref.bench[:] = sim.q, sim.v, sim.z, sim.bench
+        ref.step_count = sim.step_count
+        ref.forget_history()
+        before = sim.stats[S_SUBSTEPS]
+        sim.advance(1)
+        ref.advance(1)
+        ev = sim.workspace[5]
+        scale = max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]), abs(sim.engine_torque_nm) if of_engine else 0.0)
+        parts = _weighed_parts(sim, ref.q, ref.v, ref.z, bristle_weight)
+        ratios[k] = parts.max() / ((sim.stats[S_SUBSTEPS] - before) * (atol + rtol * scale))
+        largest[k] = int(np.argmax(parts))
+    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, largest, h)

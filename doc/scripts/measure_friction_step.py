@@ -1,6 +1,6 @@
 """The friction step's figures of doc/integrator.md ("The friction step"), end against midpoint.
 
-    .venv/bin/python doc/scripts/measure_friction_step.py [--quick | --grid | --long | --converged | --clutch]
+    .venv/bin/python doc/scripts/measure_friction_step.py [--quick | --grid | --long | --converged | --clutch | --estimate]
 
 One coil's local error against RK4, a loop's area against the tolerance (the observed order),
 where the consistent 6000 rpm loop differs, the paper run's peak, five hashed runs of the
@@ -9,7 +9,8 @@ grid's means over cycles 2-12) and the 6000 rpm stick-slip loop down to 1/10000 
 tolerance.  About 14 minutes; ``--quick`` skips the last two (about 12 of them); ``--grid`` runs
 the whole accuracy grid with the midpoint step instead (10 minutes), ``--long`` the stick-slip
 loops' means over 59 cycles (6 minutes), ``--converged`` the Stribeck points against 3e-5 of the
-tolerance (15 minutes), ``--clutch`` the clutch's lock with each step (1 minute).  The functions are clutch_damper_ros.benchmarks.
+tolerance (15 minutes), ``--clutch`` the clutch's lock with each step (1 minute), ``--estimate``
+whether the control holds its tolerance, grid step by grid step (1 minute).  The functions are clutch_damper_ros.benchmarks.
 friction_step's and .accuracy's.
 """
 
@@ -23,8 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from clutch_damper_ros.benchmarks.accuracy import TARGET, accuracy_grid, bench_loop, grid_point, tolerance
-from clutch_damper_ros.benchmarks.friction_step import (MU_S, area_order, clutch_lock, clutch_lock_closed_form, paper_peak,
-                                                        sliding_coil_error)
+from clutch_damper_ros.benchmarks.friction_step import (MU_S, STATE_PARTS, area_order, clutch_lock,
+                                                        clutch_lock_closed_form, paper_peak, sliding_coil_error,
+                                                        tolerance_held)
 from clutch_damper_ros.inputs import paper_step
 from clutch_damper_ros.inputs.scenarios import named
 from clutch_damper_ros.model import load_parameters
@@ -264,8 +266,60 @@ def clutch() -> None:
     table(["installation", "step", "lock", "against 0.25 ms", "clutch heat", "against 0.25 ms"], rows)
 
 
+def estimate_held() -> None:
+    params = load_parameters()
+    print("**Whether the control holds its tolerance** (benchmarks.friction_step.tolerance_held): each grid "
+          "step of the controlled run against a run at 1e-4 x the tolerance started from the same state, "
+          "weighed as the estimate weighs the state, over the sum of the tolerances its substeps were held to. "
+          "The bench loops: mu_s 0.2, mu_k 0.8 mu_s, 3 cycles (1.5 s).\n")
+    rows, overs = [], []
+    for case, label in (("paper", "paper run, 0.3 s"), ("1000", "bench loop, 1000 rpm"), ("6000", "bench loop, 6000 rpm")):
+        for step in STEPS:
+            r = tolerance_held(params, case, step)
+            over = np.nonzero(r.ratios > 1.0)[0]
+            parts = np.bincount(r.largest_in[over], minlength=len(STATE_PARTS))
+            rows.append([label, step, str(r.substeps), f"{np.median(r.ratios):.3f}",
+                         f"{np.quantile(r.ratios, 0.99):.2f}", f"{r.ratios.max():.2f}",
+                         f"{100 * r.over():.1f} % ({over.size})",
+                         ", ".join(f"{STATE_PARTS[i]} {n}" for i, n in enumerate(parts) if n) or "-"])
+            overs.append((label, step, over, r.grid_step_s))
+    table(["case", "step", "substeps", "median", "99th percentile", "largest", "grid steps over 1",
+           "largest there in"], rows)
+    for label, step, over, h in overs:
+        if over.size:
+            spans, first = [], over[0]
+            for a, b in zip(over, list(over[1:]) + [None]):
+                if b != a + 1:
+                    spans.append(f"{first * h * 1e3:.0f}-{(a + 1) * h * 1e3:.0f}" if a > first
+                                 else f"{a * h * 1e3:.0f}-{(a + 1) * h * 1e3:.0f}")
+                    if b is not None:
+                        first = b
+            print(f"- {label}, {step}: over 1 in the grid steps at {', '.join(spans[:12])} ms"
+                  + (f" and {len(spans) - 12} more spans" if len(spans) > 12 else ""))
+    print()
+    radau_by_tolerance(params)
+
+
+def radau_by_tolerance(params, scales=(1.0, 0.3, 0.1, 0.01)) -> None:
+    from clutch_damper_ros.model.reference import solve_reference
+    ref = solve_reference(params, paper_step(params, 0.3), rtol=1e-8, atol_scale=1e-8, output_interval_s=1e-3)
+    print("**The paper run against Radau** (rtol 1e-8, 0.3 s sampled every 1 ms), the damper torque at each "
+          "tolerance:\n")
+    rows = []
+    for step in STEPS:
+        for scale in scales:
+            p = params.with_overrides({"integrator.friction_step": step, **tolerance(params, scale)})
+            r = run_scenario(p, paper_step(p, 0.3), record_interval_s=1e-3)
+            n = min(r.time_s.size, ref.time_s.size)
+            d = r.damper_torque_pump_side_nm[:n] - ref.damper_torque_pump_side_nm[:n]
+            i = int(np.argmax(np.abs(d)))
+            rows.append([step, f"{scale:g}", f"{abs(d[i]):.3f}", f"{r.time_s[i] * 1e3:.0f}",
+                         f"{np.sqrt(np.mean(d * d)):.4f}", f"{r.stats['substeps']:.0f}"])
+    table(["step", "tolerance x", "largest difference [N·m]", "at [ms]", "RMS [N·m]", "substeps"], rows)
+
+
 def main() -> None:
-    modes = {"--clutch": clutch, "--grid": midpoint_grid, "--long": long_means,
+    modes = {"--clutch": clutch, "--estimate": estimate_held, "--grid": midpoint_grid, "--long": long_means,
              "--converged": against_a_converged_reference}
     for flag, mode in modes.items():
         if flag in sys.argv[1:]:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from clutch_damper_ros.benchmarks.accuracy import TARGET, grid_point
-from clutch_damper_ros.benchmarks.friction_step import MU_S, area_order, sliding_coil_error
+from clutch_damper_ros.benchmarks.friction_step import MU_S, STATE_PARTS, area_order, sliding_coil_error, tolerance_held
 from clutch_damper_ros.model import load_parameters
 
 
@@ -53,3 +54,21 @@ def test_the_midpoint_step_takes_a_flat_loop_closer_to_its_converged_area_at_eve
     assert abs(mid.reference_area_j / end.reference_area_j - 1) < 2e-4  # the references agree
     assert all(abs(m) < abs(e) / 4 for m, e in zip(mid.area_errors_rel, end.area_errors_rel))
     assert max(abs(e) for e in end.area_errors_rel) < TARGET
+
+
+def test_the_midpoint_step_holds_the_paper_run_s_tolerance_where_the_end_step_lets_the_held_load_through():
+    """Grid step by grid step against a run at 1e-4 x the tolerance from the same state: with
+    |N_i| held at the step's start (end) the coils' displacements miss the tolerance in the
+    first swing, where |N_i| grows and the estimate, which does not see the held load, lets it
+    through; taken at the middle (midpoint, the paper run's curve is flat, so N_i is all that
+    differs) the tolerance holds almost everywhere (doc/integrator.md)."""
+    params = load_parameters()
+    end, mid = (tolerance_held(params, "paper", step) for step in ("end", "midpoint"))
+    assert end.ratios.size == mid.ratios.size == 300 and np.all(np.isfinite(end.ratios))
+    assert end.ratios[60:].min() > 0.0  # after the step at 50 ms every grid step has an error
+    over = end.ratios > 1.0
+    assert end.over() > 0.05  # measured 12.7 % (38 grid steps, up to 2.41)
+    displaced = np.bincount(end.largest_in[over], minlength=len(STATE_PARTS))[STATE_PARTS.index("element displacement")]
+    assert displaced > 0.8 * over.sum()  # measured 36 of 38
+    assert np.all((np.nonzero(over)[0] >= 60) & (np.nonzero(over)[0] < 110) | (np.nonzero(over)[0] > 260))
+    assert mid.over() < 0.03 and np.median(mid.ratios) < np.median(end.ratios) / 2  # 1.3 %; 0.095 against 0.304
