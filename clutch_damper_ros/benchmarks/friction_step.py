@@ -175,6 +175,9 @@ class ToleranceHeld:
     ratios: np.ndarray  # per grid step: the weighed error over the tolerance its substeps were held to
     largest_in: np.ndarray  # per grid step: the index into STATE_PARTS of the error's largest part
     grid_step_s: float
+    worst: dict  # the grid step with the largest ratio: its index, substeps, and the coils' velocities
+    # (m/s) and bristle states (m) at its start ("v0", "z0"), its end ("v1", "z1") and the fine run's end
+    # ("v_fine", "z_fine"), and |N_i| (N)
 
     def over(self, limit: float = 1.0) -> float:
         """The share of grid steps whose error exceeds ``limit`` x their substeps' tolerance."""
@@ -225,13 +228,14 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
     steps = int(round(scenario.duration_s / h)) if grid_steps is None else grid_steps
     changes = {int(round(s.time_s / h)): s.engine_torque_nm for s in scenario.steps}
     ratios, largest = np.zeros(steps), np.zeros(steps, dtype=int)
+    J, worst = sim.elements, {"ratio": -1.0}
     for k in range(steps):
         if k in changes:
             sim.engine_torque_nm = ref.engine_torque_nm = changes[k]
         ref.q[:], ref.v[:], ref.z[:], ref.bench[:] = sim.q, sim.v, sim.z, sim.bench
         ref.step_count = sim.step_count
         ref.forget_history()
-        before = sim.stats[S_SUBSTEPS]
+        before, v0, z0 = sim.stats[S_SUBSTEPS], sim.v[1:J + 1].copy(), sim.z.copy()
         sim.advance(1)
         ref.advance(1)
         ev = sim.workspace[5]
@@ -239,4 +243,8 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
         parts = _weighed_parts(sim, ref.q, ref.v, ref.z, bristle_weight)
         ratios[k] = parts.max() / ((sim.stats[S_SUBSTEPS] - before) * (atol + rtol * scale))
         largest[k] = int(np.argmax(parts))
-    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, largest, h)
+        if ratios[k] > worst["ratio"]:
+            worst = {"ratio": ratios[k], "grid_step": k, "substeps": int(sim.stats[S_SUBSTEPS] - before),
+                     "v0": v0, "v1": sim.v[1:J + 1].copy(), "v_fine": ref.v[1:J + 1].copy(), "z0": z0,
+                     "z1": sim.z.copy(), "z_fine": ref.z.copy(), "normal": np.abs(sim.workspace[1][EL_N, :J])}
+    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, largest, h, worst)

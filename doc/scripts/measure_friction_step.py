@@ -282,10 +282,13 @@ def estimate_held() -> None:
                          f"{np.quantile(r.ratios, 0.99):.2f}", f"{r.ratios.max():.2f}",
                          f"{100 * r.over():.1f} % ({over.size})",
                          ", ".join(f"{STATE_PARTS[i]} {n}" for i, n in enumerate(parts) if n) or "-"])
-            overs.append((label, step, over, r.grid_step_s))
+            overs.append((label, step, over, r.grid_step_s, r.worst))
     table(["case", "step", "substeps", "median", "99th percentile", "largest", "grid steps over 1",
            "largest there in"], rows)
-    for label, step, over, h in overs:
+    def span(x, scale=1e3):
+        return f"{scale * x.min():.2f} to {scale * x.max():.2f}"
+
+    for label, step, over, h, w in overs:
         if over.size:
             spans, first = [], over[0]
             for a, b in zip(over, list(over[1:]) + [None]):
@@ -296,6 +299,20 @@ def estimate_held() -> None:
                         first = b
             print(f"- {label}, {step}: over 1 in the grid steps at {', '.join(spans[:12])} ms"
                   + (f" and {len(spans) - 12} more spans" if len(spans) > 12 else ""))
+        k = w["grid_step"]
+        print(f"  - the largest, x{w['ratio']:.2f}, in the grid step at {k * h * 1e3:.0f}-{(k + 1) * h * 1e3:.0f} ms "
+              f"({w['substeps']} substep{'s' if w['substeps'] > 1 else ''}): the coils' velocities from "
+              f"{span(w['v0'])} mm/s to {span(w['v1'])} mm/s, the fine run's to {span(w['v_fine'])} mm/s; "
+              f"their bristles from {span(w['z0'], 1e6)} µm to {span(w['z1'], 1e6)} µm, the fine run's to "
+              f"{span(w['z_fine'], 1e6)} µm; |N_i| {w['normal'].min():.0f}-{w['normal'].max():.0f} N")
+    print()
+    for scale in (1e-3, 1e-5):
+        figures = []
+        for step in STEPS:
+            r = tolerance_held(params, "paper", step, reference_scale=scale)
+            figures.append(f"{step} {100 * r.over():.1f} % over, median {np.median(r.ratios):.3f}, "
+                           f"largest {r.ratios.max():.2f}")
+        print(f"- the paper run against a fine run at {scale:g} x the tolerance: {'; '.join(figures)}")
     print()
     radau_by_tolerance(params)
 
