@@ -299,19 +299,32 @@ class DamperNode(PacedLoop, Node):
             return
         rec = self.recorder if record else None
         torque_bytes = self.encoder.damper_torque(live)
-        self.pub_torque.publish(torque_bytes)
-        arrival = self._arrival
-        if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
-            self.latencies.add(time.monotonic() - arrival)
-            self._measured_arrival = arrival
-        element_states, body_states = live.element_states(), live.body_states()
-        turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
-        self.pub_powertrain.publish(powertrain)  # next: what a controller answers, so its work overlaps the rest
-        self.pub_torque_turbine.publish(turbine)
-        self.pub_elements.publish(elements)
+        encoded = [("torque", torque_bytes)]  # what the bag gets, also if a publish below raises
         with_clock = self.lockstep or self.params["real_time_factor"] == 0.0
-        if with_clock:
-            self.pub_clock.publish(clock)
+        try:
+            self.pub_torque.publish(torque_bytes)
+            arrival = self._arrival
+            if arrival is not None and arrival <= now and arrival != self._measured_arrival and live.scenario is None:
+                self.latencies.add(time.monotonic() - arrival)
+                self._measured_arrival = arrival
+            element_states, body_states = live.element_states(), live.body_states()
+            turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
+            encoded += [("torque_turbine", turbine), ("elements", elements), ("powertrain", powertrain)]
+            if with_clock:
+                encoded.append(("clock", clock))
+            self.pub_powertrain.publish(powertrain)  # next: what a controller answers, so its work overlaps the rest
+            self.pub_torque_turbine.publish(turbine)
+            self.pub_elements.publish(elements)
+            if with_clock:
+                self.pub_clock.publish(clock)
+        finally:
+            # recorded after publishing (a controller's answer overlaps it), and also when SIGINT or
+            # SIGTERM shut the context down between two publishes (the tick then ends, pacing.py):
+            # a message a subscriber got is in the bag (test_node's live torque step)
+            if rec is not None:
+                wall, t = time.time_ns(), self.bag_time_ns
+                for key, data in encoded:
+                    rec.put(key, t, data, wall)
         if self.frames is not None and record:
             x, _, normal = element_states
             q, w, _ = body_states
@@ -319,15 +332,6 @@ class DamperNode(PacedLoop, Node):
                                live.damper_torque_turbine_side_nm, live.applied_engine_torque_nm, q[0] - q[1],
                                live.overall_ratio, w, x, normal, live.clutch_state()[1:] if live.clutch is not None else None):
                 self._flush_view()
-        if rec is not None:
-            wall = time.time_ns()
-            t = self.bag_time_ns
-            rec.put("torque", t, torque_bytes, wall)
-            rec.put("torque_turbine", t, turbine, wall)
-            rec.put("elements", t, elements, wall)
-            rec.put("powertrain", t, powertrain, wall)
-            if with_clock:
-                rec.put("clock", t, clock, wall)
 
     # --- callbacks ---------------------------------------------------------------------------
     def _command(self, key: str, data: bytes, value, note: str | None) -> None:
