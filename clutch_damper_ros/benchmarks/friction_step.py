@@ -32,7 +32,7 @@ import numpy as np
 from ..inputs.scenarios import Scenario, bench_hysteresis, paper_step
 from ..model.clutch import Clutch
 from ..model.kernel.workspace import EL_N, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS
-from ..model.layout import P_BRISTLE_STIFFNESS, P_RADIUS, P_SPRINGS, S_SUBSTEPS
+from ..model.layout import P_BRISTLE_STIFFNESS, P_RADIUS, P_SPRINGS, S_MAX_ERROR, S_SUBSTEPS
 from ..model.friction import midpoint_sliding_terms, sliding_terms, steady_deflection, stepped_friction
 from ..model.parameters import Parameters, load_parameters
 from ..model.simulation import Simulation
@@ -173,6 +173,8 @@ class ToleranceHeld:
     friction_step: str
     substeps: int
     ratios: np.ndarray  # per grid step: the weighed error over the tolerance its substeps were held to
+    estimates: np.ndarray  # per grid step: the largest estimate the control kept in it, in tolerances
+    substeps_per_step: np.ndarray  # per grid step: the substeps it took
     largest_in: np.ndarray  # per grid step: the index into STATE_PARTS of the error's largest part
     grid_step_s: float
     worst: dict  # the grid step with the largest ratio: its index, substeps, and the coils' velocities
@@ -211,7 +213,8 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
     the torque scale at the step's end, kernel/estimate.torque_scale; the substeps' errors
     add up along the step).  A ratio above 1: the error estimate let more through than the
     tolerance.  ``case``: "paper" (the paper run's 0.3 s), or an engine speed in rpm for the
-    bench loop at mu_s 0.2, mu_k 0.8 mu_s (one cycle: 0.5 s)."""
+    bench loop at mu_s 0.2, mu_k 0.8 mu_s (bench.cycles cycles of 0.5 s).  The run's
+    ``largest_error_estimate`` statistic is reset at every grid step, to read each one's own."""
     p = params.with_overrides({"integrator.friction_step": friction_step, **tolerance(params, 1.0)})
     if case == "paper":
         scenario = paper_step(p, 0.3)
@@ -227,7 +230,8 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
     h = sim.time_step_s
     steps = int(round(scenario.duration_s / h)) if grid_steps is None else grid_steps
     changes = {int(round(s.time_s / h)): s.engine_torque_nm for s in scenario.steps}
-    ratios, largest = np.zeros(steps), np.zeros(steps, dtype=int)
+    ratios, estimates = np.zeros(steps), np.zeros(steps)
+    taken, largest = np.zeros(steps, dtype=int), np.zeros(steps, dtype=int)
     J, worst = sim.elements, {"ratio": -1.0}
     for k in range(steps):
         if k in changes:
@@ -236,15 +240,18 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
         ref.step_count = sim.step_count
         ref.forget_history()
         before, v0, z0 = sim.stats[S_SUBSTEPS], sim.v[1:J + 1].copy(), sim.z.copy()
+        sim.stats[S_MAX_ERROR] = 0.0
         sim.advance(1)
         ref.advance(1)
         ev = sim.workspace[5]
         scale = max(abs(ev[EV_T_PUMP]), abs(ev[EV_T_TURB]), abs(sim.engine_torque_nm) if of_engine else 0.0)
         parts = _weighed_parts(sim, ref.q, ref.v, ref.z, bristle_weight)
-        ratios[k] = parts.max() / ((sim.stats[S_SUBSTEPS] - before) * (atol + rtol * scale))
+        taken[k] = int(sim.stats[S_SUBSTEPS] - before)
+        ratios[k] = parts.max() / (taken[k] * (atol + rtol * scale))
+        estimates[k] = sim.stats[S_MAX_ERROR]
         largest[k] = int(np.argmax(parts))
         if ratios[k] > worst["ratio"]:
-            worst = {"ratio": ratios[k], "grid_step": k, "substeps": int(sim.stats[S_SUBSTEPS] - before),
+            worst = {"ratio": ratios[k], "grid_step": k, "substeps": int(taken[k]),
                      "v0": v0, "v1": sim.v[1:J + 1].copy(), "v_fine": ref.v[1:J + 1].copy(), "z0": z0,
                      "z1": sim.z.copy(), "z_fine": ref.z.copy(), "normal": np.abs(sim.workspace[1][EL_N, :J])}
-    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, largest, h, worst)
+    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, estimates, taken, largest, h, worst)

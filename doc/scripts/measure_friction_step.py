@@ -272,10 +272,10 @@ def estimate_held() -> None:
           "step of the controlled run against a run at 1e-4 x the tolerance started from the same state, "
           "weighed as the estimate weighs the state, over the sum of the tolerances its substeps were held to. "
           "The bench loops: mu_s 0.2, mu_k 0.8 mu_s, 3 cycles (1.5 s).\n")
-    rows, overs = [], []
+    rows, overs, held = [], [], {}
     for case, label in (("paper", "paper run, 0.3 s"), ("1000", "bench loop, 1000 rpm"), ("6000", "bench loop, 6000 rpm")):
         for step in STEPS:
-            r = tolerance_held(params, case, step)
+            r = held[label, step] = tolerance_held(params, case, step)
             over = np.nonzero(r.ratios > 1.0)[0]
             parts = np.bincount(r.largest_in[over], minlength=len(STATE_PARTS))
             rows.append([label, step, str(r.substeps), f"{np.median(r.ratios):.3f}",
@@ -314,6 +314,25 @@ def estimate_held() -> None:
                            f"largest {r.ratios.max():.2f}")
         print(f"- the paper run against a fine run at {scale:g} x the tolerance: {'; '.join(figures)}")
     print()
+    print("**The estimate against the error**, by the substeps a grid step took (after the first 60 ms: the "
+          "paper run rolls steadily before its step at 50 ms): the largest estimate the control kept in the "
+          "grid step and the grid step's error over its substeps' tolerance, medians; with one substep the "
+          "two are the same substep's, and their ratio (the median over the grid steps whose estimate is 0.01 "
+          "or more, how many in brackets) says how far the estimate is from the error.\n")
+    rows = []
+    for (label, step), r in held.items():
+        after = slice(60, None) if label.startswith("paper") else slice(None)
+        n_all, est_all, err_all = r.substeps_per_step[after], r.estimates[after], r.ratios[after]
+        for n in (1, 2, 4, 8):
+            sel = (n_all == n) & (est_all > 0.0)
+            if sel.sum() >= 5:
+                judged = sel & (est_all >= 0.01)  # below, both are rounding: the coils at rest
+                rows.append([label, step, str(n), str(int(sel.sum())), f"{np.median(est_all[sel]):.3f}",
+                             f"{np.median(err_all[sel]):.3f}",
+                             f"{np.median(err_all[judged] / est_all[judged]):.2f} ({int(judged.sum())})"
+                             if n == 1 and judged.sum() >= 5 else ""])
+    table(["case", "step", "substeps in the grid step", "grid steps", "estimate", "error", "error / estimate"],
+          rows)
     radau_by_tolerance(params)
 
 
