@@ -9,7 +9,7 @@
   second order while the coil slides with its bristle saturated, backward Euler where it
   sticks.
 
-Three measurements, none asserted here (the tests check their own points):
+The measurements, none asserted here (the tests check their own points):
 
 - ``sliding_coil_error``: one coil's local error over one step against RK4 on the same ODE,
   with |N| and the push varying inside the step (the order in h);

@@ -285,6 +285,7 @@ def estimate_held() -> None:
             overs.append((label, step, over, r.grid_step_s, r.worst))
     table(["case", "step", "substeps", "median", "99th percentile", "largest", "grid steps over 1",
            "largest there in"], rows)
+
     def span(x, scale=1e3):
         return f"{scale * x.min():.2f} to {scale * x.max():.2f}"
 
@@ -293,8 +294,7 @@ def estimate_held() -> None:
             spans, first = [], over[0]
             for a, b in zip(over, list(over[1:]) + [None]):
                 if b != a + 1:
-                    spans.append(f"{first * h * 1e3:.0f}-{(a + 1) * h * 1e3:.0f}" if a > first
-                                 else f"{a * h * 1e3:.0f}-{(a + 1) * h * 1e3:.0f}")
+                    spans.append(f"{first * h * 1e3:.0f}-{(a + 1) * h * 1e3:.0f}")
                     if b is not None:
                         first = b
             print(f"- {label}, {step}: over 1 in the grid steps at {', '.join(spans[:12])} ms"

@@ -72,3 +72,7 @@ def test_the_midpoint_step_holds_the_paper_run_s_tolerance_where_the_end_step_le
     assert displaced > 0.8 * over.sum()  # measured 36 of 38
     assert np.all((np.nonzero(over)[0] >= 60) & (np.nonzero(over)[0] < 110) | (np.nonzero(over)[0] > 260))
     assert mid.over() < 0.03 and np.median(mid.ratios) < np.median(end.ratios) / 2  # 1.3 %; 0.095 against 0.304
+    # a grid step of one substep: its estimate and its error are the same substep's
+    for r, low, high in ((end, 5.0, np.inf), (mid, 0.5, 3.0)):  # measured x14.5 and x1.20
+        one = (r.substeps_per_step == 1) & (r.estimates >= 0.01)
+        assert one[60:].sum() > 80 and low < np.median(r.ratios[one] / r.estimates[one]) < high
