@@ -299,7 +299,7 @@ class DamperNode(PacedLoop, Node):
             return
         rec = self.recorder if record else None
         torque_bytes = self.encoder.damper_torque(live)
-        encoded = [("torque", torque_bytes)]  # what the bag gets, also if a publish below raises
+        turbine = elements = powertrain = clock = None
         with_clock = self.lockstep or self.params["real_time_factor"] == 0.0
         try:
             self.pub_torque.publish(torque_bytes)
@@ -309,9 +309,6 @@ class DamperNode(PacedLoop, Node):
                 self._measured_arrival = arrival
             element_states, body_states = live.element_states(), live.body_states()
             turbine, elements, powertrain, clock = self.encoder.rest(live, element_states, body_states)
-            encoded += [("torque_turbine", turbine), ("elements", elements), ("powertrain", powertrain)]
-            if with_clock:
-                encoded.append(("clock", clock))
             self.pub_powertrain.publish(powertrain)  # next: what a controller answers, so its work overlaps the rest
             self.pub_torque_turbine.publish(turbine)
             self.pub_elements.publish(elements)
@@ -322,9 +319,15 @@ class DamperNode(PacedLoop, Node):
             # SIGTERM shut the context down between two publishes (the tick then ends, pacing.py):
             # a message a subscriber got is in the bag (test_node's live torque step)
             if rec is not None:
-                wall, t = time.time_ns(), self.bag_time_ns
-                for key, data in encoded:
-                    rec.put(key, t, data, wall)
+                wall = time.time_ns()
+                t = self.bag_time_ns
+                rec.put("torque", t, torque_bytes, wall)
+                if turbine is not None:
+                    rec.put("torque_turbine", t, turbine, wall)
+                    rec.put("elements", t, elements, wall)
+                    rec.put("powertrain", t, powertrain, wall)
+                    if with_clock:
+                        rec.put("clock", t, clock, wall)
         if self.frames is not None and record:
             x, _, normal = element_states
             q, w, _ = body_states
