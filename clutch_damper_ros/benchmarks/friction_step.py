@@ -31,6 +31,7 @@ import numpy as np
 
 from ..inputs.scenarios import Scenario, bench_hysteresis, paper_step
 from ..model.clutch import Clutch
+from ..model.kernel.estimate import error_estimate
 from ..model.kernel.workspace import EL_N, EV_T_PUMP, EV_T_TURB, EV_WEIGHTS
 from ..model.layout import P_BRISTLE_STIFFNESS, P_RADIUS, P_SPRINGS, S_MAX_ERROR, S_SUBSTEPS
 from ..model.friction import midpoint_sliding_terms, sliding_terms, steady_deflection, stepped_friction
@@ -171,7 +172,6 @@ STATE_PARTS = ("element displacement", "element velocity", "bristle state", "bod
 class ToleranceHeld:
     case: str
     friction_step: str
-    substeps: int
     ratios: np.ndarray  # per grid step: the weighed error over the tolerance its substeps were held to
     estimates: np.ndarray  # per grid step: the largest estimate the control kept in it, in tolerances
     substeps_per_step: np.ndarray  # per grid step: the substeps it took
@@ -181,6 +181,10 @@ class ToleranceHeld:
     # (m/s) and bristle states (m) at its start ("v0", "z0"), its end ("v1", "z1") and the fine run's end
     # ("v_fine", "z_fine"), and |N_i| (N)
 
+    @property
+    def substeps(self) -> int:
+        return int(self.substeps_per_step.sum())
+
     def over(self, limit: float = 1.0) -> float:
         """The share of grid steps whose error exceeds ``limit`` x their substeps' tolerance."""
         return float(np.mean(self.ratios > limit))
@@ -188,19 +192,18 @@ class ToleranceHeld:
 
 def _weighed_parts(sim: Simulation, q, v, z, bristle_weight: float) -> np.ndarray:
     """The largest weighed difference between sim's state and (q, v, z) in each of STATE_PARTS,
-    N*m, with the estimate's own weights (kernel/estimate.py: error_weights, after an advance) and
-    n_s R K_s |N_i| for a bristle state."""
-    w = sim.workspace[5][EV_WEIGHTS:]
+    N*m: the step doubling's own measure (kernel/estimate.error_estimate, with the weights of the
+    last advance), given the fine state in that part and sim's own elsewhere."""
     n, J = q.shape[0], z.shape[0]
-    speeds = 2 + n - J
+    own, fine = np.concatenate((sim.q, sim.v, sim.z)), np.concatenate((q, v, z))
+    coils, bodies = np.arange(1, J + 1), np.array([0, *range(J + 1, n)])
+    indices = (coils, n + coils, 2 * n + np.arange(J), bodies, n + bodies)  # in STATE_PARTS' order
+    weights, elem = sim.workspace[5][EV_WEIGHTS:], sim.workspace[1]
     parts = np.zeros(len(STATE_PARTS))
-    if J:
-        parts[0] = w[0] * np.abs(sim.q[1:J + 1] - q[1:J + 1]).max()
-        parts[1] = w[1] * np.abs(sim.v[1:J + 1] - v[1:J + 1]).max()
-        parts[2] = bristle_weight * (np.abs(sim.workspace[1][EL_N, :J]) * np.abs(sim.z - z)).max()
-    bodies = [0] + list(range(J + 1, n))
-    parts[3] = max(w[2 + b] * abs(sim.q[i] - q[i]) for b, i in enumerate(bodies))
-    parts[4] = max(w[speeds + b] * abs(sim.v[i] - v[i]) for b, i in enumerate(bodies))
+    for k, part in enumerate(indices):
+        whole = own.copy()
+        whole[part] = fine[part]
+        parts[k] = error_estimate(sim.q, sim.v, sim.z, whole, weights, elem, bristle_weight, sim.packed)
     return parts
 
 
@@ -254,4 +257,4 @@ def tolerance_held(params: Parameters, case: str, friction_step: str, grid_steps
             worst = {"ratio": ratios[k], "grid_step": k, "substeps": int(taken[k]),
                      "v0": v0, "v1": sim.v[1:J + 1].copy(), "v_fine": ref.v[1:J + 1].copy(), "z0": z0,
                      "z1": sim.z.copy(), "z_fine": ref.z.copy(), "normal": np.abs(sim.workspace[1][EL_N, :J])}
-    return ToleranceHeld(case, friction_step, int(sim.stats[S_SUBSTEPS]), ratios, estimates, taken, largest, h, worst)
+    return ToleranceHeld(case, friction_step, ratios, estimates, taken, largest, h, worst)
