@@ -213,7 +213,7 @@ clutch_damper:
                                         # new end velocity, where a coil reverses or breaks away (4: fixed steps of
                                         # 0.25 ms at 6000 rpm stay within 0.2 %, doc/integrator.md) ...
       friction_tolerance: 1.0e-3        # ... unless the last pass already has f within this x mu_s |N|
-      friction_step: end                # a sliding coil's friction over a step: N_i at the step's start and g at its
+      friction_step: midpoint           # a sliding coil's friction over a step: N_i at the step's start and g at its
                                         # end velocity (end), or both at the step's middle (midpoint; doc/integrator.md);
                                         # the clutch's mu_c at the step's start slip (end) or its mean slip (midpoint)
       coarsening: margin                # when the next substep may be twice as long (divided_differences): after an

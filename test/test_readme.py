@@ -97,7 +97,8 @@ def test_the_speed_is_the_integrator_pages_table():
 
 def test_the_grid_is_the_integrator_pages():
     """The accuracy grid takes 10 minutes (doc/scripts/measure_error_control.py): the README's
-    count and its two worst loops must be the page's."""
+    count, what the loops outside have in common and their areas clear of zero wind-up must be
+    the page's."""
     page = (Path(__file__).resolve().parents[1] / "doc" / "integrator.md").read_text(encoding="utf-8")
     page = re.sub(r"\s+", " ", page)
     within = re.search(r"\*\*Accuracy grid\*\*: (\d+) of (\d+) bench loops within 0\.5 %", page)
@@ -105,10 +106,17 @@ def test_the_grid_is_the_integrator_pages():
     assert quoted(r"Over the grid of (\d+) bench loops") == (within.group(2),)
     assert quoted(r"(\d+) are within 0\.5 % on area and peak; the (\w+) outside") == (
         within.group(1), {1: "one", 2: "two", 3: "three", 4: "four"}[int(within.group(2)) - int(within.group(1))])
-    shortfalls = sorted(abs(float(a)) for a in re.findall(
-        r"\| (?:consistent|paper) \| 1000 \| 0\.2 \| 0\.8 \| 1/1000 \| (-\d\.\d+) % \|", page))
-    assert quoted(r"are (\d\.\d\d) and (\d\.\d\d) % short of the converged area") == tuple(
-        f"{a:.2f}" for a in shortfalls)
+    rows = re.findall(r"\| (consistent|paper) \| (\d+) \| (0\.07|0\.2) \| (1|0\.8) \| 1/10+ \| ([-+]\d\.\d+) % \| "
+                      r"([-+]\d\.\d+) % \|", page)
+    assert len(rows) == int(within.group(2))
+    outside = [row for row in rows if max(abs(float(row[4])), abs(float(row[5]))) > 0.5]
+    assert len(outside) == int(within.group(2)) - int(within.group(1))
+    assert quoted(r"the \w+ outside have a Stribeck drop and μ (0\.2)") == ("0.2",)
+    assert all(row[2:4] == ("0.2", "0.8") for row in outside)
+    clear = re.findall(r"\(\d\.\d standard errors\); stroke 0\.05 → 0\.3 rad: ([-+]\d\.\d\d) %", page)
+    assert len(clear) == len(outside) and all(abs(float(c)) <= 0.5 for c in clear)
+    assert quoted(r"clear of zero wind-up they are within too \(([-+−]\d\.\d\d), ([-+−]\d\.\d\d) and "
+                  r"([-+−]\d\.\d\d) %\)") == tuple(c.replace("-", "−") for c in clear)
 
 
 def test_the_launch_and_the_stall(params):

@@ -3,10 +3,10 @@ torque noise, fitted from the defaults with the cycle-averaged residual and samp
 with mu_k tied to mu_s and free (started at 0.9 mu_s: at mu_k = mu_s the fit's clamp
 mu_k <= mu_s leaves it no slope upwards).
 
-    .venv/bin/python doc/scripts/measure_identification.py [--friction-step midpoint]
+    .venv/bin/python doc/scripts/measure_identification.py [--friction-step end|midpoint]
 
-``--friction-step midpoint`` makes the loops and fits the Stribeck case, sample by sample, with
-``integrator.friction_step: midpoint`` (doc/integrator.md, "The friction step").
+``--friction-step end`` makes the loops and fits the Stribeck case, sample by sample, with
+``integrator.friction_step: end`` instead of the default's midpoint (doc/integrator.md, "The friction step").
 
 Prints, per fit: the evaluations, each fitted value against the truth with its 95 % interval,
 and each loop's RMS residual against the noise put in.

@@ -2,15 +2,16 @@
 swing, the stiffest part), J = 10 and 40, both formulations, at the current default, at two
 earlier defaults and at issue 19's baseline:
 
-* the default now, with ``integrator.coarsening: by_order`` (doc/integrator.md, "Coarsening
-  by order"), and with that and ``integrator.friction_step: midpoint`` ("The friction step");
-* session 13's default: the bristles' error from their second difference
+* the default now (``integrator.friction_step: midpoint``), with ``integrator.coarsening: by_order``
+  (doc/integrator.md, "Coarsening by order"), and with the friction step the default had before,
+  ``integrator.friction_step: end`` ("The friction step");
+* session 13's default: the end step, and the bristles' error from their second difference
   (``integrator.bristle_estimate: second_difference``);
 * session 8's default: besides, the tolerance relative to the damper torque alone, a friction
   pass wherever the line misses by 1e-6 mu_s |N| and the crossing substep alone held at zero
   wind-up (``relative_to: damper_torque``, ``friction_tolerance: 1e-6``,
   ``hold_at_zero_windup: substep``);
-* fixed 0.25 ms steps, friction_tolerance 1e-6: the settings issue 19 measured, in today's kernel;
+* fixed 0.25 ms steps, friction_tolerance 1e-6, the end step: the settings issue 19 measured, in today's kernel;
 * issue 19's kernel itself: the tree of commit 2d01e59 (the last before the issue's first commit;
   RTF 233 consistent and 408 paper at J = 10 on a quiet machine), taken from git into the cache.
   Without git or the repository's history the script says so and leaves it out.
@@ -41,12 +42,13 @@ from pathlib import Path
 SETTINGS = {
     "default": [],
     "coarsening: by_order": ["integrator.coarsening=by_order"],
-    "midpoint step, by_order": ["integrator.friction_step=midpoint", "integrator.coarsening=by_order"],
-    "session 13's default": ["integrator.bristle_estimate=second_difference"],
-    "session 8's default": ["integrator.bristle_estimate=second_difference", "integrator.relative_to=damper_torque",
+    "end step": ["integrator.friction_step=end"],
+    "session 13's default": ["integrator.friction_step=end", "integrator.bristle_estimate=second_difference"],
+    "session 8's default": ["integrator.friction_step=end", "integrator.bristle_estimate=second_difference",
+                            "integrator.relative_to=damper_torque",
                             "integrator.friction_tolerance=1e-6", "integrator.hold_at_zero_windup=substep"],
     "fixed 0.25 ms, today's kernel": ["integrator.error_control=false", "integrator.time_step_s=0.00025",
-                                      "integrator.friction_tolerance=1e-6"],
+                                      "integrator.friction_tolerance=1e-6", "integrator.friction_step=end"],
 }
 ELEMENTS = (10, 40)
 
@@ -171,7 +173,7 @@ def main() -> int:
     for baseline in ([FILING] if tree is not None else []) + ["fixed 0.25 ms, today's kernel"]:
         if (baseline, first) not in rows:
             continue
-        for name in [n for n in ("default", "coarsening: by_order", "midpoint step, by_order") if (n, first) in rows]:
+        for name in [n for n in ("default", "coarsening: by_order", "end step") if (n, first) in rows]:
             for elements in ELEMENTS:
                 now = rtf[name, f"{elements} consistent"]
                 who, whose = ("the default", "the default's") if name == "default" else (name, "its")
@@ -182,10 +184,11 @@ def main() -> int:
                       f"its.")
     for elements in ELEMENTS if ("session 8's default", f"{ELEMENTS[0]} paper") in rows else ():
         ratios = [rtf["default", f"{elements} {formulation}"] / rtf[earlier, f"{elements} {formulation}"]
-                  for earlier in ("session 13's default", "session 8's default")
+                  for earlier in ("end step", "session 13's default", "session 8's default")
                   for formulation in ("consistent", "paper")]
         print(f"- J = {elements}: the default at ×{ratios[0]:.2f} (consistent) and ×{ratios[1]:.2f} (paper) "
-              f"session 13's default, ×{ratios[2]:.2f} and ×{ratios[3]:.2f} session 8's.")
+              f"the end step, ×{ratios[2]:.2f} and ×{ratios[3]:.2f} session 13's default, ×{ratios[4]:.2f} and "
+              f"×{ratios[5]:.2f} session 8's.")
     return 0
 
 

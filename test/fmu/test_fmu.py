@@ -87,12 +87,11 @@ def test_a_communication_step_that_is_not_a_whole_number_of_steps_is_refused(fmu
     assert "not a whole number of integrator steps" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("step, bound", [(2.5e-4, 0.5), (1e-3, 5.0)])
+@pytest.mark.parametrize("step, bound", [(2.5e-4, 0.5), (1e-3, 1.0)])
 def test_the_damper_alone_driven_by_a_full_runs_speeds_gives_its_torque(tmp_path, step, bound):
     """The damper-only FMU, in fmpy, fed the paper run's flange speeds (each step's mean, held):
-    the run's damper torque, to 0.32 N*m at 0.25 ms (0.09 in fixed steps: the rest is the error
-    control's tolerance, 0.01 N*m + 1e-3 of the torque a step) and 3.5 N*m at 1 ms (the coils ring
-    at the speed steps; measured), the peak within 0.1 N*m either way."""
+    the run's damper torque, to 0.19 N*m at 0.25 ms and 0.37 N*m at 1 ms (measured; the coils
+    take the held speed's steps), the peak within 0.1 N*m either way."""
     from fmpy.validation import validate_fmu
 
     from clutch_damper_ros.fmu.measure import flange_speeds_of_a_run

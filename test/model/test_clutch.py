@@ -181,7 +181,7 @@ def test_the_paper_run_is_the_same_with_the_clutch_locked_as_without_it():
     b = Result.concatenate(list(ScenarioRun(without, named(without, "paper_step")).chunks()))
     assert np.array_equal(a.damper_torque_pump_side_nm, b.damper_torque_pump_side_nm)
     assert np.array_equal(a.speeds_rad_per_s, b.speeds_rad_per_s)
-    assert a.damper_torque_pump_side_nm.max() == pytest.approx(145.03, abs=0.01)
+    assert a.damper_torque_pump_side_nm.max() == pytest.approx(144.99, abs=0.01)
 
 
 def test_a_clutch_that_cannot_hold_a_torque_step_slips_in_the_fast_path_too():

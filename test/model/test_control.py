@@ -177,7 +177,8 @@ def test_a_changed_prescribed_motion_starts_the_history_again():
     # within 5 %.  The chattering coast amplifies the kernel's last bits (a change of fastmath
     # contraction once gave 131 796), so an exact count would guard the bits, not the control
     (["integrator.relative_to=damper_torque", "integrator.hold_at_zero_windup=substep",
-      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6"], 140_073),
+      "integrator.bristle_estimate=second_difference", "integrator.friction_tolerance=1e-6",
+      "integrator.friction_step=end"], 140_073),
 ])
 def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(settings, measured):
     """The drive cycle's coast: the friction-held spring sits at zero wind-up, where its ends

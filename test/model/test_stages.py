@@ -68,10 +68,11 @@ def test_a_shaft_split_by_a_light_inertia_is_the_two_halves_in_series():
 def test_the_default_list_runs_the_fixed_blocks_bits():
     """The stage list replaced a fixed block of five inertias (commit f80edfd), whose bags must
     re-simulate bit for bit (doc/model.md s4).  Its paper run's peak and substeps, to the last
-    bit as that commit ran them here: a change of the kernel's arithmetic shows here first."""
+    bit as that commit ran them here: a change of the kernel's arithmetic shows here first.  With
+    the friction step of then (``end``, which such bags get: ADDED_KEYS)."""
     from clutch_damper_ros.inputs import paper_step
     from clutch_damper_ros.runs import run_scenario
 
-    params = load_parameters()
+    params = load_parameters(overrides=["integrator.friction_step=end"])
     stats = run_scenario(params, paper_step(params)).stats
     assert (stats["peak_damper_torque_nm"], stats["substeps"]) == (145.03765223284566, 950)
