@@ -4,6 +4,7 @@ torque noise, fitted from the defaults."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,11 +112,11 @@ def test_with_a_stribeck_drop_and_mu_k_free_the_fit_moves_and_finds_mu_k(tmp_pat
     synthetic_loops(model, [1000.0, 2000.0, 4000.0], tmp_path, noise=0.01, seed=1)
     start = load_parameters().with_overrides({"friction.kinetic_coefficient": 0.063})
     result = fit(start, read_loops(tmp_path), [*DEFAULT_FIT, "friction.kinetic_coefficient"])
-    assert max(result.rms_per_loop_nm) < 1.0  # measured 0.54-0.64 N*m (noise 0.32-0.41); before 9.2-9.7
-    assert abs(result.values["friction.kinetic_coefficient"] / 0.072 - 1.0) < 0.05  # measured +2.1 %
-    # the rate within 0.2 % (measured -0.05 %); not inside its 95 % interval (24 978-24 996 N/m):
-    # the fitted flat curve is not the truth's Stribeck drop, so the residual is not the noise
-    # alone and the interval is no coverage statement
+    assert max(result.rms_per_loop_nm) < 1.0  # measured 0.55-0.71 N*m (noise 0.32-0.41); before 9.2-9.7
+    assert abs(result.values["friction.kinetic_coefficient"] / 0.072 - 1.0) < 0.05  # measured +1.5 %
+    # the rate within 0.2 % (measured -0.05 %, inside its 95 % interval 24 975-24 999 N/m; with
+    # the end step, outside 24 978-24 996): the fitted flat curve is not the truth's Stribeck drop,
+    # so the residual is not the noise alone and the interval is no coverage statement
     assert abs(result.values["arc_spring.rate_n_per_m"] / TRUTH["arc_spring.rate_n_per_m"] - 1.0) < 2e-3
 
 
@@ -154,3 +155,22 @@ def test_95_percent_intervals_cover_the_truth_in_95_percent_of_seeded_fits():
     # 1200 intervals: 95 % +- 0.63 % (one binomial standard error); 1.645 for 1.96 gives 90 %,
     # a covariance without s^2 (s = 0.122) gives 100 %
     assert 0.93 <= np.mean(covered) <= 0.97, np.mean(covered)
+
+
+def test_the_dual_mass_flywheels_fit_from_its_file_reaches_the_noise(tmp_path):
+    """config/dmf.yaml's loops (measure_dmf.py's case: its own truth, 1 % noise), fitted from the
+    file.  With mu_s fitted alone first the fit ends at the truth's own residual (measured 0.38 /
+    0.50 / 0.90 N*m, mu_s -0.07 %, k -0.02 %); in one stage, with the midpoint friction step, it
+    ended in a local minimum at 2-4 times that (mu_s 0.0753, the coil mass 0.59 kg)."""
+    from clutch_damper_ros.identification.fit import fit_parameters, model_torque
+
+    dmf = load_parameters(Path(__file__).resolve().parents[2] / "config" / "dmf.yaml")
+    truth = dmf.with_overrides({"friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.09,
+                                "arc_spring.rate_n_per_m": 16000.0})
+    synthetic_loops(truth, [1000.0, 2000.0, 4000.0], tmp_path, noise=0.01, seed=1)
+    loops = read_loops(tmp_path)
+    result = fit(dmf, loops)
+    at_truth = [float(np.sqrt(np.mean((model_torque(fit_parameters(truth), l) - l.torque_nm) ** 2))) for l in loops]
+    assert all(r < 1.02 * t for r, t in zip(result.rms_per_loop_nm, at_truth)), (result.rms_per_loop_nm, at_truth)
+    assert abs(result.values["friction.static_coefficient"] / 0.09 - 1.0) < 0.005
+    assert abs(result.values["arc_spring.rate_n_per_m"] / 16000.0 - 1.0) < 0.002

@@ -193,7 +193,7 @@ def test_substeps_where_the_windup_sits_at_zero_are_kept_at_the_kink_level(setti
     stats = result.stats
     assert stats["substeps_kept_at_zero_windup_over_tolerance"] > 100
     if measured is None:
-        assert stats["substeps"] < 100_000  # measured 71 270 (42 923 with bristle_estimate: second_difference)
+        assert stats["substeps"] < 100_000  # measured 72 777 (42 923 with bristle_estimate: second_difference)
     else:
         assert abs(stats["substeps"] - measured) < 0.05 * measured, stats["substeps"]
     assert stats["largest_error_estimate"] <= 1.0  # the others still within their tolerance

@@ -50,7 +50,7 @@ def test_trajectory_converges_in_the_step_to_the_reference():
     assert np.abs(torque[2.5e-4][:n] - ref).max() < 0.15  # measured 0.10 (0.76 with the one-shot reversal pass)
     r = paper_run(None, 0.3, 1e-3)
     speeds = reference.states[6:12, :n].T
-    assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 5e-4 * speeds[0, 0]  # measured 3.7e-4
+    assert np.abs(r.speeds_rad_per_s[:n] - speeds).max() < 5e-4 * speeds[0, 0]  # measured 3.1e-5 (3.7e-4 with the end step)
 
 
 def test_peak_converges_as_j_grows():
