@@ -4,7 +4,7 @@ node-bench` on each in turn, ``--rounds`` times.
 
     .venv/bin/python doc/scripts/measure_node_cpu.py [--rounds 3] [--duration 20] [--against KEY:=VALUE]
 
-``--against integrator.friction_step:=midpoint`` compares the default with the default and that
+``--against integrator.friction_step:=end`` compares the default with the default and that
 ROS parameter instead, both on this tree.
 
 node-bench starts the node as a process of its own (`python -m clutch_damper_ros.ros.node`),
