@@ -109,7 +109,7 @@ def test_the_lowest_mode_is_the_ringing_after_the_paper_tip_in(params):
     ring = _ringing_hz(run_scenario(conventional, paper_step(conventional, 1.0), record_interval_s=1e-3))
     assert ring == pytest.approx(lowest["conventional"], rel=0.02)  # measured 0.15 %
     ring = _ringing_hz(run_scenario(params, paper_step(params, 1.0), record_interval_s=1e-3))
-    assert lowest["discrete sliding"] < ring < lowest["discrete sticking"]  # measured 4.92 < 5.18 < 5.64 Hz
+    assert lowest["discrete sliding"] < ring < lowest["discrete sticking"]  # measured 4.92 < 5.16 < 5.64 Hz
 
 
 def test_campbell_crossings_lie_on_the_order_lines(params):
