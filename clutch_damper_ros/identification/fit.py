@@ -198,6 +198,8 @@ def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[s
         first = _fit(params, loops, [lead], max_evaluations, residual)
         whole = _fit(_with(params, [lead], np.array([first.values[lead]])), loops, keys, max_evaluations, residual)
         whole.start = {k: float(params[k]) for k in keys}
+        ended = _with(params, keys, np.array([whole.values[k] for k in keys]))
+        whole.tied = {k: float(ended[k]) for k in ("friction.kinetic_coefficient",) if ended[k] != params[k]}
         whole.evaluations += first.evaluations
         whole.wall_time_s += first.wall_time_s
         return whole
