@@ -210,10 +210,16 @@ def cmd_bench_scale(args: argparse.Namespace) -> int:
 def cmd_node_bench(args: argparse.Namespace) -> int:
     from ..ros import bench
 
+    if args.lockstep and (args.record or args.rerun):
+        raise ValueError("--lockstep measures the closed loop alone: not with --record or --rerun")
+    if args.params_file is not None and (args.lockstep or args.record or args.rerun):
+        raise ValueError("--params-file is taken by the plain node bench only (--lockstep, --record and --rerun "
+                         "run config/default.yaml); --node-param KEY:=VALUE is taken by all")
     if args.lockstep:
-        bench.lockstep_bench(args.duration or 5.0, json_path=args.json)
+        bench.lockstep_bench(args.duration or 5.0, json_path=args.json, node_params=tuple(args.node_param))
     elif args.record or args.rerun:
-        bench.adapter_bench(args.duration or 60.0, record=args.record, rerun=args.rerun, json_path=args.json)
+        bench.adapter_bench(args.duration or 60.0, record=args.record, rerun=args.rerun, json_path=args.json,
+                            node_params=tuple(args.node_param))
     else:
         if args.params_file is not None:
             from ..model.parameters import load_parameters

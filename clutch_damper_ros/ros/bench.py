@@ -225,20 +225,22 @@ def replay_timing(bag: Path, topic: str = "/damper/torque", rate: float = 1.0) -
             "replay_player": player_report}
 
 
-def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, json_path: Path | None = None) -> dict:
+def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, json_path: Path | None = None,
+                  node_params: tuple[str, ...] = ()) -> dict:
     """The node in the same session without adapters, then with the recorder and/or the Rerun view
-    (saving an .rrd), each on its own; the recorded bag is then replayed into a subscriber."""
+    (saving an .rrd), each on its own; the recorded bag is then replayed into a subscriber.
+    ``node_params`` (ROS ``KEY:=VALUE``) go to every one of those nodes."""
     import tempfile
 
     from ..recording.bag import bag_files, read_metadata
 
-    plain = run(duration_s, quiet=True, baseline_s=0)
+    plain = run(duration_s, quiet=True, baseline_s=0, node_params=node_params)
     report: dict = {"duration_s": duration_s, "node_cpu_without_adapters": plain["node_cpu_fraction_of_one_core"]}
     with tempfile.TemporaryDirectory(prefix="clutch_damper_bench_") as tmp:
         if record:
             rec_dir = Path(tmp) / "record"
             recorded = run(duration_s, quiet=True, baseline_s=0,
-                       node_params=("record.enabled:=true", f"record.path:={rec_dir}"))
+                           node_params=(*node_params, "record.enabled:=true", f"record.path:={rec_dir}"))
             bag = next(p for p in rec_dir.iterdir() if p.is_dir())
             size = sum(p.stat().st_size for p in bag_files(bag))
             info = read_metadata(bag)
@@ -256,7 +258,8 @@ def adapter_bench(duration_s: float, record: bool = True, rerun: bool = False, j
             })
         if rerun:
             view_dir = Path(tmp) / "rerun"
-            viewed = run(duration_s, quiet=True, baseline_s=0, node_params=("rerun:=save", f"record.path:={view_dir}"))
+            viewed = run(duration_s, quiet=True, baseline_s=0,
+                         node_params=(*node_params, "rerun:=save", f"record.path:={view_dir}"))
             rrd = next(view_dir.glob("*.rrd"))
             report.update({
                 "node_cpu_with_rerun_view": viewed["node_cpu_fraction_of_one_core"],
@@ -283,10 +286,12 @@ def _last_diagnostics(folder: Path) -> dict[str, str]:
     return dict(cdr.decode_diagnostic_array(last)[1][0].values) if last is not None else {}
 
 
-def lockstep_bench(duration_s: float = 5.0, json_path: Path | None = None) -> dict:
+def lockstep_bench(duration_s: float = 5.0, json_path: Path | None = None, node_params: tuple[str, ...] = ()) -> dict:
     """The closed loop in lockstep with the controller in another process, at periods 1 and 10,
     beside the node running free (real_time_factor 0, no controller) in the same session: loop
-    round trips per second, real-time factor, and where a period's wall time goes."""
+    round trips per second, real-time factor, and where a period's wall time goes.
+    ``node_params`` (ROS ``KEY:=VALUE``) go to the free node and the loop's, and to the loop's
+    in-process twin."""
     import tempfile
 
     from . import closed_loop
@@ -296,14 +301,15 @@ def lockstep_bench(duration_s: float = 5.0, json_path: Path | None = None) -> di
         env = closed_loop.ros_env()
         free = subprocess.run([sys.executable, "-m", "clutch_damper_ros.ros.node", "--ros-args", "-p",
                                "real_time_factor:=0.0", "-p", f"stop_after_s:={duration_s}", "-p", "record.enabled:=true",
-                               "-p", f"record.path:={tmp}/free"], env=env, capture_output=True, text=True, timeout=600)
+                               "-p", f"record.path:={tmp}/free", *(a for p in node_params for a in ("-p", p))],
+                              env=env, capture_output=True, text=True, timeout=600)
         if free.returncode != 0:
             raise RuntimeError(free.stdout[-2000:] + free.stderr[-2000:])
         _, wall = closed_loop.bag_run(closed_loop.newest_bag(Path(tmp) / "free"))
         report["free_running_real_time_factor"] = (wall.size - 1) * 1e-3 / (wall[-1] - wall[0])
         for period in (1, 10):
             summary = closed_loop.run(Path(tmp) / f"p{period}", "anti_jerk", "lockstep", period, duration_s,
-                                      figure=False, quiet=True)
+                                      figure=False, quiet=True, node_params=node_params)
             diagnostics = _last_diagnostics(Path(summary["bag"]))
             report[f"period_{period}"] = {
                 "real_time_factor": summary["real_time_factor"],

@@ -194,7 +194,8 @@ def run(out: Path, controller: str = "anti_jerk", mode: str = "lockstep", period
         duration_s: float = 0.6, profile: str = "tip_in", figure: bool = True, quiet: bool = False,
         rerun: bool = False, node_params: tuple[str, ...] = (), schedule_file: Path | None = None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    plant = load_parameters()
+    # the in-process twin gets the node's parameters too (a key the file lacks is refused here)
+    plant = load_parameters(overrides=[p.replace(":=", "=", 1) for p in node_params])
     schedule = str(Path(schedule_file).resolve()) if schedule_file else ""
     settings = load_controller_settings(overrides={"controller": controller, "period_ticks": period_ticks,
                                                    "demand.profile": profile, "schedule_file": schedule})

@@ -128,6 +128,26 @@ def test_lockstep_loop_equals_the_in_process_loop_and_repeats_byte_for_byte_with
     assert last[4][2] == pytest.approx(load_parameters().overall_ratio(4) * last[4][3], rel=0.01)  # in 4th (3rd: 33 % off)
 
 
+def test_a_node_parameter_reaches_the_node_and_its_in_process_twin(tmp_path, ros):
+    """node-bench --lockstep --node-param measured the default node while it said otherwise (the
+    option was dropped): the parameter must change the run, in the node and in its twin alike."""
+    stiff = closed_loop.run(tmp_path / "stiff", "open_loop", "lockstep", period_ticks=10, duration_s=0.3, figure=False,
+                            quiet=True, node_params=("arc_spring.rate_n_per_m:=40000.0",))
+    assert stiff["identical_to_in_process"], stiff["max_torque_deviation_from_in_process_nm"]
+    default = closed_loop.run(tmp_path / "default", "open_loop", "lockstep", period_ticks=10, duration_s=0.3,
+                              figure=False, quiet=True)
+    assert abs(stiff["closed_loop"]["peak_damper_torque_nm"] - default["closed_loop"]["peak_damper_torque_nm"]) > 1.0
+
+
+def test_node_bench_refuses_options_its_mode_would_drop(capsys):
+    from clutch_damper_ros.cli import main
+
+    assert main(["node-bench", "--lockstep", "--params-file", "config/dmf.yaml"]) == 2
+    assert "--params-file is taken by the plain node bench only" in capsys.readouterr().err
+    assert main(["node-bench", "--lockstep", "--record"]) == 2
+    assert "not with --record or --rerun" in capsys.readouterr().err
+
+
 def test_the_anti_jerk_controller_damps_the_tip_in(tmp_path, ros):
     summary = closed_loop.run(tmp_path, "anti_jerk", "lockstep", period_ticks=1, duration_s=0.6, figure=True, quiet=True,
                               rerun=True)
