@@ -184,17 +184,17 @@ def range_95(value: float, sd_log: float) -> tuple[float, float]:
 
 
 def fit(params: Parameters, loops: list[MeasuredLoop], keys: list[str] | tuple[str, ...] = DEFAULT_FIT,
-        max_evaluations: int = 400, residual: str = "binned", friction_first: bool = True) -> FitResult:
+        max_evaluations: int = 400, residual: str = "binned") -> FitResult:
     """Least squares from ``params``'s values as the start (module docstring); ``residual``:
-    binned (the default) or samples.  With ``friction_first`` and a flat curve (mu_k following
-    mu_s), mu_s is fitted alone first and the whole fit starts from there: the DMF's fit from
-    config/dmf.yaml otherwise ends in a local minimum at 2-4 times the noise with the midpoint
-    friction step (doc/dmf.md, Identification)."""
+    binned (the default) or samples.  With a flat curve (mu_k following mu_s) and more keys
+    than mu_s, mu_s is fitted alone first and the whole fit starts from there: the DMF's fit
+    from config/dmf.yaml otherwise ends in a local minimum at 2-4 times the noise with the
+    midpoint friction step (doc/dmf.md, Identification)."""
     if residual not in RESIDUALS:
         raise FitError(f"--residual {residual}: one of {', '.join(RESIDUALS)}")
     keys = list(keys)
     lead = "friction.static_coefficient"
-    if friction_first and lead in keys and len(keys) > 1 and "friction.kinetic_coefficient" not in keys:
+    if lead in keys and len(keys) > 1 and "friction.kinetic_coefficient" not in keys:
         first = _fit(params, loops, [lead], max_evaluations, residual)
         whole = _fit(_with(params, [lead], np.array([first.values[lead]])), loops, keys, max_evaluations, residual)
         whole.start = {k: float(params[k]) for k in keys}

@@ -4,7 +4,6 @@ torque noise, fitted from the defaults."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -164,7 +163,7 @@ def test_the_dual_mass_flywheels_fit_from_its_file_reaches_the_noise(tmp_path):
     ended in a local minimum at 2-4 times that (mu_s 0.0753, the coil mass 0.59 kg)."""
     from clutch_damper_ros.identification.fit import fit_parameters, model_torque
 
-    dmf = load_parameters(Path(__file__).resolve().parents[2] / "config" / "dmf.yaml")
+    dmf = load_parameters("config/dmf.yaml")
     truth = dmf.with_overrides({"friction.static_coefficient": 0.09, "friction.kinetic_coefficient": 0.09,
                                 "arc_spring.rate_n_per_m": 16000.0})
     synthetic_loops(truth, [1000.0, 2000.0, 4000.0], tmp_path, noise=0.01, seed=1)
